@@ -1,0 +1,5 @@
+//! # irfront-calib
+//!
+//! Fitting calibrations on the ground: the radiometric calibration from uniform-plate
+//! stacks, and (later) camera intrinsics from chessboard images.
+#![deny(missing_docs)]

@@ -1,0 +1,90 @@
+//! The compact results the pipeline hands to its sinks (MCAP, CSV, telemetry).
+//! Sizes are fixed at start-up from the rig: one front slot per grid row.
+
+use crate::transform::Pose;
+
+/// The transition front of one frame: for each grid row i (z = z_max − i·pitch),
+/// the front's x in mm, or NaN where no front was found or it left the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrontLine {
+    /// Front x per grid row, mm (NaN = none). Length = grid height, fixed.
+    pub x_mm: Vec<f32>,
+    /// Chord fraction per grid row (NaN = none).
+    pub xc: Vec<f32>,
+}
+
+impl FrontLine {
+    /// An empty front for a grid of `rows` rows.
+    pub fn new(rows: usize) -> Self {
+        Self {
+            x_mm: vec![f32::NAN; rows],
+            xc: vec![f32::NAN; rows],
+        }
+    }
+
+    /// Marks every row as "none".
+    pub fn clear(&mut self) {
+        self.x_mm.fill(f32::NAN);
+        self.xc.fill(f32::NAN);
+    }
+
+    /// How many rows have a front.
+    pub fn n_valid(&self) -> usize {
+        self.x_mm.iter().filter(|x| x.is_finite()).count()
+    }
+}
+
+/// Why a frame has no pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoPoseReason {
+    /// Fewer than three fiducial candidates survived.
+    FiducialsNotFound,
+    /// The three candidates could not be identified unambiguously.
+    Ambiguous,
+    /// The fit converged but its reprojection error is too high.
+    HighReprojection,
+    /// The solver failed.
+    SolverFailed,
+}
+
+/// The pose of one frame with its quality figures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseEstimate {
+    /// Model → camera.
+    pub pose: Pose,
+    /// RMS reprojection error of the 12 fiducial corners, px.
+    pub reproj_rms_px: f64,
+    /// 6×6 covariance of (rvec, t), row-major.
+    pub covariance: [f64; 36],
+    /// RMS mapping uncertainty on the grid induced by the pose covariance, mm.
+    pub mapping_sigma_mm: f64,
+    /// The 12 detected corners in pixels, in rig order (fiducial-major).
+    pub corners_px: [[f64; 2]; 12],
+}
+
+/// The per-burst summary (FORMAT.md `summary.csv` plus the per-frame dominants).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BurstSummary {
+    /// Burst number.
+    pub burst: i64,
+    /// Frames in the burst.
+    pub n_frames: usize,
+    /// Frames that produced a front.
+    pub n_used: usize,
+    /// Abscissa of the maximum of the aggregate PDF, x/c (NaN if none).
+    pub dominant_xc: f64,
+    /// SEM of the per-frame dominants combined with the mapping uncertainty, x/c.
+    pub uncertainty_xc: f64,
+    /// SEM of the per-frame dominants, x/c.
+    pub sem_xc: f64,
+    /// Mean of all front points, x/c.
+    pub mean_xc: f64,
+    /// Median of all front points, x/c.
+    pub median_xc: f64,
+    /// First frame's time, s.
+    pub t_start_s: f64,
+    /// Last frame's time, s.
+    pub t_end_s: f64,
+    /// Per-frame dominant x/c of the frames used.
+    pub frame_dominants_xc: Vec<f64>,
+}

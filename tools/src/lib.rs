@@ -1,0 +1,4 @@
+//! # irfront-tools
+//!
+//! The truth-rendering simulator and ground tools.
+#![deny(missing_docs)]
