@@ -15,6 +15,8 @@ pub mod error;
 pub mod grid;
 pub mod image;
 pub mod kernels;
+pub mod pipeline;
+pub mod quad;
 pub mod radiometry;
 pub mod records;
 pub mod rig;

@@ -2,3 +2,5 @@
 //!
 //! The truth-rendering simulator and ground tools.
 #![deny(missing_docs)]
+
+pub mod sim;
