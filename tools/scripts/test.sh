@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# The test command of README.md: installs what the tests need, then runs them all.
+#   IRFRONT_AARCH64=1   also cross-build for aarch64 and run the core tests under qemu
+#   IRFRONT_ARAVIS=1    also build the `aravis` back-end and stream from the fake camera
+#   IRFRONT_SLOW=1      also run the slow accuracy suites (many seeds, full-size frames)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+bash tools/scripts/setup.sh
+
+echo "== fmt"
+cargo fmt --all --check
+echo "== clippy"
+cargo clippy --workspace --all-targets -- -D warnings
+echo "== tests"
+cargo test --workspace
+
+if [ "${IRFRONT_ARAVIS:-0}" = 1 ]; then
+  echo "== aravis back-end against the fake GigE Vision camera (private network namespace)"
+  bash tests/python/run_aravis_test.sh
+fi
+
+if [ "${IRFRONT_AARCH64:-0}" = 1 ]; then
+  echo "== aarch64 cross build, tests under qemu"
+  bash tools/scripts/aarch64.sh
+fi
+echo "== all tests passed"
