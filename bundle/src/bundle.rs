@@ -261,3 +261,200 @@ impl BundleWriter {
         Ok(self.root)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame_reader::FrameReader;
+    use crate::rig_toml::tests::example_rig;
+    use crate::test_dir::TestDir;
+
+    /// A small but valid rig (64 × 48 sensor) so test frames stay tiny.
+    fn small_rig() -> Rig {
+        let mut rig = example_rig();
+        rig.camera.width = 64;
+        rig.camera.height = 48;
+        rig.camera.cx = 31.5;
+        rig.camera.cy = 23.5;
+        rig
+    }
+
+    fn frame(rig: &Rig, seed: u16) -> Image<u16> {
+        let (w, h) = (rig.camera.width, rig.camera.height);
+        let data = (0..w * h)
+            .map(|i| (i as u16).wrapping_mul(7).wrapping_add(seed))
+            .collect();
+        Image::from_vec(w, h, data).unwrap()
+    }
+
+    /// Writes a complete bundle: 2 bursts × 3 frames, plates at three temperatures ×
+    /// `plates_per_temp`.
+    fn write_bundle(dir: &Path, plates_per_temp: usize) -> Rig {
+        let rig = small_rig();
+        let mut w = BundleWriter::create(dir, &rig).unwrap();
+        for i in 0..6 {
+            let img = frame(&rig, i as u16);
+            w.add_frame(&format!("f{i:04}.pgm"), &img, 0.04 * i as f64, i / 3, -20.0 - i as f64 * 0.01)
+                .unwrap();
+        }
+        for (k, t) in [-30.0, 0.0, 40.0].into_iter().enumerate() {
+            for j in 0..plates_per_temp {
+                let img = frame(&rig, 1000 + (k * 100 + j) as u16);
+                w.add_plate(&format!("p{k}_{j:02}.pgm"), &img, t).unwrap();
+            }
+        }
+        w.finish().unwrap();
+        rig
+    }
+
+    fn open_err(dir: &Path) -> String {
+        let e = Bundle::open(dir).unwrap_err().to_string();
+        assert!(!e.contains('\n'), "{e}");
+        e
+    }
+
+    #[test]
+    fn write_then_open_round_trip() {
+        let dir = TestDir::new("bundle_round_trip");
+        let rig = write_bundle(dir.path(), 8);
+        let b = Bundle::open(dir.path()).unwrap();
+        assert_eq!(b.rig, rig);
+        assert_eq!(b.frames.len(), 6);
+        assert_eq!(b.frames[4].file, "frames/f0004.pgm");
+        assert_eq!(b.frames[4].burst, 1);
+        assert_eq!(b.plates.len(), 24);
+        assert_eq!(b.frame_path(4), dir.path().join("frames/f0004.pgm"));
+        assert_eq!(
+            b.bursts(),
+            vec![
+                BurstSpan { burst: 0, rows: 0..3 },
+                BurstSpan { burst: 1, rows: 3..6 }
+            ]
+        );
+        let g = b.plate_groups();
+        assert_eq!(g.iter().map(|g| g.temp_c).collect::<Vec<_>>(), vec![-30.0, 0.0, 40.0]);
+        assert_eq!(g[1].rows, (8..16).collect::<Vec<_>>());
+
+        let mut r = FrameReader::for_bundle(&b);
+        let mut img = Image::new(64, 48, 0u16);
+        for i in 0..b.frames.len() {
+            r.read_frame(&b, i, &mut img).unwrap();
+            assert_eq!(img, frame(&rig, i as u16));
+        }
+        r.read_plate(&b, 9, &mut img).unwrap();
+        assert_eq!(img, frame(&rig, 1101));
+    }
+
+    #[test]
+    fn missing_frame_file_names_file_and_line() {
+        let dir = TestDir::new("bundle_missing");
+        write_bundle(dir.path(), 8);
+        std::fs::remove_file(dir.path().join("frames/f0003.pgm")).unwrap();
+        assert_eq!(
+            open_err(dir.path()),
+            "frames.csv line 5: frames/f0003.pgm does not exist"
+        );
+        write_bundle(dir.path(), 8);
+        std::fs::remove_file(dir.path().join("calibration/p2_07.pgm")).unwrap();
+        assert_eq!(
+            open_err(dir.path()),
+            "calibration/plates.csv line 25: calibration/p2_07.pgm does not exist"
+        );
+    }
+
+    #[test]
+    fn too_few_plates_says_which() {
+        let dir = TestDir::new("bundle_plates");
+        write_bundle(dir.path(), 8);
+        // Drop the last plate: 40 °C keeps only 7 frames.
+        let p = dir.path().join(PLATES_FILE);
+        let text = std::fs::read_to_string(&p).unwrap();
+        let keep: Vec<&str> = text.lines().take(24).collect();
+        std::fs::write(&p, keep.join("\n")).unwrap();
+        assert_eq!(
+            open_err(dir.path()),
+            "calibration/plates.csv: needs at least 3 distinct temperatures with at least 8 frames each, found 2 (-30 °C: 8 frames, 0 °C: 8 frames, 40 °C: 7 frames (too few))"
+        );
+    }
+
+    #[test]
+    fn two_temperatures_are_not_enough() {
+        let dir = TestDir::new("bundle_two_temps");
+        let rig = small_rig();
+        let mut w = BundleWriter::create(dir.path(), &rig).unwrap();
+        w.add_frame("a.pgm", &frame(&rig, 0), 0.0, 0, -20.0).unwrap();
+        for j in 0..20 {
+            w.add_plate(&format!("p{j}.pgm"), &frame(&rig, j), [10.0, 20.0][j as usize % 2])
+                .unwrap();
+        }
+        w.finish().unwrap();
+        let e = open_err(dir.path());
+        assert!(e.starts_with("calibration/plates.csv: needs at least 3 distinct"), "{e}");
+        assert!(e.contains("found 2 (10 °C: 10 frames, 20 °C: 10 frames)"), "{e}");
+    }
+
+    #[test]
+    fn errors_name_files_relative_to_the_bundle() {
+        let dir = TestDir::new("bundle_relative");
+        write_bundle(dir.path(), 8);
+        let rig_path = dir.path().join(RIG_FILE);
+        let text = std::fs::read_to_string(&rig_path).unwrap();
+        std::fs::write(&rig_path, text.replace("[camera]\n", "[camera]\nfoo = 1\n")).unwrap();
+        let e = open_err(dir.path());
+        assert!(e.starts_with("rig.toml line "), "{e}");
+        assert!(e.contains("unknown field `foo`"), "{e}");
+
+        write_bundle(dir.path(), 8);
+        let fp = dir.path().join(FRAMES_FILE);
+        let text = std::fs::read_to_string(&fp).unwrap();
+        std::fs::write(&fp, text.replace("frames/f0002.pgm,0.08", "frames/f0002.pgm,abc")).unwrap();
+        assert_eq!(open_err(dir.path()), "frames.csv line 4: field t_s: \"abc\" is not a number");
+        std::fs::write(&fp, text.replacen("file,t_s", "file,time_s", 1)).unwrap();
+        assert!(open_err(dir.path()).starts_with("frames.csv line 1: header must be"));
+        std::fs::remove_file(&fp).unwrap();
+        assert!(open_err(dir.path()).starts_with("frames.csv: "));
+    }
+
+    #[test]
+    fn bad_frames_are_reported_relative_and_do_not_poison_the_reader() {
+        let dir = TestDir::new("bundle_bad_frames");
+        let rig = write_bundle(dir.path(), 8);
+        let b = Bundle::open(dir.path()).unwrap();
+        // Truncate frame 1; make frame 2 an 8-bit PGM; frame 3 the wrong size.
+        let f1 = b.frame_path(1);
+        let bytes = std::fs::read(&f1).unwrap();
+        std::fs::write(&f1, &bytes[..1000]).unwrap();
+        std::fs::write(b.frame_path(2), b"P5\n64 48\n255\n").unwrap();
+        crate::pgm::write_pgm16(&b.frame_path(3), &Image::new(32, 24, 0u16)).unwrap();
+        let mut r = FrameReader::for_bundle(&b);
+        let mut img = Image::new(64, 48, 0u16);
+        let e = r.read_frame(&b, 1, &mut img).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "frames/f0001.pgm: truncated: expected 6144 bytes of samples, found {}",
+                1000 - "P5\n64 48\n65535\n".len()
+            )
+        );
+        let e = r.read_frame(&b, 2, &mut img).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "frames/f0002.pgm: 8-bit PGM (maxval 255); irfront needs 16-bit samples (maxval 65535)"
+        );
+        let e = r.read_frame(&b, 3, &mut img).unwrap_err().to_string();
+        assert_eq!(e, "frames/f0003.pgm: size 32x24 does not match the rig's camera 64x48");
+        r.read_frame(&b, 4, &mut img).unwrap();
+        assert_eq!(img, frame(&rig, 4));
+    }
+
+    #[test]
+    fn writer_refuses_wrong_size_and_open_refuses_non_directory() {
+        let dir = TestDir::new("bundle_writer_size");
+        let rig = small_rig();
+        let mut w = BundleWriter::create(dir.path(), &rig).unwrap();
+        let e = w.add_frame("x.pgm", &Image::new(8, 8, 0u16), 0.0, 0, 0.0).unwrap_err();
+        assert_eq!(e.to_string(), "frames/x.pgm: size 8x8 does not match the rig's camera 64x48");
+        let e = open_err(&dir.path().join("nope"));
+        assert!(e.contains("nope: not a bundle directory"), "{e}");
+    }
+}

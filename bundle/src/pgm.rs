@@ -244,7 +244,9 @@ mod tests {
     }
 
     fn ramp(w: usize, h: usize) -> Image<u16> {
-        let data = (0..w * h).map(|i| (i as u32 * 2654435761u32 >> 16) as u16).collect();
+        let data = (0..w * h)
+            .map(|i| ((i as u32).wrapping_mul(2654435761) >> 16) as u16)
+            .collect();
         Image::from_vec(w, h, data).unwrap()
     }
 

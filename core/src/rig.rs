@@ -18,6 +18,8 @@ pub struct Rig {
     /// The model (wing) geometry.
     pub model: ModelSpec,
     /// Exactly three fiducials, listed counterclockwise about their common centroid.
+    /// (Defaulted to empty when absent so that [`Rig::validate`] reports the count.)
+    #[serde(default)]
     pub fiducial: Vec<FiducialSpec>,
     /// Fiducial appearance.
     #[serde(default)]
@@ -210,9 +212,12 @@ impl Rig {
                 return Err(invalid(k, format!("must be a positive number, got {v}")));
             }
         }
-        for (k, v) in [("camera.cx", c.cx), ("camera.cy", c.cy)] {
-            if !v.is_finite() {
-                return Err(invalid(k, format!("must be finite, got {v}")));
+        for (k, v, n) in [("camera.cx", c.cx, c.width), ("camera.cy", c.cy, c.height)] {
+            if !(v.is_finite() && v >= -0.5 && v <= n as f64 - 0.5) {
+                return Err(invalid(
+                    k,
+                    format!("must lie on the sensor (-0.5..={}), got {v}", n as f64 - 0.5),
+                ));
             }
         }
         if let Some(i) = c.dist.iter().position(|d| !d.is_finite()) {
@@ -252,12 +257,26 @@ impl Rig {
             if f.corners_mm.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(invalid(key, "corners must be finite"));
             }
+            if let Some((j, k)) = duplicate_corner(&f.corners_mm) {
+                return Err(invalid(
+                    key,
+                    format!("corners {j} and {k} coincide in (X, Z)"),
+                ));
+            }
             let a = signed_area_xz(&f.corners_mm);
             if a <= 0.0 {
                 return Err(invalid(
                     key,
                     format!(
                         "corners must be counterclockwise as seen from the camera (+X right, +Z up); signed area is {a:.3} mm²"
+                    ),
+                ));
+            }
+            if let Some(j) = reflex_corner(&f.corners_mm) {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "the corners must form a convex quadrilateral, listed counterclockwise; corner {j} turns clockwise"
                     ),
                 ));
             }
@@ -357,6 +376,28 @@ impl Rig {
     }
 }
 
+/// The first pair of corners that coincide in (X, Z), if any.
+fn duplicate_corner(pts: &[[f64; 3]]) -> Option<(usize, usize)> {
+    (0..pts.len()).find_map(|j| {
+        (j + 1..pts.len())
+            .find(|&k| pts[j][0] == pts[k][0] && pts[j][2] == pts[k][2])
+            .map(|k| (j, k))
+    })
+}
+
+/// The first corner where the (X, Z) outline does not turn counterclockwise (a reflex
+/// or self-intersecting quadrilateral), if any. Call after the signed area is positive.
+fn reflex_corner(pts: &[[f64; 3]]) -> Option<usize> {
+    let n = pts.len();
+    (0..n).find(|&j| {
+        let a = pts[(j + n - 1) % n];
+        let b = pts[j];
+        let c = pts[(j + 1) % n];
+        let cross = (b[0] - a[0]) * (c[2] - b[2]) - (b[2] - a[2]) * (c[0] - b[0]);
+        cross <= 0.0
+    })
+}
+
 fn validate_surface(s: &SurfaceSpec) -> Result<(), CoreError> {
     let inc = |v: &[f64]| v.windows(2).all(|w| w[1] > w[0]) && v.iter().all(|x| x.is_finite());
     if s.x_mm.is_empty() || !inc(&s.x_mm) {
@@ -452,6 +493,37 @@ pitch_mm = 0.5
         rig.fiducial[0].corners_mm.reverse();
         let e = rig.validate().unwrap_err().to_string();
         assert!(e.contains("fiducial[0].corners_mm"), "{e}");
+    }
+
+    #[test]
+    fn missing_fiducials_default_to_none_and_are_counted() {
+        let cut = EXAMPLE.find("[[fiducial]]").unwrap();
+        let grid = EXAMPLE.find("[grid]").unwrap();
+        let text = format!("{}{}", &EXAMPLE[..cut], &EXAMPLE[grid..]);
+        let rig: Rig = toml::from_str(&text).unwrap();
+        let e = rig.validate().unwrap_err().to_string();
+        assert!(e.contains("found 0"), "{e}");
+    }
+
+    #[test]
+    fn bow_tie_and_degenerate_fiducials_are_rejected() {
+        let mut rig: Rig = toml::from_str(EXAMPLE).unwrap();
+        // A reflex ("arrowhead") quadrilateral with positive area.
+        rig.fiducial[1].corners_mm[2] = [130.0, 0.0, -190.0];
+        let e = rig.validate().unwrap_err().to_string();
+        assert!(e.contains("fiducial[1].corners_mm") && e.contains("convex"), "{e}");
+        let mut rig: Rig = toml::from_str(EXAMPLE).unwrap();
+        rig.fiducial[2].corners_mm[3] = rig.fiducial[2].corners_mm[0];
+        let e = rig.validate().unwrap_err().to_string();
+        assert!(e.contains("fiducial[2].corners_mm") && e.contains("coincide"), "{e}");
+    }
+
+    #[test]
+    fn principal_point_must_be_on_the_sensor() {
+        let mut rig: Rig = toml::from_str(EXAMPLE).unwrap();
+        rig.camera.cx = 2000.0;
+        let e = rig.validate().unwrap_err().to_string();
+        assert!(e.contains("camera.cx"), "{e}");
     }
 
     #[test]
