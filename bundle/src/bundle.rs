@@ -192,7 +192,11 @@ pub struct BundleWriter {
 impl BundleWriter {
     /// Creates `root` (and `frames/`, `calibration/`) and writes the validated `rig.toml`.
     pub fn create(root: &Path, rig: &Rig) -> Result<Self, BundleError> {
-        for d in [root.to_path_buf(), root.join("frames"), root.join("calibration")] {
+        for d in [
+            root.to_path_buf(),
+            root.join("frames"),
+            root.join("calibration"),
+        ] {
             std::fs::create_dir_all(&d).map_err(|e| io_err(&d, e))?;
         }
         write_rig(&root.join(RIG_FILE), rig)?;
@@ -246,7 +250,12 @@ impl BundleWriter {
     }
 
     /// Writes `calibration/<name>` and appends its row to `plates.csv`.
-    pub fn add_plate(&mut self, name: &str, img: &Image<u16>, temp_c: f64) -> Result<(), BundleError> {
+    pub fn add_plate(
+        &mut self,
+        name: &str,
+        img: &Image<u16>,
+        temp_c: f64,
+    ) -> Result<(), BundleError> {
         let file = format!("calibration/{name}");
         self.check_size(&file, img)?;
         write_pgm16(&self.root.join(&file), img)?;
@@ -294,8 +303,14 @@ mod tests {
         let mut w = BundleWriter::create(dir, &rig).unwrap();
         for i in 0..6 {
             let img = frame(&rig, i as u16);
-            w.add_frame(&format!("f{i:04}.pgm"), &img, 0.04 * i as f64, i / 3, -20.0 - i as f64 * 0.01)
-                .unwrap();
+            w.add_frame(
+                &format!("f{i:04}.pgm"),
+                &img,
+                0.04 * i as f64,
+                i / 3,
+                -20.0 - i as f64 * 0.01,
+            )
+            .unwrap();
         }
         for (k, t) in [-30.0, 0.0, 40.0].into_iter().enumerate() {
             for j in 0..plates_per_temp {
@@ -327,12 +342,21 @@ mod tests {
         assert_eq!(
             b.bursts(),
             vec![
-                BurstSpan { burst: 0, rows: 0..3 },
-                BurstSpan { burst: 1, rows: 3..6 }
+                BurstSpan {
+                    burst: 0,
+                    rows: 0..3
+                },
+                BurstSpan {
+                    burst: 1,
+                    rows: 3..6
+                }
             ]
         );
         let g = b.plate_groups();
-        assert_eq!(g.iter().map(|g| g.temp_c).collect::<Vec<_>>(), vec![-30.0, 0.0, 40.0]);
+        assert_eq!(
+            g.iter().map(|g| g.temp_c).collect::<Vec<_>>(),
+            vec![-30.0, 0.0, 40.0]
+        );
         assert_eq!(g[1].rows, (8..16).collect::<Vec<_>>());
 
         let mut r = FrameReader::for_bundle(&b);
@@ -382,15 +406,26 @@ mod tests {
         let dir = TestDir::new("bundle_two_temps");
         let rig = small_rig();
         let mut w = BundleWriter::create(dir.path(), &rig).unwrap();
-        w.add_frame("a.pgm", &frame(&rig, 0), 0.0, 0, -20.0).unwrap();
+        w.add_frame("a.pgm", &frame(&rig, 0), 0.0, 0, -20.0)
+            .unwrap();
         for j in 0..20 {
-            w.add_plate(&format!("p{j}.pgm"), &frame(&rig, j), [10.0, 20.0][j as usize % 2])
-                .unwrap();
+            w.add_plate(
+                &format!("p{j}.pgm"),
+                &frame(&rig, j),
+                [10.0, 20.0][j as usize % 2],
+            )
+            .unwrap();
         }
         w.finish().unwrap();
         let e = open_err(dir.path());
-        assert!(e.starts_with("calibration/plates.csv: needs at least 3 distinct"), "{e}");
-        assert!(e.contains("found 2 (10 °C: 10 frames, 20 °C: 10 frames)"), "{e}");
+        assert!(
+            e.starts_with("calibration/plates.csv: needs at least 3 distinct"),
+            "{e}"
+        );
+        assert!(
+            e.contains("found 2 (10 °C: 10 frames, 20 °C: 10 frames)"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -407,8 +442,15 @@ mod tests {
         write_bundle(dir.path(), 8);
         let fp = dir.path().join(FRAMES_FILE);
         let text = std::fs::read_to_string(&fp).unwrap();
-        std::fs::write(&fp, text.replace("frames/f0002.pgm,0.08", "frames/f0002.pgm,abc")).unwrap();
-        assert_eq!(open_err(dir.path()), "frames.csv line 4: field t_s: \"abc\" is not a number");
+        std::fs::write(
+            &fp,
+            text.replace("frames/f0002.pgm,0.08", "frames/f0002.pgm,abc"),
+        )
+        .unwrap();
+        assert_eq!(
+            open_err(dir.path()),
+            "frames.csv line 4: field t_s: \"abc\" is not a number"
+        );
         std::fs::write(&fp, text.replacen("file,t_s", "file,time_s", 1)).unwrap();
         assert!(open_err(dir.path()).starts_with("frames.csv line 1: header must be"));
         std::fs::remove_file(&fp).unwrap();
@@ -442,7 +484,10 @@ mod tests {
             "frames/f0002.pgm: 8-bit PGM (maxval 255); irfront needs 16-bit samples (maxval 65535)"
         );
         let e = r.read_frame(&b, 3, &mut img).unwrap_err().to_string();
-        assert_eq!(e, "frames/f0003.pgm: size 32x24 does not match the rig's camera 64x48");
+        assert_eq!(
+            e,
+            "frames/f0003.pgm: size 32x24 does not match the rig's camera 64x48"
+        );
         r.read_frame(&b, 4, &mut img).unwrap();
         assert_eq!(img, frame(&rig, 4));
     }
@@ -452,8 +497,13 @@ mod tests {
         let dir = TestDir::new("bundle_writer_size");
         let rig = small_rig();
         let mut w = BundleWriter::create(dir.path(), &rig).unwrap();
-        let e = w.add_frame("x.pgm", &Image::new(8, 8, 0u16), 0.0, 0, 0.0).unwrap_err();
-        assert_eq!(e.to_string(), "frames/x.pgm: size 8x8 does not match the rig's camera 64x48");
+        let e = w
+            .add_frame("x.pgm", &Image::new(8, 8, 0u16), 0.0, 0, 0.0)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "frames/x.pgm: size 8x8 does not match the rig's camera 64x48"
+        );
         let e = open_err(&dir.path().join("nope"));
         assert!(e.contains("nope: not a bundle directory"), "{e}");
     }

@@ -193,19 +193,31 @@ mod tests {
 
     #[test]
     fn tolerant_of_crlf_bom_whitespace_and_blank_lines() {
-        let rows = parse("\u{feff}file , temp_c\r\n a.pgm ,1\r\n\r\nb.pgm,2\r\n\n", p(), H).unwrap();
+        let rows = parse(
+            "\u{feff}file , temp_c\r\n a.pgm ,1\r\n\r\nb.pgm,2\r\n\n",
+            p(),
+            H,
+        )
+        .unwrap();
         assert_eq!(rows, vec![(2, ["a.pgm", "1"]), (4, ["b.pgm", "2"])]);
     }
 
     #[test]
     fn strict_about_fields_and_header() {
-        let e = parse("file,temp_c\na,1,2\n", p(), H).unwrap_err().to_string();
+        let e = parse("file,temp_c\na,1,2\n", p(), H)
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "x.csv line 2: expected 2 fields (file,temp_c), found 3");
         let e = parse("file,temp_c\na\n", p(), H).unwrap_err().to_string();
         assert_eq!(e, "x.csv line 2: expected 2 fields (file,temp_c), found 1");
         let e = parse("file,temp\na,1\n", p(), H).unwrap_err().to_string();
-        assert_eq!(e, "x.csv line 1: header must be `file,temp_c`, found `file,temp`");
-        let e = parse("file,temp_c\n\"a\",1\n", p(), H).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "x.csv line 1: header must be `file,temp_c`, found `file,temp`"
+        );
+        let e = parse("file,temp_c\n\"a\",1\n", p(), H)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("x.csv line 2: quoted fields"), "{e}");
         let e = parse(" \n", p(), H).unwrap_err().to_string();
         assert!(e.starts_with("x.csv: empty file"), "{e}");
@@ -221,7 +233,9 @@ mod tests {
         assert_eq!(e, "x.csv line 3: field t: \"inf\" is not a finite number");
         let e = integer("2.5", p(), 3, "burst").unwrap_err().to_string();
         assert_eq!(e, "x.csv line 3: field burst: \"2.5\" is not an integer");
-        let e = relative_file("/a.pgm", p(), 3, "file").unwrap_err().to_string();
+        let e = relative_file("/a.pgm", p(), 3, "file")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("must be relative"), "{e}");
     }
 }

@@ -222,7 +222,10 @@ mod tests {
             field: "t_s",
             reason: "\"abc\" is not a number".into(),
         };
-        assert_eq!(e.to_string(), "frames.csv line 7: field t_s: \"abc\" is not a number");
+        assert_eq!(
+            e.to_string(),
+            "frames.csv line 7: field t_s: \"abc\" is not a number"
+        );
         let e = BundleError::RigSyntax {
             path: "rig.toml".into(),
             line: 0,

@@ -149,10 +149,17 @@ mod tests {
 
     #[test]
     fn bad_number_names_line_and_field() {
-        let text = "file,t_s,burst,freestream_c\na,0,0,1\nb,0,0,1\nc,0,0,1\nd,0,0,1\ne,0,0,1\nf,abc,0,1\n";
-        assert_eq!(err(text), "frames.csv line 7: field t_s: \"abc\" is not a number");
+        let text =
+            "file,t_s,burst,freestream_c\na,0,0,1\nb,0,0,1\nc,0,0,1\nd,0,0,1\ne,0,0,1\nf,abc,0,1\n";
+        assert_eq!(
+            err(text),
+            "frames.csv line 7: field t_s: \"abc\" is not a number"
+        );
         let text = "file,t_s,burst,freestream_c\na,0,x,1\n";
-        assert_eq!(err(text), "frames.csv line 2: field burst: \"x\" is not an integer");
+        assert_eq!(
+            err(text),
+            "frames.csv line 2: field burst: \"x\" is not an integer"
+        );
         let text = "file,t_s,burst,freestream_c\na,0,1,\n";
         assert_eq!(
             err(text),
@@ -165,23 +172,41 @@ mod tests {
     #[test]
     fn wrong_header_and_columns() {
         let e = err("file,t,burst,freestream_c\na,0,0,1\n");
-        assert!(e.starts_with("frames.csv line 1: header must be `file,t_s,burst,freestream_c`"), "{e}");
+        assert!(
+            e.starts_with("frames.csv line 1: header must be `file,t_s,burst,freestream_c`"),
+            "{e}"
+        );
         let e = err("file,t_s,burst\na,0,0\n");
         assert!(e.starts_with("frames.csv line 1: header"), "{e}");
         let e = err("file,t_s,burst,freestream_c,extra\na,0,0,1,2\n");
         assert!(e.starts_with("frames.csv line 1: header"), "{e}");
         let e = err("file,t_s,burst,freestream_c\na,0,0,1,2\n");
-        assert_eq!(e, "frames.csv line 2: expected 4 fields (file,t_s,burst,freestream_c), found 5");
-        assert_eq!(err(""), "frames.csv: empty file (expected the header `file,t_s,burst,freestream_c`)");
-        assert_eq!(err("file,t_s,burst,freestream_c\n"), "frames.csv: no rows after the header");
+        assert_eq!(
+            e,
+            "frames.csv line 2: expected 4 fields (file,t_s,burst,freestream_c), found 5"
+        );
+        assert_eq!(
+            err(""),
+            "frames.csv: empty file (expected the header `file,t_s,burst,freestream_c`)"
+        );
+        assert_eq!(
+            err("file,t_s,burst,freestream_c\n"),
+            "frames.csv: no rows after the header"
+        );
     }
 
     #[test]
     fn acquisition_order() {
         let e = err("file,t_s,burst,freestream_c\na,1,0,1\nb,0.5,0,1\n");
-        assert!(e.starts_with("frames.csv line 3: field t_s: 0.5 is earlier"), "{e}");
+        assert!(
+            e.starts_with("frames.csv line 3: field t_s: 0.5 is earlier"),
+            "{e}"
+        );
         let e = err("file,t_s,burst,freestream_c\na,0,0,1\nb,1,1,1\nc,2,0,1\n");
-        assert!(e.starts_with("frames.csv line 4: field burst: burst 0 comes back"), "{e}");
+        assert!(
+            e.starts_with("frames.csv line 4: field burst: burst 0 comes back"),
+            "{e}"
+        );
     }
 
     #[test]

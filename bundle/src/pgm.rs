@@ -70,7 +70,13 @@ fn skip_comment(bytes: &[u8], i: &mut usize) {
 }
 
 /// Reads an unsigned decimal number of at most `max`.
-fn number(bytes: &[u8], i: &mut usize, what: &str, max: u64, path: &Path) -> Result<u64, BundleError> {
+fn number(
+    bytes: &[u8],
+    i: &mut usize,
+    what: &str,
+    max: u64,
+    path: &Path,
+) -> Result<u64, BundleError> {
     skip_ws(bytes, i);
     let start = *i;
     let mut v: u64 = 0;
@@ -105,10 +111,14 @@ pub fn parse_pgm_header(bytes: &[u8], path: &Path) -> Result<PgmHeader, BundleEr
             ));
         }
         [b'P', b'1' | b'4', ..] => {
-            return Err(unsupported("PBM bitmap; irfront needs binary 16-bit PGM (P5)"));
+            return Err(unsupported(
+                "PBM bitmap; irfront needs binary 16-bit PGM (P5)",
+            ));
         }
         [b'P', b'3' | b'6', ..] => {
-            return Err(unsupported("colour PPM; irfront needs binary 16-bit PGM (P5)"));
+            return Err(unsupported(
+                "colour PPM; irfront needs binary 16-bit PGM (P5)",
+            ));
         }
         [b'P', b'7', ..] => {
             return Err(unsupported("PAM; irfront needs binary 16-bit PGM (P5)"));
@@ -135,10 +145,7 @@ pub fn parse_pgm_header(bytes: &[u8], path: &Path) -> Result<PgmHeader, BundleEr
     check_separator(bytes, i, "height", path)?;
     let maxval = field("maxval", u64::from(u32::MAX), &mut i)? as u32;
     if maxval > 65535 {
-        return Err(header_err(
-            path,
-            format!("maxval {maxval} is above 65535"),
-        ));
+        return Err(header_err(path, format!("maxval {maxval} is above 65535")));
     }
     if maxval < 256 {
         return Err(BundleError::EightBitPgm {
@@ -159,7 +166,9 @@ pub fn parse_pgm_header(bytes: &[u8], path: &Path) -> Result<PgmHeader, BundleEr
         Some(&b) => {
             return Err(header_err(
                 path,
-                format!("maxval must be followed by one whitespace character, found byte 0x{b:02x}"),
+                format!(
+                    "maxval must be followed by one whitespace character, found byte 0x{b:02x}"
+                ),
             ));
         }
         None => return Err(header_err(path, "file ends after the maxval")),
@@ -186,7 +195,11 @@ fn check_separator(bytes: &[u8], i: usize, what: &str, path: &Path) -> Result<()
 /// Decodes a 16-bit binary PGM held in `bytes` into `dst`, whose size must be the
 /// image's (the rig camera's). Allocates nothing. Bytes after the raster (Netpbm allows
 /// further images in one file) are ignored.
-pub fn decode_pgm16_into(bytes: &[u8], path: &Path, dst: &mut Image<u16>) -> Result<(), BundleError> {
+pub fn decode_pgm16_into(
+    bytes: &[u8],
+    path: &Path,
+    dst: &mut Image<u16>,
+) -> Result<(), BundleError> {
     let h = parse_pgm_header(bytes, path)?;
     if (h.width, h.height) != dst.size() {
         return Err(BundleError::SizeMismatch {
@@ -252,7 +265,9 @@ mod tests {
 
     fn err(bytes: &[u8], w: usize, h: usize) -> String {
         let mut dst = Image::new(w, h, 0u16);
-        let e = decode_pgm16_into(bytes, p(), &mut dst).unwrap_err().to_string();
+        let e = decode_pgm16_into(bytes, p(), &mut dst)
+            .unwrap_err()
+            .to_string();
         assert!(!e.contains('\n'), "{e}");
         assert!(e.starts_with("frames/x.pgm: "), "{e}");
         e
@@ -280,7 +295,8 @@ mod tests {
 
     #[test]
     fn header_with_comments_and_odd_whitespace() {
-        let bytes = b"P5#c1\n# full line\r\n\t2 # after width\n1\r\n#x\n 4095#tail\n\x00\x01\x0f\xff";
+        let bytes =
+            b"P5#c1\n# full line\r\n\t2 # after width\n1\r\n#x\n 4095#tail\n\x00\x01\x0f\xff";
         let h = parse_pgm_header(bytes, p()).unwrap();
         assert_eq!((h.width, h.height, h.maxval), (2, 1, 4095));
         let mut dst = Image::new(2, 1, 0u16);

@@ -104,11 +104,23 @@ mod tests {
 
     #[test]
     fn bad_rows() {
-        let e = parse_plates_csv("file,temp_c\na.pgm,warm\n", p()).unwrap_err().to_string();
-        assert_eq!(e, "calibration/plates.csv line 2: field temp_c: \"warm\" is not a number");
-        let e = parse_plates_csv("file,temp_c\na.pgm,-300\n", p()).unwrap_err().to_string();
+        let e = parse_plates_csv("file,temp_c\na.pgm,warm\n", p())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "calibration/plates.csv line 2: field temp_c: \"warm\" is not a number"
+        );
+        let e = parse_plates_csv("file,temp_c\na.pgm,-300\n", p())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("below absolute zero"), "{e}");
-        let e = parse_plates_csv("file,t_s\na.pgm,1\n", p()).unwrap_err().to_string();
-        assert_eq!(e, "calibration/plates.csv line 1: header must be `file,temp_c`, found `file,t_s`");
+        let e = parse_plates_csv("file,t_s\na.pgm,1\n", p())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "calibration/plates.csv line 1: header must be `file,temp_c`, found `file,t_s`"
+        );
     }
 }

@@ -129,7 +129,9 @@ pitch_mm = 0.5
     }
 
     fn err(text: &str) -> String {
-        let e = parse_rig(text, Path::new("rig.toml")).unwrap_err().to_string();
+        let e = parse_rig(text, Path::new("rig.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(!e.contains('\n'), "multi-line error: {e}");
         assert!(e.starts_with("rig.toml"), "{e}");
         e

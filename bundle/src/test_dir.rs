@@ -12,10 +12,8 @@ impl TestDir {
     /// Makes `<tmp>/irfront-bundle-<tag>-<pid>-<n>`.
     pub(crate) fn new(tag: &str) -> Self {
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!(
-            "irfront-bundle-{tag}-{}-{n}",
-            std::process::id()
-        ));
+        let p =
+            std::env::temp_dir().join(format!("irfront-bundle-{tag}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&p);
         std::fs::create_dir_all(&p).unwrap();
         Self(p)

@@ -26,6 +26,9 @@ pub fn is_tiff(bytes: &[u8]) -> bool {
     )
 }
 
+/// A `tiff` decoder over an in-memory file.
+type SliceDecoder<'a> = Decoder<Cursor<&'a [u8]>>;
+
 fn tiff_err(path: &Path, e: tiff::TiffError) -> BundleError {
     BundleError::Tiff {
         path: path.to_path_buf(),
@@ -35,10 +38,7 @@ fn tiff_err(path: &Path, e: tiff::TiffError) -> BundleError {
 
 /// Opens a decoder on `bytes` and checks that the first image is 16-bit unsigned
 /// grayscale; returns it with its `(width, height)`.
-fn open<'a>(
-    bytes: &'a [u8],
-    path: &Path,
-) -> Result<(Decoder<Cursor<&'a [u8]>>, usize, usize), BundleError> {
+fn open<'a>(bytes: &'a [u8], path: &Path) -> Result<(SliceDecoder<'a>, usize, usize), BundleError> {
     let mut dec = Decoder::new(Cursor::new(bytes)).map_err(|e| tiff_err(path, e))?;
     let ct = dec.colortype().map_err(|e| tiff_err(path, e))?;
     if ct != ColorType::Gray(16) {
@@ -91,7 +91,8 @@ pub fn decode_tiff16_into(
     }
     scratch.clear();
     scratch.resize(w * h * 2, 0);
-    dec.read_image_bytes(scratch).map_err(|e| tiff_err(path, e))?;
+    dec.read_image_bytes(scratch)
+        .map_err(|e| tiff_err(path, e))?;
     // The decoder hands samples back in native byte order.
     for (d, s) in dst.as_mut_slice().iter_mut().zip(scratch.chunks_exact(2)) {
         *d = u16::from_ne_bytes([s[0], s[1]]);
@@ -173,7 +174,10 @@ mod tests {
         let e = decode_tiff16_into(&bytes, p(), &mut dst, &mut Vec::new())
             .unwrap_err()
             .to_string();
-        assert_eq!(e, "frames/x.tif: size 8x4 does not match the rig's camera 4x4");
+        assert_eq!(
+            e,
+            "frames/x.tif: size 8x4 does not match the rig's camera 4x4"
+        );
     }
 
     #[test]

@@ -216,7 +216,10 @@ impl Rig {
             if !(v.is_finite() && v >= -0.5 && v <= n as f64 - 0.5) {
                 return Err(invalid(
                     k,
-                    format!("must lie on the sensor (-0.5..={}), got {v}", n as f64 - 0.5),
+                    format!(
+                        "must lie on the sensor (-0.5..={}), got {v}",
+                        n as f64 - 0.5
+                    ),
                 ));
             }
         }
@@ -444,6 +447,7 @@ fn validate_surface(s: &SurfaceSpec) -> Result<(), CoreError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -511,11 +515,17 @@ pitch_mm = 0.5
         // A reflex ("arrowhead") quadrilateral with positive area.
         rig.fiducial[1].corners_mm[2] = [130.0, 0.0, -190.0];
         let e = rig.validate().unwrap_err().to_string();
-        assert!(e.contains("fiducial[1].corners_mm") && e.contains("convex"), "{e}");
+        assert!(
+            e.contains("fiducial[1].corners_mm") && e.contains("convex"),
+            "{e}"
+        );
         let mut rig: Rig = toml::from_str(EXAMPLE).unwrap();
         rig.fiducial[2].corners_mm[3] = rig.fiducial[2].corners_mm[0];
         let e = rig.validate().unwrap_err().to_string();
-        assert!(e.contains("fiducial[2].corners_mm") && e.contains("coincide"), "{e}");
+        assert!(
+            e.contains("fiducial[2].corners_mm") && e.contains("coincide"),
+            "{e}"
+        );
     }
 
     #[test]
