@@ -19,11 +19,16 @@ pub fn parse_rig(text: &str, path: &Path) -> Result<Rig, BundleError> {
             .span()
             .map(|s| line_column(text, s.start))
             .unwrap_or((0, 0));
+        let message = one_line(e.message());
+        let message = match key_at(text, line) {
+            Some(key) => format!("{key}: {message}"),
+            None => message,
+        };
         BundleError::RigSyntax {
             path: path.to_path_buf(),
             line,
             column,
-            message: one_line(e.message()),
+            message,
         }
     })?;
     rig.validate().map_err(|e| core_to_bundle(path, e))?;
@@ -74,6 +79,77 @@ fn core_to_bundle(path: &Path, e: CoreError) -> BundleError {
             reason: other.to_string(),
         },
     }
+}
+
+/// The dotted key (`camera.width`, `fiducial[1].corners_mm`) whose value holds 1-based
+/// line `line`, found by scanning back to the nearest `key =` line and the table header
+/// above it. A best effort for error messages: `None` where the layout is unusual
+/// (quoted or dotted keys, inline tables) or the line is a table header.
+fn key_at(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().take(line).collect();
+    let mut found = None;
+    for (i, l) in lines.iter().enumerate().rev() {
+        if header(l).is_some() {
+            break;
+        }
+        if let Some((k, _)) = l.split_once('=') {
+            let k = k.trim();
+            if is_bare(k) {
+                found = Some((i, k));
+                break;
+            }
+        }
+        // Otherwise a continuation line of a multi-line array: keep looking up.
+    }
+    let (at, key) = found?;
+    let mut table = String::new();
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    for l in &lines[..at] {
+        match header(l) {
+            Some((true, name)) => {
+                let n = match counts.iter_mut().find(|(k, _)| *k == name) {
+                    Some((_, n)) => {
+                        *n += 1;
+                        *n
+                    }
+                    None => {
+                        counts.push((name, 0));
+                        0
+                    }
+                };
+                table = format!("{name}[{n}]");
+            }
+            Some((false, name)) => table = name.to_string(),
+            None => {}
+        }
+    }
+    Some(if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    })
+}
+
+/// A bare TOML key: letters, digits, `_`, `-`.
+fn is_bare(k: &str) -> bool {
+    !k.is_empty()
+        && k.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+/// `Some((is_array_of_tables, name))` when `l` is a `[name]` or `[[name]]` header.
+fn header(l: &str) -> Option<(bool, &str)> {
+    let l = l.split('#').next().unwrap_or("").trim();
+    let (array, inner) = if let Some(r) = l.strip_prefix("[[") {
+        (true, r.strip_suffix("]]")?)
+    } else {
+        (false, l.strip_prefix('[')?.strip_suffix(']')?)
+    };
+    let inner = inner.trim();
+    inner
+        .split('.')
+        .all(|p| is_bare(p.trim()))
+        .then_some((array, inner))
 }
 
 /// 1-based line and column (in characters) of byte offset `at` in `text`.
@@ -177,8 +253,10 @@ pitch_mm = 0.5
     fn unknown_key_is_an_error_with_position() {
         let text = EXAMPLE.replace("[camera]\n", "[camera]\nfoo = 1\n");
         let e = err(&text);
-        assert!(e.contains("line 3, column 1"), "{e}");
-        assert!(e.contains("unknown field `foo`"), "{e}");
+        assert!(
+            e.starts_with("rig.toml line 3, column 1: camera.foo: unknown field `foo`"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -295,6 +373,36 @@ pitch_mm = 0.5
         rig.fiducial.pop();
         let e = rig_to_toml(&rig, Path::new("out/rig.toml")).unwrap_err();
         assert!(e.to_string().starts_with("out/rig.toml: fiducial: "), "{e}");
+    }
+
+    #[test]
+    fn serde_errors_name_the_key() {
+        let text = EXAMPLE.replace("[[120, 0, 150], [171.0", "[[120, 0], [171.0");
+        assert_eq!(
+            err(&text),
+            "rig.toml line 17, column 15: fiducial[0].corners_mm: invalid length 2, expected an array of length 3"
+        );
+        // The key of a multi-line array is found on its first line.
+        let text = EXAMPLE.replace(
+            "[171.0, 0.0, 201.0], [120.0, 0.0, 201.0]]",
+            "[171.0, 0.0], [120.0, 0.0, 201.0]]",
+        );
+        let e = err(&text);
+        assert!(e.starts_with("rig.toml line 18, column "), "{e}");
+        assert!(
+            e.contains(": fiducial[0].corners_mm: invalid length 2"),
+            "{e}"
+        );
+        let text = EXAMPLE.replace(
+            "corners_mm = [[1060.0, 0.0, -25.0]",
+            "corners_mm = [[1060.0, \"a\", -25.0]",
+        );
+        let e = err(&text);
+        assert!(e.contains(": fiducial[2].corners_mm: invalid type"), "{e}");
+        let e = err(&EXAMPLE.replace("pitch_mm = 0.5", "pitch_mm = true"));
+        assert!(e.contains(": grid.pitch_mm: invalid type: boolean"), "{e}");
+        let e = err(&EXAMPLE.replace("dist = [0, 0, 0.0, 0, 0, 0, 0, 0]", "dist = [0, 0]"));
+        assert!(e.contains(": camera.dist: invalid length 2"), "{e}");
     }
 
     #[test]
