@@ -21,6 +21,9 @@ use crate::tiff::{decode_tiff16_into, is_tiff, tiff16_dimensions};
 const HEADER_SLACK: usize = 64 * 1024;
 /// Frame files larger than this are refused rather than read (1 GiB).
 const MAX_FILE_BYTES: u64 = 1 << 30;
+/// The largest image [`read_frame`] allocates: 16384 × 16384, the largest sensor
+/// `Rig::validate` accepts.
+pub const MAX_PIXELS: usize = 1 << 28;
 /// Capacity reserved for the joined bundle path, bytes.
 const PATH_CAPACITY: usize = 4096;
 
@@ -135,14 +138,33 @@ fn decode(
 }
 
 /// Reads a 16-bit frame (PGM P5 maxval 65535, or 16-bit TIFF) into a new image.
+///
+/// The image is allocated only after the header has been checked against the file (a
+/// PGM must hold all its samples; a TIFF at most [`MAX_PIXELS`]), so a corrupt header
+/// cannot ask for an absurd allocation.
 pub fn read_frame(path: &Path) -> Result<Image<u16>, BundleError> {
     let mut bytes = Vec::new();
     load(path, path, &mut bytes)?;
     let (w, h) = if is_tiff(&bytes) {
-        tiff16_dimensions(&bytes, path)?
+        let (w, h) = tiff16_dimensions(&bytes, path)?;
+        if w.saturating_mul(h) > MAX_PIXELS {
+            return Err(BundleError::UnsupportedImage {
+                path: path.to_path_buf(),
+                reason: format!("{w}x{h} pixels is larger than any supported sensor"),
+            });
+        }
+        (w, h)
     } else {
-        let h = parse_pgm_header(&bytes, path)?;
-        (h.width, h.height)
+        let hd = parse_pgm_header(&bytes, path)?;
+        let found = bytes.len().saturating_sub(hd.data_offset);
+        if found < hd.sample_bytes() {
+            return Err(BundleError::Truncated {
+                path: path.to_path_buf(),
+                expected: hd.sample_bytes(),
+                found,
+            });
+        }
+        (hd.width, hd.height)
     };
     let mut img = Image::new(w, h, 0u16);
     decode(&bytes, path, &mut img, &mut Vec::new())?;
@@ -209,6 +231,18 @@ mod tests {
             r.read_into(&p, &mut dst).unwrap();
         }
         assert_eq!(r.scratch_bytes(), s);
+    }
+
+    #[test]
+    fn absurd_headers_do_not_allocate() {
+        let dir = TestDir::new("frame_reader_absurd");
+        let p = dir.path().join("big.pgm");
+        std::fs::write(&p, b"P5\n1048576 1048576\n65535\n\0\0\0\0").unwrap();
+        let e = read_frame(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("truncated: expected 2199023255552 bytes of samples, found 4"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -34,6 +34,8 @@ pub mod frame_reader;
 pub mod frames_csv;
 pub mod pgm;
 pub mod plates_csv;
+#[cfg(test)]
+mod props;
 pub mod rig_toml;
 #[cfg(test)]
 mod test_dir;
@@ -44,7 +46,7 @@ pub use bundle::{
     PLATES_FILE, PlateGroup, RIG_FILE,
 };
 pub use error::BundleError;
-pub use frame_reader::{FrameReader, read_frame, read_frame_into};
+pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into};
 pub use frames_csv::{FrameRow, parse_frames_csv, read_frames_csv, write_frames_csv};
 pub use pgm::{decode_pgm16_into, encode_pgm16, parse_pgm_header, write_pgm16};
 pub use plates_csv::{PlateRow, parse_plates_csv, read_plates_csv, write_plates_csv};
