@@ -118,7 +118,10 @@ fn load(fs_path: &Path, shown: &Path, buf: &mut Vec<u8>) -> Result<(), BundleErr
         });
     }
     buf.clear();
-    // `len` <= 1 GiB fits usize on every target irfront runs on.
+    // `len` <= 1 GiB fits usize on every target irfront runs on. Within the reserved
+    // capacity this neither allocates nor reallocates. (`read_to_end` into the spare
+    // capacity skips the zero-fill but costs an extra probe read; on this machine it
+    // measured no faster, so the plain form stays.)
     buf.resize(len as usize, 0);
     f.read_exact(buf).map_err(|e| io_err(shown, e))
 }
@@ -253,5 +256,38 @@ mod tests {
             .to_string();
         assert!(e.starts_with("/nonexistent/irfront/x.pgm: "), "{e}");
         assert!(!e.contains('\n'));
+    }
+}
+
+/// Timing of the fixed-memory path on a full-size frame; run on demand:
+/// `cargo test -p irfront-bundle --release measure_ -- --ignored --nocapture`.
+#[cfg(test)]
+mod measure {
+    use super::*;
+    use crate::test_dir::TestDir;
+
+    #[test]
+    #[ignore = "timing, run on demand"]
+    fn measure_frame_read_1024() {
+        let dir = TestDir::new("measure");
+        let img =
+            Image::from_vec(1024, 1024, (0..1024 * 1024).map(|i| i as u16).collect()).unwrap();
+        let pgm = dir.path().join("f.pgm");
+        let tif = dir.path().join("f.tif");
+        crate::pgm::write_pgm16(&pgm, &img).unwrap();
+        crate::tiff::write_tiff16(&tif, &img).unwrap();
+        let mut r = FrameReader::new(1024, 1024);
+        let mut dst = Image::new(1024, 1024, 0u16);
+        for (name, p) in [("pgm", &pgm), ("tiff", &tif)] {
+            r.read_into(p, &mut dst).unwrap();
+            let n = 200;
+            let t = std::time::Instant::now();
+            for _ in 0..n {
+                r.read_into(p, &mut dst).unwrap();
+            }
+            let ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+            println!("{name}: {ms:.3} ms per 1024x1024 frame (page cache warm)");
+            assert_eq!(dst, img);
+        }
     }
 }
