@@ -15,6 +15,7 @@ use irfront_core::Image;
 use crate::bundle::Bundle;
 use crate::error::{BundleError, io_err};
 use crate::pgm::{decode_pgm16_into, parse_pgm_header};
+use crate::pgm_stream::{read_head, stream_pgm16_into};
 use crate::tiff::{decode_tiff16_into, is_tiff, tiff16_dimensions};
 
 /// Room for the PGM header (and comments) beyond the samples, bytes.
@@ -175,15 +176,22 @@ pub fn read_frame(path: &Path) -> Result<Image<u16>, BundleError> {
 }
 
 /// Reads a 16-bit frame into an existing image of the expected size (no allocation for
-/// the pixels: the fixed-memory path). This convenience allocates a file buffer per
-/// call; a frame loop should hold a [`FrameReader`] instead.
+/// the pixels: the fixed-memory path).
+///
+/// A PGM is streamed through a fixed stack buffer, so this allocates nothing at all and
+/// keeps no state: it can sit in a frame loop as it is. A TIFF is read whole (the
+/// `tiff` decoder allocates). Errors name `path` as given; to get names relative to the
+/// bundle, use [`FrameReader::read_frame`].
 pub fn read_frame_into(path: &Path, dst: &mut Image<u16>) -> Result<(), BundleError> {
-    let mut r = FrameReader {
-        bytes: Vec::new(),
-        tiff_scratch: Vec::new(),
-        path: PathBuf::new(),
-    };
-    r.read_into(path, dst)
+    let mut f = File::open(path).map_err(|e| io_err(path, e))?;
+    let mut head = read_head(&mut f, path)?;
+    if is_tiff(&head.buf[..head.len]) {
+        let mut bytes = head.buf[..head.len].to_vec();
+        f.read_to_end(&mut bytes).map_err(|e| io_err(path, e))?;
+        decode_tiff16_into(&bytes, path, dst, &mut Vec::new())
+    } else {
+        stream_pgm16_into(&mut head, &mut f, path, dst)
+    }
 }
 
 #[cfg(test)]
@@ -286,7 +294,14 @@ mod measure {
                 r.read_into(p, &mut dst).unwrap();
             }
             let ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
-            println!("{name}: {ms:.3} ms per 1024x1024 frame (page cache warm)");
+            println!("{name}: FrameReader {ms:.3} ms per 1024x1024 frame (page cache warm)");
+            assert_eq!(dst, img);
+            let t = std::time::Instant::now();
+            for _ in 0..n {
+                read_frame_into(p, &mut dst).unwrap();
+            }
+            let ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+            println!("{name}: read_frame_into {ms:.3} ms per 1024x1024 frame (page cache warm)");
             assert_eq!(dst, img);
         }
     }

@@ -33,6 +33,7 @@ pub mod error;
 pub mod frame_reader;
 pub mod frames_csv;
 pub mod pgm;
+mod pgm_stream;
 pub mod plates_csv;
 #[cfg(test)]
 mod props;

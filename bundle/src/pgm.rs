@@ -93,6 +93,10 @@ fn number(
             Some(b) => header_err(path, format!("expected the {what}, found byte 0x{b:02x}")),
         });
     }
+    if *i == bytes.len() {
+        // More digits might follow: the number is not complete.
+        return Err(header_err(path, format!("file ends inside the {what}")));
+    }
     Ok(v)
 }
 
@@ -362,7 +366,8 @@ mod tests {
         assert!(err(b"P5x", 1, 1).contains("followed by whitespace"));
         assert!(err(b"P5 0 1 65535\n", 1, 1).contains("width is 0"));
         assert!(err(b"P5 1 1 70000\n\0\0", 1, 1).contains("above 65535"));
-        assert!(err(b"P5 1 1 65535", 1, 1).contains("ends after the maxval"));
+        assert!(err(b"P5 1 1 65535", 1, 1).contains("ends inside the maxval"));
+        assert!(err(b"P5 1 1 65535\t", 1, 1).contains("truncated"));
         assert!(err(b"P5 1 1 65535x\0\0", 1, 1).contains("one whitespace character"));
         assert!(err(b"P5 1x 1 65535 \0\0", 1, 1).contains("width must be followed"));
         assert!(err(b"P5 -1 1 65535 \0\0", 1, 1).contains("expected the width"));
@@ -380,5 +385,28 @@ mod tests {
         let mut back = Image::new(3, 2, 0u16);
         decode_pgm16_into(&bytes, p(), &mut back).unwrap();
         assert_eq!(back, img);
+    }
+}
+
+/// Whether a header error only says the bytes ran out (more bytes might fix it).
+pub(crate) fn header_ran_out(e: &BundleError) -> bool {
+    matches!(e, BundleError::BadPgmHeader { reason, .. } if reason.starts_with("file ends"))
+}
+
+#[cfg(test)]
+mod ran_out_tests {
+    use super::*;
+
+    #[test]
+    fn every_prefix_of_a_header_runs_out() {
+        let h = b"P5 # c\n12\t7 # d\n65535#e\n";
+        for n in 2..h.len() {
+            let e = parse_pgm_header(&h[..n], Path::new("x")).unwrap_err();
+            assert!(header_ran_out(&e), "{n}: {e}");
+        }
+        assert!(parse_pgm_header(h, Path::new("x")).is_ok());
+        assert!(!header_ran_out(
+            &parse_pgm_header(b"P5 x", Path::new("x")).unwrap_err()
+        ));
     }
 }

@@ -1,5 +1,5 @@
 //! The replay frame loop must not allocate: reading PGM frames through a
-//! [`FrameReader`] into a caller-owned image is checked with a counting allocator that
+//! [`FrameReader`] or [`read_frame_into`] into a caller-owned image is checked with a counting allocator that
 //! only counts on the test's own thread.
 
 #![allow(clippy::unwrap_used)]
@@ -8,7 +8,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use irfront_bundle::{Bundle, BundleWriter, FrameReader, parse_rig};
+use irfront_bundle::{Bundle, BundleWriter, FrameReader, parse_rig, read_frame_into};
 use irfront_core::Image;
 
 struct Counting;
@@ -104,6 +104,9 @@ fn reading_pgm_frames_allocates_nothing() {
     // Warm-up frame (first use of every buffer).
     reader.read_frame(&bundle, 0, &mut img).unwrap();
     let scratch = reader.scratch_bytes();
+    let paths: Vec<_> = (0..bundle.frames.len())
+        .map(|i| bundle.frame_path(i))
+        .collect();
 
     ALLOCS.store(0, Ordering::Relaxed);
     COUNTING.with(|c| c.set(true));
@@ -115,6 +118,11 @@ fn reading_pgm_frames_allocates_nothing() {
         }
         for i in 0..bundle.plates.len() {
             reader.read_plate(&bundle, i, &mut img).unwrap();
+        }
+        // The stateless convenience streams through a stack buffer: no allocation either.
+        for p in &paths {
+            read_frame_into(p, &mut img).unwrap();
+            sum += u64::from(img.get(9, 3));
         }
     }
     COUNTING.with(|c| c.set(false));
