@@ -359,7 +359,7 @@ mod tests {
         );
         assert_eq!(g[1].rows, (8..16).collect::<Vec<_>>());
 
-        let mut r = FrameReader::for_bundle(&b);
+        let mut r = FrameReader::new();
         let mut img = Image::new(64, 48, 0u16);
         for i in 0..b.frames.len() {
             r.read_frame(&b, i, &mut img).unwrap();
@@ -468,7 +468,7 @@ mod tests {
         std::fs::write(&f1, &bytes[..1000]).unwrap();
         std::fs::write(b.frame_path(2), b"P5\n64 48\n255\n").unwrap();
         crate::pgm::write_pgm16(&b.frame_path(3), &Image::new(32, 24, 0u16)).unwrap();
-        let mut r = FrameReader::for_bundle(&b);
+        let mut r = FrameReader::new();
         let mut img = Image::new(64, 48, 0u16);
         let e = r.read_frame(&b, 1, &mut img).unwrap_err().to_string();
         assert_eq!(

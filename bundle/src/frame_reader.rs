@@ -1,10 +1,15 @@
 //! Reading frames (16-bit PGM or TIFF, told apart by their magic bytes, not by the file
 //! name) into caller-owned images.
 //!
-//! [`FrameReader`] is the fixed-memory path the replay loop uses: it owns one byte
-//! buffer sized at construction and reuses it, so reading a PGM frame allocates nothing
-//! (a counting-allocator test checks it). The free functions [`read_frame`] and
-//! [`read_frame_into`] are conveniences for tools and tests.
+//! The PGM path streams the file through a fixed 32 KiB stack buffer straight into the
+//! destination image: no heap allocation, and cache-friendly. (Reading the whole file
+//! into a reused 2 MB buffer first was measured at 0.37–0.80 ms per 1024 × 1024 frame
+//! against 0.20–0.30 ms streamed, on this loaded 2-core machine, page cache warm.)
+//!
+//! [`FrameReader`] is what the replay loop holds: it adds a reusable joined-path buffer
+//! (so errors and opens can use the bundle-relative name without allocating) and
+//! reusable TIFF buffers. [`read_frame_into`] is the same PGM path with no state at all;
+//! [`read_frame`] allocates a new image (start-up, tools, tests).
 
 use std::fs::File;
 use std::io::Read;
@@ -18,9 +23,7 @@ use crate::pgm::{decode_pgm16_into, parse_pgm_header};
 use crate::pgm_stream::{read_head, stream_pgm16_into};
 use crate::tiff::{decode_tiff16_into, is_tiff, tiff16_dimensions};
 
-/// Room for the PGM header (and comments) beyond the samples, bytes.
-const HEADER_SLACK: usize = 64 * 1024;
-/// Frame files larger than this are refused rather than read (1 GiB).
+/// Frame files larger than this are refused rather than read whole (1 GiB).
 const MAX_FILE_BYTES: u64 = 1 << 30;
 /// The largest image [`read_frame`] allocates: 16384 × 16384, the largest sensor
 /// `Rig::validate` accepts.
@@ -28,40 +31,43 @@ pub const MAX_PIXELS: usize = 1 << 28;
 /// Capacity reserved for the joined bundle path, bytes.
 const PATH_CAPACITY: usize = 4096;
 
-/// Reads frames into caller-owned images with one reusable file buffer.
+/// Reads frames into caller-owned images, reusing its buffers.
 #[derive(Debug)]
 pub struct FrameReader {
+    /// Whole-file bytes, for TIFF frames only (grown on the first TIFF, then reused).
     bytes: Vec<u8>,
+    /// Decoded TIFF sample bytes (likewise).
     tiff_scratch: Vec<u8>,
+    /// The joined bundle path.
     path: PathBuf,
 }
 
+impl Default for FrameReader {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl FrameReader {
-    /// A reader for frames of `width × height`; reserves the file buffer once. (A TIFF
-    /// frame grows a second, decoded-bytes buffer on first use.)
-    pub fn new(width: usize, height: usize) -> Self {
+    /// A reader; reserves its path buffer once. PGM frames need no other heap memory;
+    /// TIFF buffers are grown on the first TIFF frame and reused after.
+    pub fn new() -> Self {
         Self {
-            bytes: Vec::with_capacity(width * height * 2 + HEADER_SLACK),
+            bytes: Vec::new(),
             tiff_scratch: Vec::new(),
             path: PathBuf::with_capacity(PATH_CAPACITY),
         }
     }
 
-    /// A reader sized for `bundle`'s camera.
-    pub fn for_bundle(bundle: &Bundle) -> Self {
-        Self::new(bundle.rig.camera.width, bundle.rig.camera.height)
-    }
-
-    /// Bytes of scratch this reader holds.
+    /// Bytes of heap scratch this reader holds.
     pub fn scratch_bytes(&self) -> usize {
         self.bytes.capacity() + self.tiff_scratch.capacity() + self.path.capacity()
     }
 
     /// Reads the frame at `path` into `dst`, whose size must be the frame's. Errors name
-    /// `path` as given. Allocates nothing for a PGM whose file fits the reserved buffer.
+    /// `path` as given.
     pub fn read_into(&mut self, path: &Path, dst: &mut Image<u16>) -> Result<(), BundleError> {
-        load(path, path, &mut self.bytes)?;
-        decode(&self.bytes, path, dst, &mut self.tiff_scratch)
+        read_file(path, path, dst, &mut self.bytes, &mut self.tiff_scratch)
     }
 
     /// Reads frame `i` of `bundle` (row `i` of `frames.csv`) into `dst`; errors name the
@@ -102,43 +108,48 @@ impl FrameReader {
         self.path.as_mut_os_string().clear();
         self.path.push(root);
         self.path.push(file);
-        let shown = Path::new(file);
-        load(&self.path, shown, &mut self.bytes)?;
-        decode(&self.bytes, shown, dst, &mut self.tiff_scratch)
+        read_file(
+            &self.path,
+            Path::new(file),
+            dst,
+            &mut self.bytes,
+            &mut self.tiff_scratch,
+        )
     }
 }
 
-/// Reads the whole file `fs_path` into `buf` (reusing its capacity); errors name `shown`.
-fn load(fs_path: &Path, shown: &Path, buf: &mut Vec<u8>) -> Result<(), BundleError> {
-    let mut f = File::open(fs_path).map_err(|e| io_err(shown, e))?;
-    let len = f.metadata().map_err(|e| io_err(shown, e))?.len();
-    if len > MAX_FILE_BYTES {
-        return Err(BundleError::UnsupportedImage {
-            path: shown.to_path_buf(),
-            reason: format!("file of {len} bytes is too large for a frame"),
-        });
-    }
-    buf.clear();
-    // `len` <= 1 GiB fits usize on every target irfront runs on. Within the reserved
-    // capacity this neither allocates nor reallocates. (`read_to_end` into the spare
-    // capacity skips the zero-fill but costs an extra probe read; on this machine it
-    // measured no faster, so the plain form stays.)
-    buf.resize(len as usize, 0);
-    f.read_exact(buf).map_err(|e| io_err(shown, e))
-}
-
-/// Decodes PGM or TIFF bytes (by magic) into `dst`.
-fn decode(
-    bytes: &[u8],
+/// Reads `fs_path` (named `shown` in errors) into `dst`: PGM streamed, TIFF through the
+/// two reusable buffers.
+fn read_file(
+    fs_path: &Path,
     shown: &Path,
     dst: &mut Image<u16>,
+    bytes: &mut Vec<u8>,
     tiff_scratch: &mut Vec<u8>,
 ) -> Result<(), BundleError> {
-    if is_tiff(bytes) {
+    let mut f = File::open(fs_path).map_err(|e| io_err(shown, e))?;
+    let mut head = read_head(&mut f, shown)?;
+    if is_tiff(&head.buf[..head.len]) {
+        bytes.clear();
+        bytes.extend_from_slice(&head.buf[..head.len]);
+        (&mut f)
+            .take(MAX_FILE_BYTES)
+            .read_to_end(bytes)
+            .map_err(|e| io_err(shown, e))?;
         decode_tiff16_into(bytes, shown, dst, tiff_scratch)
     } else {
-        decode_pgm16_into(bytes, shown, dst)
+        stream_pgm16_into(&mut head, &mut f, shown, dst)
     }
+}
+
+/// Reads the whole file `path` into `buf`.
+fn load(path: &Path, buf: &mut Vec<u8>) -> Result<(), BundleError> {
+    let f = File::open(path).map_err(|e| io_err(path, e))?;
+    buf.clear();
+    f.take(MAX_FILE_BYTES)
+        .read_to_end(buf)
+        .map_err(|e| io_err(path, e))?;
+    Ok(())
 }
 
 /// Reads a 16-bit frame (PGM P5 maxval 65535, or 16-bit TIFF) into a new image.
@@ -148,7 +159,7 @@ fn decode(
 /// cannot ask for an absurd allocation.
 pub fn read_frame(path: &Path) -> Result<Image<u16>, BundleError> {
     let mut bytes = Vec::new();
-    load(path, path, &mut bytes)?;
+    load(path, &mut bytes)?;
     let (w, h) = if is_tiff(&bytes) {
         let (w, h) = tiff16_dimensions(&bytes, path)?;
         if w.saturating_mul(h) > MAX_PIXELS {
@@ -171,7 +182,11 @@ pub fn read_frame(path: &Path) -> Result<Image<u16>, BundleError> {
         (hd.width, hd.height)
     };
     let mut img = Image::new(w, h, 0u16);
-    decode(&bytes, path, &mut img, &mut Vec::new())?;
+    if is_tiff(&bytes) {
+        decode_tiff16_into(&bytes, path, &mut img, &mut Vec::new())?;
+    } else {
+        decode_pgm16_into(&bytes, path, &mut img)?;
+    }
     Ok(img)
 }
 
@@ -183,15 +198,7 @@ pub fn read_frame(path: &Path) -> Result<Image<u16>, BundleError> {
 /// `tiff` decoder allocates). Errors name `path` as given; to get names relative to the
 /// bundle, use [`FrameReader::read_frame`].
 pub fn read_frame_into(path: &Path, dst: &mut Image<u16>) -> Result<(), BundleError> {
-    let mut f = File::open(path).map_err(|e| io_err(path, e))?;
-    let mut head = read_head(&mut f, path)?;
-    if is_tiff(&head.buf[..head.len]) {
-        let mut bytes = head.buf[..head.len].to_vec();
-        f.read_to_end(&mut bytes).map_err(|e| io_err(path, e))?;
-        decode_tiff16_into(&bytes, path, dst, &mut Vec::new())
-    } else {
-        stream_pgm16_into(&mut head, &mut f, path, dst)
-    }
+    read_file(path, path, dst, &mut Vec::new(), &mut Vec::new())
 }
 
 #[cfg(test)]
@@ -220,7 +227,7 @@ mod tests {
         let mut dst = Image::new(40, 30, 0u16);
         read_frame_into(&tif, &mut dst).unwrap();
         assert_eq!(dst, img);
-        let mut r = FrameReader::new(40, 30);
+        let mut r = FrameReader::new();
         dst.fill(0);
         r.read_into(&pgm, &mut dst).unwrap();
         assert_eq!(dst, img);
@@ -234,14 +241,28 @@ mod tests {
         let img = ramp(64, 48);
         let p = dir.path().join("f.pgm");
         write_pgm16(&p, &img).unwrap();
-        let mut r = FrameReader::new(64, 48);
+        let t = dir.path().join("f.tif");
+        crate::tiff::write_tiff16(&t, &img).unwrap();
+        let mut r = FrameReader::new();
         let mut dst = Image::new(64, 48, 0u16);
         r.read_into(&p, &mut dst).unwrap();
         let s = r.scratch_bytes();
         for _ in 0..5 {
             r.read_into(&p, &mut dst).unwrap();
         }
-        assert_eq!(r.scratch_bytes(), s);
+        assert_eq!(
+            r.scratch_bytes(),
+            s,
+            "PGM frames need no scratch beyond the path"
+        );
+        r.read_into(&t, &mut dst).unwrap();
+        let s = r.scratch_bytes();
+        for _ in 0..5 {
+            r.read_into(&t, &mut dst).unwrap();
+            r.read_into(&p, &mut dst).unwrap();
+        }
+        assert_eq!(r.scratch_bytes(), s, "TIFF buffers are grown once");
+        assert_eq!(dst, img);
     }
 
     #[test]
@@ -284,7 +305,7 @@ mod measure {
         let tif = dir.path().join("f.tif");
         crate::pgm::write_pgm16(&pgm, &img).unwrap();
         crate::tiff::write_tiff16(&tif, &img).unwrap();
-        let mut r = FrameReader::new(1024, 1024);
+        let mut r = FrameReader::new();
         let mut dst = Image::new(1024, 1024, 0u16);
         for (name, p) in [("pgm", &pgm), ("tiff", &tif)] {
             r.read_into(p, &mut dst).unwrap();

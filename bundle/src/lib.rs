@@ -17,7 +17,7 @@
 //! # if !root.exists() { return Ok(()); }
 //! let bundle = Bundle::open(root)?;
 //! let (w, h) = (bundle.rig.camera.width, bundle.rig.camera.height);
-//! let mut reader = FrameReader::for_bundle(&bundle);
+//! let mut reader = FrameReader::new();
 //! let mut frame = Image::new(w, h, 0u16);
 //! for i in 0..bundle.frames.len() {
 //!     reader.read_frame(&bundle, i, &mut frame)?; // allocates nothing

@@ -99,7 +99,7 @@ fn reading_pgm_frames_allocates_nothing() {
     }
     wr.finish().unwrap();
     let bundle = Bundle::open(&root).unwrap();
-    let mut reader = FrameReader::for_bundle(&bundle);
+    let mut reader = FrameReader::new();
     let mut img = Image::new(w, h, 0u16);
     // Warm-up frame (first use of every buffer).
     reader.read_frame(&bundle, 0, &mut img).unwrap();
