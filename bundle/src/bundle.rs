@@ -1,5 +1,5 @@
-//! A flight-data bundle directory (FORMAT.md §2): opening and validating one, and
-//! writing one ([`BundleWriter`]).
+//! A flight-data bundle directory (FORMAT.md §2): opening and validating one. (Writing
+//! one: [`crate::BundleWriter`].)
 //!
 //! ```text
 //! bundle/
@@ -15,13 +15,15 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use irfront_core::{Image, Rig};
+use irfront_core::Rig;
 
 use crate::error::{BundleError, io_err};
-use crate::frames_csv::{FrameRow, read_frames_named, write_frames_csv};
-use crate::pgm::write_pgm16;
-use crate::plates_csv::{PlateRow, read_plates_named, write_plates_csv};
-use crate::rig_toml::{read_rig_named, write_rig};
+use crate::frames_csv::{FrameRow, read_frames_named};
+use crate::pgm::parse_pgm_header;
+use crate::pgm_stream::read_head;
+use crate::plates_csv::{PlateRow, read_plates_named};
+use crate::rig_toml::read_rig_named;
+use crate::tiff::{is_tiff, tiff16_dimensions};
 
 /// `rig.toml`, relative to the bundle.
 pub const RIG_FILE: &str = "rig.toml";
@@ -147,6 +149,21 @@ impl Bundle {
         out
     }
 
+    /// Checks every listed frame and plate file without decoding its samples: the
+    /// header must be a 16-bit PGM (or 16-bit grayscale TIFF) of the rig camera's size,
+    /// and a PGM must hold all its samples. Returns one error per bad file (empty when
+    /// all are good), each naming the file relative to the bundle. `open` does not do
+    /// this, since a single bad frame must not stop a replay.
+    pub fn check_frames(&self) -> Vec<BundleError> {
+        let size = (self.rig.camera.width, self.rig.camera.height);
+        self.frames
+            .iter()
+            .map(|r| &r.file)
+            .chain(self.plates.iter().map(|r| &r.file))
+            .filter_map(|f| check_frame_file(&self.root.join(f), Path::new(f), size).err())
+            .collect()
+    }
+
     fn check_plates(&self) -> Result<(), BundleError> {
         let groups = self.plate_groups();
         let usable = groups
@@ -177,109 +194,57 @@ impl Bundle {
     }
 }
 
-/// Writes a bundle directory: `rig.toml` at creation, then frames and plates one by one
-/// (`frames/<name>`, `calibration/<name>` as 16-bit PGM), and the two CSVs at
-/// [`finish`](Self::finish).
-#[derive(Debug)]
-pub struct BundleWriter {
-    root: PathBuf,
-    width: usize,
-    height: usize,
-    frames: Vec<FrameRow>,
-    plates: Vec<PlateRow>,
-}
-
-impl BundleWriter {
-    /// Creates `root` (and `frames/`, `calibration/`) and writes the validated `rig.toml`.
-    pub fn create(root: &Path, rig: &Rig) -> Result<Self, BundleError> {
-        for d in [
-            root.to_path_buf(),
-            root.join("frames"),
-            root.join("calibration"),
-        ] {
-            std::fs::create_dir_all(&d).map_err(|e| io_err(&d, e))?;
-        }
-        write_rig(&root.join(RIG_FILE), rig)?;
-        Ok(Self {
-            root: root.to_path_buf(),
-            width: rig.camera.width,
-            height: rig.camera.height,
-            frames: Vec::new(),
-            plates: Vec::new(),
-        })
-    }
-
-    /// The bundle directory.
-    pub fn root(&self) -> &Path {
-        &self.root
-    }
-
-    fn check_size(&self, file: &str, img: &Image<u16>) -> Result<(), BundleError> {
-        if img.size() != (self.width, self.height) {
-            return Err(BundleError::SizeMismatch {
-                path: file.into(),
-                width: img.width(),
-                height: img.height(),
-                expected_width: self.width,
-                expected_height: self.height,
-            });
-        }
-        Ok(())
-    }
-
-    /// Writes `frames/<name>` and appends its row to `frames.csv`. Rows must come in
-    /// acquisition order.
-    pub fn add_frame(
-        &mut self,
-        name: &str,
-        img: &Image<u16>,
-        t_s: f64,
-        burst: i64,
-        freestream_c: f64,
-    ) -> Result<(), BundleError> {
-        let file = format!("frames/{name}");
-        self.check_size(&file, img)?;
-        write_pgm16(&self.root.join(&file), img)?;
-        self.frames.push(FrameRow {
-            file,
-            t_s,
-            burst,
-            freestream_c,
+/// Checks one frame file's header against the camera size (see [`Bundle::check_frames`]).
+fn check_frame_file(fs: &Path, shown: &Path, size: (usize, usize)) -> Result<(), BundleError> {
+    let mut f = std::fs::File::open(fs).map_err(|e| io_err(shown, e))?;
+    let head = read_head(&mut f, shown)?;
+    let bytes = &head.buf[..head.len];
+    let (w, h, missing) = if is_tiff(bytes) {
+        // A TIFF's directory may sit anywhere in the file: read it whole.
+        let mut all = bytes.to_vec();
+        std::io::Read::read_to_end(&mut f, &mut all).map_err(|e| io_err(shown, e))?;
+        let (w, h) = tiff16_dimensions(&all, shown)?;
+        (w, h, None)
+    } else {
+        let hd = parse_pgm_header(bytes, shown)?;
+        let len = f.metadata().map_err(|e| io_err(shown, e))?.len() as usize;
+        let found = len.saturating_sub(hd.data_offset);
+        (
+            hd.width,
+            hd.height,
+            (found < hd.sample_bytes()).then_some((hd.sample_bytes(), found)),
+        )
+    };
+    if (w, h) != size {
+        return Err(BundleError::SizeMismatch {
+            path: shown.to_path_buf(),
+            width: w,
+            height: h,
+            expected_width: size.0,
+            expected_height: size.1,
         });
-        Ok(())
     }
-
-    /// Writes `calibration/<name>` and appends its row to `plates.csv`.
-    pub fn add_plate(
-        &mut self,
-        name: &str,
-        img: &Image<u16>,
-        temp_c: f64,
-    ) -> Result<(), BundleError> {
-        let file = format!("calibration/{name}");
-        self.check_size(&file, img)?;
-        write_pgm16(&self.root.join(&file), img)?;
-        self.plates.push(PlateRow { file, temp_c });
-        Ok(())
+    if let Some((expected, found)) = missing {
+        return Err(BundleError::Truncated {
+            path: shown.to_path_buf(),
+            expected,
+            found,
+        });
     }
-
-    /// Writes `frames.csv` and `calibration/plates.csv`; returns the bundle directory.
-    pub fn finish(self) -> Result<PathBuf, BundleError> {
-        write_frames_csv(&self.root.join(FRAMES_FILE), &self.frames)?;
-        write_plates_csv(&self.root.join(PLATES_FILE), &self.plates)?;
-        Ok(self.root)
-    }
+    Ok(())
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use crate::bundle_writer::BundleWriter;
     use crate::frame_reader::FrameReader;
     use crate::rig_toml::tests::example_rig;
     use crate::test_dir::TestDir;
+    use irfront_core::Image;
 
     /// A small but valid rig (64 × 48 sensor) so test frames stay tiny.
-    fn small_rig() -> Rig {
+    pub(crate) fn small_rig() -> Rig {
         let mut rig = example_rig();
         rig.camera.width = 64;
         rig.camera.height = 48;
@@ -288,7 +253,7 @@ mod tests {
         rig
     }
 
-    fn frame(rig: &Rig, seed: u16) -> Image<u16> {
+    pub(crate) fn frame(rig: &Rig, seed: u16) -> Image<u16> {
         let (w, h) = (rig.camera.width, rig.camera.height);
         let data = (0..w * h)
             .map(|i| (i as u16).wrapping_mul(7).wrapping_add(seed))
@@ -367,6 +332,12 @@ mod tests {
         }
         r.read_plate(&b, 9, &mut img).unwrap();
         assert_eq!(img, frame(&rig, 1101));
+        assert!(b.check_frames().is_empty());
+        // A TIFF frame passes the check too.
+        crate::tiff::write_tiff16(&b.frame_path(0), &frame(&rig, 0)).unwrap();
+        assert!(b.check_frames().is_empty());
+        r.read_frame(&b, 0, &mut img).unwrap();
+        assert_eq!(img, frame(&rig, 0));
     }
 
     #[test]
@@ -468,6 +439,20 @@ mod tests {
         std::fs::write(&f1, &bytes[..1000]).unwrap();
         std::fs::write(b.frame_path(2), b"P5\n64 48\n255\n").unwrap();
         crate::pgm::write_pgm16(&b.frame_path(3), &Image::new(32, 24, 0u16)).unwrap();
+        let checked: Vec<String> = b.check_frames().iter().map(|e| e.to_string()).collect();
+        assert_eq!(checked.len(), 3, "{checked:?}");
+        assert!(
+            checked[0].starts_with("frames/f0001.pgm: truncated"),
+            "{checked:?}"
+        );
+        assert!(
+            checked[1].starts_with("frames/f0002.pgm: 8-bit PGM"),
+            "{checked:?}"
+        );
+        assert!(
+            checked[2].starts_with("frames/f0003.pgm: size 32x24"),
+            "{checked:?}"
+        );
         let mut r = FrameReader::new();
         let mut img = Image::new(64, 48, 0u16);
         let e = r.read_frame(&b, 1, &mut img).unwrap_err().to_string();
@@ -490,21 +475,5 @@ mod tests {
         );
         r.read_frame(&b, 4, &mut img).unwrap();
         assert_eq!(img, frame(&rig, 4));
-    }
-
-    #[test]
-    fn writer_refuses_wrong_size_and_open_refuses_non_directory() {
-        let dir = TestDir::new("bundle_writer_size");
-        let rig = small_rig();
-        let mut w = BundleWriter::create(dir.path(), &rig).unwrap();
-        let e = w
-            .add_frame("x.pgm", &Image::new(8, 8, 0u16), 0.0, 0, 0.0)
-            .unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "frames/x.pgm: size 8x8 does not match the rig's camera 64x48"
-        );
-        let e = open_err(&dir.path().join("nope"));
-        assert!(e.contains("nope: not a bundle directory"), "{e}");
     }
 }

@@ -7,7 +7,7 @@
 //! - [`frames_csv`], [`plates_csv`]: the two CSVs.
 //! - [`pgm`], [`tiff`]: 16-bit frame codecs on byte slices; [`frame_reader`] reads
 //!   files into caller-owned images (magic bytes decide the format).
-//! - [`bundle`]: [`Bundle::open`] and [`BundleWriter`].
+//! - [`bundle`]: [`Bundle::open`]; [`bundle_writer`]: [`BundleWriter`].
 //!
 //! ```
 //! # fn main() -> Result<(), irfront_bundle::BundleError> {
@@ -28,6 +28,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod bundle;
+pub mod bundle_writer;
 mod csv;
 pub mod error;
 pub mod frame_reader;
@@ -43,9 +44,10 @@ mod test_dir;
 pub mod tiff;
 
 pub use bundle::{
-    Bundle, BundleWriter, BurstSpan, FRAMES_FILE, MIN_FRAMES_PER_PLATE, MIN_PLATE_TEMPERATURES,
-    PLATES_FILE, PlateGroup, RIG_FILE,
+    Bundle, BurstSpan, FRAMES_FILE, MIN_FRAMES_PER_PLATE, MIN_PLATE_TEMPERATURES, PLATES_FILE,
+    PlateGroup, RIG_FILE,
 };
+pub use bundle_writer::BundleWriter;
 pub use error::BundleError;
 pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into};
 pub use frames_csv::{FrameRow, parse_frames_csv, read_frames_csv, write_frames_csv};
