@@ -181,6 +181,29 @@ pub enum BundleError {
     },
 }
 
+impl BundleError {
+    /// The file the error is about (for a missing file: the CSV that lists it).
+    pub fn path(&self) -> &std::path::Path {
+        match self {
+            Self::Io { path, .. }
+            | Self::RigSyntax { path, .. }
+            | Self::InvalidRig { path, .. }
+            | Self::CsvFile { path, .. }
+            | Self::CsvLine { path, .. }
+            | Self::CsvField { path, .. }
+            | Self::NotEnoughPlates { path, .. }
+            | Self::UnsupportedImage { path, .. }
+            | Self::EightBitPgm { path, .. }
+            | Self::BadPgmHeader { path, .. }
+            | Self::Truncated { path, .. }
+            | Self::SizeMismatch { path, .. }
+            | Self::Tiff { path, .. }
+            | Self::Unwritable { path, .. } => path,
+            Self::MissingFile { csv, .. } => csv,
+        }
+    }
+}
+
 /// ` line L, column C` or nothing when the position is unknown.
 fn location(line: usize, column: usize) -> String {
     if line == 0 {

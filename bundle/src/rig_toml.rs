@@ -405,6 +405,82 @@ pitch_mm = 0.5
         assert!(e.contains(": camera.dist: invalid length 2"), "{e}");
     }
 
+    /// FORMAT.md §2's example, verbatim (comments and all), plus the two fiducial tables
+    /// it elides.
+    const FORMAT_EXAMPLE: &str = r#"[camera]
+width = 1024
+height = 1024
+fx = 2800.0
+fy = 2800.0
+cx = 511.5
+cy = 511.5
+dist = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # k1 k2 p1 p2 k3 k4 k5 k6
+
+[model]
+chord_mm = 1372.0
+le_x0_mm = 0.0
+le_dxdz = 0.0
+# Optional surface height table: Y(x, z) in mm, bilinear between the knots,
+# y_mm[iz][ix]. Without it the surface is the plane Y = 0.
+# [model.surface]
+# x_mm = [0.0, 700.0, 1400.0]
+# z_mm = [-300.0, 300.0]
+# y_mm = [[0.0, -4.0, 0.0], [0.0, -4.0, 0.0]]
+
+[[fiducial]]                 # exactly three; corners counterclockwise as seen
+corners_mm = [[120.0, 0.0, 150.0], [171.0, 0.0, 150.0],   # from the camera
+              [171.0, 0.0, 201.0], [120.0, 0.0, 201.0]]   # (+X right, +Z up)
+# ... two more [[fiducial]] tables; the three are listed counterclockwise
+# about their common centroid, in the same sense
+[[fiducial]]
+corners_mm = [[120.0, 0.0, -201.0], [171.0, 0.0, -201.0], [171.0, 0.0, -150.0], [120.0, 0.0, -150.0]]
+[[fiducial]]
+corners_mm = [[1060.0, 0.0, -25.0], [1111.0, 0.0, -25.0], [1111.0, 0.0, 26.0], [1060.0, 0.0, 26.0]]
+
+[fiducials]
+polarity = "bright"          # "bright" or "dark": fiducials look hotter or colder
+
+[grid]
+x_min_mm = 205.0
+x_max_mm = 1029.0
+z_min_mm = -203.0
+z_max_mm = 203.0
+pitch_mm = 0.5
+
+[detection]
+angles_deg = [10.0, -10.0]   # characteristic transition propagation directions,
+                             # degrees from +X toward +Z; 90 selects T-S fronts
+"#;
+
+    #[test]
+    fn format_example_verbatim() {
+        let rig = parse_rig(FORMAT_EXAMPLE, Path::new("rig.toml")).unwrap();
+        assert_eq!(rig, example_rig());
+        // With its surface table switched on.
+        let text = FORMAT_EXAMPLE
+            .replace("# [model.surface]", "[model.surface]")
+            .replace("# x_mm =", "x_mm =")
+            .replace("# z_mm =", "z_mm =")
+            .replace("# y_mm =", "y_mm =");
+        let rig = parse_rig(&text, Path::new("rig.toml")).unwrap();
+        let s = rig.model.surface.unwrap();
+        assert_eq!(s.y_mm, vec![vec![0.0, -4.0, 0.0], vec![0.0, -4.0, 0.0]]);
+        // Polarity dark; an unknown polarity is an error naming the key.
+        let dark = FORMAT_EXAMPLE.replace("polarity = \"bright\"", "polarity = \"dark\"");
+        assert_eq!(
+            parse_rig(&dark, Path::new("rig.toml"))
+                .unwrap()
+                .fiducials
+                .polarity,
+            Polarity::Dark
+        );
+        let e = err(&FORMAT_EXAMPLE.replace("polarity = \"bright\"", "polarity = \"warm\""));
+        assert!(
+            e.contains("fiducials.polarity: unknown variant `warm`"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn line_column_counts_characters() {
         assert_eq!(line_column("ab\ncé d", 7), (2, 4));
