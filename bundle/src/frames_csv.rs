@@ -5,6 +5,7 @@
 //! `t_s` never decreases, and the frames of one burst are contiguous (a burst number
 //! does not come back after another burst started).
 
+use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -32,6 +33,8 @@ pub struct FrameRow {
 pub fn parse_frames_csv(text: &str, path: &Path) -> Result<Vec<(usize, FrameRow)>, BundleError> {
     let rows = csv::parse(text, path, FRAMES_HEADER)?;
     let mut out: Vec<(usize, FrameRow)> = Vec::with_capacity(rows.len());
+    // Bursts started so far: a new burst number must not be one of them.
+    let mut seen_bursts: HashSet<i64> = HashSet::new();
     for (line, [file, t_s, burst, freestream_c]) in rows {
         let row = FrameRow {
             file: csv::relative_file(file, path, line, "file")?,
@@ -51,7 +54,7 @@ pub fn parse_frames_csv(text: &str, path: &Path) -> Result<Vec<(usize, FrameRow)
                     ),
                 });
             }
-            if row.burst != prev.burst && out.iter().any(|(_, r)| r.burst == row.burst) {
+            if row.burst != prev.burst && !seen_bursts.insert(row.burst) {
                 return Err(BundleError::CsvField {
                     path: path.to_path_buf(),
                     line,
@@ -62,6 +65,9 @@ pub fn parse_frames_csv(text: &str, path: &Path) -> Result<Vec<(usize, FrameRow)
                     ),
                 });
             }
+        }
+        if out.is_empty() {
+            seen_bursts.insert(row.burst);
         }
         out.push((line, row));
     }
@@ -207,6 +213,23 @@ mod tests {
             e.starts_with("frames.csv line 4: field burst: burst 0 comes back"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn many_rows_parse_fast() {
+        let rows: Vec<FrameRow> = (0..100_000)
+            .map(|i| FrameRow {
+                file: format!("frames/f{i:06}.pgm"),
+                t_s: i as f64 * 0.01,
+                burst: i / 10,
+                freestream_c: -20.0,
+            })
+            .collect();
+        let text = frames_csv_text(&rows, p()).unwrap();
+        let t = std::time::Instant::now();
+        let back = parse_frames_csv(&text, p()).unwrap();
+        assert_eq!(back.len(), 100_000);
+        assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
     }
 
     #[test]
