@@ -16,6 +16,7 @@ pub mod grid;
 pub mod image;
 pub mod kernels;
 pub mod pipeline;
+pub mod pose;
 pub mod quad;
 pub mod radiometry;
 pub mod records;
