@@ -17,7 +17,7 @@
 //! * The caller then runs the 12-corner PnP for every surviving fiducial shift and
 //!   declares the frame ambiguous unless the best is clearly better than the next.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Vector3};
 
 use super::homography::{decompose, unit_square_to_quad};
 use super::triad::triad_points;
@@ -28,11 +28,12 @@ use crate::transform::rotation_angle_between;
 use crate::CoreError;
 
 /// Largest relative side-length error of the camera-frame centroid triangle against the
-/// rig's that still counts as congruent. The per-fiducial depth comes from a 4-point
-/// homography of a small square, good to a few per cent even for ~15 px fiducials; a
-/// wrong fiducial shift changes the sides by far more on any rig that is not nearly
-/// equilateral (the final PnP and the ambiguity test catch the rest).
-pub const SCREEN_TOL: f64 = 0.25;
+/// rig's that still counts as congruent. The per-fiducial range comes from the affine
+/// part of a 4-point homography: with 0.05 px corner noise the correct order scored at
+/// most 1 % in the synthetic tests (flight and oblique tunnel views, all rolls), wrong
+/// orders 35 %–270 %; 15 % leaves room for poorer corners and smaller fiducials. A
+/// wrong order that slips through is caught by the final PnP and the ambiguity test.
+pub const SCREEN_TOL: f64 = 0.15;
 
 /// Deviation from the best-fit plane, relative to the corners' RMS radius, below which
 /// the 12 corners count as coplanar (plane-homography start instead of the DLT).
@@ -249,20 +250,52 @@ impl CandidateView {
 }
 
 /// Per-fiducial PnP of a planar quad (exact 4-point homography) for each corner shift.
+///
+/// The rotation of each shift comes from the homography's decomposition. The centroid
+/// position does not: for a small target the perspective terms of the homography (and
+/// with them the tilt and the decomposition's scale) are noisy, so — as the paper does —
+/// the centroid is put on its viewing ray, at the range given by the affine part of the
+/// homography seen from a camera turned to look straight at the centroid: there
+/// `∂(x, y)/∂(a, b) = (top 2×2 of a 3×2 orthonormal matrix) / range`, whose largest
+/// singular value is exactly `1 / range` whatever the tilt.
 fn fit_fiducial(norm: &[[f64; 2]; 4], f: &RigFiducial) -> Option<FiducialFit> {
     let mut rot = [Matrix3::zeros(); 4];
     let mut centre = Vector3::zeros();
     for (k, r) in rot.iter_mut().enumerate() {
         let img = [0, 1, 2, 3].map(|m| norm[(m + k) % 4]);
         let h = unit_square_to_quad(&img)? * f.to_unit;
-        let (r_loc, t_loc) = decompose(&h)?;
+        let (r_loc, _) = decompose(&h)?;
         *r = r_loc * f.basis.transpose();
-        centre += t_loc / 4.0;
+        centre += centroid_on_ray(&h)? / 4.0;
     }
     Some(FiducialFit {
         centre_c: centre,
         rot,
     })
+}
+
+/// The camera-frame position of the plane origin of homography `h` (plane mm →
+/// normalised image): on the ray through `h·(0, 0, 1)`, at the affine range.
+fn centroid_on_ray(h: &Matrix3<f64>) -> Option<Vector3<f64>> {
+    let c = h.column(2);
+    if c.z.abs() < 1e-300 {
+        return None;
+    }
+    let d = Vector3::new(c.x / c.z, c.y / c.z, 1.0).normalize();
+    let turn = Rotation3::rotation_between(&d, &Vector3::z())?;
+    let hp = turn.matrix() * h;
+    let w = hp[(2, 2)];
+    let (x0, y0) = (hp[(0, 2)] / w, hp[(1, 2)] / w);
+    let j11 = (hp[(0, 0)] - x0 * hp[(2, 0)]) / w;
+    let j12 = (hp[(0, 1)] - x0 * hp[(2, 1)]) / w;
+    let j21 = (hp[(1, 0)] - y0 * hp[(2, 0)]) / w;
+    let j22 = (hp[(1, 1)] - y0 * hp[(2, 1)]) / w;
+    // Largest singular value of the 2×2 Jacobian, closed form.
+    let fro2 = j11 * j11 + j12 * j12 + j21 * j21 + j22 * j22;
+    let det = j11 * j22 - j12 * j21;
+    let s2 = 0.5 * (fro2 + (fro2 * fro2 - 4.0 * det * det).max(0.0).sqrt());
+    let smax = s2.sqrt();
+    (smax > 0.0 && smax.is_finite()).then(|| d / smax)
 }
 
 /// One identification of a triple: which view is which rig fiducial, and each one's
