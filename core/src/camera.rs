@@ -180,9 +180,10 @@ impl CameraModel {
 
     /// Pixel → normalised undistorted coordinates, by Newton iteration on the
     /// distortion map with its analytic 2×2 Jacobian (and step halving when a full
-    /// step does not reduce the residual). `None` if it does not converge to 1e-12 in
-    /// normalised units within 50 iterations (1e-10 is accepted at the end), or if the
-    /// Jacobian is singular (a fold of the distortion map).
+    /// step does not reduce the residual). Iterates to 1e-15 in normalised units (or the
+    /// rounding floor below 1e-12); `None` if it does not converge to 1e-12 within 50
+    /// iterations (1e-10 is accepted at the end), or if the Jacobian is singular (a fold
+    /// of the distortion map).
     pub fn undistort_pixel(&self, u: f64, v: f64) -> Option<(f64, f64)> {
         let xd = (u - self.cx) / self.fx;
         let yd = (v - self.cy) / self.fy;
@@ -193,7 +194,7 @@ impl CameraModel {
             if !e2.is_finite() {
                 return None;
             }
-            if e2 < 1e-24 {
+            if e2 < 1e-30 {
                 return Some((x, y));
             }
             let (ex, ey) = (fx0 - xd, fy0 - yd);
@@ -203,6 +204,10 @@ impl CameraModel {
             }
             let sx = (j[(1, 1)] * ex - j[(0, 1)] * ey) / det;
             let sy = (-j[(1, 0)] * ex + j[(0, 0)] * ey) / det;
+            if e2 < 1e-24 && sx.abs().max(sy.abs()) < 1e-16 {
+                // At the rounding floor: the residual is < 1e-12 and the step is noise.
+                return Some((x, y));
+            }
             // Damped Newton: halve the step until the residual drops (strong rational
             // distortion can make the full step overshoot far from the centre).
             let mut step = 1.0;
