@@ -19,7 +19,10 @@ fn f(v: &Value) -> f64 {
 fn rig_of(c: &Value) -> Rig {
     let cam = &c["camera"];
     let mut dist = [0.0; 8];
-    for (d, v) in dist.iter_mut().zip(cam["dist"].as_array().into_iter().flatten()) {
+    for (d, v) in dist
+        .iter_mut()
+        .zip(cam["dist"].as_array().into_iter().flatten())
+    {
         *d = f(v);
     }
     Rig {
@@ -90,6 +93,7 @@ fn quads_of(c: &Value, distractors: usize) -> Vec<Quad> {
 }
 
 fn main() {
+    micro();
     let path = format!("{}/tests/fixtures/pnp.json", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_default();
     let fixture: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
@@ -134,4 +138,82 @@ fn main() {
             lm_iters as f64 / lm_runs.max(1) as f64
         );
     }
+}
+
+/// Component timings: the closed-form start, candidate preparation, one LM run.
+fn micro() {
+    use irfront_core::pose::homography::fit_dlt;
+    let plane: Vec<[f64; 2]> = (0..12)
+        .map(|i| [i as f64 * 37.0 % 100.0, (i * i) as f64 * 13.0 % 77.0])
+        .collect();
+    let img: Vec<[f64; 2]> = plane
+        .iter()
+        .map(|p| [p[0] * 0.001 + 0.01, p[1] * 0.0011 - 0.02 + p[0] * 1e-5])
+        .collect();
+    let t0 = Instant::now();
+    for _ in 0..10000 {
+        std::hint::black_box(fit_dlt(std::hint::black_box(&plane), &img));
+    }
+    println!(
+        "fit_dlt 12 pts: {:.2} us",
+        t0.elapsed().as_secs_f64() / 10000.0 * 1e6
+    );
+    let path = format!("{}/tests/fixtures/pnp.json", env!("CARGO_MANIFEST_DIR"));
+    let fixture: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_default())
+        .unwrap_or(Value::Null);
+    let c = &fixture["cases"][0];
+    let rig = rig_of(c);
+    let Ok(solver) = PoseSolver::new(&rig) else {
+        return;
+    };
+    let q = quads_of(c, 0);
+    let t0 = Instant::now();
+    for _ in 0..10000 {
+        for (i, qq) in q.iter().enumerate() {
+            std::hint::black_box(irfront_core::pose::identify::CandidateView::new(
+                i,
+                qq,
+                solver.camera(),
+                solver.target(),
+            ));
+        }
+    }
+    println!(
+        "3 candidate views: {:.2} us",
+        t0.elapsed().as_secs_f64() / 10000.0 * 1e6
+    );
+    let pts: Vec<[f64; 2]> = c["image_points"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|p| [f(&p[0]), f(&p[1])])
+        .collect();
+    let start = irfront_core::transform::Pose {
+        rvec: nalgebra::Vector3::new(
+            f(&c["cv2_rvec"][0]) + 0.01,
+            f(&c["cv2_rvec"][1]),
+            f(&c["cv2_rvec"][2]),
+        ),
+        t: nalgebra::Vector3::new(
+            f(&c["cv2_tvec"][0]) + 5.0,
+            f(&c["cv2_tvec"][1]),
+            f(&c["cv2_tvec"][2]),
+        ),
+    };
+    let t0 = Instant::now();
+    let mut it = 0;
+    for _ in 0..10000 {
+        let r = irfront_core::pose::pnp::refine_pose_lm(
+            solver.camera(),
+            &solver.target().corners,
+            &pts,
+            &start,
+            &Default::default(),
+        );
+        it = r.map(|r| r.iterations).unwrap_or(0);
+    }
+    println!(
+        "LM: {:.2} us ({it} iterations)",
+        t0.elapsed().as_secs_f64() / 10000.0 * 1e6
+    );
 }

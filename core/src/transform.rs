@@ -129,6 +129,7 @@ pub fn rotation_angle_between(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -152,8 +153,7 @@ mod tests {
             let mut b = v;
             a[i] += h;
             b[i] -= h;
-            let fd =
-                (Rotation3::new(a).into_inner() - Rotation3::new(b).into_inner()) / (2.0 * h);
+            let fd = (Rotation3::new(a).into_inner() - Rotation3::new(b).into_inner()) / (2.0 * h);
             let err = (fd - j.dr[i]).abs().max();
             assert!(err < 1e-8, "v={v:?} i={i} err={err}");
         }
@@ -162,7 +162,7 @@ mod tests {
     #[test]
     fn rodrigues_derivative_matches_finite_differences() {
         fd_check(Vector3::new(0.3, -1.2, 2.0));
-        fd_check(Vector3::new(1.5707963, 0.0, 0.0));
+        fd_check(Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0));
         fd_check(Vector3::new(3.1, 0.2, -0.1));
         fd_check(Vector3::new(1e-7, -2e-7, 3e-7));
         fd_check(Vector3::new(2e-5, 1e-5, -1e-5));

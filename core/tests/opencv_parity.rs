@@ -162,9 +162,15 @@ fn projection_and_jacobians_match_cv2_project_points() {
                 assert!(e < 1e-6, "case {ci} point {k}: {e} px");
                 for i in 0..3 {
                     let (ours, cv) = (pj.d_rvec[(r, i)], c.jac_rvec[2 * k + r][i]);
-                    assert!(close(ours, cv, 1e-6), "case {ci} pt {k} d/drvec: {ours} vs {cv}");
+                    assert!(
+                        close(ours, cv, 1e-6),
+                        "case {ci} pt {k} d/drvec: {ours} vs {cv}"
+                    );
                     let (ours, cv) = (pj.d_t[(r, i)], c.jac_t[2 * k + r][i]);
-                    assert!(close(ours, cv, 1e-6), "case {ci} pt {k} d/dt: {ours} vs {cv}");
+                    assert!(
+                        close(ours, cv, 1e-6),
+                        "case {ci} pt {k} d/dt: {ours} vs {cv}"
+                    );
                 }
             }
             // ∂uv/∂X = ∂uv/∂t · R, with OpenCV's ∂uv/∂t and R.
@@ -190,7 +196,11 @@ fn rodrigues_matches_cv2() {
                 assert!((j.r[(r, col)] - c.rotation[r][col]).abs() < 1e-12);
                 for i in 0..3 {
                     let cv = c.rodrigues_jacobian[i][3 * r + col];
-                    assert!((j.dr[i][(r, col)] - cv).abs() < 1e-9, "{} vs {cv}", j.dr[i][(r, col)]);
+                    assert!(
+                        (j.dr[i][(r, col)] - cv).abs() < 1e-9,
+                        "{} vs {cv}",
+                        j.dr[i][(r, col)]
+                    );
                 }
             }
         }
@@ -206,12 +216,19 @@ fn undistortion_round_trips_through_cv2_project_points() {
         for (k, uv) in c.undistort_pixels.iter().enumerate() {
             let (x, y) = cam.undistort_pixel(uv[0], uv[1]).expect("converges");
             let truth = c.undistort_normalized[k];
-            let e = ((x - truth[0]) * cam.fx).abs().max(((y - truth[1]) * cam.fy).abs());
+            let e = ((x - truth[0]) * cam.fx)
+                .abs()
+                .max(((y - truth[1]) * cam.fy).abs());
             worst = worst.max(e);
             assert!(e < 1e-6, "case {ci} point {k}: {e} px");
             let cv = c.cv2_undistort_points[k];
-            let e2 = ((x - cv[0]) * cam.fx).abs().max(((y - cv[1]) * cam.fy).abs());
-            assert!(e2 < 1e-6, "case {ci} point {k} vs cv2.undistortPoints: {e2} px");
+            let e2 = ((x - cv[0]) * cam.fx)
+                .abs()
+                .max(((y - cv[1]) * cam.fy).abs());
+            assert!(
+                e2 < 1e-6,
+                "case {ci} point {k} vs cv2.undistortPoints: {e2} px"
+            );
         }
     }
     eprintln!("worst undistortion error (round trip): {worst:.3e} px");
@@ -288,8 +305,14 @@ fn pose_solver_matches_cv2_solve_pnp_iterative() {
             rvec: Vector3::from(c.cv2_rvec),
             t: Vector3::from(c.cv2_tvec),
         };
-        assert!(est.pose.rotation_angle_to(&cv) < 1e-5, "case {ci}: rotation differs");
-        assert!((est.pose.t - cv.t).norm() < 0.05, "case {ci}: translation differs");
+        assert!(
+            est.pose.rotation_angle_to(&cv) < 1e-5,
+            "case {ci}: rotation differs"
+        );
+        assert!(
+            (est.pose.t - cv.t).norm() < 0.05,
+            "case {ci}: translation differs"
+        );
         let truth = Pose {
             rvec: Vector3::from(c.true_rvec),
             t: Vector3::from(c.true_tvec),
@@ -304,14 +327,24 @@ fn lm_from_the_cv2_pose_does_not_get_worse() {
     let fx: Fixture<PnpCase> = load("pnp.json");
     for c in &fx.cases {
         let cam = c.camera.model();
-        let model: Vec<Vector3<f64>> = c.fiducials.iter().flatten().map(|p| Vector3::from(*p)).collect();
+        let model: Vec<Vector3<f64>> = c
+            .fiducials
+            .iter()
+            .flatten()
+            .map(|p| Vector3::from(*p))
+            .collect();
         let start = Pose {
             rvec: Vector3::from(c.cv2_rvec),
             t: Vector3::from(c.cv2_tvec),
         };
         let fit = refine_pose_lm(&cam, &model, &c.image_points, &start, &LmConfig::default())
             .expect("converges");
-        assert!(fit.rms_px <= c.cv2_rms_px + 1e-9, "{} vs {}", fit.rms_px, c.cv2_rms_px);
+        assert!(
+            fit.rms_px <= c.cv2_rms_px + 1e-9,
+            "{} vs {}",
+            fit.rms_px,
+            c.cv2_rms_px
+        );
     }
 }
 

@@ -86,6 +86,7 @@ pub fn fit_pose_dlt(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use nalgebra::Rotation3;
@@ -97,7 +98,11 @@ mod tests {
         let model: Vec<Vector3<f64>> = (0..12)
             .map(|i| {
                 let f = i as f64;
-                Vector3::new(100.0 * f, 40.0 * (f * 1.7).sin() + 80.0 * (i % 3) as f64, 300.0 * (f * 0.9).cos())
+                Vector3::new(
+                    100.0 * f,
+                    40.0 * (f * 1.7).sin() + 80.0 * (i % 3) as f64,
+                    300.0 * (f * 0.9).cos(),
+                )
             })
             .collect();
         let image: Vec<[f64; 2]> = model

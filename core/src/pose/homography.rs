@@ -6,7 +6,7 @@
 //! (Heckbert's square-to-quad closed form, ~40 flops, used per fiducial) and the
 //! least-squares DLT with Hartley normalisation (used for the 12-corner start).
 
-use nalgebra::{Matrix3, SMatrix, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 /// The homography taking the unit square `(0,0), (1,0), (1,1), (0,1)` to the four
 /// points `q` (in that order); `None` if they are degenerate (three collinear).
@@ -58,23 +58,31 @@ fn hartley(pts: &[[f64; 2]]) -> Matrix3<f64> {
     for p in pts {
         d += ((p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sqrt() / n;
     }
-    let s = if d > 0.0 { std::f64::consts::SQRT_2 / d } else { 1.0 };
+    let s = if d > 0.0 {
+        std::f64::consts::SQRT_2 / d
+    } else {
+        1.0
+    };
     Matrix3::new(s, 0.0, -s * cx, 0.0, s, -s * cy, 0.0, 0.0, 1.0)
 }
 
-/// Least-squares homography `plane → image` from at least four correspondences
-/// (normalised DLT; the 9×9 normal matrix is accumulated, nothing is allocated).
+/// Least-squares homography `plane → image` from at least four correspondences:
+/// normalised DLT with `h₃₃ = 1` (Hartley-normalised, so the plane origin is the
+/// points' centroid, which is in view and keeps `h₃₃` away from 0), solved from the
+/// 8×8 normal equations by Cholesky. Measured 10.8 µs with a 9×9 symmetric
+/// eigen-decomposition instead; this is ~1 µs and is only a start for the LM.
 pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
     if plane.len() != image.len() || plane.len() < 4 {
         return None;
     }
     let tp = hartley(plane);
     let ti = hartley(image);
-    let mut ata = SMatrix::<f64, 9, 9>::zeros();
+    let mut ata = SMatrix::<f64, 8, 8>::zeros();
+    let mut atb = SMatrix::<f64, 8, 1>::zeros();
     for (p, q) in plane.iter().zip(image) {
         let a = apply(&tp, *p);
         let b = apply(&ti, *q);
-        let r1 = SMatrix::<f64, 9, 1>::from_column_slice(&[
+        let r1 = SMatrix::<f64, 8, 1>::from_column_slice(&[
             a[0],
             a[1],
             1.0,
@@ -83,9 +91,8 @@ pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
             0.0,
             -b[0] * a[0],
             -b[0] * a[1],
-            -b[0],
         ]);
-        let r2 = SMatrix::<f64, 9, 1>::from_column_slice(&[
+        let r2 = SMatrix::<f64, 8, 1>::from_column_slice(&[
             0.0,
             0.0,
             0.0,
@@ -94,14 +101,12 @@ pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
             1.0,
             -b[1] * a[0],
             -b[1] * a[1],
-            -b[1],
         ]);
         ata += r1 * r1.transpose() + r2 * r2.transpose();
+        atb += r1 * b[0] + r2 * b[1];
     }
-    let eig = SymmetricEigen::new(ata);
-    let imin = eig.eigenvalues.imin();
-    let h = eig.eigenvectors.column(imin);
-    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+    let h = ata.cholesky()?.solve(&atb);
+    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0);
     let ti_inv = ti.try_inverse()?;
     let m = ti_inv * hn * tp;
     m.iter().all(|v| v.is_finite()).then_some(m)
@@ -142,6 +147,7 @@ pub fn decompose(h: &Matrix3<f64>) -> Option<(Matrix3<f64>, Vector3<f64>)> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use nalgebra::Rotation3;

@@ -21,11 +21,11 @@ use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Vector3};
 
 use super::homography::{decompose, unit_square_to_quad};
 use super::triad::triad_points;
+use crate::CoreError;
 use crate::camera::CameraModel;
 use crate::quad::Quad;
 use crate::rig::Rig;
 use crate::transform::rotation_angle_between;
-use crate::CoreError;
 
 /// Largest relative side-length error of the camera-frame centroid triangle against the
 /// rig's that still counts as congruent. The per-fiducial range comes from the affine
@@ -88,7 +88,10 @@ impl RigTarget {
     /// Prepares a (validated) rig's fiducials.
     pub fn new(rig: &Rig) -> Result<Self, CoreError> {
         if rig.fiducial.len() != 3 || rig.fiducial.iter().any(|f| f.corners_mm.len() != 4) {
-            return Err(rig_err("fiducial".into(), "needs three fiducials of four corners"));
+            return Err(rig_err(
+                "fiducial".into(),
+                "needs three fiducials of four corners",
+            ));
         }
         let mut fids = [RigFiducial {
             corners: [Vector3::zeros(); 4],
@@ -370,9 +373,9 @@ pub fn identify(
     }
     let mut mc = Vector3::zeros();
     let mut pc = Vector3::zeros();
-    for j in 0..3 {
-        mc += target.fiducials[j].centroid / 3.0;
-        pc += centres[j] / 3.0;
+    for (f, c) in target.fiducials.iter().zip(&centres) {
+        mc += f.centroid / 3.0;
+        pc += c / 3.0;
     }
     Some(Identification {
         view,

@@ -45,6 +45,40 @@ pub const MAX_CANDIDATES: usize = 8;
 /// rejection threshold).
 pub const AMBIGUITY_RATIO: f64 = 3.0;
 
+/// A plane-homography start reprojecting worse than this (px RMS) is not worth
+/// refining. The correct identification started at ≤ 3.5 px in every test and fixture
+/// (0.5 px noise, the curved tunnel model included); the adversarial distractor triples
+/// of the tests (a fiducial copy 40 px off) start at ~22 px and are refined.
+pub const START_GATE_PX: f64 = 50.0;
+
+/// ... or worse than this many times `max_reproj_rms_px`, if that is larger.
+pub const START_GATE_FACTOR: f64 = 20.0;
+
+/// Why one identification gave no fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum FitError {
+    /// The closed-form start is far off: the corners do not match the rig.
+    Inconsistent,
+    /// Levenberg–Marquardt failed from every start.
+    Solver,
+}
+
+/// RMS reprojection error of `pose` (px); `None` if a point is behind the camera.
+fn start_rms(
+    cam: &CameraModel,
+    model: &[Vector3<f64>],
+    image: &[[f64; 2]],
+    pose: &Pose,
+) -> Option<f64> {
+    let r = pose.rotation();
+    let mut sse = 0.0;
+    for (pm, obs) in model.iter().zip(image) {
+        let uv = cam.project_camera(&(r * pm + pose.t))?;
+        sse += (uv[0] - obs[0]).powi(2) + (uv[1] - obs[1]).powi(2);
+    }
+    Some((sse / model.len() as f64).sqrt())
+}
+
 /// What the last [`PoseSolver::solve`] did (for benches and diagnostics).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SolveStats {
@@ -192,6 +226,7 @@ impl PoseSolver {
         let mut fits: [Option<Fitted>; 3] = [None; 3];
         let mut any_id = false;
         let mut failed = false;
+        let mut inconsistent = false;
         for (s, slot) in fits.iter_mut().enumerate() {
             let Some(id) = identify(&self.target, views, ccw, s) else {
                 continue;
@@ -199,8 +234,9 @@ impl PoseSolver {
             any_id = true;
             self.stats.identifications += 1;
             match self.fit(views, &id) {
-                Some(fit) => *slot = Some(Fitted { fit, id }),
-                None => failed = true,
+                Ok(fit) => *slot = Some(Fitted { fit, id }),
+                Err(FitError::Solver) => failed = true,
+                Err(FitError::Inconsistent) => inconsistent = true,
             }
         }
         if !any_id {
@@ -219,7 +255,13 @@ impl PoseSolver {
             }
         }
         let Some(w) = winner else {
-            return if failed { TripleOutcome::Failed } else { TripleOutcome::Unidentified };
+            return if failed {
+                TripleOutcome::Failed
+            } else if inconsistent {
+                TripleOutcome::High
+            } else {
+                TripleOutcome::Unidentified
+            };
         };
         if runner_up <= self.max_rms_px.max(AMBIGUITY_RATIO * w.fit.rms_px) {
             return TripleOutcome::Ambiguous;
@@ -231,8 +273,13 @@ impl PoseSolver {
     }
 
     /// The 12 correspondences of an identification, closed-form start, then LM (and a
-    /// second LM from the TRIAD start if the first misses the threshold).
-    fn fit(&mut self, views: &[CandidateView], id: &Identification) -> Option<LmFit> {
+    /// second LM from the TRIAD start if the first fails or misses the threshold).
+    ///
+    /// A closed-form start whose reprojection RMS exceeds [`START_GATE_PX`] (or
+    /// `START_GATE_FACTOR` × the threshold) means the 12 corners are not the rig's
+    /// under any pose: that identification is rejected without running the LM (this is
+    /// what keeps distractor triples cheap).
+    fn fit(&mut self, views: &[CandidateView], id: &Identification) -> Result<LmFit, FitError> {
         let mut image = [[0.0; 2]; 12];
         let mut norm = [[0.0; 2]; 12];
         for j in 0..3 {
@@ -243,7 +290,15 @@ impl PoseSolver {
             }
         }
         let model = &self.target.corners;
+        let gate = START_GATE_PX.max(START_GATE_FACTOR * self.max_rms_px);
         let closed = self.closed_form_start(&norm);
+        // Only the plane-homography start is trusted for the gate: the DLT start of a
+        // mildly non-coplanar rig can be far off for the right identification too.
+        if let (Some(start), Some(_)) = (closed, self.target.plane) {
+            if start_rms(&self.camera, model, &image, &start).is_some_and(|r| r > gate) {
+                return Err(FitError::Inconsistent);
+            }
+        }
         let triad_start = Pose::from_rt(&id.r_triad, id.t_triad);
         let mut best: Option<LmFit> = None;
         for start in [closed, Some(triad_start)].into_iter().flatten() {
@@ -258,7 +313,7 @@ impl PoseSolver {
                 break;
             }
         }
-        best
+        best.ok_or(FitError::Solver)
     }
 
     /// Plane homography start for coplanar corners, DLT otherwise.
@@ -307,6 +362,8 @@ impl PoseSolver {
 }
 
 /// How one triple came out.
+// Boxing the large variant would allocate in the frame loop; it lives on the stack.
+#[allow(clippy::large_enum_variant)]
 enum TripleOutcome {
     Pose(Fitted),
     Ambiguous,

@@ -21,7 +21,8 @@ pub struct LmConfig {
     pub max_iterations: usize,
     /// Converged when the step is below this relative to the parameters.
     pub x_tol: f64,
-    /// Converged when an accepted step lowers the cost by less than this fraction.
+    /// Converged when an accepted step lowers the cost by less than this fraction, or
+    /// when the linear model predicts less than this fraction for a rejected one.
     pub f_tol: f64,
     /// Converged when the gradient's largest component is below this (px²).
     pub g_tol: f64,
@@ -31,8 +32,10 @@ impl Default for LmConfig {
     fn default() -> Self {
         Self {
             max_iterations: 100,
+            // The RMS is then exact to ~1e-10 relative, far below the 1e-4 px parity
+            // bound with OpenCV; tighter tolerances only add rejected steps.
             x_tol: 1e-12,
-            f_tol: 1e-15,
+            f_tol: 1e-10,
             g_tol: 1e-14,
         }
     }
@@ -118,8 +121,8 @@ pub fn refine_pose_lm(
     let mut pose = *start;
     let (mut sse, mut jtj, mut jtr) =
         evaluate(cam, &pose, model, image, true).ok_or(LmError::BadStart)?;
-    let max_diag = (0..6).map(|i| jtj[(i, i)]).fold(0.0f64, f64::max);
-    let mut lambda = 1e-3 * max_diag.max(1e-12);
+    // Damping relative to diag(JᵀJ) (Marquardt scaling), so λ is dimensionless.
+    let mut lambda = 1e-3;
     let mut nu = 2.0;
     let mut converged = false;
     let mut iterations = 0;
@@ -153,7 +156,11 @@ pub fn refine_pose_lm(
         }
         let predicted = 0.5 * d.dot(&(lam_d - jtr));
         let actual = 0.5 * (sse - new_sse);
-        let rho = if predicted > 0.0 { actual / predicted } else { -1.0 };
+        let rho = if predicted > 0.0 {
+            actual / predicted
+        } else {
+            -1.0
+        };
         if rho > 0.0 && new_sse.is_finite() {
             let Some(e) = evaluate(cam, &cand, model, image, true) else {
                 lambda *= nu;
@@ -172,7 +179,7 @@ pub fn refine_pose_lm(
         } else {
             lambda *= nu;
             nu *= 2.0;
-            if !lambda.is_finite() || lambda > 1e30 {
+            if predicted < cfg.f_tol * 0.5 * sse || !lambda.is_finite() || lambda > 1e30 {
                 // No step lowers the cost any more: we sit at the minimum to precision.
                 converged = true;
                 break;
@@ -192,6 +199,7 @@ pub fn refine_pose_lm(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -211,9 +219,18 @@ mod tests {
             t: Vector3::new(-600.0, 20.0, 2800.0),
         };
         let model: Vec<Vector3<f64>> = (0..12)
-            .map(|i| Vector3::new(100.0 * (i % 4) as f64 + 50.0 * (i / 4) as f64, 0.0, 120.0 * (i / 4) as f64 - 100.0))
+            .map(|i| {
+                Vector3::new(
+                    100.0 * (i % 4) as f64 + 50.0 * (i / 4) as f64,
+                    0.0,
+                    120.0 * (i / 4) as f64 - 100.0,
+                )
+            })
             .collect();
-        let image: Vec<[f64; 2]> = model.iter().map(|x| cam.project(&truth, x).unwrap()).collect();
+        let image: Vec<[f64; 2]> = model
+            .iter()
+            .map(|x| cam.project(&truth, x).unwrap())
+            .collect();
         let start = Pose {
             rvec: truth.rvec + Vector3::new(0.05, -0.03, 0.04),
             t: truth.t + Vector3::new(30.0, -20.0, 100.0),
@@ -221,6 +238,8 @@ mod tests {
         let fit = refine_pose_lm(&cam, &model, &image, &start, &LmConfig::default()).unwrap();
         assert!(fit.rms_px < 1e-8, "{}", fit.rms_px);
         assert!((fit.pose.t - truth.t).norm() < 1e-5);
-        assert!(refine_pose_lm(&cam, &model[..2], &image[..2], &start, &LmConfig::default()).is_err());
+        assert!(
+            refine_pose_lm(&cam, &model[..2], &image[..2], &start, &LmConfig::default()).is_err()
+        );
     }
 }

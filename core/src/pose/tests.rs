@@ -1,5 +1,6 @@
 //! Synthetic end-to-end tests of [`PoseSolver`]: rig corners projected with a known
 //! pose plus noise, handed over as quads with random first corners in random order.
+#![allow(clippy::unwrap_used)]
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -120,7 +121,12 @@ pub(super) fn look_at(centre: Vector3<f64>, target: Vector3<f64>, roll_deg: f64)
 }
 
 /// The rig's 12 corners seen with `pose`, plus Gaussian noise of `sigma` px.
-pub(super) fn observe(solver: &PoseSolver, pose: &Pose, sigma: f64, rng: &mut Rng) -> [[f64; 2]; 12] {
+pub(super) fn observe(
+    solver: &PoseSolver,
+    pose: &Pose,
+    sigma: f64,
+    rng: &mut Rng,
+) -> [[f64; 2]; 12] {
     let mut out = [[0.0; 2]; 12];
     for (o, pm) in out.iter_mut().zip(&solver.target().corners) {
         let p = solver.camera().project(pose, pm).expect("in front");
@@ -187,7 +193,11 @@ fn recovers_the_pose_with_noise() {
         let m = median(grid_mapping_errors(&solver, &rig, &est.pose, &truth));
         assert!(m <= 0.1, "median mapping error {m} px");
         medians.push(m);
-        assert!(est.mapping_sigma_mm > 0.0 && est.mapping_sigma_mm < 2.0, "{}", est.mapping_sigma_mm);
+        assert!(
+            est.mapping_sigma_mm > 0.0 && est.mapping_sigma_mm < 2.0,
+            "{}",
+            est.mapping_sigma_mm
+        );
         assert!(est.covariance[0] > 0.0 && est.covariance[35] > 0.0);
         assert!(est.pose.rvec.norm() <= std::f64::consts::PI);
     }
@@ -199,8 +209,16 @@ fn recovers_the_pose_with_noise() {
 fn identification_works_for_any_roll() {
     for (text, centre, target) in [
         // Far enough that the rolled fiducial triangle stays on the sensor.
-        (FLIGHT, Vector3::new(650.0, -3400.0, 40.0), Vector3::new(615.0, 0.0, 0.0)),
-        (TUNNEL, Vector3::new(-750.0, -1400.0, 200.0), Vector3::new(600.0, 0.0, 0.0)),
+        (
+            FLIGHT,
+            Vector3::new(650.0, -3400.0, 40.0),
+            Vector3::new(615.0, 0.0, 0.0),
+        ),
+        (
+            TUNNEL,
+            Vector3::new(-750.0, -1400.0, 200.0),
+            Vector3::new(600.0, 0.0, 0.0),
+        ),
     ] {
         let rig = rig(text);
         let mut solver = PoseSolver::new(&rig).unwrap();
@@ -210,7 +228,10 @@ fn identification_works_for_any_roll() {
             let truth = look_at(centre, target, roll);
             let obs = observe(&solver, &truth, 0.05, &mut rng);
             for p in &obs {
-                assert!(solver.camera().contains(*p, 1.0), "roll {roll}: {p:?} off the sensor");
+                assert!(
+                    solver.camera().contains(*p, 1.0),
+                    "roll {roll}: {p:?} off the sensor"
+                );
             }
             let est = solver
                 .solve(&quads(&obs, &mut rng))
@@ -228,10 +249,17 @@ fn identification_works_for_any_roll() {
 #[test]
 fn tunnel_pose_is_accurate() {
     let rig = rig(TUNNEL);
-    assert!(PoseSolver::new(&rig).unwrap().target().plane.is_some(), "quasi-planar");
+    assert!(
+        PoseSolver::new(&rig).unwrap().target().plane.is_some(),
+        "quasi-planar"
+    );
     let mut solver = PoseSolver::new(&rig).unwrap();
     let mut rng = Rng::new(3);
-    let truth = look_at(Vector3::new(-300.0, -900.0, 150.0), Vector3::new(600.0, 0.0, 0.0), 30.0);
+    let truth = look_at(
+        Vector3::new(-300.0, -900.0, 150.0),
+        Vector3::new(600.0, 0.0, 0.0),
+        30.0,
+    );
     let obs = observe(&solver, &truth, 0.05, &mut rng);
     let est = solver.solve(&quads(&obs, &mut rng)).unwrap();
     let m = median(grid_mapping_errors(&solver, &rig, &est.pose, &truth));
@@ -273,8 +301,13 @@ fn distractors_are_ignored() {
         // Distractors: a similar square elsewhere on the model (a bright patch), a
         // small one, and a copy of a fiducial shifted by 60 px — all scoring higher.
         for (dx, dz, size) in [(600.0, 100.0, 51.0), (400.0, -150.0, 20.0)] {
-            let c = [[dx, 0.0, dz], [dx + size, 0.0, dz], [dx + size, 0.0, dz + size], [dx, 0.0, dz + size]]
-                .map(|p| solver.camera().project(&truth, &Vector3::from(p)).unwrap());
+            let c = [
+                [dx, 0.0, dz],
+                [dx + size, 0.0, dz],
+                [dx + size, 0.0, dz + size],
+                [dx, 0.0, dz + size],
+            ]
+            .map(|p| solver.camera().project(&truth, &Vector3::from(p)).unwrap());
             q.insert(1, Quad::from_corners(c, 50.0, 0.05));
         }
         let mut shifted = q[0];
@@ -326,7 +359,10 @@ fn large_noise_is_rejected_as_high_reprojection() {
     let obs = observe(&solver, &flight_pose(10.0), 4.0, &mut rng);
     let r = solver.solve(&quads(&obs, &mut rng));
     assert!(
-        matches!(r, Err(NoPoseReason::HighReprojection | NoPoseReason::Ambiguous)),
+        matches!(
+            r,
+            Err(NoPoseReason::HighReprojection | NoPoseReason::Ambiguous)
+        ),
         "{r:?}"
     );
 }
@@ -349,7 +385,10 @@ fn three_fold_symmetric_rig_is_ambiguous() {
     let mut solver = PoseSolver::new(&rig).unwrap();
     let mut rng = Rng::new(19);
     let obs = observe(&solver, &flight_pose(0.0), 0.05, &mut rng);
-    assert_eq!(solver.solve(&quads(&obs, &mut rng)), Err(NoPoseReason::Ambiguous));
+    assert_eq!(
+        solver.solve(&quads(&obs, &mut rng)),
+        Err(NoPoseReason::Ambiguous)
+    );
 }
 
 #[test]

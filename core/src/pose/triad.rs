@@ -40,6 +40,7 @@ pub fn triad_points(refs: &[Vector3<f64>; 3], obs: &[Vector3<f64>; 3]) -> Option
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use nalgebra::Rotation3;
