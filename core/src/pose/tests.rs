@@ -398,3 +398,122 @@ fn solver_reports_no_scratch_and_rejects_bad_rigs() {
     rig.fiducial.pop();
     assert!(PoseSolver::new(&rig).is_err());
 }
+
+/// The `tunnel` scenario of the simulator (branch `sim`, `tools/src/sim/scenario.rs`):
+/// fiducials on a bump `Y = −40 sin(πx/900)` mm (the 12 corners are not coplanar),
+/// 17 mm lens with strong distortion, 45° oblique view from 780 mm, 30° roll.
+fn sim_tunnel_rig(sensor_px: usize) -> Rig {
+    use crate::rig::SurfaceSpec;
+    let mut rig = rig(TUNNEL);
+    let xs: Vec<f64> = (0..=9).map(|i| i as f64 * 100.0).collect();
+    let bump = |x: f64| -40.0 * (std::f64::consts::PI * x / 900.0).sin();
+    let spec = SurfaceSpec {
+        x_mm: xs.clone(),
+        z_mm: vec![-400.0, 0.0, 400.0],
+        y_mm: [1.0, 0.97, 0.94]
+            .iter()
+            .map(|k| xs.iter().map(|&x| k * bump(x)).collect())
+            .collect(),
+    };
+    let s = crate::surface::Surface::from_spec(Some(&spec));
+    for (f, (x, z)) in rig
+        .fiducial
+        .iter_mut()
+        .zip([(90.0, 95.0), (90.0, -146.0), (670.0, -25.0)])
+    {
+        f.corners_mm = [(x, z), (x + 51.0, z), (x + 51.0, z + 51.0), (x, z + 51.0)]
+            .iter()
+            .map(|&(x, z)| [x, s.y(x, z), z])
+            .collect();
+    }
+    rig.model.surface = Some(spec);
+    rig.model.chord_mm = 900.0;
+    rig.grid = crate::rig::GridSpec {
+        x_min_mm: 150.0,
+        x_max_mm: 650.0,
+        z_min_mm: -150.0,
+        z_max_mm: 150.0,
+        pitch_mm: 0.5,
+    };
+    let c = &mut rig.camera;
+    let k = sensor_px as f64 / c.width as f64;
+    (c.fx, c.fy, c.cx, c.cy) = (
+        950.0 * k,
+        948.0 * k,
+        (515.2 + 0.5) * k - 0.5,
+        (508.7 + 0.5) * k - 0.5,
+    );
+    (c.width, c.height) = (sensor_px, sensor_px);
+    rig.validate().unwrap();
+    rig
+}
+
+#[test]
+fn sim_tunnel_geometry_solves_at_every_roll() {
+    for (sensor, sigma) in [(1024usize, 0.05), (256, 0.05), (256, 0.15)] {
+        let rig = sim_tunnel_rig(sensor);
+        let mut solver = PoseSolver::new(&rig).unwrap();
+        let mut rng = Rng::new(23);
+        let target = Vector3::new(405.0, -35.0, 0.0);
+        let a = 45f64.to_radians();
+        let centre = target + Vector3::new(0.0, -780.0 * a.cos(), 780.0 * a.sin());
+        let mut solved = 0;
+        for step in 0..24 {
+            let roll = -180.0 + 15.0 * step as f64;
+            let truth = look_at(centre, target, roll);
+            let obs = observe(&solver, &truth, sigma, &mut rng);
+            if !obs.iter().all(|p| solver.camera().contains(*p, 2.0)) {
+                continue;
+            }
+            let est = solver
+                .solve(&quads(&obs, &mut rng))
+                .unwrap_or_else(|e| panic!("{sensor} px, σ {sigma}, roll {roll}: {e:?}"));
+            assert_eq!(est.corners_px, obs, "{sensor} px roll {roll}");
+            let m = median(grid_mapping_errors(&solver, &rig, &est.pose, &truth));
+            assert!(m <= 0.1 * sigma / 0.05, "{sensor} px roll {roll}: {m} px");
+            solved += 1;
+        }
+        eprintln!("sim tunnel {sensor} px σ {sigma}: {solved}/24 rolls on the sensor, all solved");
+        assert!(
+            solved >= 8,
+            "only {solved} rolls kept the fiducials on the sensor"
+        );
+    }
+}
+
+/// `mapping_sigma_mm` against Monte Carlo: the RMS displacement of the sample points
+/// over many noisy solves should match the predicted 1-σ figure.
+#[test]
+fn mapping_sigma_matches_monte_carlo() {
+    let rig = rig(FLIGHT);
+    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut rng = Rng::new(29);
+    let truth = flight_pose(5.0);
+    let sampler = MappingSampler::new(&rig);
+    let r_true = truth.rotation();
+    let (mut sum_d2, mut sum_pred2, n) = (0.0, 0.0, 300);
+    for _ in 0..n {
+        let obs = observe(&solver, &truth, 0.1, &mut rng);
+        let est = solver.solve(&quads(&obs, &mut rng)).unwrap();
+        sum_pred2 += est.mapping_sigma_mm.powi(2);
+        // Displacement of each sample: its true pixel's ray, moved with the estimate.
+        let r_est = est.pose.rotation();
+        let mut d2 = 0.0;
+        for pm in sampler.points() {
+            let pc = r_true * pm + truth.t;
+            let dir = pc / pc.z;
+            let o = -(r_est.transpose() * est.pose.t);
+            let d = r_est.transpose() * dir;
+            let x = o + d * ((pm.y - o.y) / d.y);
+            d2 += (x.x - pm.x).powi(2) + (x.z - pm.z).powi(2);
+        }
+        sum_d2 += d2 / sampler.points().len() as f64;
+    }
+    let mc = (sum_d2 / n as f64).sqrt();
+    let pred = (sum_pred2 / n as f64).sqrt();
+    eprintln!("mapping sigma: Monte Carlo {mc:.4} mm, predicted {pred:.4} mm");
+    assert!(
+        mc / pred > 0.75 && mc / pred < 1.33,
+        "Monte Carlo {mc} mm vs predicted {pred} mm"
+    );
+}
