@@ -19,6 +19,7 @@ REPS = 300
 def main():
     with open(os.path.join(HERE, "..", "tests", "fixtures", "pnp.json")) as f:
         cases = json.load(f)["cases"]
+    cpu = {}
     times = {"ITERATIVE": [], "ITERATIVE+guess(LM only)": [], "SQPNP": [], "IPPE": []}
     for c in cases:
         cam = c["camera"]
@@ -39,13 +40,16 @@ def main():
                 continue  # IPPE needs exactly coplanar points
             call()
             t = time.perf_counter()
+            c0 = time.process_time()
             for _ in range(REPS):
                 call()
             times[name].append((time.perf_counter() - t) / REPS * 1e6)
+            cpu[name] = cpu.get(name, 0.0) + (time.process_time() - c0) / REPS * 1e6
     print(f"OpenCV {cv2.__version__}, threads {cv2.getNumThreads()}")
     for name, us in times.items():
         us = sorted(us)
-        print(f"cv2.solvePnP {name}: median {us[len(us) // 2]:.1f} us, max {us[-1]:.1f} us over {len(us)} cases")
+        print(f"cv2.solvePnP {name}: median {us[len(us) // 2]:.1f} us, max {us[-1]:.1f} us over "
+              f"{len(us)} cases; mean CPU time {cpu[name] / len(us):.1f} us")
 
 
 if __name__ == "__main__":

@@ -214,10 +214,16 @@ pub struct CandidateView {
 
 impl CandidateView {
     /// Undistorts the quad and fits it as each rig fiducial; `None` if a corner
-    /// cannot be undistorted or no fit succeeds.
+    /// cannot be undistorted or no fit succeeds. A quad handed over clockwise (against
+    /// the [`Quad`] contract) is taken in reverse order rather than dropped.
     pub fn new(index: usize, q: &Quad, cam: &CameraModel, target: &RigTarget) -> Option<Self> {
+        let px = if q.signed_area_displayed() < 0.0 {
+            [q.corners[0], q.corners[3], q.corners[2], q.corners[1]]
+        } else {
+            q.corners
+        };
         let mut norm = [[0.0; 2]; 4];
-        for (n, p) in norm.iter_mut().zip(&q.corners) {
+        for (n, p) in norm.iter_mut().zip(&px) {
             let (x, y) = cam.undistort_pixel(p[0], p[1])?;
             *n = [x, y];
         }
@@ -226,13 +232,13 @@ impl CandidateView {
             return None;
         }
         let mut c = [0.0; 2];
-        for p in &q.corners {
+        for p in &px {
             c[0] += p[0] / 4.0;
             c[1] += p[1] / 4.0;
         }
         Some(Self {
             index,
-            px: q.corners,
+            px,
             norm,
             centroid_px: c,
             fits,

@@ -193,7 +193,7 @@ impl PoseSolver {
         let mut order: heapless::Vec<usize, MAX_CANDIDATES> = heapless::Vec::new();
         for (i, q) in candidates.iter().enumerate() {
             let usable = q.corners.iter().flatten().all(|v| v.is_finite())
-                && q.signed_area_displayed() > 0.0;
+                && q.signed_area_displayed().abs() > 1e-9;
             if !usable {
                 continue;
             }

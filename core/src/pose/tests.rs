@@ -517,3 +517,15 @@ fn mapping_sigma_matches_monte_carlo() {
         "Monte Carlo {mc} mm vs predicted {pred} mm"
     );
 }
+
+#[test]
+fn clockwise_quads_are_reordered_not_dropped() {
+    let rig = rig(FLIGHT);
+    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut rng = Rng::new(31);
+    let obs = observe(&solver, &flight_pose(-30.0), 0.05, &mut rng);
+    let mut q = quads(&obs, &mut rng);
+    q[1].corners.reverse();
+    let est = solver.solve(&q).unwrap();
+    assert_eq!(est.corners_px, obs);
+}
