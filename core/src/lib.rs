@@ -10,8 +10,10 @@
 //! Coordinates, units and the camera model are those of `shared/spec/FORMAT.md` §1.
 #![deny(missing_docs)]
 
+pub mod burst;
 pub mod camera;
 pub mod error;
+pub mod front;
 pub mod grid;
 pub mod image;
 pub mod kernels;
@@ -19,7 +21,9 @@ pub mod pipeline;
 pub mod quad;
 pub mod radiometry;
 pub mod records;
+pub mod resample;
 pub mod rig;
+pub mod stats;
 pub mod surface;
 pub mod transform;
 

@@ -1,0 +1,1 @@
+//! Burst products (paper §7).

@@ -1,0 +1,1 @@
+//! Front detection (paper §6).

@@ -1,0 +1,293 @@
+//! Lanczos interpolation of the sensor image at the exact map positions.
+//!
+//! For an output cell mapping to sensor position (u, v), the separable kernel
+//! `L(x) = sinc(x)·sinc(x/a)` is evaluated at the 2a tap distances per axis for that very
+//! position (no sub-pixel quantisation) and the weights are normalised to sum 1.
+//! Taps off the sensor or on a non-finite (flagged) pixel are dropped and the rest
+//! renormalised, provided the nearest tap is valid and the valid taps carry at
+//! least [`MIN_VALID_WEIGHT`] of the full kernel weight; otherwise the output is NaN.
+//!
+//! Hand-written rather than a resize crate: crates such as fast_image_resize do
+//! regular-grid resizing only, not arbitrary per-pixel maps with NaN-aware taps.
+
+use rayon::prelude::*;
+
+use super::map::GridMap;
+use super::sinpi::sin_pi;
+use crate::CoreError;
+use crate::image::Image;
+
+/// Output rows per rayon task. A 1649-wide row is ~10 µs of work at a = 3; 4 rows per
+/// task keep scheduling overhead below 1 % while balancing two cores.
+const ROWS_PER_TASK: usize = 4;
+
+/// Minimum fraction of the full kernel weight the valid taps must carry.
+pub const MIN_VALID_WEIGHT: f32 = 0.6;
+
+/// A Lanczos-a interpolator.
+#[derive(Debug, Clone, Copy)]
+pub struct Lanczos {
+    a: usize,
+}
+
+/// The 2a weights of one axis at fractional offset `f` ∈ [0, 1), unnormalised
+/// (`π²/a · L(x)`), taps at offsets `k = 1 − a ..= a` from `floor(u)`.
+#[inline(always)]
+fn weights<const N: usize>(f: f32) -> [f32; N] {
+    let a = (N / 2) as f32;
+    let s = sin_pi(f);
+    let inv_a = 1.0 / a;
+    let mut w = [0.0f32; N];
+    for (m, wm) in w.iter_mut().enumerate() {
+        let k = m as f32 + 1.0 - a;
+        let x = f - k;
+        // sin(π(f − k)) = (−1)^k sin(π f); (f − k)/a ∈ (−1, 1).
+        let sign = if (m + N / 2 + 1) % 2 == 0 { 1.0 } else { -1.0 };
+        let x2 = x * x;
+        *wm = if x2 < 1e-10 {
+            std::f32::consts::PI * std::f32::consts::PI * inv_a
+        } else {
+            sign * s * sin_pi(x * inv_a) / x2
+        };
+    }
+    w
+}
+
+impl Lanczos {
+    /// A Lanczos kernel of half-width `a` (1..=8; the rig default is 3).
+    pub fn new(a: usize) -> Result<Self, CoreError> {
+        if !(1..=8).contains(&a) {
+            return Err(CoreError::InvalidParameter {
+                name: "lanczos_a",
+                value: a as f64,
+                reason: "must be 1..=8",
+            });
+        }
+        Ok(Self { a })
+    }
+
+    /// The half-width a.
+    pub fn a(&self) -> usize {
+        self.a
+    }
+
+    /// Interpolates `src` (the sensor image, NaN = flagged) at every map position into
+    /// `dst` (the grid image; NaN where the map is invalid or too few taps are valid).
+    /// Allocation-free.
+    pub fn remap(
+        &self,
+        src: &Image<f32>,
+        map: &GridMap,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
+        let g = map.grid();
+        if dst.size() != (g.width, g.height) {
+            return Err(CoreError::SizeMismatch {
+                what: "Lanczos::remap dst vs grid",
+                expected_w: g.width,
+                expected_h: g.height,
+                got_w: dst.width(),
+                got_h: dst.height(),
+            });
+        }
+        match self.a {
+            1 => remap_n::<2>(src, map, dst),
+            2 => remap_n::<4>(src, map, dst),
+            3 => remap_n::<6>(src, map, dst),
+            4 => remap_n::<8>(src, map, dst),
+            5 => remap_n::<10>(src, map, dst),
+            6 => remap_n::<12>(src, map, dst),
+            7 => remap_n::<14>(src, map, dst),
+            _ => remap_n::<16>(src, map, dst),
+        }
+        Ok(())
+    }
+}
+
+fn remap_n<const N: usize>(src: &Image<f32>, map: &GridMap, dst: &mut Image<f32>) {
+    let w = dst.width();
+    dst.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(chunk, rows)| {
+            for (ri, out) in rows.chunks_mut(w).enumerate() {
+                let pos = map.row(chunk * ROWS_PER_TASK + ri);
+                for (o, p) in out.iter_mut().zip(pos) {
+                    *o = sample::<N>(src, p[0], p[1]);
+                }
+            }
+        });
+}
+
+/// One Lanczos sample at (u, v).
+#[inline(always)]
+fn sample<const N: usize>(src: &Image<f32>, u: f32, v: f32) -> f32 {
+    if !(u.is_finite() && v.is_finite()) {
+        return f32::NAN;
+    }
+    let half = (N / 2) as isize;
+    let (sw, sh) = (src.width() as isize, src.height() as isize);
+    let (fu0, fv0) = (u.floor(), v.floor());
+    let (iu, iv) = (fu0 as isize, fv0 as isize);
+    let wx = weights::<N>(u - fu0);
+    let wy = weights::<N>(v - fv0);
+    let c0 = iu + 1 - half;
+    let r0 = iv + 1 - half;
+    let sx: f32 = wx.iter().sum();
+    let sy: f32 = wy.iter().sum();
+    let data = src.as_slice();
+    if c0 >= 0 && r0 >= 0 && c0 + N as isize <= sw && r0 + N as isize <= sh {
+        // Fast path: the whole support is on the sensor.
+        let mut acc = 0.0f32;
+        for (m, &wym) in wy.iter().enumerate() {
+            let off = ((r0 + m as isize) * sw + c0) as usize;
+            let row: &[f32; N] = data[off..off + N].try_into().unwrap_or(&[f32::NAN; N]);
+            let mut r = 0.0f32;
+            for k in 0..N {
+                r += wx[k] * row[k];
+            }
+            acc += wym * r;
+        }
+        if acc.is_finite() {
+            return acc / (sx * sy);
+        }
+    }
+    // Border or flagged taps: renormalise over the valid ones.
+    let mut acc = 0.0f32;
+    let mut wsum = 0.0f32;
+    let mut near_ok = true;
+    let near_m = (half - 1 + (v - fv0 >= 0.5) as isize) as usize;
+    let near_k = (half - 1 + (u - fu0 >= 0.5) as isize) as usize;
+    for (m, &wym) in wy.iter().enumerate() {
+        let r = r0 + m as isize;
+        for (k, &wxk) in wx.iter().enumerate() {
+            let c = c0 + k as isize;
+            let near = m == near_m && k == near_k;
+            let val = if r >= 0 && r < sh && c >= 0 && c < sw {
+                data[(r * sw + c) as usize]
+            } else {
+                f32::NAN
+            };
+            if val.is_finite() {
+                let ww = wym * wxk;
+                acc += ww * val;
+                wsum += ww;
+            } else if near {
+                near_ok = false;
+            }
+        }
+    }
+    if near_ok && wsum >= MIN_VALID_WEIGHT * sx * sy {
+        acc / wsum
+    } else {
+        f32::NAN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    fn analytic(u: f64, v: f64) -> f64 {
+        (2.0 * std::f64::consts::PI * u / 37.0).sin()
+            * (2.0 * std::f64::consts::PI * v / 53.0).cos()
+            + 0.01 * u
+            - 0.005 * v
+    }
+
+    fn src_image(w: usize, h: usize) -> Image<f32> {
+        let mut im = Image::new(w, h, 0.0f32);
+        for y in 0..h {
+            for x in 0..w {
+                im.set(x, y, analytic(x as f64, y as f64) as f32);
+            }
+        }
+        im
+    }
+
+    /// A map of arbitrary (rotated, scaled, offset) positions, built by hand.
+    fn custom_map(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 2]) -> GridMap {
+        let grid = Grid {
+            x_min: 0.0,
+            z_max: 0.0,
+            pitch: 1.0,
+            width: w,
+            height: h,
+        };
+        let mut m = GridMap::for_grid(grid);
+        m.set_positions_for_test(|j, i| f(j, i));
+        m
+    }
+
+    #[test]
+    fn weights_sum_and_interpolate() {
+        let w = weights::<6>(0.0);
+        assert_eq!(w[2], std::f32::consts::PI.powi(2) / 3.0);
+        assert!(w.iter().enumerate().all(|(k, &x)| k == 2 || x.abs() < 1e-6));
+        let w = weights::<6>(0.5);
+        // Symmetric about the half-pixel.
+        for k in 0..3 {
+            assert!((w[k] - w[5 - k]).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn identity_map_reproduces_pixels() {
+        let src = src_image(64, 48);
+        let map = custom_map(64, 48, |j, i| [j as f32, i as f32]);
+        let mut dst = Image::new(64, 48, 0.0);
+        Lanczos::new(3)
+            .unwrap()
+            .remap(&src, &map, &mut dst)
+            .unwrap();
+        for (a, b) in src.as_slice().iter().zip(dst.as_slice()) {
+            assert!((a - b).abs() < 1e-5, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn smooth_image_reproduced_at_subpixel_positions() {
+        let src = src_image(128, 128);
+        let (c, s) = (0.3f32.cos(), 0.3f32.sin());
+        let map = custom_map(70, 60, |j, i| {
+            let (x, y) = (j as f32 * 0.83, i as f32 * 0.91);
+            [20.0 + c * x - s * y + 0.123, 30.0 + s * x + c * y + 0.457]
+        });
+        let mut dst = Image::new(70, 60, 0.0);
+        for a in [3usize, 4] {
+            Lanczos::new(a)
+                .unwrap()
+                .remap(&src, &map, &mut dst)
+                .unwrap();
+            let mut worst = 0.0f64;
+            for i in 0..60 {
+                for j in 0..70 {
+                    let p = map.at(j, i).unwrap();
+                    let e = (dst.get(j, i) as f64 - analytic(p[0] as f64, p[1] as f64)).abs();
+                    worst = worst.max(e);
+                }
+            }
+            assert!(worst < 4e-3, "a={a}: worst {worst}");
+        }
+    }
+
+    #[test]
+    fn nan_taps_are_renormalised_or_rejected() {
+        let mut src = Image::new(32, 32, 1.0f32);
+        src.set(10, 10, f32::NAN);
+        let map = custom_map(3, 1, |j, _| match j {
+            0 => [12.3, 10.4], // NaN two columns away: renormalised
+            1 => [10.2, 10.3], // NaN at the nearest tap: rejected
+            _ => [0.2, 5.0],   // at the sensor edge: renormalised
+        });
+        let mut dst = Image::new(3, 1, 0.0);
+        Lanczos::new(3)
+            .unwrap()
+            .remap(&src, &map, &mut dst)
+            .unwrap();
+        assert!((dst.get(0, 0) - 1.0).abs() < 1e-6);
+        assert!(dst.get(1, 0).is_nan());
+        assert!((dst.get(2, 0) - 1.0).abs() < 1e-6);
+    }
+}
