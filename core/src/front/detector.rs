@@ -1,0 +1,207 @@
+//! [`FrontDetector`]: the whole §6 chain on one grid image.
+//!
+//! **Low-pass conversion.** The paper low-passes at "an approximately 2-mm cutoff
+//! wavelength". A Gaussian of standard deviation σ has the amplitude response
+//! `H(f) = exp(−2π²σ²f²)`; we put the cutoff where `H = ½`, i.e.
+//! `σ = √(2 ln 2) / (2π) · λ_c ≈ 0.1874 λ_c`, then divide by the pitch: 2 mm at
+//! 0.5 mm pitch gives σ = 0.75 grid px.
+//!
+//! **Median.** The median window is kept near 1–1.5 mm physically: 3×3 at pitch ≥
+//! 0.375 mm, 5×5 below, so results do not depend on the pitch.
+
+use crate::CoreError;
+use crate::grid::Grid;
+use crate::image::Image;
+use crate::kernels::{HistEq, median3, median5, sobel};
+use crate::records::FrontLine;
+use crate::rig::Rig;
+
+use super::feature::{Directions, eroded_finite_mask, project};
+use super::masked::MaskedBlur;
+use super::select::{SelectConfig, SelectOutcome, Selector};
+
+/// σ = this × cutoff wavelength (half-amplitude cutoff of a Gaussian).
+pub const SIGMA_PER_CUTOFF_WAVELENGTH: f64 = 0.187_390_625;
+
+/// Wedge half-angle used for the suppression when no crossflow angle is configured
+/// (e.g. T–S with `angles_deg = [90]`), degrees.
+pub const DEFAULT_WEDGE_HALF_ANGLE_DEG: f64 = 10.0;
+
+/// Slack on the admissible front slope `1 / tan α` (a real front's segments run along
+/// the characteristics, so the band must be a little wider than the wedge).
+pub const SLOPE_SLACK: f64 = 1.25;
+
+/// What the detector did on one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrontStats {
+    /// Rows that have a front point.
+    pub rows_with_front: usize,
+    /// Rows of the grid.
+    pub rows: usize,
+    /// Details of the selection.
+    pub selection: SelectOutcome,
+}
+
+/// The front detector: every buffer sized once for the rig's grid.
+#[derive(Debug, Clone)]
+pub struct FrontDetector {
+    grid: Grid,
+    le_x0: f64,
+    le_dxdz: f64,
+    chord: f64,
+    wide_median: bool,
+    heq: HistEq,
+    blur: MaskedBlur,
+    dirs: Directions,
+    select: Selector,
+    a: Image<f32>,
+    b: Image<f32>,
+    c: Image<f32>,
+    d: Image<f32>,
+    valid: Vec<u8>,
+    valid_tmp: Vec<u8>,
+    erode_r: usize,
+}
+
+/// The wedge half-angle α from the configured angles: the smallest |θ| in (0°, 45°),
+/// else [`DEFAULT_WEDGE_HALF_ANGLE_DEG`].
+pub fn wedge_half_angle_deg(angles_deg: &[f64]) -> f64 {
+    let mut alpha = f64::INFINITY;
+    for a in angles_deg.iter().map(|a| a.abs()) {
+        if a > 0.5 && a < 45.0 {
+            alpha = alpha.min(a);
+        }
+    }
+    if alpha.is_finite() {
+        alpha
+    } else {
+        DEFAULT_WEDGE_HALF_ANGLE_DEG
+    }
+}
+
+impl FrontDetector {
+    /// Builds the detector for the rig's grid and `[detection]`/`[processing]` settings.
+    pub fn new(rig: &Rig) -> Result<Self, CoreError> {
+        rig.validate()?;
+        let grid = Grid::from(&rig.grid);
+        let (w, h) = (grid.width, grid.height);
+        let pitch = grid.pitch;
+        let sigma = SIGMA_PER_CUTOFF_WAVELENGTH * rig.processing.front_lowpass_mm / pitch;
+        let alpha = wedge_half_angle_deg(&rig.detection.angles_deg).to_radians();
+        let cfg = SelectConfig {
+            slope_limit: (SLOPE_SLACK / alpha.tan()) as f32,
+            margin_px: (1.0 / pitch) as f32,
+            penalty: 0.3,
+            floor_fraction: 0.25,
+            median_half: ((1.0 / pitch).round() as usize).max(1),
+        };
+        let wide_median = pitch < 0.375;
+        let erode_r = if wide_median { 2 } else { 1 } + 1 + (2.0 * sigma).ceil() as usize;
+        Ok(Self {
+            grid,
+            le_x0: rig.model.le_x0_mm,
+            le_dxdz: rig.model.le_dxdz,
+            chord: rig.model.chord_mm,
+            wide_median,
+            heq: HistEq::new(w, h),
+            blur: MaskedBlur::new(w, h, sigma.max(0.3) as f32)?,
+            dirs: Directions::from_angles(&rig.detection.angles_deg)?,
+            select: Selector::new(h, cfg),
+            a: Image::new(w, h, 0.0),
+            b: Image::new(w, h, 0.0),
+            c: Image::new(w, h, 0.0),
+            d: Image::new(w, h, 0.0),
+            valid: vec![0; w * h],
+            valid_tmp: vec![0; w * h],
+            erode_r,
+        })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// The low-pass σ in grid pixels.
+    pub fn lowpass_sigma_px(&self) -> f32 {
+        self.blur.sigma()
+    }
+
+    /// The feature image of the last [`Self::detect`] (per mm; 0 = none).
+    pub fn feature(&self) -> &Image<f32> {
+        &self.a
+    }
+
+    /// Bytes of scratch held.
+    pub fn scratch_bytes(&self) -> usize {
+        self.heq.scratch_bytes()
+            + self.blur.scratch_bytes()
+            + self.select.scratch_bytes()
+            + 4 * self.a.bytes()
+            + self.valid.capacity()
+            + self.valid_tmp.capacity()
+    }
+
+    /// Detects the front on `grid_img` (%-variation on the grid, NaN = no data) into
+    /// `out` (x in mm and x/c per row, NaN = none). Allocation-free.
+    pub fn detect(
+        &mut self,
+        grid_img: &Image<f32>,
+        out: &mut FrontLine,
+    ) -> Result<FrontStats, CoreError> {
+        let (w, h) = (self.grid.width, self.grid.height);
+        if grid_img.size() != (w, h) || out.x_mm.len() != h || out.xc.len() != h {
+            return Err(CoreError::SizeMismatch {
+                what: "FrontDetector::detect input/front vs grid",
+                expected_w: w,
+                expected_h: h,
+                got_w: grid_img.width(),
+                got_h: grid_img.height().min(out.x_mm.len()),
+            });
+        }
+        self.heq.process(grid_img, &mut self.a)?;
+        for (b, &a) in self.b.as_mut_slice().iter_mut().zip(self.a.as_slice()) {
+            *b = if a.is_finite() { a } else { 0.5 };
+        }
+        if self.wide_median {
+            median5(&self.b, &mut self.c)?;
+        } else {
+            median3(&self.b, &mut self.c)?;
+        }
+        for (c, &a) in self.c.as_mut_slice().iter_mut().zip(self.a.as_slice()) {
+            if !a.is_finite() {
+                *c = f32::NAN;
+            }
+        }
+        self.blur.process(&self.c, &mut self.d, true)?;
+        sobel(&self.d, &mut self.b, &mut self.c)?;
+        eroded_finite_mask(grid_img, self.erode_r, &mut self.valid_tmp, &mut self.valid);
+        project(
+            &self.b,
+            &self.c,
+            &self.valid,
+            &self.dirs,
+            self.grid.pitch,
+            &mut self.a,
+        )?;
+        let selection = self.select.run(&self.a);
+        let mut n = 0;
+        for (i, &col) in self.select.front_columns().iter().enumerate() {
+            if col.is_finite() {
+                let x = self.grid.x_min + col as f64 * self.grid.pitch;
+                let z = self.grid.z(i);
+                out.x_mm[i] = x as f32;
+                out.xc[i] = ((x - (self.le_x0 + self.le_dxdz * z)) / self.chord) as f32;
+                n += 1;
+            } else {
+                out.x_mm[i] = f32::NAN;
+                out.xc[i] = f32::NAN;
+            }
+        }
+        Ok(FrontStats {
+            rows_with_front: n,
+            rows: h,
+            selection,
+        })
+    }
+}

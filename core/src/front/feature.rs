@@ -1,0 +1,199 @@
+//! The transition feature: the image gradient projected onto the characteristic
+//! directions.
+//!
+//! **Sign.** On the %-variation image `ΔT/L − 1` the turbulent side is *lower* for a
+//! heated and for a cooled model alike (higher convection shrinks |ΔT|, and the ratio
+//! to the low-pass keeps the sign): the signal rises as the front is approached and drops
+//! sharply across it (paper §7). Equalisation is monotone, so across the front the
+//! equalised image falls from the laminar side to the turbulent side. The feature is
+//! therefore the *descent* `−∇I` projected on the unit normal of the front line that
+//! points to the turbulent (downstream, +x) side.
+//!
+//! **Directions.** An angle θ (degrees from +X toward +Z) is the direction of a front
+//! segment; its turbulent-side normal is `n = (sin|θ|, −sgn(θ)·cos θ)` in (x, z): 90°
+//! (T–S, a spanwise front) gives the pure streamwise descent; +10° a segment whose
+//! turbulent side lies below it. Grid rows run down in z, so `∂/∂z = −∂/∂row`.
+//! Several angles combine as the polar function `max_θ max(0, n_θ·(−∇I))`; for a ±θ
+//! pair this equals `sinθ·(−∂I/∂x) + cosθ·|∂I/∂z|`, the paper's |z-gradient| form.
+//! The result is per millimetre (gradients divided by the pitch), so thresholds do not
+//! depend on the grid pitch.
+
+use rayon::prelude::*;
+
+use crate::CoreError;
+use crate::image::{Image, check_same_size};
+
+/// At most this many characteristic directions.
+pub const MAX_DIRECTIONS: usize = 16;
+
+/// Rows per rayon task for the per-pixel passes (a 1649-wide row is ~2 µs here).
+const ROWS_PER_TASK: usize = 16;
+
+/// Unit normals `(n_x, n_z)` of the characteristic directions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Directions {
+    normals: heapless::Vec<[f32; 2], MAX_DIRECTIONS>,
+}
+
+impl Directions {
+    /// From angles in degrees (each in [−90, 90]).
+    pub fn from_angles(angles_deg: &[f64]) -> Result<Self, CoreError> {
+        let mut normals = heapless::Vec::new();
+        if angles_deg.is_empty() || angles_deg.len() > MAX_DIRECTIONS {
+            return Err(CoreError::InvalidRig {
+                key: "detection.angles_deg".into(),
+                reason: format!(
+                    "needs 1..={MAX_DIRECTIONS} angles, got {}",
+                    angles_deg.len()
+                ),
+            });
+        }
+        for &a in angles_deg {
+            let t = a.to_radians();
+            let sgn = if a < 0.0 { -1.0 } else { 1.0 };
+            let n = [t.sin().abs() as f32, (-sgn * t.cos()) as f32];
+            // Duplicates are harmless; capacity was checked above.
+            let _ = normals.push(n);
+        }
+        Ok(Self { normals })
+    }
+
+    /// The unit normals.
+    pub fn normals(&self) -> &[[f32; 2]] {
+        &self.normals
+    }
+}
+
+/// `out = max_θ max(0, n_θ·(−∇I))` per mm, from Sobel gradients `gx` (per column) and
+/// `grow` (per row), zero where `valid` is 0 or a gradient is not finite.
+pub fn project(
+    gx: &Image<f32>,
+    grow: &Image<f32>,
+    valid: &[u8],
+    dirs: &Directions,
+    pitch_mm: f64,
+    out: &mut Image<f32>,
+) -> Result<(), CoreError> {
+    check_same_size("front::project gx/out", gx, out)?;
+    check_same_size("front::project gy/out", grow, out)?;
+    let w = out.width();
+    let inv_p = (1.0 / pitch_mm) as f32;
+    let normals = dirs.normals();
+    out.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(c, rows)| {
+            let off = c * w * ROWS_PER_TASK;
+            let n = rows.len();
+            let gxs = &gx.as_slice()[off..off + n];
+            let gys = &grow.as_slice()[off..off + n];
+            let vs = &valid[off..off + n];
+            for (k, o) in rows.iter_mut().enumerate() {
+                // −∇I = (−∂I/∂x, −∂I/∂z) = (−gx, +grow) / pitch.
+                let (dx, dz) = (-gxs[k] * inv_p, gys[k] * inv_p);
+                let mut best = 0.0f32;
+                for nrm in normals {
+                    best = best.max(nrm[0] * dx + nrm[1] * dz);
+                }
+                *o = if vs[k] != 0 && best.is_finite() {
+                    best
+                } else {
+                    0.0
+                };
+            }
+        });
+    Ok(())
+}
+
+/// `valid = 1` where every pixel of `src` within a (2r+1)² box is finite, else 0
+/// (separable box minimum; `tmp` is scratch of the same length).
+pub fn eroded_finite_mask(src: &Image<f32>, r: usize, tmp: &mut [u8], valid: &mut [u8]) {
+    let (w, h) = src.size();
+    // Horizontal pass: run length of finite pixels.
+    for y in 0..h {
+        let row = src.row(y);
+        let t = &mut tmp[y * w..(y + 1) * w];
+        let mut last_bad: isize = -(r as isize) - 1;
+        // Forward: distance to the last non-finite pixel on the left.
+        for x in 0..w {
+            if !row[x].is_finite() {
+                last_bad = x as isize;
+            }
+            t[x] = ((x as isize - last_bad) > r as isize) as u8;
+        }
+        // Backward: same on the right.
+        let mut next_bad = w as isize + r as isize + 1;
+        for x in (0..w).rev() {
+            if !row[x].is_finite() {
+                next_bad = x as isize;
+            }
+            if next_bad - (x as isize) <= r as isize {
+                t[x] = 0;
+            }
+        }
+    }
+    // Vertical pass over the horizontal result, same two sweeps per column.
+    valid.copy_from_slice(tmp);
+    for x in 0..w {
+        let mut last_bad: isize = -(r as isize) - 1;
+        for y in 0..h {
+            if tmp[y * w + x] == 0 {
+                last_bad = y as isize;
+            }
+            if (y as isize - last_bad) <= r as isize {
+                valid[y * w + x] = 0;
+            }
+        }
+        let mut next_bad = h as isize + r as isize + 1;
+        for y in (0..h).rev() {
+            if tmp[y * w + x] == 0 {
+                next_bad = y as isize;
+            }
+            if next_bad - (y as isize) <= r as isize {
+                valid[y * w + x] = 0;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normals_point_to_the_turbulent_side() {
+        let d = Directions::from_angles(&[90.0, 10.0, -10.0]).unwrap();
+        let n = d.normals();
+        assert!((n[0][0] - 1.0).abs() < 1e-6 && n[0][1].abs() < 1e-6);
+        assert!(n[1][0] > 0.0 && n[1][1] < -0.9);
+        assert!(n[2][0] > 0.0 && n[2][1] > 0.9);
+    }
+
+    #[test]
+    fn descending_step_in_x_gives_positive_feature() {
+        // I falls along +x: gx < 0 → feature = −gx/pitch for 90°.
+        let gx = Image::new(4, 3, -0.2f32);
+        let gy = Image::new(4, 3, 0.0f32);
+        let mut out = Image::new(4, 3, 0.0f32);
+        let d = Directions::from_angles(&[90.0]).unwrap();
+        project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).unwrap();
+        assert!((out.get(1, 1) - 0.4).abs() < 1e-6);
+        let gx = Image::new(4, 3, 0.2f32);
+        project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).unwrap();
+        assert_eq!(out.get(1, 1), 0.0);
+    }
+
+    #[test]
+    fn erosion_box() {
+        let mut src = Image::new(9, 7, 1.0f32);
+        src.set(4, 3, f32::NAN);
+        let (mut t, mut v) = ([0u8; 63], [0u8; 63]);
+        eroded_finite_mask(&src, 1, &mut t, &mut v);
+        for y in 0..7 {
+            for x in 0..9 {
+                let bad = (3..=5).contains(&x) && (2..=4).contains(&y);
+                assert_eq!(v[y * 9 + x] == 0, bad, "{x},{y}");
+            }
+        }
+    }
+}

@@ -1,0 +1,311 @@
+//! Iterative selection of the front from the feature image (paper §6), with
+//! turbulent-wedge suppression and a span-wise median.
+//!
+//! Each grid row keeps its [`MAX_CANDIDATES_PER_ROW`] strongest local maxima of the
+//! feature along x (sub-pixel by a parabola). Then, repeatedly, the strongest remaining
+//! candidate over all undecided rows is accepted as its row's front point, and every
+//! other row is told where the characteristic lines cast by that point run: from an
+//! accepted point (x₀, z₀), the region between the lines at ±α upstream and downstream,
+//! `|x − x₀| > |z − z₀| / tan α`, is a turbulent wedge (downstream) or must be laminar
+//! (upstream), so a front point there is unlikely. The admissible band of each row is
+//! the intersection of these bands (an interval, updated in O(rows) per acceptance);
+//! candidates outside it are scaled by [`SelectConfig::penalty`]. Selection goes on at
+//! successively lower intensities until every row is decided or its best (penalised)
+//! candidate is below the noise floor, which leaves the row without a front. A mild
+//! median along the span then removes isolated outliers.
+
+use rayon::prelude::*;
+
+use crate::image::Image;
+
+/// Candidates kept per grid row.
+pub const MAX_CANDIDATES_PER_ROW: usize = 8;
+
+/// Longest span-wise median window (rows).
+pub const MAX_MEDIAN_WINDOW: usize = 33;
+
+/// Selection parameters, in grid pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelectConfig {
+    /// Admissible |dx/dz| between a row and an accepted point: `slack / tan α`.
+    pub slope_limit: f32,
+    /// Extra admissible |dx| (grid pixels) on top of the slope.
+    pub margin_px: f32,
+    /// Factor applied to a candidate outside its row's admissible band.
+    pub penalty: f32,
+    /// Noise floor as a fraction of the 75th percentile of the per-row maxima.
+    pub floor_fraction: f32,
+    /// Half-width (rows) of the span-wise median.
+    pub median_half: usize,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Cand {
+    x: f32,
+    s: f32,
+}
+
+/// The selection stage; owns fixed per-row storage.
+#[derive(Debug, Clone)]
+pub struct Selector {
+    cfg: SelectConfig,
+    cands: Vec<[Cand; MAX_CANDIDATES_PER_ROW]>,
+    ncand: Vec<u8>,
+    lo: Vec<f32>,
+    hi: Vec<f32>,
+    best: Vec<f32>,
+    best_x: Vec<f32>,
+    decided: Vec<bool>,
+    tmp: Vec<f32>,
+    front: Vec<f32>,
+}
+
+/// What the selection did on one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SelectOutcome {
+    /// Rows that received a front point (before the span median).
+    pub decided: usize,
+    /// Accept iterations run.
+    pub iterations: usize,
+    /// The noise floor used (feature units, per mm).
+    pub noise_floor: f32,
+}
+
+impl Selector {
+    /// For a grid of `rows` rows.
+    pub fn new(rows: usize, cfg: SelectConfig) -> Self {
+        Self {
+            cfg,
+            cands: vec![[Cand::default(); MAX_CANDIDATES_PER_ROW]; rows],
+            ncand: vec![0; rows],
+            lo: vec![0.0; rows],
+            hi: vec![0.0; rows],
+            best: vec![0.0; rows],
+            best_x: vec![0.0; rows],
+            decided: vec![false; rows],
+            tmp: vec![0.0; rows],
+            front: vec![f32::NAN; rows],
+        }
+    }
+
+    /// Bytes of storage held.
+    pub fn scratch_bytes(&self) -> usize {
+        let r = self.ncand.len();
+        r * (std::mem::size_of::<[Cand; MAX_CANDIDATES_PER_ROW]>() + 1 + 6 * 4 + 1)
+    }
+
+    /// The selected front, fractional column per row (NaN = none), after [`Self::run`].
+    pub fn front_columns(&self) -> &[f32] {
+        &self.front
+    }
+
+    /// Collects the candidates of every row from the feature image.
+    fn find_candidates(&mut self, feature: &Image<f32>) {
+        let w = feature.width();
+        self.cands
+            .par_iter_mut()
+            .zip(self.ncand.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (c, n))| {
+                let row = feature.row(i);
+                let mut k = 0usize;
+                for j in 1..w.saturating_sub(1) {
+                    let (a, b, d) = (row[j - 1], row[j], row[j + 1]);
+                    if !(b > 0.0 && b > a && b >= d) {
+                        continue;
+                    }
+                    if k == MAX_CANDIDATES_PER_ROW && b <= c[k - 1].s {
+                        continue;
+                    }
+                    let den = a - 2.0 * b + d;
+                    let off = if den < 0.0 {
+                        (0.5 * (a - d) / den).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    };
+                    let cand = Cand {
+                        x: j as f32 + off,
+                        s: b,
+                    };
+                    // Insert keeping c[..k] sorted by decreasing strength.
+                    let mut p = k.min(MAX_CANDIDATES_PER_ROW - 1);
+                    if k < MAX_CANDIDATES_PER_ROW {
+                        k += 1;
+                    }
+                    while p > 0 && c[p - 1].s < b {
+                        c[p] = c[p - 1];
+                        p -= 1;
+                    }
+                    c[p] = cand;
+                }
+                *n = k as u8;
+            });
+    }
+
+    fn refresh_best(&mut self, i: usize) {
+        let (lo, hi) = (self.lo[i], self.hi[i]);
+        let mut best = 0.0f32;
+        let mut bx = f32::NAN;
+        for c in &self.cands[i][..self.ncand[i] as usize] {
+            let s = if c.x >= lo && c.x <= hi {
+                c.s
+            } else {
+                c.s * self.cfg.penalty
+            };
+            if s > best {
+                best = s;
+                bx = c.x;
+            }
+        }
+        self.best[i] = best;
+        self.best_x[i] = bx;
+    }
+
+    /// Runs candidate search, selection and the span median on `feature`.
+    pub fn run(&mut self, feature: &Image<f32>) -> SelectOutcome {
+        let rows = self.ncand.len();
+        self.find_candidates(feature);
+        // Noise floor from the per-row maxima.
+        for i in 0..rows {
+            self.tmp[i] = if self.ncand[i] > 0 {
+                self.cands[i][0].s
+            } else {
+                0.0
+            };
+        }
+        let q = (rows * 3) / 4;
+        let (_, q75, _) = self
+            .tmp
+            .select_nth_unstable_by(q.min(rows - 1), f32::total_cmp);
+        let floor = *q75 * self.cfg.floor_fraction;
+        for i in 0..rows {
+            self.lo[i] = f32::NEG_INFINITY;
+            self.hi[i] = f32::INFINITY;
+            self.decided[i] = false;
+            self.front[i] = f32::NAN;
+            self.refresh_best(i);
+        }
+        let mut out = SelectOutcome {
+            noise_floor: floor,
+            ..Default::default()
+        };
+        loop {
+            // The strongest remaining candidate over the undecided rows.
+            let mut r = usize::MAX;
+            let mut s = floor;
+            for i in 0..rows {
+                if !self.decided[i] && self.best[i] > s {
+                    s = self.best[i];
+                    r = i;
+                }
+            }
+            if r == usize::MAX {
+                break;
+            }
+            out.iterations += 1;
+            out.decided += 1;
+            let x0 = self.best_x[r];
+            self.decided[r] = true;
+            self.front[r] = x0;
+            for i in 0..rows {
+                if self.decided[i] {
+                    continue;
+                }
+                let dz = (i as f32 - r as f32).abs();
+                let reach = dz * self.cfg.slope_limit + self.cfg.margin_px;
+                let (lo, hi) = (x0 - reach, x0 + reach);
+                if lo > self.lo[i] || hi < self.hi[i] {
+                    self.lo[i] = self.lo[i].max(lo);
+                    self.hi[i] = self.hi[i].min(hi);
+                    self.refresh_best(i);
+                }
+            }
+        }
+        self.span_median();
+        out
+    }
+
+    /// Median over finite neighbours within ±`median_half` rows; rows without a front
+    /// stay without one.
+    fn span_median(&mut self) {
+        let rows = self.front.len();
+        let h = self.cfg.median_half.min(MAX_MEDIAN_WINDOW / 2);
+        self.tmp.copy_from_slice(&self.front);
+        let mut win = [0.0f32; MAX_MEDIAN_WINDOW];
+        for i in 0..rows {
+            if !self.tmp[i].is_finite() {
+                continue;
+            }
+            let mut n = 0;
+            for k in i.saturating_sub(h)..(i + h + 1).min(rows) {
+                let v = self.tmp[k];
+                if v.is_finite() {
+                    win[n] = v;
+                    n += 1;
+                }
+            }
+            let s = &mut win[..n];
+            s.sort_unstable_by(f32::total_cmp);
+            self.front[i] = if n % 2 == 1 {
+                s[n / 2]
+            } else {
+                0.5 * (s[n / 2 - 1] + s[n / 2])
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> SelectConfig {
+        SelectConfig {
+            slope_limit: 1.0,
+            margin_px: 2.0,
+            penalty: 0.3,
+            floor_fraction: 0.25,
+            median_half: 1,
+        }
+    }
+
+    #[test]
+    fn wedge_suppression_prefers_the_consistent_candidate() {
+        // 20 rows: a front at column 30, plus in rows 8..12 a stronger spurious
+        // feature at column 80 (far downstream, inside the wedge of the true points).
+        let mut f = Image::new(120, 20, 0.0f32);
+        for i in 0..20 {
+            f.set(29, i, 0.5);
+            f.set(30, i, 1.0);
+            f.set(31, i, 0.5);
+            if (8..12).contains(&i) {
+                f.set(80, i, 0.9);
+            }
+        }
+        // A row that lost its front: its penalised spurious point is taken (above the
+        // floor) and then removed by the span median.
+        f.set(29, 15, 0.0);
+        f.set(30, 15, 0.0);
+        f.set(31, 15, 0.0);
+        f.set(80, 15, 0.9);
+        let mut s = Selector::new(20, cfg());
+        let o = s.run(&f);
+        assert_eq!(o.decided, 20);
+        for (i, &x) in s.front_columns().iter().enumerate() {
+            assert!((x - 30.0).abs() < 0.01, "row {i}: {x}");
+        }
+    }
+
+    #[test]
+    fn rows_without_signal_stay_empty() {
+        let mut f = Image::new(50, 10, 0.0f32);
+        for i in 0..6 {
+            f.set(20, i, 1.0);
+        }
+        f.set(40, 8, 0.01);
+        let mut s = Selector::new(10, cfg());
+        let o = s.run(&f);
+        assert_eq!(o.decided, 6);
+        assert!(s.front_columns()[8].is_nan());
+    }
+}
