@@ -86,3 +86,78 @@ fn sawtooth_with_wedge() {
         "median {med} mm, decided {frac}, {st:?}"
     );
 }
+
+/// Per-frame statistics of the detected front and of the true front on the same rows.
+fn stats_pair(
+    s: &Synth,
+    angles: &[f64],
+) -> (crate::stats::FrameSummary, crate::stats::FrameSummary) {
+    let rig = s.rig(angles);
+    let (front, _) = run(s, angles);
+    let g = s.grid();
+    let mut truth = FrontLine::new(g.height);
+    for i in 0..g.height {
+        let x = s.front_x(g.z(i));
+        truth.x_mm[i] = x as f32;
+        truth.xc[i] = rig.xc(x, g.z(i)) as f32;
+    }
+    let mut fs = crate::stats::FrameStats::for_rig(&rig).unwrap();
+    let d = fs.compute(&front);
+    let t = fs.compute(&truth);
+    (d, t)
+}
+
+#[test]
+fn dominant_matches_truth() {
+    for (s, angles) in [
+        (sawtooth(), vec![10.0, -10.0]),
+        (
+            Synth {
+                front: FrontShape::Straight(480.0),
+                ..sawtooth()
+            },
+            vec![90.0],
+        ),
+    ] {
+        let (d, t) = stats_pair(&s, &angles);
+        eprintln!("detected {d:?}\ntruth    {t:?}");
+        assert!(
+            (d.dominant_xc - t.dominant_xc).abs() <= 0.003,
+            "{d:?} vs {t:?}"
+        );
+    }
+}
+
+#[test]
+fn bugstrike_moves_mean_and_median_not_dominant() {
+    let clean = sawtooth();
+    let hit = Synth {
+        wedge: Some((400.0, 0.0)),
+        ..clean
+    };
+    let (c, _) = stats_pair(&clean, &[10.0, -10.0]);
+    let (b, _) = stats_pair(&hit, &[10.0, -10.0]);
+    eprintln!("clean {c:?}\nhit   {b:?}");
+    assert!((b.dominant_xc - c.dominant_xc).abs() <= 0.003);
+    assert!(b.mean_xc < c.mean_xc - 0.005 && b.median_xc < c.median_xc - 0.002);
+}
+
+#[test]
+fn statistics_do_not_depend_on_pitch() {
+    let coarse = Synth {
+        x_range: (400.0, 600.0),
+        z_half: 40.0,
+        ..sawtooth()
+    };
+    let fine = Synth {
+        pitch: 0.25,
+        ..coarse
+    };
+    let (a, _) = stats_pair(&coarse, &[10.0, -10.0]);
+    let (b, _) = stats_pair(&fine, &[10.0, -10.0]);
+    eprintln!("0.5 mm {a:?}\n0.25 mm {b:?}");
+    assert!(
+        (a.dominant_xc - b.dominant_xc).abs() <= 0.001,
+        "{a:?} vs {b:?}"
+    );
+}
