@@ -12,7 +12,7 @@ pub mod select;
 pub mod synth;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use detector::{FrontDetector, FrontStats};
 pub use masked::MaskedBlur;
