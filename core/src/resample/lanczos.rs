@@ -7,13 +7,17 @@
 //! renormalised, provided the nearest tap is valid and the valid taps carry at
 //! least [`MIN_VALID_WEIGHT`] of the full kernel weight; otherwise the output is NaN.
 //!
+//! The weights come from a table of L at 1/1024-pixel phases, linearly interpolated at
+//! the exact fractional offset: max |error| ≈ h²/8 · max|L''| < 1e-6 (tested), i.e.
+//! exact to f32 working precision without a per-tap sine or division. (A per-pixel
+//! polynomial sine was measured 2× slower than OpenCV's table lookup.)
+//!
 //! Hand-written rather than a resize crate: crates such as fast_image_resize do
 //! regular-grid resizing only, not arbitrary per-pixel maps with NaN-aware taps.
 
 use rayon::prelude::*;
 
 use super::map::GridMap;
-use super::sinpi::sin_pi;
 use crate::CoreError;
 use crate::image::Image;
 
@@ -25,30 +29,39 @@ const ROWS_PER_TASK: usize = 4;
 pub const MIN_VALID_WEIGHT: f32 = 0.6;
 
 /// A Lanczos-a interpolator.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Lanczos {
     a: usize,
+    table: Vec<f32>,
 }
 
-/// The 2a weights of one axis at fractional offset `f` ∈ [0, 1), unnormalised
-/// (`π²/a · L(x)`), taps at offsets `k = 1 − a ..= a` from `floor(u)`.
+/// Phases per pixel of the weight table.
+pub const PHASES: usize = 1024;
+
+/// The Lanczos kernel `sinc(x)·sinc(x/a)`, in f64.
+fn kernel(x: f64, a: f64) -> f64 {
+    if x.abs() < 1e-12 {
+        return 1.0;
+    }
+    let px = std::f64::consts::PI * x;
+    a * px.sin() * (px / a).sin() / (px * px)
+}
+
+/// The 2a weights of one axis at fractional offset `f` ∈ [0, 1) for taps
+/// `k = 1 − a ..= a` from `floor(u)`, interpolated linearly between the two nearest
+/// table phases (`table[p * N + m] = L(p/PHASES + a − 1 − m)`).
 #[inline(always)]
-fn weights<const N: usize>(f: f32) -> [f32; N] {
-    let a = (N / 2) as f32;
-    let s = sin_pi(f);
-    let inv_a = 1.0 / a;
+fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
+    let p = f * PHASES as f32;
+    let i = (p as usize).min(PHASES - 1);
+    let t = p - i as f32;
+    let lo: &[f32; N] = table[i * N..i * N + N].try_into().unwrap_or(&[0.0; N]);
+    let hi: &[f32; N] = table[(i + 1) * N..(i + 2) * N]
+        .try_into()
+        .unwrap_or(&[0.0; N]);
     let mut w = [0.0f32; N];
-    for (m, wm) in w.iter_mut().enumerate() {
-        let k = m as f32 + 1.0 - a;
-        let x = f - k;
-        // sin(π(f − k)) = (−1)^k sin(π f); (f − k)/a ∈ (−1, 1).
-        let sign = if (m + N / 2 + 1) % 2 == 0 { 1.0 } else { -1.0 };
-        let x2 = x * x;
-        *wm = if x2 < 1e-10 {
-            std::f32::consts::PI * std::f32::consts::PI * inv_a
-        } else {
-            sign * s * sin_pi(x * inv_a) / x2
-        };
+    for m in 0..N {
+        w[m] = lo[m] + t * (hi[m] - lo[m]);
     }
     w
 }
@@ -63,7 +76,16 @@ impl Lanczos {
                 reason: "must be 1..=8",
             });
         }
-        Ok(Self { a })
+        let n = 2 * a;
+        let mut table = vec![0.0f32; (PHASES + 1) * n];
+        for p in 0..=PHASES {
+            let f = p as f64 / PHASES as f64;
+            for m in 0..n {
+                let x = f + a as f64 - 1.0 - m as f64;
+                table[p * n + m] = kernel(x, a as f64) as f32;
+            }
+        }
+        Ok(Self { a, table })
     }
 
     /// The half-width a.
@@ -91,20 +113,20 @@ impl Lanczos {
             });
         }
         match self.a {
-            1 => remap_n::<2>(src, map, dst),
-            2 => remap_n::<4>(src, map, dst),
-            3 => remap_n::<6>(src, map, dst),
-            4 => remap_n::<8>(src, map, dst),
-            5 => remap_n::<10>(src, map, dst),
-            6 => remap_n::<12>(src, map, dst),
-            7 => remap_n::<14>(src, map, dst),
-            _ => remap_n::<16>(src, map, dst),
+            1 => remap_n::<2>(&self.table, src, map, dst),
+            2 => remap_n::<4>(&self.table, src, map, dst),
+            3 => remap_n::<6>(&self.table, src, map, dst),
+            4 => remap_n::<8>(&self.table, src, map, dst),
+            5 => remap_n::<10>(&self.table, src, map, dst),
+            6 => remap_n::<12>(&self.table, src, map, dst),
+            7 => remap_n::<14>(&self.table, src, map, dst),
+            _ => remap_n::<16>(&self.table, src, map, dst),
         }
         Ok(())
     }
 }
 
-fn remap_n<const N: usize>(src: &Image<f32>, map: &GridMap, dst: &mut Image<f32>) {
+fn remap_n<const N: usize>(table: &[f32], src: &Image<f32>, map: &GridMap, dst: &mut Image<f32>) {
     let w = dst.width();
     dst.as_mut_slice()
         .par_chunks_mut(w * ROWS_PER_TASK)
@@ -113,7 +135,7 @@ fn remap_n<const N: usize>(src: &Image<f32>, map: &GridMap, dst: &mut Image<f32>
             for (ri, out) in rows.chunks_mut(w).enumerate() {
                 let pos = map.row(chunk * ROWS_PER_TASK + ri);
                 for (o, p) in out.iter_mut().zip(pos) {
-                    *o = sample::<N>(src, p[0], p[1]);
+                    *o = sample::<N>(table, src, p[0], p[1]);
                 }
             }
         });
@@ -121,7 +143,7 @@ fn remap_n<const N: usize>(src: &Image<f32>, map: &GridMap, dst: &mut Image<f32>
 
 /// One Lanczos sample at (u, v).
 #[inline(always)]
-fn sample<const N: usize>(src: &Image<f32>, u: f32, v: f32) -> f32 {
+fn sample<const N: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
     if !(u.is_finite() && v.is_finite()) {
         return f32::NAN;
     }
@@ -129,8 +151,8 @@ fn sample<const N: usize>(src: &Image<f32>, u: f32, v: f32) -> f32 {
     let (sw, sh) = (src.width() as isize, src.height() as isize);
     let (fu0, fv0) = (u.floor(), v.floor());
     let (iu, iv) = (fu0 as isize, fv0 as isize);
-    let wx = weights::<N>(u - fu0);
-    let wy = weights::<N>(v - fv0);
+    let wx = weights::<N>(table, u - fu0);
+    let wy = weights::<N>(table, v - fv0);
     let c0 = iu + 1 - half;
     let r0 = iv + 1 - half;
     let sx: f32 = wx.iter().sum();
@@ -221,15 +243,22 @@ mod tests {
     }
 
     #[test]
-    fn weights_sum_and_interpolate() {
-        let w = weights::<6>(0.0);
-        assert_eq!(w[2], std::f32::consts::PI.powi(2) / 3.0);
-        assert!(w.iter().enumerate().all(|(k, &x)| k == 2 || x.abs() < 1e-6));
-        let w = weights::<6>(0.5);
-        // Symmetric about the half-pixel.
-        for k in 0..3 {
-            assert!((w[k] - w[5 - k]).abs() < 1e-5);
+    fn weights_match_the_exact_kernel() {
+        // Table interpolation error bound: h²/8 · max|L''| ≈ 4e-7 for h = 1/1024.
+        let l = Lanczos::new(3).unwrap();
+        let mut worst = 0.0f64;
+        for i in 0..10_000 {
+            let f = i as f32 / 10_000.0;
+            let w = weights::<6>(&l.table, f);
+            for (m, &wm) in w.iter().enumerate() {
+                let x = f as f64 + 2.0 - m as f64;
+                worst = worst.max((wm as f64 - kernel(x, 3.0)).abs());
+            }
         }
+        assert!(worst < 1e-6, "worst {worst}");
+        let w = weights::<6>(&l.table, 0.0);
+        assert_eq!(w[2], 1.0);
+        assert!(w.iter().enumerate().all(|(k, &x)| k == 2 || x.abs() < 1e-6));
     }
 
     #[test]

@@ -7,7 +7,6 @@
 
 pub mod lanczos;
 pub mod map;
-mod sinpi;
 
 pub use lanczos::Lanczos;
 pub use map::GridMap;

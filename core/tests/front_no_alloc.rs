@@ -1,0 +1,119 @@
+//! The frame loop of the resample, front, statistics and burst stages must not
+//! allocate: a counting global allocator checks it after one warm-up frame.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use irfront_core::burst::{BurstAverager, HumanImage};
+use irfront_core::camera::CameraModel;
+use irfront_core::front::FrontDetector;
+use irfront_core::front::synth::{FrontShape, Synth};
+use irfront_core::image::Image;
+use irfront_core::pipeline::MAX_FRAMES_PER_BURST;
+use irfront_core::records::{BurstSummary, FrontLine};
+use irfront_core::resample::{GridMap, Lanczos};
+use irfront_core::stats::{BurstStats, FrameStats};
+use irfront_core::surface::Surface;
+use irfront_core::transform::Pose;
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards every call unchanged to the system allocator; only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn frame_loop_does_not_allocate() {
+    let s = Synth {
+        pitch: 0.5,
+        x_range: (400.0, 600.0),
+        z_half: 30.0,
+        front: FrontShape::Sawtooth(500.0),
+        wedge: None,
+        noise: 0.01,
+        seed: 3,
+    };
+    let rig = s.rig(&[10.0, -10.0]);
+    let img = s.field();
+    let g = s.grid();
+    let cam = CameraModel::from(&rig.camera);
+    let r = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+    let pose = Pose::from_rt(&r, nalgebra::Vector3::new(-500.0, 0.0, 2800.0));
+    let sensor = Image::new(1024, 1024, 0.1f32);
+    let surface = Surface::plane();
+
+    let mut map = GridMap::new(&rig);
+    let lanczos = Lanczos::new(3).unwrap();
+    let mut remapped = Image::new(g.width, g.height, 0.0f32);
+    let mut det = FrontDetector::new(&rig).unwrap();
+    let mut front = FrontLine::new(g.height);
+    let mut fs = FrameStats::for_rig(&rig).unwrap();
+    let mut bs = BurstStats::for_rig(&rig).unwrap();
+    let mut avg = BurstAverager::new(g.width, g.height);
+    let mut avg_img = Image::new(g.width, g.height, 0.0f32);
+    let mut human = HumanImage::new(g, 10.0).unwrap();
+    let mut human_img = Image::new(g.width, g.height, 0u16);
+    let mut median_front = FrontLine::new(g.height);
+    let mut summary = BurstSummary {
+        burst: 0,
+        n_frames: 0,
+        n_used: 0,
+        dominant_xc: f64::NAN,
+        uncertainty_xc: f64::NAN,
+        sem_xc: f64::NAN,
+        mean_xc: f64::NAN,
+        median_xc: f64::NAN,
+        t_start_s: f64::NAN,
+        t_end_s: f64::NAN,
+        frame_dominants_xc: Vec::with_capacity(MAX_FRAMES_PER_BURST),
+    };
+    let scratch0 = det.scratch_bytes();
+    bs.reset(0);
+
+    let mut frame = |k: usize| {
+        map.build(&cam, &pose, &surface);
+        lanczos.remap(&sensor, &map, &mut remapped).unwrap();
+        det.detect(&img, &mut front).unwrap();
+        let f = fs.compute(&front);
+        bs.add_frame(k as f64, Some((&front, &f)), 1.0);
+        avg.add(&img).unwrap();
+    };
+    // Warm-up (rayon's pool starts here).
+    frame(0);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for k in 1..4 {
+        frame(k);
+    }
+    drop(frame);
+    avg.average(&mut avg_img).unwrap();
+    bs.median_front(&mut median_front);
+    bs.finish(&mut summary);
+    human
+        .render(&avg_img, &median_front, None, &mut human_img)
+        .unwrap();
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "allocations in the frame loop");
+    assert_eq!(det.scratch_bytes(), scratch0);
+    assert_eq!(summary.n_used, 4);
+    assert!(summary.dominant_xc.is_finite());
+}
