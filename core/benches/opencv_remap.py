@@ -23,10 +23,14 @@ for threads in (1, 2):
         cv2.remap(src, mx, my, interp, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
         n = 10
         t = time.perf_counter()
+        c = time.thread_time()
         for _ in range(n):
             out = cv2.remap(src, mx, my, interp, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
         ms = (time.perf_counter() - t) * 1e3 / n
-        print(f"cv2.remap {name} 1024² → {W}x{H}, {threads} thread(s): {ms:.2f} ms")
+        cpu = (time.thread_time() - c) * 1e3 / n
+        # thread_time is the calling thread's CPU: the 1-thread figure (with 2 threads
+        # OpenCV's worker runs part of the rows elsewhere).
+        print(f"cv2.remap {name} 1024² → {W}x{H}, {threads} thread(s): {ms:.2f} ms wall, {cpu:.2f} ms CPU")
     # Maps converted to the fixed-point form OpenCV prefers (its fastest path).
     m1, m2 = cv2.convertMaps(mx, my, cv2.CV_16SC2)
     n = 10

@@ -15,13 +15,27 @@ use irfront_core::surface::Surface;
 use irfront_core::transform::Pose;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-fn time<F: FnMut()>(n: usize, mut f: F) -> f64 {
+/// On-CPU time of the calling thread, ns (Linux schedstat; 0 elsewhere). On a loaded
+/// shared machine this is the fair single-thread figure; wall time is printed too.
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
+        .unwrap_or(0)
+}
+
+/// (wall ms, calling-thread CPU ms) per call.
+fn time<F: FnMut()>(n: usize, mut f: F) -> (f64, f64) {
     f();
+    let c = thread_cpu_ns();
     let t = Instant::now();
     for _ in 0..n {
         f();
     }
-    t.elapsed().as_secs_f64() * 1e3 / n as f64
+    (
+        t.elapsed().as_secs_f64() * 1e3 / n as f64,
+        (thread_cpu_ns() - c) as f64 * 1e-6 / n as f64,
+    )
 }
 
 fn main() {
@@ -63,18 +77,18 @@ fn main() {
             .build()
             .expect("pool");
         pool.install(|| {
-            let tb = time(10, || map.build(&cam, &pose, &surface));
+            let (tb, cb) = time(10, || map.build(&cam, &pose, &surface));
             println!(
-                "map build {}x{} ({} valid), {threads} thread(s): {tb:.2} ms",
+                "map build {}x{} ({} valid), {threads} thread(s): {tb:.2} ms wall, {cb:.2} ms CPU (1-thread figure)",
                 grid.width,
                 grid.height,
                 map.valid_count()
             );
             for a in [3usize, 4] {
                 let l = Lanczos::new(a).expect("a");
-                let tr = time(10, || l.remap(&src, &map, &mut dst).expect("remap"));
+                let (tr, cr) = time(10, || l.remap(&src, &map, &mut dst).expect("remap"));
                 println!(
-                    "lanczos{a} remap 1024² → {}x{}, {threads} thread(s): {tr:.2} ms",
+                    "lanczos{a} remap 1024² → {}x{}, {threads} thread(s): {tr:.2} ms wall, {cr:.2} ms CPU",
                     grid.width, grid.height
                 );
             }

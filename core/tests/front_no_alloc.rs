@@ -63,15 +63,15 @@ fn frame_loop_does_not_allocate() {
     let surface = Surface::plane();
 
     let mut map = GridMap::new(&rig);
-    let lanczos = Lanczos::new(3).unwrap();
+    let lanczos = Lanczos::new(3).expect("test");
     let mut remapped = Image::new(g.width, g.height, 0.0f32);
-    let mut det = FrontDetector::new(&rig).unwrap();
+    let mut det = FrontDetector::new(&rig).expect("test");
     let mut front = FrontLine::new(g.height);
-    let mut fs = FrameStats::for_rig(&rig).unwrap();
-    let mut bs = BurstStats::for_rig(&rig).unwrap();
+    let mut fs = FrameStats::for_rig(&rig).expect("test");
+    let mut bs = BurstStats::for_rig(&rig).expect("test");
     let mut avg = BurstAverager::new(g.width, g.height);
     let mut avg_img = Image::new(g.width, g.height, 0.0f32);
-    let mut human = HumanImage::new(g, 10.0).unwrap();
+    let mut human = HumanImage::new(g, 10.0).expect("test");
     let mut human_img = Image::new(g.width, g.height, 0u16);
     let mut median_front = FrontLine::new(g.height);
     let mut summary = BurstSummary {
@@ -92,11 +92,11 @@ fn frame_loop_does_not_allocate() {
 
     let mut frame = |k: usize| {
         map.build(&cam, &pose, &surface);
-        lanczos.remap(&sensor, &map, &mut remapped).unwrap();
-        det.detect(&img, &mut front).unwrap();
+        lanczos.remap(&sensor, &map, &mut remapped).expect("test");
+        det.detect(&img, &mut front).expect("test");
         let f = fs.compute(&front);
         bs.add_frame(k as f64, Some((&front, &f)), 1.0);
-        avg.add(&img).unwrap();
+        avg.add(&img).expect("test");
     };
     // Warm-up (rayon's pool starts here).
     frame(0);
@@ -104,13 +104,12 @@ fn frame_loop_does_not_allocate() {
     for k in 1..4 {
         frame(k);
     }
-    drop(frame);
-    avg.average(&mut avg_img).unwrap();
+    avg.average(&mut avg_img).expect("test");
     bs.median_front(&mut median_front);
     bs.finish(&mut summary);
     human
         .render(&avg_img, &median_front, None, &mut human_img)
-        .unwrap();
+        .expect("test");
     let after = ALLOCS.load(Ordering::SeqCst);
     assert_eq!(after - before, 0, "allocations in the frame loop");
     assert_eq!(det.scratch_bytes(), scratch0);

@@ -105,17 +105,17 @@ mod tests {
     #[test]
     fn nan_aware_mean() {
         let mut a = BurstAverager::new(2, 1);
-        a.add(&Image::from_vec(2, 1, vec![1.0, f32::NAN]).unwrap())
-            .unwrap();
-        a.add(&Image::from_vec(2, 1, vec![3.0, f32::NAN]).unwrap())
-            .unwrap();
+        a.add(&Image::from_vec(2, 1, vec![1.0, f32::NAN]).expect("test"))
+            .expect("test");
+        a.add(&Image::from_vec(2, 1, vec![3.0, f32::NAN]).expect("test"))
+            .expect("test");
         let mut d = Image::new(2, 1, 0.0);
-        a.average(&mut d).unwrap();
+        a.average(&mut d).expect("test");
         assert_eq!(d.get(0, 0), 2.0);
         assert!(d.get(1, 0).is_nan());
         assert_eq!(a.frames(), 2);
         a.reset();
-        a.average(&mut d).unwrap();
+        a.average(&mut d).expect("test");
         assert!(d.get(0, 0).is_nan());
     }
 }

@@ -171,13 +171,13 @@ mod tests {
         for i in 0..g.height {
             front.x_mm[i] = s.front_x(g.z(i)) as f32;
         }
-        let mut h = HumanImage::new(g, 12.0).unwrap();
+        let mut h = HumanImage::new(g, 12.0).expect("test");
         let level = h.dc_level_from_jump(&avg, &front);
         // ΔT ratio turbulent/laminar ≈ 1/2.5 in the synthetic field: D ≈ −0.6.
         assert!(level < -0.3 && level > -0.9, "{level}");
         let mut out = Image::new(g.width, g.height, 0u16);
-        h.render(&avg, &front, None, &mut out).unwrap();
-        let max = *out.as_slice().iter().max().unwrap();
+        h.render(&avg, &front, None, &mut out).expect("test");
+        let max = *out.as_slice().iter().max().expect("test");
         assert_eq!(max, 65535);
         let i = g.height / 2;
         let c = g.col_of(s.front_x(g.z(i))) as usize;

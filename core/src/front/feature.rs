@@ -162,7 +162,7 @@ mod tests {
 
     #[test]
     fn normals_point_to_the_turbulent_side() {
-        let d = Directions::from_angles(&[90.0, 10.0, -10.0]).unwrap();
+        let d = Directions::from_angles(&[90.0, 10.0, -10.0]).expect("test");
         let n = d.normals();
         assert!((n[0][0] - 1.0).abs() < 1e-6 && n[0][1].abs() < 1e-6);
         assert!(n[1][0] > 0.0 && n[1][1] < -0.9);
@@ -175,11 +175,11 @@ mod tests {
         let gx = Image::new(4, 3, -0.2f32);
         let gy = Image::new(4, 3, 0.0f32);
         let mut out = Image::new(4, 3, 0.0f32);
-        let d = Directions::from_angles(&[90.0]).unwrap();
-        project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).unwrap();
+        let d = Directions::from_angles(&[90.0]).expect("test");
+        project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).expect("test");
         assert!((out.get(1, 1) - 0.4).abs() < 1e-6);
         let gx = Image::new(4, 3, 0.2f32);
-        project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).unwrap();
+        project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).expect("test");
         assert_eq!(out.get(1, 1), 0.0);
     }
 

@@ -92,11 +92,11 @@ mod tests {
             }
         }
         let mut dst = Image::new(30, 20, 0.0);
-        let mut mb = MaskedBlur::new(30, 20, 2.0).unwrap();
-        mb.process(&src, &mut dst, true).unwrap();
+        let mut mb = MaskedBlur::new(30, 20, 2.0).expect("test");
+        mb.process(&src, &mut dst, true).expect("test");
         assert!(dst.get(5, 5).is_nan());
         assert!((dst.get(10, 5) - 2.0).abs() < 1e-5);
-        mb.process(&src, &mut dst, false).unwrap();
+        mb.process(&src, &mut dst, false).expect("test");
         assert!((dst.get(9, 5) - 2.0).abs() < 1e-5);
     }
 }

@@ -38,10 +38,10 @@ pub(crate) fn sawtooth() -> Synth {
 
 fn run(s: &Synth, angles: &[f64]) -> (FrontLine, FrontStats) {
     let rig = s.rig(angles);
-    let mut det = FrontDetector::new(&rig).unwrap();
+    let mut det = FrontDetector::new(&rig).expect("test");
     let img = s.field();
     let mut front = FrontLine::new(s.grid().height);
-    let st = det.detect(&img, &mut front).unwrap();
+    let st = det.detect(&img, &mut front).expect("test");
     (front, st)
 }
 
@@ -101,7 +101,7 @@ fn stats_pair(
         truth.x_mm[i] = x as f32;
         truth.xc[i] = rig.xc(x, g.z(i)) as f32;
     }
-    let mut fs = crate::stats::FrameStats::for_rig(&rig).unwrap();
+    let mut fs = crate::stats::FrameStats::for_rig(&rig).expect("test");
     let d = fs.compute(&front);
     let t = fs.compute(&truth);
     (d, t)

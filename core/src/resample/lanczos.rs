@@ -238,14 +238,14 @@ mod tests {
             height: h,
         };
         let mut m = GridMap::for_grid(grid);
-        m.set_positions_for_test(|j, i| f(j, i));
+        m.set_positions_for_test(f);
         m
     }
 
     #[test]
     fn weights_match_the_exact_kernel() {
         // Table interpolation error bound: h²/8 · max|L''| ≈ 4e-7 for h = 1/1024.
-        let l = Lanczos::new(3).unwrap();
+        let l = Lanczos::new(3).expect("test");
         let mut worst = 0.0f64;
         for i in 0..10_000 {
             let f = i as f32 / 10_000.0;
@@ -267,9 +267,9 @@ mod tests {
         let map = custom_map(64, 48, |j, i| [j as f32, i as f32]);
         let mut dst = Image::new(64, 48, 0.0);
         Lanczos::new(3)
-            .unwrap()
+            .expect("test")
             .remap(&src, &map, &mut dst)
-            .unwrap();
+            .expect("test");
         for (a, b) in src.as_slice().iter().zip(dst.as_slice()) {
             assert!((a - b).abs() < 1e-5, "{a} {b}");
         }
@@ -286,13 +286,13 @@ mod tests {
         let mut dst = Image::new(70, 60, 0.0);
         for a in [3usize, 4] {
             Lanczos::new(a)
-                .unwrap()
+                .expect("test")
                 .remap(&src, &map, &mut dst)
-                .unwrap();
+                .expect("test");
             let mut worst = 0.0f64;
             for i in 0..60 {
                 for j in 0..70 {
-                    let p = map.at(j, i).unwrap();
+                    let p = map.at(j, i).expect("test");
                     let e = (dst.get(j, i) as f64 - analytic(p[0] as f64, p[1] as f64)).abs();
                     worst = worst.max(e);
                 }
@@ -312,9 +312,9 @@ mod tests {
         });
         let mut dst = Image::new(3, 1, 0.0);
         Lanczos::new(3)
-            .unwrap()
+            .expect("test")
             .remap(&src, &map, &mut dst)
-            .unwrap();
+            .expect("test");
         assert!((dst.get(0, 0) - 1.0).abs() < 1e-6);
         assert!(dst.get(1, 0).is_nan());
         assert!((dst.get(2, 0) - 1.0).abs() < 1e-6);

@@ -195,18 +195,18 @@ mod tests {
         let mut m = GridMap::for_grid(grid);
         m.build(&cam, &pose, &Surface::plane());
         // 1 mm = 1 px: u = x + 99.5, v = −z + 79.5.
-        let p = m.at(100, 80).unwrap();
+        let p = m.at(100, 80).expect("test");
         assert!(
             (p[0] - 99.5).abs() < 1e-4 && (p[1] - 79.5).abs() < 1e-4,
             "{p:?}"
         );
-        let p = m.at(0, 0).unwrap();
+        let p = m.at(0, 0).expect("test");
         assert!(
             (p[0] - 49.5).abs() < 1e-4 && (p[1] - 39.5).abs() < 1e-4,
             "{p:?}"
         );
         assert_eq!(m.valid_count(), grid.width * grid.height);
-        assert!((m.grid_px_per_sensor_px().unwrap() - 2.0).abs() < 1e-6);
+        assert!((m.grid_px_per_sensor_px().expect("test") - 2.0).abs() < 1e-6);
     }
 
     #[test]

@@ -225,10 +225,10 @@ mod tests {
     #[test]
     fn sem_and_uncertainty_formula() {
         let rows = 50;
-        let mut b = BurstStats::new(rows, 0.0, 1.0, 0.005, 1000.0).unwrap();
+        let mut b = BurstStats::new(rows, 0.0, 1.0, 0.005, 1000.0).expect("test");
         b.reset(7);
         let dom = [0.30, 0.31, 0.29, 0.305, 0.295];
-        let mut fs = super::super::FrameStats::new(rows, 0.0, 1.0, 0.005).unwrap();
+        let mut fs = super::super::FrameStats::new(rows, 0.0, 1.0, 0.005).expect("test");
         for (k, &d) in dom.iter().enumerate() {
             let mut f = FrontLine::new(rows);
             f.xc.fill(d as f32);

@@ -96,7 +96,7 @@ mod tests {
     fn straight_front() {
         let mut f = FrontLine::new(5);
         f.xc.copy_from_slice(&[0.3, 0.3, f32::NAN, 0.3, 0.3]);
-        let mut s = FrameStats::new(5, 0.0, 1.0, 0.005).unwrap();
+        let mut s = FrameStats::new(5, 0.0, 1.0, 0.005).expect("test");
         let r = s.compute(&f);
         assert_eq!(r.n, 4);
         assert!((r.dominant_xc - 0.3).abs() < 1e-4);

@@ -153,7 +153,7 @@ mod tests {
 
     #[test]
     fn mode_of_a_skewed_sample() {
-        let mut k = Kde::new(0.0, 1.0, 0.005).unwrap();
+        let mut k = Kde::new(0.0, 1.0, 0.005).expect("test");
         // A peak at 0.35 plus a long forward tail (as a wedge would add).
         for i in 0..400 {
             k.add(0.35 + 0.002 * ((i % 7) as f64 - 3.0));
@@ -170,7 +170,7 @@ mod tests {
 
     #[test]
     fn empty_is_nan() {
-        let mut k = Kde::new(0.0, 1.0, 0.005).unwrap();
+        let mut k = Kde::new(0.0, 1.0, 0.005).expect("test");
         assert!(k.mode().is_nan());
     }
 }
