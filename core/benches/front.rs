@@ -76,6 +76,18 @@ fn main() {
             }
             let ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
             println!("front + statistics, {threads} thread(s): {ms:.2} ms/frame  {st:?} {fsum:?}");
+            if let Some(st) = st {
+                let t = st.timings;
+                let f = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+                println!(
+                    "  steps (last frame): equalise {:.2}, median {:.2}, low-pass {:.2}, gradient+projection {:.2}, selection {:.2} ms",
+                    f(t.equalise),
+                    f(t.median),
+                    f(t.lowpass),
+                    f(t.gradient),
+                    f(t.select)
+                );
+            }
             let t = Instant::now();
             for _ in 0..n {
                 fs.compute(&front);

@@ -9,6 +9,8 @@
 //! **Median.** The median window is kept near 1–1.5 mm physically: 3×3 at pitch ≥
 //! 0.375 mm, 5×5 below, so results do not depend on the pitch.
 
+use std::time::{Duration, Instant};
+
 use crate::CoreError;
 use crate::grid::Grid;
 use crate::image::Image;
@@ -31,9 +33,26 @@ pub const DEFAULT_WEDGE_HALF_ANGLE_DEG: f64 = 10.0;
 /// the characteristics, so the band must be a little wider than the wedge).
 pub const SLOPE_SLACK: f64 = 1.25;
 
+/// Wall time per step of one [`FrontDetector::detect`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrontTimings {
+    /// Histogram equalisation.
+    pub equalise: Duration,
+    /// Median filter.
+    pub median: Duration,
+    /// Masked low-pass.
+    pub lowpass: Duration,
+    /// Sobel, validity erosion and projection.
+    pub gradient: Duration,
+    /// Candidates, selection and span median.
+    pub select: Duration,
+}
+
 /// What the detector did on one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FrontStats {
+    /// Time per step.
+    pub timings: FrontTimings,
     /// Rows that have a front point.
     pub rows_with_front: usize,
     /// Rows of the grid.
@@ -159,7 +178,9 @@ impl FrontDetector {
                 got_h: grid_img.height().min(out.x_mm.len()),
             });
         }
+        let t0 = Instant::now();
         self.heq.process(grid_img, &mut self.a)?;
+        let t1 = Instant::now();
         for (b, &a) in self.b.as_mut_slice().iter_mut().zip(self.a.as_slice()) {
             *b = if a.is_finite() { a } else { 0.5 };
         }
@@ -173,7 +194,9 @@ impl FrontDetector {
                 *c = f32::NAN;
             }
         }
+        let t2 = Instant::now();
         self.blur.process(&self.c, &mut self.d, true)?;
+        let t3 = Instant::now();
         sobel(&self.d, &mut self.b, &mut self.c)?;
         eroded_finite_mask(grid_img, self.erode_r, &mut self.valid_tmp, &mut self.valid);
         project(
@@ -184,7 +207,9 @@ impl FrontDetector {
             self.grid.pitch,
             &mut self.a,
         )?;
+        let t4 = Instant::now();
         let selection = self.select.run(&self.a);
+        let t5 = Instant::now();
         let mut n = 0;
         for (i, &col) in self.select.front_columns().iter().enumerate() {
             if col.is_finite() {
@@ -199,6 +224,13 @@ impl FrontDetector {
             }
         }
         Ok(FrontStats {
+            timings: FrontTimings {
+                equalise: t1 - t0,
+                median: t2 - t1,
+                lowpass: t3 - t2,
+                gradient: t4 - t3,
+                select: t5 - t4,
+            },
             rows_with_front: n,
             rows: h,
             selection,

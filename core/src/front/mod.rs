@@ -14,5 +14,5 @@ pub mod synth;
 #[cfg(test)]
 pub(crate) mod tests;
 
-pub use detector::{FrontDetector, FrontStats};
+pub use detector::{FrontDetector, FrontStats, FrontTimings};
 pub use masked::MaskedBlur;
