@@ -106,51 +106,60 @@ pub fn project(
 }
 
 /// `valid = 1` where every pixel of `src` within a (2r+1)² box is finite, else 0
-/// (separable box minimum; `tmp` is scratch of the same length).
-pub fn eroded_finite_mask(src: &Image<f32>, r: usize, tmp: &mut [u8], valid: &mut [u8]) {
+/// (separable box minimum by distance-to-last-bad sweeps, all passes row-major for
+/// cache; `tmp` is scratch of the image's length, `cols` two rows of scratch).
+pub fn eroded_finite_mask(
+    src: &Image<f32>,
+    r: usize,
+    tmp: &mut [u8],
+    cols: &mut [isize],
+    valid: &mut [u8],
+) {
     let (w, h) = src.size();
-    // Horizontal pass: run length of finite pixels.
-    for y in 0..h {
+    let r = r as isize;
+    // Horizontal pass, one row per task.
+    tmp.par_chunks_mut(w).enumerate().for_each(|(y, t)| {
         let row = src.row(y);
-        let t = &mut tmp[y * w..(y + 1) * w];
-        let mut last_bad: isize = -(r as isize) - 1;
-        // Forward: distance to the last non-finite pixel on the left.
+        let mut last_bad = -r - 1;
         for x in 0..w {
             if !row[x].is_finite() {
                 last_bad = x as isize;
             }
-            t[x] = ((x as isize - last_bad) > r as isize) as u8;
+            t[x] = ((x as isize - last_bad) > r) as u8;
         }
-        // Backward: same on the right.
-        let mut next_bad = w as isize + r as isize + 1;
+        let mut next_bad = w as isize + r + 1;
         for x in (0..w).rev() {
             if !row[x].is_finite() {
                 next_bad = x as isize;
             }
-            if next_bad - (x as isize) <= r as isize {
+            if next_bad - (x as isize) <= r {
                 t[x] = 0;
             }
         }
-    }
-    // Vertical pass over the horizontal result, same two sweeps per column.
-    valid.copy_from_slice(tmp);
-    for x in 0..w {
-        let mut last_bad: isize = -(r as isize) - 1;
-        for y in 0..h {
-            if tmp[y * w + x] == 0 {
-                last_bad = y as isize;
+    });
+    // Vertical pass: per-column distance to the last bad row, sweeping rows down then up.
+    let (last, next) = cols.split_at_mut(w);
+    last.fill(-r - 1);
+    for y in 0..h {
+        let t = &tmp[y * w..(y + 1) * w];
+        let v = &mut valid[y * w..(y + 1) * w];
+        for x in 0..w {
+            if t[x] == 0 {
+                last[x] = y as isize;
             }
-            if (y as isize - last_bad) <= r as isize {
-                valid[y * w + x] = 0;
-            }
+            v[x] = ((y as isize - last[x]) > r) as u8;
         }
-        let mut next_bad = h as isize + r as isize + 1;
-        for y in (0..h).rev() {
-            if tmp[y * w + x] == 0 {
-                next_bad = y as isize;
+    }
+    next.fill(h as isize + r + 1);
+    for y in (0..h).rev() {
+        let t = &tmp[y * w..(y + 1) * w];
+        let v = &mut valid[y * w..(y + 1) * w];
+        for x in 0..w {
+            if t[x] == 0 {
+                next[x] = y as isize;
             }
-            if next_bad - (y as isize) <= r as isize {
-                valid[y * w + x] = 0;
+            if next[x] - (y as isize) <= r {
+                v[x] = 0;
             }
         }
     }
@@ -187,8 +196,8 @@ mod tests {
     fn erosion_box() {
         let mut src = Image::new(9, 7, 1.0f32);
         src.set(4, 3, f32::NAN);
-        let (mut t, mut v) = ([0u8; 63], [0u8; 63]);
-        eroded_finite_mask(&src, 1, &mut t, &mut v);
+        let (mut t, mut v, mut c) = ([0u8; 63], [0u8; 63], [0isize; 18]);
+        eroded_finite_mask(&src, 1, &mut t, &mut c, &mut v);
         for y in 0..7 {
             for x in 0..9 {
                 let bad = (3..=5).contains(&x) && (2..=4).contains(&y);

@@ -3,9 +3,14 @@
 //! Written as two plain blurs until `GaussianBlur::process_masked` lands in the kernels;
 //! only [`MaskedBlur::process`] changes when it does.
 
+use rayon::prelude::*;
+
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 use crate::kernels::GaussianBlur;
+
+/// Cells per rayon task for the element-wise passes (64 k cells ≈ 30 µs).
+const CELLS_PER_TASK: usize = 1 << 16;
 
 /// Below this blurred-mask weight the output is NaN (too little valid support).
 pub const MIN_MASK_WEIGHT: f32 = 1e-3;
@@ -50,31 +55,33 @@ impl MaskedBlur {
     ) -> Result<(), CoreError> {
         check_same_size("MaskedBlur src/dst", src, dst)?;
         check_same_size("MaskedBlur src/scratch", src, &self.vm)?;
-        for ((vm, m), &s) in self
-            .vm
+        self.vm
             .as_mut_slice()
-            .iter_mut()
-            .zip(self.m.as_mut_slice().iter_mut())
-            .zip(src.as_slice())
-        {
-            let ok = s.is_finite();
-            *vm = if ok { s } else { 0.0 };
-            *m = if ok { 1.0 } else { 0.0 };
-        }
+            .par_chunks_mut(CELLS_PER_TASK)
+            .zip(self.m.as_mut_slice().par_chunks_mut(CELLS_PER_TASK))
+            .zip(src.as_slice().par_chunks(CELLS_PER_TASK))
+            .for_each(|((vm, m), s)| {
+                for ((vm, m), &s) in vm.iter_mut().zip(m.iter_mut()).zip(s) {
+                    let ok = s.is_finite();
+                    *vm = if ok { s } else { 0.0 };
+                    *m = if ok { 1.0 } else { 0.0 };
+                }
+            });
         self.blur.process(&self.vm, dst)?;
         self.blur.process(&self.m, &mut self.bm)?;
-        for ((d, &bm), &s) in dst
-            .as_mut_slice()
-            .iter_mut()
-            .zip(self.bm.as_slice())
-            .zip(src.as_slice())
-        {
-            *d = if bm < MIN_MASK_WEIGHT || (keep_holes && !s.is_finite()) {
-                f32::NAN
-            } else {
-                *d / bm
-            };
-        }
+        dst.as_mut_slice()
+            .par_chunks_mut(CELLS_PER_TASK)
+            .zip(self.bm.as_slice().par_chunks(CELLS_PER_TASK))
+            .zip(src.as_slice().par_chunks(CELLS_PER_TASK))
+            .for_each(|((d, bm), s)| {
+                for ((d, &bm), &s) in d.iter_mut().zip(bm).zip(s) {
+                    *d = if bm < MIN_MASK_WEIGHT || (keep_holes && !s.is_finite()) {
+                        f32::NAN
+                    } else {
+                        *d / bm
+                    };
+                }
+            });
         Ok(())
     }
 }
