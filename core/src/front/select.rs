@@ -10,8 +10,9 @@
 //! (upstream), so a front point there is unlikely. The admissible band of each row is
 //! the intersection of these bands (an interval, updated in O(rows) per acceptance);
 //! candidates outside it are scaled by [`SelectConfig::penalty`]. Selection goes on at
-//! successively lower intensities until every row is decided or its best (penalised)
-//! candidate is below the noise floor, which leaves the row without a front. A mild
+//! successively lower (penalised) intensities until every row is decided or the raw
+//! strength of its best candidate is below the noise floor, which leaves the row
+//! without a front. A mild
 //! median along the span then removes isolated outliers.
 
 use rayon::prelude::*;
@@ -55,6 +56,7 @@ pub struct Selector {
     hi: Vec<f32>,
     best: Vec<f32>,
     best_x: Vec<f32>,
+    best_raw: Vec<f32>,
     decided: Vec<bool>,
     tmp: Vec<f32>,
     front: Vec<f32>,
@@ -82,6 +84,7 @@ impl Selector {
             hi: vec![0.0; rows],
             best: vec![0.0; rows],
             best_x: vec![0.0; rows],
+            best_raw: vec![0.0; rows],
             decided: vec![false; rows],
             tmp: vec![0.0; rows],
             front: vec![f32::NAN; rows],
@@ -91,7 +94,7 @@ impl Selector {
     /// Bytes of storage held.
     pub fn scratch_bytes(&self) -> usize {
         let r = self.ncand.len();
-        r * (std::mem::size_of::<[Cand; MAX_CANDIDATES_PER_ROW]>() + 1 + 6 * 4 + 1)
+        r * (std::mem::size_of::<[Cand; MAX_CANDIDATES_PER_ROW]>() + 1 + 7 * 4 + 1)
     }
 
     /// The selected front, fractional column per row (NaN = none), after [`Self::run`].
@@ -146,6 +149,7 @@ impl Selector {
         let (lo, hi) = (self.lo[i], self.hi[i]);
         let mut best = 0.0f32;
         let mut bx = f32::NAN;
+        let mut raw = 0.0f32;
         for c in &self.cands[i][..self.ncand[i] as usize] {
             let s = if c.x >= lo && c.x <= hi {
                 c.s
@@ -155,10 +159,12 @@ impl Selector {
             if s > best {
                 best = s;
                 bx = c.x;
+                raw = c.s;
             }
         }
         self.best[i] = best;
         self.best_x[i] = bx;
+        self.best_raw[i] = raw;
     }
 
     /// Runs candidate search, selection and the span median on `feature`.
@@ -191,10 +197,12 @@ impl Selector {
         };
         loop {
             // The strongest remaining candidate over the undecided rows.
+            // Ordered by penalised strength; a row is decidable while its best
+            // candidate's own (unpenalised) strength clears the noise floor.
             let mut r = usize::MAX;
-            let mut s = floor;
+            let mut s = 0.0;
             for i in 0..rows {
-                if !self.decided[i] && self.best[i] > s {
+                if !self.decided[i] && self.best_raw[i] >= floor && self.best[i] > s {
                     s = self.best[i];
                     r = i;
                 }

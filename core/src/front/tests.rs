@@ -161,3 +161,47 @@ fn statistics_do_not_depend_on_pitch() {
         "{a:?} vs {b:?}"
     );
 }
+
+/// The whole on-aircraft path for this piece: a sensor image (1 mm/px, NaN off the
+/// painted region) → map build → Lanczos remap onto the 0.5 mm grid → detection.
+#[test]
+fn sensor_to_grid_to_front() {
+    use crate::camera::CameraModel;
+    use crate::image::Image;
+    use crate::resample::{GridMap, Lanczos};
+    use crate::surface::Surface;
+    use crate::transform::Pose;
+
+    let s = sawtooth();
+    let rig = s.rig(&[10.0, -10.0]);
+    let g = s.grid();
+    let field = s.field();
+    let cam = CameraModel::from(&rig.camera);
+    // u = x + 11.5, v = 511.5 − z: sensor pixels sit on every other grid cell.
+    let r = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+    let pose = Pose::from_rt(&r, nalgebra::Vector3::new(-500.0, 0.0, 2800.0));
+    let mut sensor = Image::new(1024, 1024, f32::NAN);
+    for v in 0..1024 {
+        for u in 0..1024 {
+            let (x, z) = (u as f64 - 11.5, 511.5 - v as f64);
+            let (j, i) = (g.col_of(x).round(), g.row_of(z).round());
+            if j >= 0.0 && i >= 0.0 && (j as usize) < g.width && (i as usize) < g.height {
+                sensor.set(u, v, field.get(j as usize, i as usize));
+            }
+        }
+    }
+    let mut map = GridMap::new(&rig);
+    map.build(&cam, &pose, &Surface::plane());
+    assert_eq!(map.valid_count(), g.width * g.height);
+    let mut grid_img = Image::new(g.width, g.height, 0.0f32);
+    Lanczos::new(3)
+        .expect("test")
+        .remap(&sensor, &map, &mut grid_img)
+        .expect("test");
+    let mut det = FrontDetector::new(&rig).expect("test");
+    let mut front = FrontLine::new(g.height);
+    let st = det.detect(&grid_img, &mut front).expect("test");
+    let (med, frac) = score(&s, &front);
+    eprintln!("sensor path: median {med:.3} mm, decided {frac:.3}, {st:?}");
+    assert!(med <= 2.0 && frac >= 0.9, "median {med} mm, decided {frac}");
+}
