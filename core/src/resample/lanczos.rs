@@ -25,6 +25,13 @@ use crate::image::Image;
 /// task keep scheduling overhead below 1 % while balancing two cores.
 const ROWS_PER_TASK: usize = 4;
 
+/// Column lanes of the weight table and fast path: 2a taps padded with zero weights to
+/// a SIMD-friendly width (the padded lanes read real, in-bounds pixels; a NaN there
+/// only sends the sample to the exact slow path).
+fn lanes(a: usize) -> usize {
+    if a <= 4 { 8 } else { 16 }
+}
+
 /// Minimum fraction of the full kernel weight the valid taps must carry.
 pub const MIN_VALID_WEIGHT: f32 = 0.6;
 
@@ -49,7 +56,8 @@ fn kernel(x: f64, a: f64) -> f64 {
 
 /// The 2a weights of one axis at fractional offset `f` ∈ [0, 1) for taps
 /// `k = 1 − a ..= a` from `floor(u)`, interpolated linearly between the two nearest
-/// table phases (`table[p * N + m] = L(p/PHASES + a − 1 − m)`).
+/// table phases (`table[p * N + m] = L(p/PHASES + a − 1 − m) / Σ_m L(…)`, each phase
+/// normalised to sum 1, so the interpolated weights sum to 1 as well).
 #[inline(always)]
 fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     let p = f * PHASES as f32;
@@ -77,12 +85,17 @@ impl Lanczos {
             });
         }
         let n = 2 * a;
-        let mut table = vec![0.0f32; (PHASES + 1) * n];
+        let lanes = lanes(a);
+        let mut table = vec![0.0f32; (PHASES + 1) * lanes];
         for p in 0..=PHASES {
             let f = p as f64 / PHASES as f64;
-            for m in 0..n {
+            let row: [f64; 16] = std::array::from_fn(|m| {
                 let x = f + a as f64 - 1.0 - m as f64;
-                table[p * n + m] = kernel(x, a as f64) as f32;
+                if m < n { kernel(x, a as f64) } else { 0.0 }
+            });
+            let sum: f64 = row.iter().sum();
+            for m in 0..n {
+                table[p * lanes + m] = (row[m] / sum) as f32;
             }
         }
         Ok(Self { a, table })
@@ -113,20 +126,25 @@ impl Lanczos {
             });
         }
         match self.a {
-            1 => remap_n::<2>(&self.table, src, map, dst),
-            2 => remap_n::<4>(&self.table, src, map, dst),
-            3 => remap_n::<6>(&self.table, src, map, dst),
-            4 => remap_n::<8>(&self.table, src, map, dst),
-            5 => remap_n::<10>(&self.table, src, map, dst),
-            6 => remap_n::<12>(&self.table, src, map, dst),
-            7 => remap_n::<14>(&self.table, src, map, dst),
-            _ => remap_n::<16>(&self.table, src, map, dst),
+            1 => remap_n::<2, 8>(&self.table, src, map, dst),
+            2 => remap_n::<4, 8>(&self.table, src, map, dst),
+            3 => remap_n::<6, 8>(&self.table, src, map, dst),
+            4 => remap_n::<8, 8>(&self.table, src, map, dst),
+            5 => remap_n::<10, 16>(&self.table, src, map, dst),
+            6 => remap_n::<12, 16>(&self.table, src, map, dst),
+            7 => remap_n::<14, 16>(&self.table, src, map, dst),
+            _ => remap_n::<16, 16>(&self.table, src, map, dst),
         }
         Ok(())
     }
 }
 
-fn remap_n<const N: usize>(table: &[f32], src: &Image<f32>, map: &GridMap, dst: &mut Image<f32>) {
+fn remap_n<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    map: &GridMap,
+    dst: &mut Image<f32>,
+) {
     let w = dst.width();
     dst.as_mut_slice()
         .par_chunks_mut(w * ROWS_PER_TASK)
@@ -135,7 +153,7 @@ fn remap_n<const N: usize>(table: &[f32], src: &Image<f32>, map: &GridMap, dst: 
             for (ri, out) in rows.chunks_mut(w).enumerate() {
                 let pos = map.row(chunk * ROWS_PER_TASK + ri);
                 for (o, p) in out.iter_mut().zip(pos) {
-                    *o = sample::<N>(table, src, p[0], p[1]);
+                    *o = sample::<T, L>(table, src, p[0], p[1]);
                 }
             }
         });
@@ -143,35 +161,37 @@ fn remap_n<const N: usize>(table: &[f32], src: &Image<f32>, map: &GridMap, dst: 
 
 /// One Lanczos sample at (u, v).
 #[inline(always)]
-fn sample<const N: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
+fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
     if !(u.is_finite() && v.is_finite()) {
         return f32::NAN;
     }
-    let half = (N / 2) as isize;
+    let half = (T / 2) as isize;
     let (sw, sh) = (src.width() as isize, src.height() as isize);
     let (fu0, fv0) = (u.floor(), v.floor());
     let (iu, iv) = (fu0 as isize, fv0 as isize);
-    let wx = weights::<N>(table, u - fu0);
-    let wy = weights::<N>(table, v - fv0);
+    let wx = weights::<L>(table, u - fu0);
+    let wy = weights::<L>(table, v - fv0);
     let c0 = iu + 1 - half;
     let r0 = iv + 1 - half;
-    let sx: f32 = wx.iter().sum();
-    let sy: f32 = wy.iter().sum();
     let data = src.as_slice();
-    if c0 >= 0 && r0 >= 0 && c0 + N as isize <= sw && r0 + N as isize <= sh {
-        // Fast path: the whole support is on the sensor.
-        let mut acc = 0.0f32;
-        for (m, &wym) in wy.iter().enumerate() {
+    if c0 >= 0 && r0 >= 0 && c0 + L as isize <= sw && r0 + T as isize <= sh {
+        // Fast path: the whole support is on the sensor. Rows are combined first
+        // (contiguous axpys of N lanes, which vectorise), then one dot with wx; the
+        // table rows are normalised, so the weights already sum to 1.
+        let mut col = [0.0f32; L];
+        for (m, &wym) in wy.iter().take(T).enumerate() {
             let off = ((r0 + m as isize) * sw + c0) as usize;
-            let row: &[f32; N] = data[off..off + N].try_into().unwrap_or(&[f32::NAN; N]);
-            let mut r = 0.0f32;
-            for k in 0..N {
-                r += wx[k] * row[k];
+            let row: &[f32; L] = data[off..off + L].try_into().unwrap_or(&[f32::NAN; L]);
+            for k in 0..L {
+                col[k] += wym * row[k];
             }
-            acc += wym * r;
+        }
+        let mut acc = 0.0f32;
+        for k in 0..L {
+            acc += wx[k] * col[k];
         }
         if acc.is_finite() {
-            return acc / (sx * sy);
+            return acc;
         }
     }
     // Border or flagged taps: renormalise over the valid ones.
@@ -180,9 +200,9 @@ fn sample<const N: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f3
     let mut near_ok = true;
     let near_m = (half - 1 + (v - fv0 >= 0.5) as isize) as usize;
     let near_k = (half - 1 + (u - fu0 >= 0.5) as isize) as usize;
-    for (m, &wym) in wy.iter().enumerate() {
+    for (m, &wym) in wy.iter().take(T).enumerate() {
         let r = r0 + m as isize;
-        for (k, &wxk) in wx.iter().enumerate() {
+        for (k, &wxk) in wx.iter().take(T).enumerate() {
             let c = c0 + k as isize;
             let near = m == near_m && k == near_k;
             let val = if r >= 0 && r < sh && c >= 0 && c < sw {
@@ -199,7 +219,7 @@ fn sample<const N: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f3
             }
         }
     }
-    if near_ok && wsum >= MIN_VALID_WEIGHT * sx * sy {
+    if near_ok && wsum >= MIN_VALID_WEIGHT {
         acc / wsum
     } else {
         f32::NAN
@@ -249,14 +269,19 @@ mod tests {
         let mut worst = 0.0f64;
         for i in 0..10_000 {
             let f = i as f32 / 10_000.0;
-            let w = weights::<6>(&l.table, f);
-            for (m, &wm) in w.iter().enumerate() {
-                let x = f as f64 + 2.0 - m as f64;
-                worst = worst.max((wm as f64 - kernel(x, 3.0)).abs());
+            let w = weights::<8>(&l.table, f);
+            assert!(w[6] == 0.0 && w[7] == 0.0);
+            let exact: Vec<f64> = (0..6)
+                .map(|m| kernel(f as f64 + 2.0 - m as f64, 3.0))
+                .collect();
+            let sum: f64 = exact.iter().sum();
+            for (m, &wm) in w.iter().take(6).enumerate() {
+                worst = worst.max((wm as f64 - exact[m] / sum).abs());
             }
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
         }
         assert!(worst < 1e-6, "worst {worst}");
-        let w = weights::<6>(&l.table, 0.0);
+        let w = weights::<8>(&l.table, 0.0);
         assert_eq!(w[2], 1.0);
         assert!(w.iter().enumerate().all(|(k, &x)| k == 2 || x.abs() < 1e-6));
     }
