@@ -159,6 +159,14 @@ fn remap_n<const T: usize, const L: usize>(
         });
 }
 
+/// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
+/// (positions are bounded by the sensor size, far inside the i32 range).
+#[inline(always)]
+fn floor_fast(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// One Lanczos sample at (u, v).
 #[inline(always)]
 fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
@@ -167,7 +175,7 @@ fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f3
     }
     let half = (T / 2) as isize;
     let (sw, sh) = (src.width() as isize, src.height() as isize);
-    let (fu0, fv0) = (u.floor(), v.floor());
+    let (fu0, fv0) = (floor_fast(u), floor_fast(v));
     let (iu, iv) = (fu0 as isize, fv0 as isize);
     let wx = weights::<L>(table, u - fu0);
     let wy = weights::<L>(table, v - fv0);
