@@ -11,6 +11,8 @@
 
 use std::time::{Duration, Instant};
 
+use rayon::prelude::*;
+
 use crate::CoreError;
 use crate::grid::Grid;
 use crate::image::Image;
@@ -21,6 +23,9 @@ use crate::rig::Rig;
 use super::feature::{Directions, eroded_finite_mask, project};
 use super::masked::MaskedBlur;
 use super::select::{SelectConfig, SelectOutcome, Selector};
+
+/// Cells per rayon task for the element-wise passes (64 k cells ≈ 30 µs).
+const CELLS_PER_TASK: usize = 1 << 16;
 
 /// σ = this × cutoff wavelength (half-amplitude cutoff of a Gaussian).
 pub const SIGMA_PER_CUTOFF_WAVELENGTH: f64 = 0.187_390_625;
@@ -184,19 +189,33 @@ impl FrontDetector {
         let t0 = Instant::now();
         self.heq.process(grid_img, &mut self.a)?;
         let t1 = Instant::now();
-        for (b, &a) in self.b.as_mut_slice().iter_mut().zip(self.a.as_slice()) {
-            *b = if a.is_finite() { a } else { 0.5 };
-        }
+        // The median kernel is not NaN-aware: holes become mid-grey for it, and are
+        // restored right after.
+        self.b
+            .as_mut_slice()
+            .par_chunks_mut(CELLS_PER_TASK)
+            .zip(self.a.as_slice().par_chunks(CELLS_PER_TASK))
+            .for_each(|(b, a)| {
+                for (b, &a) in b.iter_mut().zip(a) {
+                    *b = if a.is_finite() { a } else { 0.5 };
+                }
+            });
         if self.wide_median {
             median5(&self.b, &mut self.c)?;
         } else {
             median3(&self.b, &mut self.c)?;
         }
-        for (c, &a) in self.c.as_mut_slice().iter_mut().zip(self.a.as_slice()) {
-            if !a.is_finite() {
-                *c = f32::NAN;
-            }
-        }
+        self.c
+            .as_mut_slice()
+            .par_chunks_mut(CELLS_PER_TASK)
+            .zip(self.a.as_slice().par_chunks(CELLS_PER_TASK))
+            .for_each(|(c, a)| {
+                for (c, &a) in c.iter_mut().zip(a) {
+                    if !a.is_finite() {
+                        *c = f32::NAN;
+                    }
+                }
+            });
         let t2 = Instant::now();
         self.blur.process(&self.c, &mut self.d, true)?;
         let t3 = Instant::now();

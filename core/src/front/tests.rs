@@ -205,3 +205,25 @@ fn sensor_to_grid_to_front() {
     eprintln!("sensor path: median {med:.3} mm, decided {frac:.3}, {st:?}");
     assert!(med <= 2.0 && frac >= 0.9, "median {med} mm, decided {frac}");
 }
+
+/// Rayon over rows must not change a bit of the result.
+#[test]
+fn parallel_equals_serial() {
+    let s = Synth {
+        x_range: (400.0, 600.0),
+        z_half: 30.0,
+        ..sawtooth()
+    };
+    let run_in = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("test");
+        pool.install(|| run(&s, &[10.0, -10.0]).0)
+    };
+    let (a, b) = (run_in(1), run_in(2));
+    assert_eq!(a.x_mm.len(), b.x_mm.len());
+    for (x, y) in a.x_mm.iter().zip(&b.x_mm) {
+        assert!(x.to_bits() == y.to_bits(), "{x} vs {y}");
+    }
+}
