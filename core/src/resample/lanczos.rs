@@ -106,6 +106,11 @@ impl Lanczos {
         self.a
     }
 
+    /// Bytes held (the weight table).
+    pub fn scratch_bytes(&self) -> usize {
+        self.table.capacity() * 4
+    }
+
     /// Interpolates `src` (the sensor image, NaN = flagged) at every map position into
     /// `dst` (the grid image; NaN where the map is invalid or too few taps are valid).
     /// Allocation-free.
