@@ -3,9 +3,9 @@
 //! Large σ: two plain [`GaussianBlur`]s until `GaussianBlur::process_masked` lands in
 //! the kernels (only [`MaskedBlur::process`] changes when it does). Small σ (≤
 //! [`DIRECT_MAX_SIGMA`], e.g. the front low-pass at σ = 0.75 px): one direct separable
-//! pass over both v·m and m with the exact 3σ-truncated kernel, edges replicated —
-//! measured ~3× faster than two recursive Gaussians at this σ, whose cost does not
-//! shrink with σ.
+//! pass over both v·m and m with the exact 3σ-truncated kernel, edges replicated
+//! (measured faster than two recursive Gaussians at σ = 0.75, whose cost does not
+//! shrink with σ: 45 vs 63 ms wall for 1649×813 on the loaded shared dev machine).
 
 use rayon::prelude::*;
 
@@ -138,20 +138,26 @@ impl MaskedBlur {
             .enumerate()
             .for_each(|(y, (ha, hb))| {
                 let (ra, rb) = (vm.row(y), m.row(y));
-                for x in 0..w {
+                // Interior as axpys over x (vectorises); the 2r edge pixels clamp.
+                ha.fill(0.0);
+                hb.fill(0.0);
+                if w > 2 * r {
+                    let n = w - 2 * r;
+                    for (t, &kt) in k.iter().enumerate() {
+                        let (sa, sb) = (&ra[t..t + n], &rb[t..t + n]);
+                        let (da, db) = (&mut ha[r..r + n], &mut hb[r..r + n]);
+                        for x in 0..n {
+                            da[x] += kt * sa[x];
+                            db[x] += kt * sb[x];
+                        }
+                    }
+                }
+                for x in (0..r.min(w)).chain(w.saturating_sub(r).max(r.min(w))..w) {
                     let (mut sa, mut sb) = (0.0f32, 0.0f32);
-                    if x >= r && x + r < w {
-                        let (wa, wb) = (&ra[x - r..=x + r], &rb[x - r..=x + r]);
-                        for t in 0..k.len() {
-                            sa += k[t] * wa[t];
-                            sb += k[t] * wb[t];
-                        }
-                    } else {
-                        for (t, &kt) in k.iter().enumerate() {
-                            let xx = (x + t).saturating_sub(r).min(w - 1);
-                            sa += kt * ra[xx];
-                            sb += kt * rb[xx];
-                        }
+                    for (t, &kt) in k.iter().enumerate() {
+                        let xx = (x + t).saturating_sub(r).min(w - 1);
+                        sa += kt * ra[xx];
+                        sb += kt * rb[xx];
                     }
                     ha[x] = sa;
                     hb[x] = sb;
