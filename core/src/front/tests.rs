@@ -227,3 +227,25 @@ fn parallel_equals_serial() {
         assert!(x.to_bits() == y.to_bits(), "{x} vs {y}");
     }
 }
+
+/// Degenerate inputs give no front and no panic.
+#[test]
+fn empty_and_flat_images_have_no_front() {
+    let s = Synth {
+        x_range: (400.0, 500.0),
+        z_half: 20.0,
+        ..sawtooth()
+    };
+    let rig = s.rig(&[10.0, -10.0]);
+    let g = s.grid();
+    let mut det = FrontDetector::new(&rig).expect("test");
+    let mut front = FrontLine::new(g.height);
+    for fill in [f32::NAN, 0.25] {
+        let img = crate::image::Image::new(g.width, g.height, fill);
+        let st = det.detect(&img, &mut front).expect("test");
+        assert_eq!(st.rows_with_front, 0, "fill {fill}");
+        assert_eq!(front.n_valid(), 0);
+    }
+    let wrong = crate::image::Image::new(g.width + 1, g.height, 0.0f32);
+    assert!(det.detect(&wrong, &mut front).is_err());
+}
