@@ -84,7 +84,6 @@ pub struct FrontDetector {
     d: Image<f32>,
     valid: Vec<u8>,
     valid_tmp: Vec<u8>,
-    cols: Vec<isize>,
     erode_r: usize,
 }
 
@@ -138,7 +137,6 @@ impl FrontDetector {
             d: Image::new(w, h, 0.0),
             valid: vec![0; w * h],
             valid_tmp: vec![0; w * h],
-            cols: vec![0; 2 * w],
             erode_r,
         })
     }
@@ -166,7 +164,6 @@ impl FrontDetector {
             + 4 * self.a.bytes()
             + self.valid.capacity()
             + self.valid_tmp.capacity()
-            + self.cols.capacity() * std::mem::size_of::<isize>()
     }
 
     /// Detects the front on `grid_img` (%-variation on the grid, NaN = no data) into
@@ -220,13 +217,7 @@ impl FrontDetector {
         self.blur.process(&self.c, &mut self.d, true)?;
         let t3 = Instant::now();
         sobel(&self.d, &mut self.b, &mut self.c)?;
-        eroded_finite_mask(
-            grid_img,
-            self.erode_r,
-            &mut self.valid_tmp,
-            &mut self.cols,
-            &mut self.valid,
-        );
+        eroded_finite_mask(grid_img, self.erode_r, &mut self.valid_tmp, &mut self.valid);
         project(
             &self.b,
             &self.c,

@@ -106,15 +106,9 @@ pub fn project(
 }
 
 /// `valid = 1` where every pixel of `src` within a (2r+1)² box is finite, else 0
-/// (separable box minimum by distance-to-last-bad sweeps, all passes row-major for
-/// cache; `tmp` is scratch of the image's length, `cols` two rows of scratch).
-pub fn eroded_finite_mask(
-    src: &Image<f32>,
-    r: usize,
-    tmp: &mut [u8],
-    cols: &mut [isize],
-    valid: &mut [u8],
-) {
+/// (separable box minimum, both passes row-parallel; `tmp` is scratch of the image's
+/// length).
+pub fn eroded_finite_mask(src: &Image<f32>, r: usize, tmp: &mut [u8], valid: &mut [u8]) {
     let (w, h) = src.size();
     let r = r as isize;
     // Horizontal pass, one row per task.
@@ -137,32 +131,20 @@ pub fn eroded_finite_mask(
             }
         }
     });
-    // Vertical pass: per-column distance to the last bad row, sweeping rows down then up.
-    let (last, next) = cols.split_at_mut(w);
-    last.fill(-r - 1);
-    for y in 0..h {
-        let t = &tmp[y * w..(y + 1) * w];
-        let v = &mut valid[y * w..(y + 1) * w];
-        for x in 0..w {
-            if t[x] == 0 {
-                last[x] = y as isize;
-            }
-            v[x] = ((y as isize - last[x]) > r) as u8;
-        }
-    }
-    next.fill(h as isize + r + 1);
-    for y in (0..h).rev() {
-        let t = &tmp[y * w..(y + 1) * w];
-        let v = &mut valid[y * w..(y + 1) * w];
-        for x in 0..w {
-            if t[x] == 0 {
-                next[x] = y as isize;
-            }
-            if next[x] - (y as isize) <= r {
-                v[x] = 0;
+    // Vertical pass: a row is valid where its 2r+1 neighbouring rows of the horizontal
+    // result all are (rows beyond the image do not count); a u8 minimum over rows,
+    // contiguous and parallel over output rows.
+    let h_i = h as isize;
+    let tmp: &[u8] = tmp;
+    valid.par_chunks_mut(w).enumerate().for_each(|(y, v)| {
+        v.fill(1);
+        for yy in (y as isize - r).max(0)..(y as isize + r + 1).min(h_i) {
+            let t = &tmp[yy as usize * w..(yy as usize + 1) * w];
+            for x in 0..w {
+                v[x] &= t[x];
             }
         }
-    }
+    });
 }
 
 #[cfg(test)]
@@ -196,8 +178,8 @@ mod tests {
     fn erosion_box() {
         let mut src = Image::new(9, 7, 1.0f32);
         src.set(4, 3, f32::NAN);
-        let (mut t, mut v, mut c) = ([0u8; 63], [0u8; 63], [0isize; 18]);
-        eroded_finite_mask(&src, 1, &mut t, &mut c, &mut v);
+        let (mut t, mut v) = ([0u8; 63], [0u8; 63]);
+        eroded_finite_mask(&src, 1, &mut t, &mut v);
         for y in 0..7 {
             for x in 0..9 {
                 let bad = (3..=5).contains(&x) && (2..=4).contains(&y);
