@@ -1,0 +1,360 @@
+//! Lanczos interpolation of the sensor image at the exact map positions.
+//!
+//! For an output cell mapping to sensor position (u, v), the separable kernel
+//! `L(x) = sinc(x)·sinc(x/a)` is evaluated at the 2a tap distances per axis for that very
+//! position (no sub-pixel quantisation) and the weights are normalised to sum 1.
+//! Taps off the sensor or on a non-finite (flagged) pixel are dropped and the rest
+//! renormalised, provided the nearest tap is valid and the valid taps carry at
+//! least [`MIN_VALID_WEIGHT`] of the full kernel weight; otherwise the output is NaN.
+//!
+//! The weights come from a table of L at 1/1024-pixel phases, linearly interpolated at
+//! the exact fractional offset: max |error| ≈ h²/8 · max|L''| < 1e-6 (tested), i.e.
+//! exact to f32 working precision without a per-tap sine or division. (A per-pixel
+//! polynomial sine was measured 2× slower than OpenCV's table lookup.)
+//!
+//! Hand-written rather than a resize crate: crates such as fast_image_resize do
+//! regular-grid resizing only, not arbitrary per-pixel maps with NaN-aware taps.
+
+use rayon::prelude::*;
+
+use super::map::GridMap;
+use crate::CoreError;
+use crate::image::Image;
+
+/// Output rows per rayon task. A 1649-wide row is ~10 µs of work at a = 3; 4 rows per
+/// task keep scheduling overhead below 1 % while balancing two cores.
+const ROWS_PER_TASK: usize = 4;
+
+/// Column lanes of the weight table and fast path: 2a taps padded with zero weights to
+/// a SIMD-friendly width (the padded lanes read real, in-bounds pixels; a NaN there
+/// only sends the sample to the exact slow path).
+fn lanes(a: usize) -> usize {
+    if a <= 4 { 8 } else { 16 }
+}
+
+/// Minimum fraction of the full kernel weight the valid taps must carry.
+pub const MIN_VALID_WEIGHT: f32 = 0.6;
+
+/// A Lanczos-a interpolator.
+#[derive(Debug, Clone)]
+pub struct Lanczos {
+    a: usize,
+    table: Vec<f32>,
+}
+
+/// Phases per pixel of the weight table.
+pub const PHASES: usize = 1024;
+
+/// The Lanczos kernel `sinc(x)·sinc(x/a)`, in f64.
+fn kernel(x: f64, a: f64) -> f64 {
+    if x.abs() < 1e-12 {
+        return 1.0;
+    }
+    let px = std::f64::consts::PI * x;
+    a * px.sin() * (px / a).sin() / (px * px)
+}
+
+/// The 2a weights of one axis at fractional offset `f` ∈ [0, 1) for taps
+/// `k = 1 − a ..= a` from `floor(u)`, interpolated linearly between the two nearest
+/// table phases (`table[p * N + m] = L(p/PHASES + a − 1 − m) / Σ_m L(…)`, each phase
+/// normalised to sum 1, so the interpolated weights sum to 1 as well).
+#[inline(always)]
+fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
+    let p = f * PHASES as f32;
+    let i = (p as usize).min(PHASES - 1);
+    let t = p - i as f32;
+    let lo: &[f32; N] = table[i * N..i * N + N].try_into().unwrap_or(&[0.0; N]);
+    let hi: &[f32; N] = table[(i + 1) * N..(i + 2) * N]
+        .try_into()
+        .unwrap_or(&[0.0; N]);
+    let mut w = [0.0f32; N];
+    for m in 0..N {
+        w[m] = lo[m] + t * (hi[m] - lo[m]);
+    }
+    w
+}
+
+impl Lanczos {
+    /// A Lanczos kernel of half-width `a` (1..=8; the rig default is 3).
+    pub fn new(a: usize) -> Result<Self, CoreError> {
+        if !(1..=8).contains(&a) {
+            return Err(CoreError::InvalidParameter {
+                name: "lanczos_a",
+                value: a as f64,
+                reason: "must be 1..=8",
+            });
+        }
+        let n = 2 * a;
+        let lanes = lanes(a);
+        let mut table = vec![0.0f32; (PHASES + 1) * lanes];
+        for p in 0..=PHASES {
+            let f = p as f64 / PHASES as f64;
+            let row: [f64; 16] = std::array::from_fn(|m| {
+                let x = f + a as f64 - 1.0 - m as f64;
+                if m < n { kernel(x, a as f64) } else { 0.0 }
+            });
+            let sum: f64 = row.iter().sum();
+            for m in 0..n {
+                table[p * lanes + m] = (row[m] / sum) as f32;
+            }
+        }
+        Ok(Self { a, table })
+    }
+
+    /// The half-width a.
+    pub fn a(&self) -> usize {
+        self.a
+    }
+
+    /// Bytes held (the weight table).
+    pub fn scratch_bytes(&self) -> usize {
+        self.table.capacity() * 4
+    }
+
+    /// Interpolates `src` (the sensor image, NaN = flagged) at every map position into
+    /// `dst` (the grid image; NaN where the map is invalid or too few taps are valid).
+    /// Allocation-free.
+    pub fn remap(
+        &self,
+        src: &Image<f32>,
+        map: &GridMap,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
+        let g = map.grid();
+        if dst.size() != (g.width, g.height) {
+            return Err(CoreError::SizeMismatch {
+                what: "Lanczos::remap dst vs grid",
+                expected_w: g.width,
+                expected_h: g.height,
+                got_w: dst.width(),
+                got_h: dst.height(),
+            });
+        }
+        match self.a {
+            1 => remap_n::<2, 8>(&self.table, src, map, dst),
+            2 => remap_n::<4, 8>(&self.table, src, map, dst),
+            3 => remap_n::<6, 8>(&self.table, src, map, dst),
+            4 => remap_n::<8, 8>(&self.table, src, map, dst),
+            5 => remap_n::<10, 16>(&self.table, src, map, dst),
+            6 => remap_n::<12, 16>(&self.table, src, map, dst),
+            7 => remap_n::<14, 16>(&self.table, src, map, dst),
+            _ => remap_n::<16, 16>(&self.table, src, map, dst),
+        }
+        Ok(())
+    }
+}
+
+fn remap_n<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    map: &GridMap,
+    dst: &mut Image<f32>,
+) {
+    let w = dst.width();
+    dst.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(chunk, rows)| {
+            for (ri, out) in rows.chunks_mut(w).enumerate() {
+                let pos = map.row(chunk * ROWS_PER_TASK + ri);
+                for (o, p) in out.iter_mut().zip(pos) {
+                    *o = sample::<T, L>(table, src, p[0], p[1]);
+                }
+            }
+        });
+}
+
+/// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
+/// (positions are bounded by the sensor size, far inside the i32 range).
+#[inline(always)]
+fn floor_fast(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// One Lanczos sample at (u, v).
+#[inline(always)]
+fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
+    if !(u.is_finite() && v.is_finite()) {
+        return f32::NAN;
+    }
+    let half = (T / 2) as isize;
+    let (sw, sh) = (src.width() as isize, src.height() as isize);
+    let (fu0, fv0) = (floor_fast(u), floor_fast(v));
+    let (iu, iv) = (fu0 as isize, fv0 as isize);
+    let wx = weights::<L>(table, u - fu0);
+    let wy = weights::<L>(table, v - fv0);
+    let c0 = iu + 1 - half;
+    let r0 = iv + 1 - half;
+    let data = src.as_slice();
+    if c0 >= 0 && r0 >= 0 && c0 + L as isize <= sw && r0 + T as isize <= sh {
+        // Fast path: the whole support is on the sensor. Rows are combined first
+        // (contiguous axpys of N lanes, which vectorise), then one dot with wx; the
+        // table rows are normalised, so the weights already sum to 1.
+        let mut col = [0.0f32; L];
+        for (m, &wym) in wy.iter().take(T).enumerate() {
+            let off = ((r0 + m as isize) * sw + c0) as usize;
+            let row: &[f32; L] = data[off..off + L].try_into().unwrap_or(&[f32::NAN; L]);
+            for k in 0..L {
+                col[k] += wym * row[k];
+            }
+        }
+        let mut acc = 0.0f32;
+        for k in 0..L {
+            acc += wx[k] * col[k];
+        }
+        if acc.is_finite() {
+            return acc;
+        }
+    }
+    // Border or flagged taps: renormalise over the valid ones.
+    let mut acc = 0.0f32;
+    let mut wsum = 0.0f32;
+    let mut near_ok = true;
+    let near_m = (half - 1 + (v - fv0 >= 0.5) as isize) as usize;
+    let near_k = (half - 1 + (u - fu0 >= 0.5) as isize) as usize;
+    for (m, &wym) in wy.iter().take(T).enumerate() {
+        let r = r0 + m as isize;
+        for (k, &wxk) in wx.iter().take(T).enumerate() {
+            let c = c0 + k as isize;
+            let near = m == near_m && k == near_k;
+            let val = if r >= 0 && r < sh && c >= 0 && c < sw {
+                data[(r * sw + c) as usize]
+            } else {
+                f32::NAN
+            };
+            if val.is_finite() {
+                let ww = wym * wxk;
+                acc += ww * val;
+                wsum += ww;
+            } else if near {
+                near_ok = false;
+            }
+        }
+    }
+    if near_ok && wsum >= MIN_VALID_WEIGHT {
+        acc / wsum
+    } else {
+        f32::NAN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    fn analytic(u: f64, v: f64) -> f64 {
+        (2.0 * std::f64::consts::PI * u / 37.0).sin()
+            * (2.0 * std::f64::consts::PI * v / 53.0).cos()
+            + 0.01 * u
+            - 0.005 * v
+    }
+
+    fn src_image(w: usize, h: usize) -> Image<f32> {
+        let mut im = Image::new(w, h, 0.0f32);
+        for y in 0..h {
+            for x in 0..w {
+                im.set(x, y, analytic(x as f64, y as f64) as f32);
+            }
+        }
+        im
+    }
+
+    /// A map of arbitrary (rotated, scaled, offset) positions, built by hand.
+    fn custom_map(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 2]) -> GridMap {
+        let grid = Grid {
+            x_min: 0.0,
+            z_max: 0.0,
+            pitch: 1.0,
+            width: w,
+            height: h,
+        };
+        let mut m = GridMap::for_grid(grid);
+        m.set_positions_for_test(f);
+        m
+    }
+
+    #[test]
+    fn weights_match_the_exact_kernel() {
+        // Table interpolation error bound: h²/8 · max|L''| ≈ 4e-7 for h = 1/1024.
+        let l = Lanczos::new(3).expect("test");
+        let mut worst = 0.0f64;
+        for i in 0..10_000 {
+            let f = i as f32 / 10_000.0;
+            let w = weights::<8>(&l.table, f);
+            assert!(w[6] == 0.0 && w[7] == 0.0);
+            let exact: Vec<f64> = (0..6)
+                .map(|m| kernel(f as f64 + 2.0 - m as f64, 3.0))
+                .collect();
+            let sum: f64 = exact.iter().sum();
+            for (m, &wm) in w.iter().take(6).enumerate() {
+                worst = worst.max((wm as f64 - exact[m] / sum).abs());
+            }
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        }
+        assert!(worst < 1e-6, "worst {worst}");
+        let w = weights::<8>(&l.table, 0.0);
+        assert_eq!(w[2], 1.0);
+        assert!(w.iter().enumerate().all(|(k, &x)| k == 2 || x.abs() < 1e-6));
+    }
+
+    #[test]
+    fn identity_map_reproduces_pixels() {
+        let src = src_image(64, 48);
+        let map = custom_map(64, 48, |j, i| [j as f32, i as f32]);
+        let mut dst = Image::new(64, 48, 0.0);
+        Lanczos::new(3)
+            .expect("test")
+            .remap(&src, &map, &mut dst)
+            .expect("test");
+        for (a, b) in src.as_slice().iter().zip(dst.as_slice()) {
+            assert!((a - b).abs() < 1e-5, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn smooth_image_reproduced_at_subpixel_positions() {
+        let src = src_image(128, 128);
+        let (c, s) = (0.3f32.cos(), 0.3f32.sin());
+        let map = custom_map(70, 60, |j, i| {
+            let (x, y) = (j as f32 * 0.83, i as f32 * 0.91);
+            [20.0 + c * x - s * y + 0.123, 30.0 + s * x + c * y + 0.457]
+        });
+        let mut dst = Image::new(70, 60, 0.0);
+        for a in [3usize, 4] {
+            Lanczos::new(a)
+                .expect("test")
+                .remap(&src, &map, &mut dst)
+                .expect("test");
+            let mut worst = 0.0f64;
+            for i in 0..60 {
+                for j in 0..70 {
+                    let p = map.at(j, i).expect("test");
+                    let e = (dst.get(j, i) as f64 - analytic(p[0] as f64, p[1] as f64)).abs();
+                    worst = worst.max(e);
+                }
+            }
+            assert!(worst < 4e-3, "a={a}: worst {worst}");
+        }
+    }
+
+    #[test]
+    fn nan_taps_are_renormalised_or_rejected() {
+        let mut src = Image::new(32, 32, 1.0f32);
+        src.set(10, 10, f32::NAN);
+        let map = custom_map(3, 1, |j, _| match j {
+            0 => [12.3, 10.4], // NaN two columns away: renormalised
+            1 => [10.2, 10.3], // NaN at the nearest tap: rejected
+            _ => [0.2, 5.0],   // at the sensor edge: renormalised
+        });
+        let mut dst = Image::new(3, 1, 0.0);
+        Lanczos::new(3)
+            .expect("test")
+            .remap(&src, &map, &mut dst)
+            .expect("test");
+        assert!((dst.get(0, 0) - 1.0).abs() < 1e-6);
+        assert!(dst.get(1, 0).is_nan());
+        assert!((dst.get(2, 0) - 1.0).abs() < 1e-6);
+    }
+}
