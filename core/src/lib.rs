@@ -12,6 +12,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod fiducial;
 pub mod grid;
 pub mod image;
 pub mod kernels;

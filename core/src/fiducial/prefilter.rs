@@ -1,0 +1,89 @@
+//! The §5.1 pre-filter: high-pass at the fiducial scale (image minus a large-σ blur),
+//! polarity flip so fiducials are bright, median, Gaussian; then Sobel gradients kept
+//! for the edge refinement.
+
+use crate::CoreError;
+use crate::image::{Image, check_same_size};
+use crate::kernels::{GaussianBlur, median3, median5, sobel};
+use crate::rig::Polarity;
+
+use super::boxblur::BoxBlur3;
+use super::config::{FiducialConfig, MedianSize};
+
+/// Buffers and filters for one image size (the full sensor, or a tracking window).
+#[derive(Debug, Clone)]
+pub struct Prefilter {
+    sign: f32,
+    median: MedianSize,
+    lowpass: BoxBlur3,
+    smooth: GaussianBlur,
+    a: Image<f32>,
+    b: Image<f32>,
+    /// The filtered image: high-passed, fiducials bright, median and Gaussian smoothed.
+    pub filtered: Image<f32>,
+    /// Sobel d/du of [`Prefilter::filtered`].
+    pub gx: Image<f32>,
+    /// Sobel d/dv of [`Prefilter::filtered`].
+    pub gy: Image<f32>,
+}
+
+impl Prefilter {
+    /// Filters for `width × height` images.
+    pub fn new(cfg: &FiducialConfig, width: usize, height: usize) -> Result<Self, CoreError> {
+        let img = || Image::new(width, height, 0.0f32);
+        Ok(Self {
+            sign: match cfg.polarity {
+                Polarity::Bright => 1.0,
+                Polarity::Dark => -1.0,
+            },
+            median: cfg.median,
+            lowpass: BoxBlur3::new(width, height, cfg.highpass_sigma_px)?,
+            smooth: GaussianBlur::new(width, height, cfg.smooth_sigma_px)?,
+            a: img(),
+            b: img(),
+            filtered: img(),
+            gx: img(),
+            gy: img(),
+        })
+    }
+
+    /// `(width, height)` this filter bank works on.
+    pub fn size(&self) -> (usize, usize) {
+        self.filtered.size()
+    }
+
+    /// Bytes of scratch held.
+    pub fn scratch_bytes(&self) -> usize {
+        self.lowpass.scratch_bytes()
+            + self.smooth.scratch_bytes()
+            + self.a.bytes()
+            + self.b.bytes()
+            + self.filtered.bytes()
+            + self.gx.bytes()
+            + self.gy.bytes()
+    }
+
+    /// Runs the chain on `src` (°C); results in `filtered`, `gx`, `gy`.
+    pub fn process(&mut self, src: &Image<f32>) -> Result<(), CoreError> {
+        check_same_size("Prefilter src", &self.a, src)?;
+        self.lowpass.process(src, &mut self.a)?;
+        let sign = self.sign;
+        for (d, &s) in self.a.as_mut_slice().iter_mut().zip(src.as_slice()) {
+            *d = sign * (s - *d);
+        }
+        let smoothed_from = match self.median {
+            MedianSize::None => &self.a,
+            MedianSize::Three => {
+                median3(&self.a, &mut self.b)?;
+                &self.b
+            }
+            MedianSize::Five => {
+                median5(&self.a, &mut self.b)?;
+                &self.b
+            }
+        };
+        self.smooth.process(smoothed_from, &mut self.filtered)?;
+        sobel(&self.filtered, &mut self.gx, &mut self.gy)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,313 @@
+//! Sub-pixel corners (§5.1): march along each side one pixel at a time, take the slice
+//! of the edge gradient across it, locate the slice's maximum to sub-pixel precision,
+//! fit a line to the maxima robustly, and intersect consecutive lines.
+//!
+//! Slices run along the pixel axis closest to the side's normal (columns for a
+//! mostly horizontal side, rows for a mostly vertical one), so every sample sits on the
+//! pixel lattice and no interpolation biases the peak. The slice value is the gradient
+//! component along the inward normal (the Sobel magnitude where the gradient is normal
+//! to the side, and blind to edges of the opposite polarity). The maximum is found by a
+//! three-point Gaussian fit (log-parabola), exact for a Gaussian edge-spread profile.
+//! Samples near the corners are skipped and outliers rejected (median absolute
+//! residual), so a peeled or damaged corner does not bend its sides.
+
+use crate::image::Image;
+
+use super::config::FiducialConfig;
+use super::polygon::{check_shape, signed_area_displayed};
+
+/// A refined quad in the coordinates of the image it was refined on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Refined {
+    /// Sub-pixel corners, same order as the coarse quad.
+    pub corners: [[f64; 2]; 4],
+    /// Mean inward edge gradient at the accepted samples.
+    pub score: f64,
+    /// RMS distance of the accepted samples from their lines, px.
+    pub edge_rms_px: f64,
+}
+
+/// A line `n · p = c` with unit normal `n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Line {
+    n: [f64; 2],
+    c: f64,
+}
+
+impl Line {
+    fn intersect(&self, o: &Line) -> Option<[f64; 2]> {
+        let det = self.n[0] * o.n[1] - self.n[1] * o.n[0];
+        if det.abs() < 1e-6 {
+            return None;
+        }
+        Some([
+            (self.c * o.n[1] - self.n[1] * o.c) / det,
+            (self.n[0] * o.c - self.c * o.n[0]) / det,
+        ])
+    }
+}
+
+/// Edge refinement with preallocated sample buffers.
+#[derive(Debug, Clone)]
+pub struct EdgeRefiner {
+    pts: Vec<[f64; 3]>,
+    inlier: Vec<bool>,
+    scratch: Vec<f64>,
+}
+
+/// Refinement passes: the first searches ±`SEARCH_FIRST` px around the coarse side,
+/// the second ±`SEARCH_SECOND` around the first pass's lines.
+const SEARCH_FIRST: i32 = 4;
+const SEARCH_SECOND: i32 = 2;
+
+impl EdgeRefiner {
+    /// Buffers for sides of up to `max_side_px` px.
+    pub fn new(max_side_px: f64) -> Self {
+        let n = (max_side_px * 1.5).ceil() as usize + 8;
+        Self {
+            pts: Vec::with_capacity(n),
+            inlier: Vec::with_capacity(n),
+            scratch: Vec::with_capacity(n),
+        }
+    }
+
+    /// Bytes of scratch held.
+    pub fn scratch_bytes(&self) -> usize {
+        self.pts.capacity() * 24 + self.inlier.capacity() + self.scratch.capacity() * 8
+    }
+
+    /// Refines the coarse `quad` (counterclockwise as displayed) on the gradients
+    /// `gx`, `gy` of an image whose fiducials are bright. `None` if a side has too few
+    /// good samples or the result is not a sane quad.
+    pub fn refine(
+        &mut self,
+        gx: &Image<f32>,
+        gy: &Image<f32>,
+        quad: &[[f64; 2]; 4],
+        cfg: &FiducialConfig,
+    ) -> Option<Refined> {
+        let first = self.pass(gx, gy, quad, cfg, SEARCH_FIRST)?;
+        let second = self.pass(gx, gy, &first.corners, cfg, SEARCH_SECOND)?;
+        let moved = (0..4)
+            .map(|i| {
+                ((second.corners[i][0] - quad[i][0]).powi(2)
+                    + (second.corners[i][1] - quad[i][1]).powi(2))
+                .sqrt()
+            })
+            .fold(0.0, f64::max);
+        let side = super::polygon::mean_side(quad);
+        if moved > (0.25 * side).max(4.0)
+            || check_shape(&second.corners, cfg).is_err()
+            || signed_area_displayed(&second.corners) <= 0.0
+            || second.edge_rms_px > cfg.max_edge_rms_px
+        {
+            return None;
+        }
+        Some(second)
+    }
+
+    fn pass(
+        &mut self,
+        gx: &Image<f32>,
+        gy: &Image<f32>,
+        q: &[[f64; 2]; 4],
+        cfg: &FiducialConfig,
+        search: i32,
+    ) -> Option<Refined> {
+        let centroid = [
+            (q[0][0] + q[1][0] + q[2][0] + q[3][0]) / 4.0,
+            (q[0][1] + q[1][1] + q[2][1] + q[3][1]) / 4.0,
+        ];
+        let mut lines = [Line { n: [0.0; 2], c: 0.0 }; 4];
+        let (mut score, mut ss, mut n_all) = (0.0, 0.0, 0usize);
+        for (i, line) in lines.iter_mut().enumerate() {
+            let (a, b) = (q[i], q[(i + 1) % 4]);
+            self.sample_side(gx, gy, a, b, centroid, cfg, search);
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let min_pts = ((0.25 * len) as usize).max(5);
+            let (l, s, s2, n) = self.robust_fit(min_pts)?;
+            *line = l;
+            score += s;
+            ss += s2;
+            n_all += n;
+        }
+        let mut corners = [[0.0; 2]; 4];
+        for (i, c) in corners.iter_mut().enumerate() {
+            *c = lines[(i + 3) % 4].intersect(&lines[i])?;
+        }
+        Some(Refined {
+            corners,
+            score: score / n_all as f64,
+            edge_rms_px: (ss / n_all as f64).sqrt(),
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn sample_side(
+        &mut self,
+        gx: &Image<f32>,
+        gy: &Image<f32>,
+        a: [f64; 2],
+        b: [f64; 2],
+        centroid: [f64; 2],
+        cfg: &FiducialConfig,
+        search: i32,
+    ) {
+        self.pts.clear();
+        let (w, h) = gx.size();
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        if len < 2.0 {
+            return;
+        }
+        // Inward unit normal.
+        let mut n = [-d[1] / len, d[0] / len];
+        let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+        if n[0] * (centroid[0] - mid[0]) + n[1] * (centroid[1] - mid[1]) < 0.0 {
+            n = [-n[0], -n[1]];
+        }
+        let margin = (cfg.corner_margin_frac * len).max(2.0);
+        // March along u (slice along v) when the side is mostly horizontal.
+        let along_u = d[0].abs() >= d[1].abs();
+        let (ia, ib) = if along_u { (0, 1) } else { (1, 0) };
+        let (lim_a, lim_b) = if along_u { (w, h) } else { (h, w) };
+        let (s0, s1) = (a[ia].min(b[ia]), a[ia].max(b[ia]));
+        let gxs = gx.as_slice();
+        let gys = gy.as_slice();
+        let resp = |m: i32, k: i32| -> f64 {
+            let (x, y) = if along_u { (m, k) } else { (k, m) };
+            let i = y as usize * w + x as usize;
+            gxs[i] as f64 * n[0] + gys[i] as f64 * n[1]
+        };
+        let mut m = s0.ceil() as i32;
+        while (m as f64) <= s1 {
+            let t = (m as f64 - a[ia]) / d[ia];
+            let along = t * len;
+            let in_range = m >= 0 && (m as usize) < lim_a;
+            if in_range && along >= margin && len - along >= margin {
+                let k0 = (a[ib] + t * d[ib]).round() as i32;
+                let lo = (k0 - search).max(1);
+                let hi = (k0 + search).min(lim_b as i32 - 2);
+                let mut best = (lo, f64::NEG_INFINITY);
+                for k in lo..=hi {
+                    let r = resp(m, k);
+                    if r > best.1 {
+                        best = (k, r);
+                    }
+                }
+                let k = best.0;
+                if k > lo && k < hi && best.1 > 0.0 && self.pts.len() < self.pts.capacity() {
+                    let (rm, r0, rp) = (resp(m, k - 1), best.1, resp(m, k + 1));
+                    let delta = if rm > 0.0 && rp > 0.0 {
+                        let (lm, l0, lp) = (rm.ln(), r0.ln(), rp.ln());
+                        let den = lm - 2.0 * l0 + lp;
+                        if den < 0.0 { 0.5 * (lm - lp) / den } else { 0.0 }
+                    } else {
+                        let den = rm - 2.0 * r0 + rp;
+                        if den < 0.0 { 0.5 * (rm - rp) / den } else { 0.0 }
+                    };
+                    let kk = k as f64 + delta.clamp(-0.5, 0.5);
+                    let p = if along_u {
+                        [m as f64, kk, r0]
+                    } else {
+                        [kk, m as f64, r0]
+                    };
+                    self.pts.push(p);
+                }
+            }
+            m += 1;
+        }
+    }
+
+    /// Orthogonal least-squares line through the inliers; three rounds of rejecting
+    /// samples beyond 3 robust sigmas (at least 0.1 px). Returns the line, the summed
+    /// response and squared residual of the inliers, and their number.
+    fn robust_fit(&mut self, min_pts: usize) -> Option<(Line, f64, f64, usize)> {
+        let n = self.pts.len();
+        if n < min_pts {
+            return None;
+        }
+        self.inlier.clear();
+        self.inlier.resize(n, true);
+        let mut line = Line { n: [0.0; 2], c: 0.0 };
+        for round in 0..4 {
+            line = fit_line(&self.pts, &self.inlier)?;
+            if round == 3 {
+                break;
+            }
+            self.scratch.clear();
+            for p in &self.pts {
+                self.scratch
+                    .push((line.n[0] * p[0] + line.n[1] * p[1] - line.c).abs());
+            }
+            let mid = n / 2;
+            let mad = *self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
+            let thr = (3.0 * 1.4826 * mad).max(0.1);
+            let mut kept = 0;
+            for (flag, p) in self.inlier.iter_mut().zip(&self.pts) {
+                *flag = (line.n[0] * p[0] + line.n[1] * p[1] - line.c).abs() <= thr;
+                kept += *flag as usize;
+            }
+            if kept < min_pts {
+                return None;
+            }
+        }
+        let (mut s, mut s2, mut k) = (0.0, 0.0, 0usize);
+        for (p, _) in self.pts.iter().zip(&self.inlier).filter(|(_, f)| **f) {
+            let r = line.n[0] * p[0] + line.n[1] * p[1] - line.c;
+            s += p[2];
+            s2 += r * r;
+            k += 1;
+        }
+        Some((line, s, s2, k))
+    }
+}
+
+fn fit_line(pts: &[[f64; 3]], inlier: &[bool]) -> Option<Line> {
+    let (mut n, mut mx, mut my) = (0.0, 0.0, 0.0);
+    for (p, _) in pts.iter().zip(inlier).filter(|(_, f)| **f) {
+        n += 1.0;
+        mx += p[0];
+        my += p[1];
+    }
+    if n < 2.0 {
+        return None;
+    }
+    mx /= n;
+    my /= n;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (p, _) in pts.iter().zip(inlier).filter(|(_, f)| **f) {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    // Normal = eigenvector of the smaller eigenvalue of the scatter matrix.
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy); // direction of the line
+    let nrm = [-theta.sin(), theta.cos()];
+    Some(Line {
+        n: nrm,
+        c: nrm[0] * mx + nrm[1] * my,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_fit_and_intersection() {
+        let pts: std::vec::Vec<[f64; 3]> =
+            (0..20).map(|i| [i as f64, 0.5 * i as f64 + 1.0, 1.0]).collect();
+        let l = fit_line(&pts, &[true; 20]).unwrap();
+        for p in &pts {
+            assert!((l.n[0] * p[0] + l.n[1] * p[1] - l.c).abs() < 1e-9);
+        }
+        let v = Line {
+            n: [1.0, 0.0],
+            c: 4.0,
+        };
+        let x = l.intersect(&v).unwrap();
+        assert!((x[0] - 4.0).abs() < 1e-9 && (x[1] - 3.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,164 @@
+//! One search over one image (the full sensor or a tracking window): pre-filter,
+//! multi-threshold border following, RDP to quads, acceptance tests, refinement, and
+//! merging of the duplicates the threshold levels produce.
+
+use heapless::Vec as HVec;
+
+use crate::CoreError;
+use crate::image::Image;
+use crate::quad::Quad;
+
+use super::config::FiducialConfig;
+use super::contour::BorderTracer;
+use super::polygon::{
+    MAX_POLY, Reject, check_shape, fit_rms, mean_side, orient_ccw_displayed, rdp_closed, to_quad,
+};
+use super::prefilter::Prefilter;
+use super::refine::EdgeRefiner;
+use super::{DetectStats, MAX_CANDIDATES};
+
+/// Candidates closer than this fraction of their side are the same fiducial.
+const MERGE_FRAC: f64 = 0.3;
+
+/// Filters and buffers for searching images of one size.
+#[derive(Debug, Clone)]
+pub struct Searcher {
+    pre: Prefilter,
+    tracer: BorderTracer,
+    refiner: EdgeRefiner,
+}
+
+impl Searcher {
+    /// A searcher for `width × height` images.
+    pub fn new(cfg: &FiducialConfig, width: usize, height: usize) -> Result<Self, CoreError> {
+        // A border of a quad of the largest accepted side, with slack for noise.
+        let max_points = (8.0 * cfg.max_side_px).ceil() as usize + 64;
+        Ok(Self {
+            pre: Prefilter::new(cfg, width, height)?,
+            tracer: BorderTracer::new(width, height, max_points),
+            refiner: EdgeRefiner::new(cfg.max_side_px),
+        })
+    }
+
+    /// `(width, height)` searched.
+    pub fn size(&self) -> (usize, usize) {
+        self.pre.size()
+    }
+
+    /// Bytes of scratch held.
+    pub fn scratch_bytes(&self) -> usize {
+        self.pre.scratch_bytes() + self.tracer.scratch_bytes() + self.refiner.scratch_bytes()
+    }
+
+    /// Searches `src` (°C, this searcher's size) and merges the quads found, shifted by
+    /// `offset` px, into `out`.
+    pub fn run(
+        &mut self,
+        src: &Image<f32>,
+        cfg: &FiducialConfig,
+        offset: [f64; 2],
+        out: &mut HVec<Quad, MAX_CANDIDATES>,
+        stats: &mut DetectStats,
+    ) -> Result<(), CoreError> {
+        self.pre.process(src)?;
+        let (w, h) = self.pre.size();
+        stats.pixels_searched += w * h;
+        let peak = self
+            .pre
+            .filtered
+            .as_slice()
+            .iter()
+            .fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+        if !(peak.is_finite() && peak > 0.0) {
+            return Ok(());
+        }
+        let min_len = (3.0 * cfg.min_side_px) as usize;
+        let max_len = (6.0 * cfg.max_side_px) as usize;
+        let (lo, hi) = cfg.level_range;
+        for li in 0..cfg.n_levels {
+            let f = if cfg.n_levels == 1 {
+                0.5 * (lo + hi)
+            } else {
+                lo + (hi - lo) * li as f32 / (cfg.n_levels - 1) as f32
+            };
+            self.tracer.begin(f * peak);
+            while let Some(c) = self.tracer.next(&self.pre.filtered) {
+                if c.area2 >= 0 || c.overflow || c.len < min_len || c.len > max_len {
+                    continue;
+                }
+                if c.bbox[0] <= 0
+                    || c.bbox[1] <= 0
+                    || c.bbox[2] >= w as i32 - 1
+                    || c.bbox[3] >= h as i32 - 1
+                {
+                    continue;
+                }
+                stats.contours += 1;
+                match coarse_quad(self.tracer.points(), c.len, cfg) {
+                    Err(r) => stats.count(r),
+                    Ok(q) => {
+                        let Some(r) = self.refiner.refine(&self.pre.gx, &self.pre.gy, &q, cfg)
+                        else {
+                            stats.rejected_refine += 1;
+                            continue;
+                        };
+                        let mut corners = r.corners;
+                        for p in &mut corners {
+                            p[0] += offset[0];
+                            p[1] += offset[1];
+                        }
+                        let quad =
+                            Quad::from_corners(corners, r.score as f32, r.edge_rms_px as f32);
+                        merge(out, quad);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn coarse_quad(
+    pts: &[[i32; 2]],
+    len: usize,
+    cfg: &FiducialConfig,
+) -> Result<[[f64; 2]; 4], Reject> {
+    let mut poly: HVec<[f64; 2], MAX_POLY> = HVec::new();
+    let eps = (cfg.rdp_frac * len as f64).max(1.5);
+    if !rdp_closed(pts, eps, &mut poly) {
+        return Err(Reject::NotQuad);
+    }
+    let mut q = to_quad(&poly).ok_or(Reject::NotQuad)?;
+    check_shape(&q, cfg)?;
+    orient_ccw_displayed(&mut q);
+    let side = mean_side(&q);
+    if fit_rms(pts, &q) > (cfg.max_fit_frac * side).max(0.75) {
+        return Err(Reject::FitError);
+    }
+    Ok(q)
+}
+
+/// Adds `q` to `out`, or replaces the candidate at the same place if `q` scores
+/// higher; a full list drops its lowest scorer for a better one.
+pub fn merge(out: &mut HVec<Quad, MAX_CANDIDATES>, q: Quad) {
+    let side = mean_side(&q.corners);
+    for e in out.iter_mut() {
+        let d = ((e.centroid[0] - q.centroid[0]).powi(2) + (e.centroid[1] - q.centroid[1]).powi(2))
+            .sqrt();
+        if d < MERGE_FRAC * side {
+            if q.score > e.score {
+                *e = q;
+            }
+            return;
+        }
+    }
+    if let Err(q) = out.push(q) {
+        if let Some(worst) = out
+            .iter_mut()
+            .min_by(|a, b| a.score.total_cmp(&b.score))
+            .filter(|w| w.score < q.score)
+        {
+            *worst = q;
+        }
+    }
+}

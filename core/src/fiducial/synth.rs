@@ -1,0 +1,375 @@
+//! Synthetic fiducial scenes for tests and benches: square fiducials on the model plane
+//! `Y = 0`, projected through a [`CameraModel`] and [`Pose`], with exact anti-aliasing
+//! (edge pixels are supersampled by casting each sub-sample's ray onto the plane), a
+//! smooth background with a front-like step, and Gaussian noise at a given NETD.
+//!
+//! Rendering allocates; it is not part of the frame loop.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::camera::CameraModel;
+use crate::image::Image;
+use crate::rig::{
+    CameraSpec, DetectionSpec, FiducialSpec, FiducialsSpec, GridSpec, ModelSpec, Polarity,
+    ProcessingSpec, Rig,
+};
+use crate::transform::Pose;
+
+/// A polygon painted directly in pixel coordinates (e.g. a distractor).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PixelPolygon {
+    /// Vertices, px (any simple polygon, convex or not).
+    pub vertices: Vec<[f64; 2]>,
+    /// Its temperature, °C.
+    pub temp_c: f64,
+}
+
+/// A synthetic scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// The camera.
+    pub camera: CameraModel,
+    /// Model → camera.
+    pub pose: Pose,
+    /// Fiducial corners in the model frame (on `Y = 0`), counterclockwise in (X, Z).
+    pub fiducials: Vec<[[f64; 3]; 4]>,
+    /// Apparent fiducial temperature, °C.
+    pub fiducial_c: f64,
+    /// Polarity the rig declares.
+    pub polarity: Polarity,
+    /// Background mean temperature, °C.
+    pub background_c: f64,
+    /// Background gradient, K per px along u and v.
+    pub background_grad: [f64; 2],
+    /// Height of the front-like step (laminar → turbulent), K.
+    pub front_step_k: f64,
+    /// Where the front crosses the middle row, px; it wanders ±10 px with v.
+    pub front_u: f64,
+    /// Fiducials not painted at all (occluded).
+    pub hidden: Vec<usize>,
+    /// Peeled corners: (fiducial, corner, leg length mm) — a triangle of that leg is
+    /// missing at that corner.
+    pub peeled: Vec<(usize, usize, f64)>,
+    /// Extra polygons painted in pixel space.
+    pub distractors: Vec<PixelPolygon>,
+    /// Noise standard deviation, K.
+    pub netd_k: f64,
+    /// Noise seed.
+    pub seed: u64,
+    /// Sub-samples per axis for edge pixels.
+    pub supersample: usize,
+}
+
+/// A camera looking at the point `target` (X, Z on `Y = 0`) from `distance_mm`, with
+/// the image's u along +X and −v along +Z before `roll_deg` about the optical axis and
+/// `tilt_deg` about the image's u axis (through the target).
+pub fn look_at(target: [f64; 2], distance_mm: f64, roll_deg: f64, tilt_deg: f64) -> Pose {
+    // Rows: x_c = X, y_c = −Z, z_c = Y  (a proper rotation, det = +1).
+    let r0 = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), roll_deg.to_radians()).into_inner();
+    let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), tilt_deg.to_radians()).into_inner();
+    let r = rz * rx * r0;
+    let p = Vector3::new(target[0], 0.0, target[1]);
+    let t = Vector3::new(0.0, 0.0, distance_mm) - r * p;
+    Pose::from_rt(&r, t)
+}
+
+fn square(cx: f64, cz: f64, side: f64) -> [[f64; 3]; 4] {
+    let h = 0.5 * side;
+    [
+        [cx - h, 0.0, cz - h],
+        [cx + h, 0.0, cz - h],
+        [cx + h, 0.0, cz + h],
+        [cx - h, 0.0, cz + h],
+    ]
+}
+
+impl Scene {
+    /// Three 51 mm fiducials about (0, 0) seen from 2.8 m by a `size`² camera with
+    /// fx = 2800 px (≈ 51 px sides), a front between them, NETD 25 mK.
+    pub fn standard(size: usize, polarity: Polarity, roll_deg: f64) -> Self {
+        let c = 0.5 * size as f64 - 0.5;
+        let spread = 0.28 * size as f64; // mm ≈ px at this scale
+        let (bg, fid) = match polarity {
+            Polarity::Bright => (25.0, 30.0),
+            Polarity::Dark => (25.0, 20.0),
+        };
+        Self {
+            camera: CameraModel {
+                fx: 2800.0,
+                fy: 2800.0,
+                cx: c,
+                cy: c,
+                dist: [0.0; 8],
+                width: size,
+                height: size,
+            },
+            pose: look_at([0.0, 0.0], 2800.0, roll_deg, 8.0),
+            fiducials: vec![
+                square(-spread, 0.8 * spread, 51.0),
+                square(-spread, -0.8 * spread, 51.0),
+                square(spread, 0.1 * spread, 51.0),
+            ],
+            fiducial_c: fid,
+            polarity,
+            background_c: bg,
+            background_grad: [0.002, -0.001],
+            front_step_k: 1.5,
+            front_u: c + 0.05 * size as f64,
+            hidden: vec![],
+            peeled: vec![],
+            distractors: vec![],
+            netd_k: 0.025,
+            seed: 1,
+            supersample: 16,
+        }
+    }
+
+    /// A rig for this scene (camera, fiducials, a grid between the fiducials).
+    pub fn rig(&self) -> Rig {
+        let c = &self.camera;
+        Rig {
+            camera: CameraSpec {
+                width: c.width,
+                height: c.height,
+                fx: c.fx,
+                fy: c.fy,
+                cx: c.cx,
+                cy: c.cy,
+                dist: c.dist,
+            },
+            model: ModelSpec {
+                chord_mm: 1000.0,
+                le_x0_mm: -500.0,
+                le_dxdz: 0.0,
+                surface: None,
+            },
+            fiducial: self
+                .fiducials
+                .iter()
+                .map(|f| FiducialSpec {
+                    corners_mm: f.to_vec(),
+                })
+                .collect(),
+            fiducials: FiducialsSpec {
+                polarity: self.polarity,
+            },
+            grid: GridSpec {
+                x_min_mm: -100.0,
+                x_max_mm: 100.0,
+                z_min_mm: -100.0,
+                z_max_mm: 100.0,
+                pitch_mm: 1.0,
+            },
+            detection: DetectionSpec::default(),
+            processing: ProcessingSpec::default(),
+        }
+    }
+
+    /// The true projected corners of every fiducial (hidden ones included), in rig order.
+    pub fn true_corners(&self) -> Vec<[[f64; 2]; 4]> {
+        self.fiducials
+            .iter()
+            .map(|f| {
+                let mut q = [[f64::NAN; 2]; 4];
+                for (k, p) in f.iter().enumerate() {
+                    if let Some(px) = self.camera.project(&self.pose, &Vector3::from(*p)) {
+                        q[k] = px;
+                    }
+                }
+                q
+            })
+            .collect()
+    }
+
+    fn background(&self, u: f64, v: f64) -> f64 {
+        let h = self.camera.height as f64;
+        let fu = self.front_u + 10.0 * ((v - 0.5 * h) / 80.0).sin() + 0.05 * (v - 0.5 * h);
+        let step = 0.5 * (1.0 + ((u - fu) / 4.0).tanh());
+        self.background_c
+            + self.background_grad[0] * (u - 0.5 * self.camera.width as f64)
+            + self.background_grad[1] * (v - 0.5 * h)
+            + self.front_step_k * step
+    }
+
+    /// Whether the ray through pixel (u, v) hits fiducial `i` (peels excluded).
+    fn hits(&self, i: usize, u: f64, v: f64, centre: &Vector3<f64>, rt: &Matrix3<f64>) -> bool {
+        let Some((x, y)) = self.camera.undistort_pixel(u, v) else {
+            return false;
+        };
+        let d = rt * Vector3::new(x, y, 1.0);
+        if d.y.abs() < 1e-12 {
+            return false;
+        }
+        let s = -centre.y / d.y;
+        if s <= 0.0 {
+            return false;
+        }
+        let p = [centre.x + s * d.x, centre.z + s * d.z];
+        let f = &self.fiducials[i];
+        let inside = (0..4).all(|k| {
+            let (a, b) = (f[k], f[(k + 1) % 4]);
+            (b[0] - a[0]) * (p[1] - a[2]) - (b[2] - a[2]) * (p[0] - a[0]) >= 0.0
+        });
+        if !inside {
+            return false;
+        }
+        for &(fi, k, leg) in &self.peeled {
+            if fi != i {
+                continue;
+            }
+            let c = f[k];
+            let (a, b) = (f[(k + 3) % 4], f[(k + 1) % 4]);
+            let unit = |q: [f64; 3]| {
+                let (dx, dz) = (q[0] - c[0], q[2] - c[2]);
+                let l = (dx * dx + dz * dz).sqrt();
+                [dx / l, dz / l]
+            };
+            let (ea, eb) = (unit(a), unit(b));
+            // Corner triangle: coordinates along the two sides sum to less than `leg`.
+            let (dx, dz) = (p[0] - c[0], p[1] - c[2]);
+            let det = ea[0] * eb[1] - ea[1] * eb[0];
+            let sa = (dx * eb[1] - dz * eb[0]) / det;
+            let sb = (ea[0] * dz - ea[1] * dx) / det;
+            if sa >= 0.0 && sb >= 0.0 && sa + sb < leg {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Renders the temperature image, °C.
+    pub fn render(&self) -> Image<f32> {
+        let (w, h) = (self.camera.width, self.camera.height);
+        let mut img = Image::new(w, h, 0.0f32);
+        let mut cover = vec![0.0f64; w * h];
+        let centre = self.pose.camera_centre();
+        let rt = self.pose.rotation().transpose();
+        let corners = self.true_corners();
+        let n = self.supersample.max(1);
+        for (i, q) in corners.iter().enumerate() {
+            if self.hidden.contains(&i) || q.iter().flatten().any(|v| !v.is_finite()) {
+                continue;
+            }
+            let (u0, u1, v0, v1) = bbox(q, 3.0, w, h);
+            for y in v0..v1 {
+                for x in u0..u1 {
+                    let (u, v) = (x as f64, y as f64);
+                    // Signed distance to the (straight) projected edges; inside > 0.
+                    let dmin = (0..4)
+                        .map(|k| edge_dist(q[k], q[(k + 1) % 4], [u, v]))
+                        .fold(f64::INFINITY, f64::min);
+                    let peeled = self.peeled.iter().any(|p| p.0 == i);
+                    let c = if dmin < -1.5 {
+                        0.0
+                    } else if dmin > 1.5 && !peeled {
+                        1.0
+                    } else {
+                        let mut hit = 0usize;
+                        for sy in 0..n {
+                            for sx in 0..n {
+                                let su = u - 0.5 + (sx as f64 + 0.5) / n as f64;
+                                let sv = v - 0.5 + (sy as f64 + 0.5) / n as f64;
+                                hit += self.hits(i, su, sv, &centre, &rt) as usize;
+                            }
+                        }
+                        hit as f64 / (n * n) as f64
+                    };
+                    if c > 0.0 {
+                        cover[y * w + x] = c;
+                    }
+                }
+            }
+        }
+        let mut temp: Vec<f64> = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f64, (i / w) as f64);
+                let c = cover[i];
+                (1.0 - c) * self.background(u, v) + c * self.fiducial_c
+            })
+            .collect();
+        for d in &self.distractors {
+            let (u0, u1, v0, v1) = bbox(&d.vertices, 2.0, w, h);
+            for y in v0..v1 {
+                for x in u0..u1 {
+                    let m = polygon_cover(&d.vertices, x as f64, y as f64, 4);
+                    let t = &mut temp[y * w + x];
+                    *t = (1.0 - m) * *t + m * d.temp_c;
+                }
+            }
+        }
+        let mut rng = SplitMix(self.seed);
+        for (o, t) in img.as_mut_slice().iter_mut().zip(&temp) {
+            *o = (t + self.netd_k * rng.gauss()) as f32;
+        }
+        img
+    }
+}
+
+fn bbox(q: &[[f64; 2]], pad: f64, w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in q {
+        u0 = u0.min(p[0]);
+        v0 = v0.min(p[1]);
+        u1 = u1.max(p[0]);
+        v1 = v1.max(p[1]);
+    }
+    let cl = |a: f64, n: usize| a.clamp(0.0, n as f64) as usize;
+    (
+        cl((u0 - pad).floor(), w),
+        cl((u1 + pad).ceil() + 1.0, w),
+        cl((v0 - pad).floor(), h),
+        cl((v1 + pad).ceil() + 1.0, h),
+    )
+}
+
+/// Signed distance from the line a→b; positive on the inside of a quad that is
+/// counterclockwise as displayed (interior to the right of a→b in (u, v)).
+fn edge_dist(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l = (dx * dx + dy * dy).sqrt();
+    ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx) / l
+}
+
+fn point_in_polygon(poly: &[[f64; 2]], u: f64, v: f64) -> bool {
+    let mut inside = false;
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if (a[1] > v) != (b[1] > v) && u < a[0] + (v - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+fn polygon_cover(poly: &[[f64; 2]], u: f64, v: f64, n: usize) -> f64 {
+    let mut hit = 0;
+    for sy in 0..n {
+        for sx in 0..n {
+            let su = u - 0.5 + (sx as f64 + 0.5) / n as f64;
+            let sv = v - 0.5 + (sy as f64 + 0.5) / n as f64;
+            hit += point_in_polygon(poly, su, sv) as usize;
+        }
+    }
+    hit as f64 / (n * n) as f64
+}
+
+/// SplitMix64 with Box–Muller (no dependency; reproducible across platforms).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn gauss(&mut self) -> f64 {
+        let (a, b) = (self.next_f64(), self.next_f64());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    }
+}
