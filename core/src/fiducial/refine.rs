@@ -6,8 +6,10 @@
 //! mostly horizontal side, rows for a mostly vertical one), so every sample sits on the
 //! pixel lattice and no interpolation biases the peak. The slice value is the gradient
 //! component along the inward normal (the Sobel magnitude where the gradient is normal
-//! to the side, and blind to edges of the opposite polarity). The maximum is found by a
-//! three-point Gaussian fit (log-parabola), exact for a Gaussian edge-spread profile.
+//! to the side, and blind to edges of the opposite polarity). The slice's maximum is
+//! located to sub-pixel precision by the centroid of the slice around its peak
+//! sample (unbiased for any symmetric edge-spread profile; a parabolic or Gaussian
+//! three-point fit is biased by up to 0.045 px depending on the sub-pixel phase).
 //! Samples near the corners are skipped and outliers rejected (median absolute
 //! residual), so a peeled or damaged corner does not bend its sides.
 
@@ -179,6 +181,11 @@ impl EdgeRefiner {
             let i = y as usize * w + x as usize;
             gxs[i] as f64 * n[0] + gys[i] as f64 * n[1]
         };
+        // Centroid half-window: 3.5 σ of the edge-spread profile (Gaussian σ, the pixel
+        // box and Sobel's central difference), stretched by the slice's obliquity.
+        let spread = (cfg.smooth_sigma_px as f64).powi(2) + 1.0 / 12.0 + 1.0 / 3.0;
+        let obliquity = n[ib].abs().max(0.5);
+        let half = ((3.5 * spread.sqrt() / obliquity).ceil() as i32).clamp(2, 10);
         let mut m = s0.ceil() as i32;
         while (m as f64) <= s1 {
             let t = (m as f64 - a[ia]) / d[ia];
@@ -196,23 +203,44 @@ impl EdgeRefiner {
                     }
                 }
                 let k = best.0;
-                if k > lo && k < hi && best.1 > 0.0 && self.pts.len() < self.pts.capacity() {
-                    let (rm, r0, rp) = (resp(m, k - 1), best.1, resp(m, k + 1));
-                    let delta = if rm > 0.0 && rp > 0.0 {
-                        let (lm, l0, lp) = (rm.ln(), r0.ln(), rp.ln());
-                        let den = lm - 2.0 * l0 + lp;
-                        if den < 0.0 { 0.5 * (lm - lp) / den } else { 0.0 }
-                    } else {
-                        let den = rm - 2.0 * r0 + rp;
-                        if den < 0.0 { 0.5 * (rm - rp) / den } else { 0.0 }
-                    };
-                    let kk = k as f64 + delta.clamp(-0.5, 0.5);
-                    let p = if along_u {
-                        [m as f64, kk, r0]
-                    } else {
-                        [kk, m as f64, r0]
-                    };
-                    self.pts.push(p);
+                // The centroid of the gradient slice is the edge position exactly for
+                // any symmetric blur (sums of box-filtered and normalised-kernel samples
+                // preserve area), unlike a peak fit on the samples, whose error depends
+                // on the sub-pixel phase (measured: 0.045 px on axis-aligned edges with
+                // a 3-point Gaussian fit, < 0.002 px with the centroid).
+                let k = best.0;
+                let lo_w = k - half;
+                let hi_w = k + half;
+                if k > lo
+                    && k < hi
+                    && best.1 > 0.0
+                    && lo_w >= 2
+                    && hi_w <= lim_b as i32 - 3
+                    && self.pts.len() < self.pts.capacity()
+                {
+                    // Linear baseline from two samples beyond each end of the window:
+                    // a window centred on the integer peak, not the edge, would turn a
+                    // constant gradient offset (the high-pass's own bump, a background
+                    // slope) into a bias (measured 0.015 px before this).
+                    let b_lo = 0.5 * (resp(m, lo_w - 1) + resp(m, lo_w - 2));
+                    let b_hi = 0.5 * (resp(m, hi_w + 1) + resp(m, hi_w + 2));
+                    let (p_lo, p_hi) = (lo_w as f64 - 1.5, hi_w as f64 + 1.5);
+                    let slope = (b_hi - b_lo) / (p_hi - p_lo);
+                    let (mut s0, mut s1) = (0.0, 0.0);
+                    for j in lo_w..=hi_w {
+                        let r = resp(m, j) - (b_lo + slope * (j as f64 - p_lo));
+                        s0 += r;
+                        s1 += r * (j - k) as f64;
+                    }
+                    if s0 > 0.0 && (s1 / s0).abs() <= 1.0 {
+                        let kk = k as f64 + s1 / s0;
+                        let p = if along_u {
+                            [m as f64, kk, best.1]
+                        } else {
+                            [kk, m as f64, best.1]
+                        };
+                        self.pts.push(p);
+                    }
                 }
             }
             m += 1;

@@ -1,11 +1,12 @@
 //! Synthetic fiducial scenes for tests and benches: square fiducials on the model plane
 //! `Y = 0`, projected through a [`CameraModel`] and [`Pose`], with exact anti-aliasing
-//! (edge pixels are supersampled by casting each sub-sample's ray onto the plane), a
+//! (each pixel's coverage is the exact area of the projected polygon inside it), a
 //! smooth background with a front-like step, and Gaussian noise at a given NETD.
 //!
 //! Rendering allocates; it is not part of the frame loop.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
+
 
 use crate::camera::CameraModel;
 use crate::image::Image;
@@ -56,8 +57,6 @@ pub struct Scene {
     pub netd_k: f64,
     /// Noise seed.
     pub seed: u64,
-    /// Sub-samples per axis for edge pixels.
-    pub supersample: usize,
 }
 
 /// A camera looking at the point `target` (X, Z on `Y = 0`) from `distance_mm`, with
@@ -121,7 +120,6 @@ impl Scene {
             distractors: vec![],
             netd_k: 0.025,
             seed: 1,
-            supersample: 16,
         }
     }
 
@@ -192,109 +190,69 @@ impl Scene {
             + self.front_step_k * step
     }
 
-    /// Whether the ray through pixel (u, v) hits fiducial `i` (peels excluded).
-    fn hits(&self, i: usize, u: f64, v: f64, centre: &Vector3<f64>, rt: &Matrix3<f64>) -> bool {
-        let Some((x, y)) = self.camera.undistort_pixel(u, v) else {
-            return false;
-        };
-        let d = rt * Vector3::new(x, y, 1.0);
-        if d.y.abs() < 1e-12 {
-            return false;
-        }
-        let s = -centre.y / d.y;
-        if s <= 0.0 {
-            return false;
-        }
-        let p = [centre.x + s * d.x, centre.z + s * d.z];
+    /// Fiducial `i` as an image polygon: its projected corners, with each peeled
+    /// corner replaced by the two projected ends of its cut.
+    pub fn image_polygon(&self, i: usize) -> Vec<[f64; 2]> {
         let f = &self.fiducials[i];
-        let inside = (0..4).all(|k| {
-            let (a, b) = (f[k], f[(k + 1) % 4]);
-            (b[0] - a[0]) * (p[1] - a[2]) - (b[2] - a[2]) * (p[0] - a[0]) >= 0.0
-        });
-        if !inside {
-            return false;
-        }
-        for &(fi, k, leg) in &self.peeled {
-            if fi != i {
-                continue;
-            }
-            let c = f[k];
-            let (a, b) = (f[(k + 3) % 4], f[(k + 1) % 4]);
-            let unit = |q: [f64; 3]| {
-                let (dx, dz) = (q[0] - c[0], q[2] - c[2]);
-                let l = (dx * dx + dz * dz).sqrt();
-                [dx / l, dz / l]
-            };
-            let (ea, eb) = (unit(a), unit(b));
-            // Corner triangle: coordinates along the two sides sum to less than `leg`.
-            let (dx, dz) = (p[0] - c[0], p[1] - c[2]);
-            let det = ea[0] * eb[1] - ea[1] * eb[0];
-            let sa = (dx * eb[1] - dz * eb[0]) / det;
-            let sb = (ea[0] * dz - ea[1] * dx) / det;
-            if sa >= 0.0 && sb >= 0.0 && sa + sb < leg {
-                return false;
-            }
-        }
-        true
-    }
-
-    /// Renders the temperature image, °C.
-    pub fn render(&self) -> Image<f32> {
-        let (w, h) = (self.camera.width, self.camera.height);
-        let mut img = Image::new(w, h, 0.0f32);
-        let mut cover = vec![0.0f64; w * h];
-        let centre = self.pose.camera_centre();
-        let rt = self.pose.rotation().transpose();
-        let corners = self.true_corners();
-        let n = self.supersample.max(1);
-        for (i, q) in corners.iter().enumerate() {
-            if self.hidden.contains(&i) || q.iter().flatten().any(|v| !v.is_finite()) {
-                continue;
-            }
-            let (u0, u1, v0, v1) = bbox(q, 3.0, w, h);
-            for y in v0..v1 {
-                for x in u0..u1 {
-                    let (u, v) = (x as f64, y as f64);
-                    // Signed distance to the (straight) projected edges; inside > 0.
-                    let dmin = (0..4)
-                        .map(|k| edge_dist(q[k], q[(k + 1) % 4], [u, v]))
-                        .fold(f64::INFINITY, f64::min);
-                    let peeled = self.peeled.iter().any(|p| p.0 == i);
-                    let c = if dmin < -1.5 {
-                        0.0
-                    } else if dmin > 1.5 && !peeled {
-                        1.0
-                    } else {
-                        let mut hit = 0usize;
-                        for sy in 0..n {
-                            for sx in 0..n {
-                                let su = u - 0.5 + (sx as f64 + 0.5) / n as f64;
-                                let sv = v - 0.5 + (sy as f64 + 0.5) / n as f64;
-                                hit += self.hits(i, su, sv, &centre, &rt) as usize;
-                            }
-                        }
-                        hit as f64 / (n * n) as f64
-                    };
-                    if c > 0.0 {
-                        cover[y * w + x] = c;
+        let mut model: Vec<[f64; 3]> = Vec::new();
+        for k in 0..4 {
+            let leg = self
+                .peeled
+                .iter()
+                .find(|p| p.0 == i && p.1 == k)
+                .map(|p| p.2);
+            match leg {
+                None => model.push(f[k]),
+                Some(leg) => {
+                    let c = f[k];
+                    for q in [f[(k + 3) % 4], f[(k + 1) % 4]] {
+                        let d = [q[0] - c[0], q[1] - c[1], q[2] - c[2]];
+                        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                        model.push([
+                            c[0] + leg * d[0] / l,
+                            c[1] + leg * d[1] / l,
+                            c[2] + leg * d[2] / l,
+                        ]);
                     }
                 }
             }
         }
+        model
+            .iter()
+            .filter_map(|p| self.camera.project(&self.pose, &Vector3::from(*p)))
+            .collect()
+    }
+
+    /// Renders the temperature image, °C. Coverage of every pixel by a fiducial or
+    /// distractor is the exact area of the polygon clipped to the pixel square (no
+    /// sub-sample quantisation: a 16×16 supersampling would put axis-aligned edges
+    /// on a 1/16 px lattice, a 0.015 px "error" in the truth itself). Projected sides
+    /// are straight between projected vertices, which is exact without distortion.
+    pub fn render(&self) -> Image<f32> {
+        let (w, h) = (self.camera.width, self.camera.height);
+        let mut img = Image::new(w, h, 0.0f32);
         let mut temp: Vec<f64> = (0..w * h)
-            .map(|i| {
-                let (u, v) = ((i % w) as f64, (i / w) as f64);
-                let c = cover[i];
-                (1.0 - c) * self.background(u, v) + c * self.fiducial_c
-            })
+            .map(|i| self.background((i % w) as f64, (i / w) as f64))
             .collect();
+        let mut layers: Vec<(Vec<[f64; 2]>, f64)> = Vec::new();
+        for i in 0..self.fiducials.len() {
+            if !self.hidden.contains(&i) {
+                layers.push((self.image_polygon(i), self.fiducial_c));
+            }
+        }
         for d in &self.distractors {
-            let (u0, u1, v0, v1) = bbox(&d.vertices, 2.0, w, h);
+            layers.push((d.vertices.clone(), d.temp_c));
+        }
+        for (poly, tc) in &layers {
+            if poly.len() < 3 {
+                continue;
+            }
+            let (u0, u1, v0, v1) = bbox(poly, 2.0, w, h);
             for y in v0..v1 {
                 for x in u0..u1 {
-                    let m = polygon_cover(&d.vertices, x as f64, y as f64, 4);
+                    let m = pixel_coverage(poly, x as f64, y as f64);
                     let t = &mut temp[y * w + x];
-                    *t = (1.0 - m) * *t + m * d.temp_c;
+                    *t = (1.0 - m) * *t + m * tc;
                 }
             }
         }
@@ -323,36 +281,41 @@ fn bbox(q: &[[f64; 2]], pad: f64, w: usize, h: usize) -> (usize, usize, usize, u
     )
 }
 
-/// Signed distance from the line a→b; positive on the inside of a quad that is
-/// counterclockwise as displayed (interior to the right of a→b in (u, v)).
-fn edge_dist(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let l = (dx * dx + dy * dy).sqrt();
-    ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx) / l
-}
-
-fn point_in_polygon(poly: &[[f64; 2]], u: f64, v: f64) -> bool {
-    let mut inside = false;
-    let n = poly.len();
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        if (a[1] > v) != (b[1] > v) && u < a[0] + (v - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) {
-            inside = !inside;
+/// Area of `poly` inside the unit pixel square centred on (u, v)
+/// (Sutherland–Hodgman clipping; exact for any simple polygon).
+fn pixel_coverage(poly: &[[f64; 2]], u: f64, v: f64) -> f64 {
+    let mut cur: Vec<[f64; 2]> = poly.to_vec();
+    let planes = [
+        (0usize, u - 0.5, 1.0),
+        (0, u + 0.5, -1.0),
+        (1, v - 0.5, 1.0),
+        (1, v + 0.5, -1.0),
+    ];
+    for (axis, at, sign) in planes {
+        let inside = |p: &[f64; 2]| sign * (p[axis] - at) >= 0.0;
+        let mut next = Vec::with_capacity(cur.len() + 4);
+        for i in 0..cur.len() {
+            let (a, b) = (cur[i], cur[(i + 1) % cur.len()]);
+            let (ia, ib) = (inside(&a), inside(&b));
+            if ia {
+                next.push(a);
+            }
+            if ia != ib {
+                let t = (at - a[axis]) / (b[axis] - a[axis]);
+                next.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        cur = next;
+        if cur.is_empty() {
+            return 0.0;
         }
     }
-    inside
-}
-
-fn polygon_cover(poly: &[[f64; 2]], u: f64, v: f64, n: usize) -> f64 {
-    let mut hit = 0;
-    for sy in 0..n {
-        for sx in 0..n {
-            let su = u - 0.5 + (sx as f64 + 0.5) / n as f64;
-            let sv = v - 0.5 + (sy as f64 + 0.5) / n as f64;
-            hit += point_in_polygon(poly, su, sv) as usize;
-        }
+    let mut area = 0.0;
+    for i in 0..cur.len() {
+        let (a, b) = (cur[i], cur[(i + 1) % cur.len()]);
+        area += a[0] * b[1] - b[0] * a[1];
     }
-    hit as f64 / (n * n) as f64
+    (0.5 * area).abs().min(1.0)
 }
 
 /// SplitMix64 with Box–Muller (no dependency; reproducible across platforms).

@@ -76,3 +76,26 @@ fn bright_fiducials_to_five_hundredths() {
     let (out, _) = assert_all_three(&scene, 0.05);
     assert_eq!(out.len(), 3, "{out:?}");
 }
+
+#[test]
+#[ignore]
+fn explore_bias() {
+    for (tilt, grad, front) in [(0.0, [0.0, 0.0], 0.0), (8.0, [0.0, 0.0], 0.0), (8.0, [0.002, -0.001], 1.5)] {
+        for shift in [0.0, 0.25, 0.5] {
+            let mut scene = Scene::standard(512, Polarity::Bright, 0.0);
+            scene.netd_k = 0.0;
+            scene.pose = super::synth::look_at([shift, shift], 2800.0, 0.0, tilt);
+            scene.background_grad = grad;
+            scene.front_step_k = front;
+            let img = scene.render();
+            let mut det = FiducialDetector::new(&scene.rig(), 512, 512).unwrap();
+            let mut out = HVec::new();
+            det.detect(&img, &mut out).unwrap();
+            let t = scene.true_corners();
+            let errs = match_truth(&out, &t);
+            eprintln!("tilt {tilt} grad {grad:?} front {front} shift {shift}: {errs:?}");
+            let q = out.iter().find(|q| (q.centroid[0] - t[0].iter().map(|p| p[0]).sum::<f64>() / 4.0).abs() < 5.0).unwrap();
+            eprintln!("   found {:?}\n   truth {:?}", q.corners, t[0]);
+        }
+    }
+}
