@@ -12,6 +12,18 @@ use super::polygon::mean_side;
 use super::search::{Searcher, merge};
 use super::{DetectStats, MAX_CANDIDATES, MAX_TRACKS, MIN_LOCK, SearchMode};
 
+/// Smallest tracking window side, px.
+const MIN_WINDOW: usize = 48;
+/// Ratio between consecutive tracking window sizes.
+const WINDOW_GROWTH: f64 = 1.5;
+
+/// One preallocated tracking window size.
+#[derive(Debug, Clone)]
+struct Window {
+    searcher: Searcher,
+    src: Image<f32>,
+}
+
 /// The fiducial detector for one sensor size; see the [module docs](super).
 #[derive(Debug, Clone)]
 pub struct FiducialDetector {
@@ -19,8 +31,8 @@ pub struct FiducialDetector {
     width: usize,
     height: usize,
     full: Searcher,
-    window: Searcher,
-    window_src: Image<f32>,
+    /// Square tracking windows, smallest first (sizes grow by [`WINDOW_GROWTH`]).
+    windows: Vec<Window>,
     tracks: HVec<Quad, MAX_TRACKS>,
     found: HVec<Quad, MAX_CANDIDATES>,
 }
@@ -46,15 +58,26 @@ impl FiducialDetector {
                 reason: "the image must be at least 16x16",
             });
         }
-        let ww = cfg.track_window_px.min(width);
-        let wh = cfg.track_window_px.min(height);
+        let largest = cfg.track_window_px.min(width).min(height);
+        let mut windows = Vec::new();
+        let mut side = MIN_WINDOW.min(largest) as f64;
+        loop {
+            let s = (side.round() as usize).min(largest);
+            windows.push(Window {
+                searcher: Searcher::new(&cfg, s, s)?,
+                src: Image::new(s, s, 0.0),
+            });
+            if s >= largest {
+                break;
+            }
+            side *= WINDOW_GROWTH;
+        }
         Ok(Self {
             cfg,
             width,
             height,
             full: Searcher::new(&cfg, width, height)?,
-            window: Searcher::new(&cfg, ww, wh)?,
-            window_src: Image::new(ww, wh, 0.0),
+            windows,
             tracks: HVec::new(),
             found: HVec::new(),
         })
@@ -67,7 +90,12 @@ impl FiducialDetector {
 
     /// Bytes of scratch held (constant after `new`).
     pub fn scratch_bytes(&self) -> usize {
-        self.full.scratch_bytes() + self.window.scratch_bytes() + self.window_src.bytes()
+        self.full.scratch_bytes()
+            + self
+                .windows
+                .iter()
+                .map(|w| w.searcher.scratch_bytes() + w.src.bytes())
+                .sum::<usize>()
     }
 
     /// The quads the next [`FiducialDetector::detect`] will track (empty: full search).
@@ -143,21 +171,22 @@ impl FiducialDetector {
             mode: SearchMode::Tracked,
             ..DetectStats::default()
         };
-        let (ww, wh) = self.window.size();
         let mut all_found = !previous.is_empty();
         for prev in previous.iter().take(MAX_TRACKS) {
-            let Some(origin) = self.window_origin(prev, ww, wh) else {
+            let Some((wi, origin)) = self.window_for(prev) else {
                 all_found = false;
                 break;
             };
+            let win = &mut self.windows[wi];
+            let (ww, wh) = win.src.size();
             for y in 0..wh {
                 let src = &temp.row(origin[1] + y)[origin[0]..origin[0] + ww];
-                self.window_src.row_mut(y).copy_from_slice(src);
+                win.src.row_mut(y).copy_from_slice(src);
             }
             self.found.clear();
             let off = [origin[0] as f64, origin[1] as f64];
-            self.window
-                .run(&self.window_src, &self.cfg, off, &mut self.found, &mut stats)?;
+            win.searcher
+                .run(&win.src, &self.cfg, off, &mut self.found, &mut stats)?;
             let side = mean_side(&prev.corners);
             let tol = self.cfg.track_match_frac * side;
             let hit = self.found.iter().any(|q| {
@@ -188,10 +217,11 @@ impl FiducialDetector {
         Ok(stats)
     }
 
-    /// Top-left corner of a window centred on `q` that holds it with a margin, or
-    /// `None` if it does not fit.
-    fn window_origin(&self, q: &Quad, ww: usize, wh: usize) -> Option<[usize; 2]> {
-        let margin = (0.25 * mean_side(&q.corners)).max(8.0);
+    /// The smallest window that holds `q` with a margin (for the refinement's
+    /// reach and the motion between frames), and its top-left corner; `None` if no
+    /// window fits.
+    fn window_for(&self, q: &Quad) -> Option<(usize, [usize; 2])> {
+        let margin = (0.3 * mean_side(&q.corners)).max(16.0);
         let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
         for c in &q.corners {
             u0 = u0.min(c[0]);
@@ -202,16 +232,18 @@ impl FiducialDetector {
         if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite()) {
             return None;
         }
-        let place = |lo: f64, hi: f64, win: usize, size: usize| -> Option<usize> {
+        let need = (u1 - u0).max(v1 - v0) + 2.0 * margin;
+        let wi = self
+            .windows
+            .iter()
+            .position(|w| w.src.width() as f64 >= need)?;
+        let win = self.windows[wi].src.width();
+        let place = |lo: f64, hi: f64, size: usize| -> Option<usize> {
             let start = (0.5 * (lo + hi) - 0.5 * win as f64).round();
             let start = start.clamp(0.0, (size - win) as f64) as usize;
-            let ok = lo - margin >= start as f64 && hi + margin <= (start + win) as f64;
-            ok.then_some(start)
+            (lo - margin >= start as f64 && hi + margin <= (start + win) as f64).then_some(start)
         };
-        Some([
-            place(u0, u1, ww, self.width)?,
-            place(v0, v1, wh, self.height)?,
-        ])
+        Some((wi, [place(u0, u1, self.width)?, place(v0, v1, self.height)?]))
     }
 
     fn check_input(&self, temp: &Image<f32>) -> Result<(), CoreError> {

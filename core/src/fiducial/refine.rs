@@ -52,7 +52,8 @@ impl Line {
 /// Edge refinement with preallocated sample buffers.
 #[derive(Debug, Clone)]
 pub struct EdgeRefiner {
-    pts: Vec<[f64; 3]>,
+    /// Edge samples: u, v, peak response, spread (second moment of the slice, px²).
+    pts: Vec<[f64; 4]>,
     inlier: Vec<bool>,
     scratch: Vec<f64>,
 }
@@ -61,6 +62,13 @@ pub struct EdgeRefiner {
 /// the second ±`SEARCH_SECOND` around the first pass's lines.
 const SEARCH_FIRST: i32 = 4;
 const SEARCH_SECOND: i32 = 2;
+
+/// Largest centroid half-window, px, and the slice buffer it needs.
+const MAX_HALF: i32 = 10;
+const MAX_WINDOW: usize = 2 * MAX_HALF as usize + 1;
+
+/// Samples whose slice spread exceeds this multiple of the side's median are dropped.
+const SPREAD_FACTOR: f64 = 1.3;
 
 impl EdgeRefiner {
     /// Buffers for sides of up to `max_side_px` px.
@@ -75,7 +83,7 @@ impl EdgeRefiner {
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        self.pts.capacity() * 24 + self.inlier.capacity() + self.scratch.capacity() * 8
+        self.pts.capacity() * 32 + self.inlier.capacity() + self.scratch.capacity() * 8
     }
 
     /// Refines the coarse `quad` (counterclockwise as displayed) on the gradients
@@ -185,7 +193,7 @@ impl EdgeRefiner {
         // box and Sobel's central difference), stretched by the slice's obliquity.
         let spread = (cfg.smooth_sigma_px as f64).powi(2) + 1.0 / 12.0 + 1.0 / 3.0;
         let obliquity = n[ib].abs().max(0.5);
-        let half = ((3.5 * spread.sqrt() / obliquity).ceil() as i32).clamp(2, 10);
+        let half = ((3.5 * spread.sqrt() / obliquity).ceil() as i32).clamp(2, MAX_HALF);
         let mut m = s0.ceil() as i32;
         while (m as f64) <= s1 {
             let t = (m as f64 - a[ia]) / d[ia];
@@ -214,30 +222,61 @@ impl EdgeRefiner {
                 if k > lo
                     && k < hi
                     && best.1 > 0.0
-                    && lo_w >= 2
-                    && hi_w <= lim_b as i32 - 3
+                    && lo_w >= 4
+                    && hi_w <= lim_b as i32 - 5
                     && self.pts.len() < self.pts.capacity()
                 {
-                    // Linear baseline from two samples beyond each end of the window:
-                    // a window centred on the integer peak, not the edge, would turn a
-                    // constant gradient offset (the high-pass's own bump, a background
-                    // slope) into a bias (measured 0.015 px before this).
-                    let b_lo = 0.5 * (resp(m, lo_w - 1) + resp(m, lo_w - 2));
-                    let b_hi = 0.5 * (resp(m, hi_w + 1) + resp(m, hi_w + 2));
-                    let (p_lo, p_hi) = (lo_w as f64 - 1.5, hi_w as f64 + 1.5);
-                    let slope = (b_hi - b_lo) / (p_hi - p_lo);
-                    let (mut s0, mut s1) = (0.0, 0.0);
-                    for j in lo_w..=hi_w {
-                        let r = resp(m, j) - (b_lo + slope * (j as f64 - p_lo));
+                    // Background under the edge: the image is
+                    //   T = T_fid·cov + T_bg·(1 − cov),
+                    // so the background's own gradient enters the slice weighted by the
+                    // edge's cumulative profile: b_lo on one side, b_hi on the other, the
+                    // step between them shaped like the edge itself. It is estimated
+                    // from three samples beyond each end of the window and removed with
+                    // that shape (two fixed-point rounds). A plain constant or linear
+                    // baseline leaves a bias when the background outside the fiducial
+                    // has a gradient and the inside has none (measured: 0.015 px with no
+                    // baseline; 0.23 px at a corner crossed by a front with a linear one).
+                    let b_lo = (resp(m, lo_w - 1) + resp(m, lo_w - 2) + resp(m, lo_w - 3)) / 3.0;
+                    let b_hi = (resp(m, hi_w + 1) + resp(m, hi_w + 2) + resp(m, hi_w + 3)) / 3.0;
+                    let nw = (hi_w - lo_w + 1) as usize;
+                    let mut raw = [0.0f64; MAX_WINDOW];
+                    let mut prof = [0.0f64; MAX_WINDOW];
+                    for (i, r) in raw[..nw].iter_mut().enumerate() {
+                        *r = resp(m, lo_w + i as i32);
+                    }
+                    // Start from a linear ramp between the ends.
+                    for i in 0..nw {
+                        let f = (i as f64 + 2.0) / (nw as f64 + 3.0);
+                        prof[i] = raw[i] - (b_lo + (b_hi - b_lo) * f);
+                    }
+                    for _ in 0..2 {
+                        let total: f64 = prof[..nw].iter().sum();
+                        if total <= 0.0 {
+                            break;
+                        }
+                        let mut run = 0.0;
+                        for i in 0..nw {
+                            let p = prof[i];
+                            let cum = (run + 0.5 * p) / total;
+                            run += p;
+                            prof[i] = raw[i] - (b_lo + (b_hi - b_lo) * cum.clamp(0.0, 1.0));
+                        }
+                    }
+                    let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+                    for (i, &r) in prof[..nw].iter().enumerate() {
+                        let o = (lo_w + i as i32 - k) as f64;
                         s0 += r;
-                        s1 += r * (j - k) as f64;
+                        s1 += r * o;
+                        s2 += r * o * o;
                     }
                     if s0 > 0.0 && (s1 / s0).abs() <= 1.0 {
-                        let kk = k as f64 + s1 / s0;
+                        let c = s1 / s0;
+                        let spread = s2 / s0 - c * c;
+                        let kk = k as f64 + c;
                         let p = if along_u {
-                            [m as f64, kk, best.1]
+                            [m as f64, kk, best.1, spread]
                         } else {
-                            [kk, m as f64, best.1]
+                            [kk, m as f64, best.1, spread]
                         };
                         self.pts.push(p);
                     }
@@ -255,8 +294,19 @@ impl EdgeRefiner {
         if n < min_pts {
             return None;
         }
+        // Slices whose profile is much wider than the side's typical one hold a second
+        // edge (a front, a shadow, a neighbouring side): their centroid is pulled, so
+        // they are dropped before fitting (measured: a front crossing a fiducial's
+        // corner biased it 0.13 px without this, 0.02 px with).
+        self.scratch.clear();
+        self.scratch.extend(self.pts.iter().map(|p| p[3]));
+        let med_spread = *self.scratch.select_nth_unstable_by(n / 2, f64::total_cmp).1;
+        let max_spread = SPREAD_FACTOR * med_spread.max(0.25);
         self.inlier.clear();
-        self.inlier.resize(n, true);
+        self.inlier.extend(self.pts.iter().map(|p| p[3] <= max_spread));
+        if self.inlier.iter().filter(|f| **f).count() < min_pts {
+            return None;
+        }
         let mut line = Line { n: [0.0; 2], c: 0.0 };
         for round in 0..4 {
             line = fit_line(&self.pts, &self.inlier)?;
@@ -273,7 +323,7 @@ impl EdgeRefiner {
             let thr = (3.0 * 1.4826 * mad).max(0.1);
             let mut kept = 0;
             for (flag, p) in self.inlier.iter_mut().zip(&self.pts) {
-                *flag = (line.n[0] * p[0] + line.n[1] * p[1] - line.c).abs() <= thr;
+                *flag = p[3] <= max_spread && (line.n[0] * p[0] + line.n[1] * p[1] - line.c).abs() <= thr;
                 kept += *flag as usize;
             }
             if kept < min_pts {
@@ -291,7 +341,7 @@ impl EdgeRefiner {
     }
 }
 
-fn fit_line(pts: &[[f64; 3]], inlier: &[bool]) -> Option<Line> {
+fn fit_line(pts: &[[f64; 4]], inlier: &[bool]) -> Option<Line> {
     let (mut n, mut mx, mut my) = (0.0, 0.0, 0.0);
     for (p, _) in pts.iter().zip(inlier).filter(|(_, f)| **f) {
         n += 1.0;
@@ -325,8 +375,9 @@ mod tests {
 
     #[test]
     fn line_fit_and_intersection() {
-        let pts: std::vec::Vec<[f64; 3]> =
-            (0..20).map(|i| [i as f64, 0.5 * i as f64 + 1.0, 1.0]).collect();
+        let pts: std::vec::Vec<[f64; 4]> = (0..20)
+            .map(|i| [i as f64, 0.5 * i as f64 + 1.0, 1.0, 1.0])
+            .collect();
         let l = fit_line(&pts, &[true; 20]).unwrap();
         for p in &pts {
             assert!((l.n[0] * p[0] + l.n[1] * p[1] - l.c).abs() < 1e-9);

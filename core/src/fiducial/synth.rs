@@ -40,12 +40,13 @@ pub struct Scene {
     pub polarity: Polarity,
     /// Background mean temperature, °C.
     pub background_c: f64,
-    /// Background gradient, K per px along u and v.
+    /// Background gradient on the model, K per mm along X and Z.
     pub background_grad: [f64; 2],
-    /// Height of the front-like step (laminar → turbulent), K.
+    /// Height of the front-like step (laminar → turbulent), K, rising toward +X.
     pub front_step_k: f64,
-    /// Where the front crosses the middle row, px; it wanders ±10 px with v.
-    pub front_u: f64,
+    /// Where the front crosses Z = 0, model X in mm; it wanders ±8 mm with Z and
+    /// tilts by 0.05 mm/mm. It lies on the model, so it moves with the pose.
+    pub front_x_mm: f64,
     /// Fiducials not painted at all (occluded).
     pub hidden: Vec<usize>,
     /// Peeled corners: (fiducial, corner, leg length mm) — a triangle of that leg is
@@ -114,7 +115,7 @@ impl Scene {
             background_c: bg,
             background_grad: [0.002, -0.001],
             front_step_k: 1.5,
-            front_u: c + 0.05 * size as f64,
+            front_x_mm: 0.05 * size as f64,
             hidden: vec![],
             peeled: vec![],
             distractors: vec![],
@@ -180,14 +181,32 @@ impl Scene {
             .collect()
     }
 
-    fn background(&self, u: f64, v: f64) -> f64 {
-        let h = self.camera.height as f64;
-        let fu = self.front_u + 10.0 * ((v - 0.5 * h) / 80.0).sin() + 0.05 * (v - 0.5 * h);
-        let step = 0.5 * (1.0 + ((u - fu) / 4.0).tanh());
+    /// Background temperature at pixel (u, v): the model-plane point it sees.
+    fn background(&self, u: f64, v: f64, centre: &Vector3<f64>, rt: &Matrix3<f64>) -> f64 {
+        let (x, z) = self.model_point(u, v, centre, rt).unwrap_or([0.0, 0.0]).into();
+        let fx = self.front_x_mm + 8.0 * (z / 60.0).sin() + 0.05 * z;
+        let step = 0.5 * (1.0 + ((x - fx) / 4.0).tanh());
         self.background_c
-            + self.background_grad[0] * (u - 0.5 * self.camera.width as f64)
-            + self.background_grad[1] * (v - 0.5 * h)
+            + self.background_grad[0] * x
+            + self.background_grad[1] * z
             + self.front_step_k * step
+    }
+
+    /// (X, Z) where the ray through pixel (u, v) meets the plane Y = 0.
+    fn model_point(
+        &self,
+        u: f64,
+        v: f64,
+        centre: &Vector3<f64>,
+        rt: &Matrix3<f64>,
+    ) -> Option<[f64; 2]> {
+        let (x, y) = self.camera.undistort_pixel(u, v)?;
+        let d = rt * Vector3::new(x, y, 1.0);
+        if d.y.abs() < 1e-12 {
+            return None;
+        }
+        let s = -centre.y / d.y;
+        (s > 0.0).then(|| [centre.x + s * d.x, centre.z + s * d.z])
     }
 
     /// Fiducial `i` as an image polygon: its projected corners, with each peeled
@@ -231,8 +250,10 @@ impl Scene {
     pub fn render(&self) -> Image<f32> {
         let (w, h) = (self.camera.width, self.camera.height);
         let mut img = Image::new(w, h, 0.0f32);
+        let centre = self.pose.camera_centre();
+        let rt = self.pose.rotation().transpose();
         let mut temp: Vec<f64> = (0..w * h)
-            .map(|i| self.background((i % w) as f64, (i / w) as f64))
+            .map(|i| self.background((i % w) as f64, (i / w) as f64, &centre, &rt))
             .collect();
         let mut layers: Vec<(Vec<[f64; 2]>, f64)> = Vec::new();
         for i in 0..self.fiducials.len() {

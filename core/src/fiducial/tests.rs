@@ -4,6 +4,7 @@ use heapless::Vec as HVec;
 
 use super::synth::{PixelPolygon, Scene};
 use super::*;
+use crate::Image;
 use crate::quad::Quad;
 use crate::rig::Polarity;
 
@@ -78,14 +79,234 @@ fn bright_fiducials_to_five_hundredths() {
 }
 
 #[test]
+fn dark_fiducials() {
+    let scene = Scene::standard(512, Polarity::Dark, 0.0);
+    let (out, _) = assert_all_three(&scene, 0.05);
+    assert_eq!(out.len(), 3, "{out:?}");
+}
+
+#[test]
+fn dark_fiducials_are_invisible_to_a_bright_detector() {
+    let scene = Scene::standard(512, Polarity::Dark, 0.0);
+    let img = scene.render();
+    let mut rig = scene.rig();
+    rig.fiducials.polarity = Polarity::Bright;
+    let mut det = FiducialDetector::new(&rig, 512, 512).unwrap();
+    let mut out = HVec::new();
+    det.detect(&img, &mut out).unwrap();
+    let errs = match_truth(&out, &scene.true_corners());
+    assert!(errs.iter().all(|e| e.is_none()), "{errs:?}");
+}
+
+#[test]
+fn rolled_camera() {
+    for roll in [25.0, 45.0, 120.0, -150.0, -70.0] {
+        let mut scene = Scene::standard(512, Polarity::Bright, roll);
+        scene.seed = 7 + (roll + 200.0) as u64;
+        eprintln!("roll {roll}");
+        let (out, _) = assert_all_three(&scene, 0.05);
+        assert_eq!(out.len(), 3, "roll {roll}: {out:?}");
+    }
+}
+
+#[test]
+fn oblique_view() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 30.0);
+    scene.pose = super::synth::look_at([0.0, 0.0], 2800.0, 30.0, 35.0);
+    assert_all_three(&scene, 0.05);
+}
+
+#[test]
+fn peeled_corner_does_not_bias_the_corners() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 20.0);
+    scene.peeled = vec![(0, 2, 12.0), (2, 0, 8.0)];
+    let (out, _) = assert_all_three(&scene, 0.05);
+    assert_eq!(out.len(), 3, "{out:?}");
+}
+
+#[test]
+fn occluded_fiducial_leaves_two() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 10.0);
+    scene.hidden = vec![1];
+    let (out, stats, _) = detect(&scene);
+    let errs = match_truth(&out, &scene.true_corners());
+    assert!(errs[1].is_none(), "{errs:?}");
+    assert_eq!(out.len(), 2, "{out:?} {stats:?}");
+    for e in [errs[0], errs[2]] {
+        assert!(e.unwrap() <= 0.05, "{errs:?}");
+    }
+}
+
+#[test]
+fn distractors_are_rejected() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 0.0);
+    let hot = scene.fiducial_c;
+    // A concave dart, a thin skewed parallelogram and a triangle, all fiducial-hot.
+    let shapes = [
+        vec![[220.0, 380.0], [290.0, 410.0], [220.0, 440.0], [240.0, 410.0]],
+        vec![[300.0, 60.0], [370.0, 60.0], [400.0, 72.0], [330.0, 72.0]],
+        vec![[200.0, 250.0], [250.0, 250.0], [225.0, 210.0]],
+    ];
+    for v in &shapes {
+        scene.distractors.push(PixelPolygon {
+            vertices: v.clone(),
+            temp_c: hot,
+        });
+    }
+    let (out, stats, _) = detect(&scene);
+    let errs = match_truth(&out, &scene.true_corners());
+    assert!(errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)), "{errs:?}");
+    assert_eq!(out.len(), 3, "distractor accepted: {out:?} {stats:?}");
+    assert!(stats.rejected_concave > 0, "{stats:?}");
+    assert!(stats.rejected_skew > 0, "{stats:?}");
+    assert!(stats.rejected_not_quad > 0, "{stats:?}");
+}
+
+#[test]
+fn convex_distractor_of_the_right_shape_is_a_candidate() {
+    // The detector does not know which squares are fiducials; a square hot patch is a
+    // legitimate candidate that pose identification must sort out.
+    let mut scene = Scene::standard(512, Polarity::Bright, 0.0);
+    scene.distractors.push(PixelPolygon {
+        vertices: vec![[230.0, 400.0], [275.0, 400.0], [275.0, 445.0], [230.0, 445.0]],
+        temp_c: scene.fiducial_c,
+    });
+    let (out, _, _) = detect(&scene);
+    assert_eq!(out.len(), 4, "{out:?}");
+}
+
+#[test]
+fn tracking_locks_follows_and_is_cheaper() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 15.0);
+    let rig = scene.rig();
+    let mut det = FiducialDetector::new(&rig, 512, 512).unwrap();
+    let mut out = HVec::new();
+    let first = scene.render();
+    let s1 = det.detect(&first, &mut out).unwrap();
+    assert_eq!(s1.mode, SearchMode::Full);
+    assert_eq!(det.tracks().len(), 3);
+    let bytes = det.scratch_bytes();
+    // The camera drifts between frames.
+    let mut times = Vec::new();
+    for step in 1..=3 {
+        scene.pose = super::synth::look_at([1.5 * step as f64, -(step as f64)], 2800.0, 15.0, 8.0);
+        scene.seed = step;
+        let img = scene.render();
+        let t0 = std::time::Instant::now();
+        let s = det.detect(&img, &mut out).unwrap();
+        times.push(t0.elapsed());
+        assert_eq!(s.mode, SearchMode::Tracked, "{s:?}");
+        assert!(s.pixels_searched * 4 < s1.pixels_searched, "{s:?} vs {s1:?}");
+        let errs = match_truth(&out, &scene.true_corners());
+        assert!(errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)), "{errs:?}");
+        assert_eq!(out.len(), 3);
+    }
+    assert_eq!(det.scratch_bytes(), bytes, "scratch grew");
+    // Wall time: tracked vs full on the same frame (best of three each).
+    let img = scene.render();
+    let prev: Vec<Quad> = out.iter().copied().collect();
+    let best = |f: &mut dyn FnMut()| {
+        (0..3)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                f();
+                t.elapsed()
+            })
+            .min()
+            .unwrap()
+    };
+    let full = best(&mut || {
+        det.detect_full(&img, &mut out).unwrap();
+    });
+    let tracked = best(&mut || {
+        det.detect_tracked(&img, &prev, &mut out).unwrap();
+    });
+    eprintln!("512²: full {full:?}, tracked {tracked:?}, per-frame tracked {times:?}");
+    assert!(tracked < full, "tracked {tracked:?} not faster than full {full:?}");
+}
+
+#[test]
+fn lost_track_falls_back_to_full_search() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 0.0);
+    let rig = scene.rig();
+    let mut det = FiducialDetector::new(&rig, 512, 512).unwrap();
+    let mut out = HVec::new();
+    det.detect(&scene.render(), &mut out).unwrap();
+    let prev: Vec<Quad> = out.iter().copied().collect();
+    // A big jump: every window misses.
+    scene.pose = super::synth::look_at([60.0, 40.0], 2800.0, 0.0, 8.0);
+    let img = scene.render();
+    let s = det.detect_tracked(&img, &prev, &mut out).unwrap();
+    assert_eq!(s.mode, SearchMode::TrackedFallback);
+    let errs = match_truth(&out, &scene.true_corners());
+    assert!(errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)), "{errs:?}");
+    // The stage's own state: a frame with only two fiducials drops the lock.
+    scene.hidden = vec![0];
+    det.detect(&scene.render(), &mut out).unwrap();
+    assert_eq!(out.len(), 2);
+    assert!(det.tracks().is_empty());
+    scene.hidden.clear();
+    let s = det.detect(&scene.render(), &mut out).unwrap();
+    assert_eq!((s.mode, out.len()), (SearchMode::Full, 3));
+    det.reset_tracking();
+    assert!(det.tracks().is_empty());
+    det.set_tracks(&prev[..1]);
+    assert_eq!(det.tracks().len(), 1);
+}
+
+/// FORMAT.md §2's example rig (as in `rig.rs`'s tests, which are private there).
+const EXAMPLE_RIG: &str = r#"
+[camera]
+width = 1024
+height = 1024
+fx = 2800.0
+fy = 2800
+cx = 511.5
+cy = 511.5
+
+[model]
+chord_mm = 1372.0
+le_x0_mm = 0.0
+le_dxdz = 0.0
+
+[[fiducial]]
+corners_mm = [[120.0, 0.0, 150.0], [171.0, 0.0, 150.0], [171.0, 0.0, 201.0], [120.0, 0.0, 201.0]]
+[[fiducial]]
+corners_mm = [[120.0, 0.0, -201.0], [171.0, 0.0, -201.0], [171.0, 0.0, -150.0], [120.0, 0.0, -150.0]]
+[[fiducial]]
+corners_mm = [[1060.0, 0.0, -25.0], [1111.0, 0.0, -25.0], [1111.0, 0.0, 26.0], [1060.0, 0.0, 26.0]]
+
+[grid]
+x_min_mm = 205.0
+x_max_mm = 1029.0
+z_min_mm = -203.0
+z_max_mm = 203.0
+pitch_mm = 0.5
+"#;
+
+#[test]
+fn defaults_from_the_format_example_rig() {
+    let rig: crate::rig::Rig = toml::from_str(EXAMPLE_RIG).unwrap();
+    rig.validate().unwrap();
+    let cfg = FiducialConfig::from_rig(&rig);
+    // 51 mm fiducials over a ~1 m layout on 1024 px: about 42 px.
+    assert!((35.0..50.0).contains(&cfg.expected_side_px), "{cfg:?}");
+    let det = FiducialDetector::new(&rig, 1024, 1024).unwrap();
+    assert!(det.scratch_bytes() > 0);
+    let mut bad = cfg;
+    bad.n_levels = 0;
+    assert!(FiducialDetector::with_config(bad, 1024, 1024).is_err());
+    let mut det = det;
+    let mut out = HVec::new();
+    assert!(det.detect(&crate::Image::new(10, 10, 0.0), &mut out).is_err());
+}
+
+#[test]
 #[ignore]
 fn explore_bias() {
-    for (tilt, grad, front) in [(0.0, [0.0, 0.0], 0.0), (8.0, [0.0, 0.0], 0.0), (8.0, [0.002, -0.001], 1.5)] {
-        for shift in [0.0, 0.25, 0.5] {
-            let mut scene = Scene::standard(512, Polarity::Bright, 0.0);
-            scene.netd_k = 0.0;
-            scene.pose = super::synth::look_at([shift, shift], 2800.0, 0.0, tilt);
-            scene.background_grad = grad;
+    for front in [0.0, 1.5] {
+        for roll in [40.0, 45.0, 50.0] {
+            let mut scene = Scene::standard(512, Polarity::Bright, roll);
             scene.front_step_k = front;
             let img = scene.render();
             let mut det = FiducialDetector::new(&scene.rig(), 512, 512).unwrap();
@@ -93,9 +314,52 @@ fn explore_bias() {
             det.detect(&img, &mut out).unwrap();
             let t = scene.true_corners();
             let errs = match_truth(&out, &t);
-            eprintln!("tilt {tilt} grad {grad:?} front {front} shift {shift}: {errs:?}");
-            let q = out.iter().find(|q| (q.centroid[0] - t[0].iter().map(|p| p[0]).sum::<f64>() / 4.0).abs() < 5.0).unwrap();
-            eprintln!("   found {:?}\n   truth {:?}", q.corners, t[0]);
+            eprintln!("front {front} roll {roll}: {errs:?} {:?}", t[0]);
+            for q in &out {
+                if (q.centroid[0] - 234.0).abs() < 30.0 && q.centroid[1] < 120.0 {
+                    eprintln!("   found {:?} rms {}", q.corners, q.edge_rms_px);
+                }
+            }
         }
     }
+}
+
+#[test]
+#[ignore]
+fn explore_timing() {
+    use std::time::Instant;
+    let scene = Scene::standard(512, Polarity::Bright, 15.0);
+    let img = scene.render();
+    let cfg = FiducialConfig::from_rig(&scene.rig());
+    let mut a = Image::new(512, 512, 0.0f32);
+    let mut b = Image::new(512, 512, 0.0f32);
+    let mut bb = super::boxblur::BoxBlur3::new(512, 512, cfg.highpass_sigma_px).unwrap();
+    let t = Instant::now();
+    bb.process(&img, &mut a).unwrap();
+    eprintln!("boxblur {:?}", t.elapsed());
+    let t = Instant::now();
+    crate::kernels::median3(&img, &mut b).unwrap();
+    eprintln!("median3 {:?}", t.elapsed());
+    let mut g = crate::kernels::GaussianBlur::new(512, 512, 1.0).unwrap();
+    let t = Instant::now();
+    g.process(&img, &mut b).unwrap();
+    eprintln!("gauss {:?}", t.elapsed());
+    let mut gy = Image::new(512, 512, 0.0f32);
+    let t = Instant::now();
+    crate::kernels::sobel(&img, &mut b, &mut gy).unwrap();
+    eprintln!("sobel {:?}", t.elapsed());
+    let mut pre = super::prefilter::Prefilter::new(&cfg, 512, 512).unwrap();
+    let t = Instant::now();
+    pre.process(&img).unwrap();
+    eprintln!("prefilter {:?}", t.elapsed());
+    let mut tr = super::contour::BorderTracer::new(512, 512, 4000);
+    let t = Instant::now();
+    let mut n = 0;
+    for l in 0..12 {
+        tr.begin(0.3 + 0.3 * l as f32);
+        while tr.next(&pre.filtered).is_some() {
+            n += 1;
+        }
+    }
+    eprintln!("12 levels tracing {:?} ({n} contours)", t.elapsed());
 }
