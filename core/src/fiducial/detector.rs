@@ -9,6 +9,7 @@ use crate::rig::Rig;
 
 use super::config::FiducialConfig;
 use super::polygon::mean_side;
+use super::prefilter::HighPass;
 use super::search::{Searcher, merge};
 use super::{DetectStats, MAX_CANDIDATES, MAX_TRACKS, MIN_LOCK, SearchMode};
 
@@ -64,7 +65,7 @@ impl FiducialDetector {
         loop {
             let s = (side.round() as usize).min(largest);
             windows.push(Window {
-                searcher: Searcher::new(&cfg, s, s)?,
+                searcher: Searcher::new(&cfg, HighPass::Mean, s, s)?,
                 src: Image::new(s, s, 0.0),
             });
             if s >= largest {
@@ -76,7 +77,7 @@ impl FiducialDetector {
             cfg,
             width,
             height,
-            full: Searcher::new(&cfg, width, height)?,
+            full: Searcher::new(&cfg, HighPass::Blur, width, height)?,
             windows,
             tracks: HVec::new(),
             found: HVec::new(),

@@ -17,7 +17,9 @@
 //! 5. **Merging** ([`search`]): duplicates across levels keep the best-scoring one.
 //!
 //! **Tracking.** [`FiducialDetector::detect_tracked`] searches only windows around
-//! given quads (the previous frame's) and falls back to a full search when any of them
+//! given quads (the previous frame's; square windows from a preallocated set of sizes,
+//! the smallest that holds the quad with a margin; the high-pass there is the
+//! window mean) and falls back to a full search when any of them
 //! is not found again. [`FiducialDetector::detect`] keeps that state itself: after a
 //! frame that found at least [`MIN_LOCK`] quads, the next call tracks them; the
 //! pipeline can therefore just call `detect` every frame. [`FiducialDetector::set_tracks`]
@@ -86,6 +88,8 @@ pub struct DetectStats {
     pub rejected_fit: usize,
     /// Refinement failed (too few edge samples, bad lines, or edge RMS too high).
     pub rejected_refine: usize,
+    /// Coarse quads not refined because a clean candidate was already at their place.
+    pub duplicates: usize,
     /// Candidates returned.
     pub candidates: usize,
 }

@@ -10,10 +10,22 @@ use crate::rig::Polarity;
 use super::boxblur::BoxBlur3;
 use super::config::{FiducialConfig, MedianSize};
 
+/// How the high-pass removes the background.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HighPass {
+    /// Image minus its [`BoxBlur3`] low-pass at the configured σ (full-frame search).
+    Blur,
+    /// Image minus its mean (tracking windows: a window is only a few fiducial sides
+    /// wide, smaller than the high-pass σ, so the low-pass over it is nearly its mean
+    /// anyway; this saves the blur, ~140 µs per 108² window).
+    Mean,
+}
+
 /// Buffers and filters for one image size (the full sensor, or a tracking window).
 #[derive(Debug, Clone)]
 pub struct Prefilter {
     sign: f32,
+    highpass: HighPass,
     median: MedianSize,
     lowpass: BoxBlur3,
     smooth: GaussianBlur,
@@ -29,15 +41,26 @@ pub struct Prefilter {
 
 impl Prefilter {
     /// Filters for `width × height` images.
-    pub fn new(cfg: &FiducialConfig, width: usize, height: usize) -> Result<Self, CoreError> {
+    pub fn new(
+        cfg: &FiducialConfig,
+        highpass: HighPass,
+        width: usize,
+        height: usize,
+    ) -> Result<Self, CoreError> {
         let img = || Image::new(width, height, 0.0f32);
+        // The mean high-pass needs no low-pass buffer; keep a 1×1 stand-in.
+        let (lw, lh) = match highpass {
+            HighPass::Blur => (width, height),
+            HighPass::Mean => (1, 1),
+        };
         Ok(Self {
+            highpass,
             sign: match cfg.polarity {
                 Polarity::Bright => 1.0,
                 Polarity::Dark => -1.0,
             },
             median: cfg.median,
-            lowpass: BoxBlur3::new(width, height, cfg.highpass_sigma_px)?,
+            lowpass: BoxBlur3::new(lw, lh, cfg.highpass_sigma_px)?,
             smooth: GaussianBlur::new(width, height, cfg.smooth_sigma_px)?,
             a: img(),
             b: img(),
@@ -66,10 +89,21 @@ impl Prefilter {
     /// Runs the chain on `src` (°C); results in `filtered`, `gx`, `gy`.
     pub fn process(&mut self, src: &Image<f32>) -> Result<(), CoreError> {
         check_same_size("Prefilter src", &self.a, src)?;
-        self.lowpass.process(src, &mut self.a)?;
         let sign = self.sign;
-        for (d, &s) in self.a.as_mut_slice().iter_mut().zip(src.as_slice()) {
-            *d = sign * (s - *d);
+        match self.highpass {
+            HighPass::Blur => {
+                self.lowpass.process(src, &mut self.a)?;
+                for (d, &s) in self.a.as_mut_slice().iter_mut().zip(src.as_slice()) {
+                    *d = sign * (s - *d);
+                }
+            }
+            HighPass::Mean => {
+                let px = src.as_slice();
+                let mean = (px.iter().map(|&v| v as f64).sum::<f64>() / px.len() as f64) as f32;
+                for (d, &s) in self.a.as_mut_slice().iter_mut().zip(px) {
+                    *d = sign * (s - mean);
+                }
+            }
         }
         let smoothed_from = match self.median {
             MedianSize::None => &self.a,

@@ -13,12 +13,16 @@ use super::contour::BorderTracer;
 use super::polygon::{
     MAX_POLY, Reject, check_shape, fit_rms, mean_side, orient_ccw_displayed, rdp_closed, to_quad,
 };
-use super::prefilter::Prefilter;
+use super::prefilter::{HighPass, Prefilter};
 use super::refine::EdgeRefiner;
 use super::{DetectStats, MAX_CANDIDATES};
 
 /// Candidates closer than this fraction of their side are the same fiducial.
 const MERGE_FRAC: f64 = 0.3;
+
+/// A candidate refined with edge residuals below this is not refined again from
+/// another level (typical clean edges: 0.005–0.02 px).
+const CLEAN_EDGE_RMS_PX: f32 = 0.1;
 
 /// Filters and buffers for searching images of one size.
 #[derive(Debug, Clone)]
@@ -30,11 +34,16 @@ pub struct Searcher {
 
 impl Searcher {
     /// A searcher for `width × height` images.
-    pub fn new(cfg: &FiducialConfig, width: usize, height: usize) -> Result<Self, CoreError> {
+    pub fn new(
+        cfg: &FiducialConfig,
+        highpass: HighPass,
+        width: usize,
+        height: usize,
+    ) -> Result<Self, CoreError> {
         // A border of a quad of the largest accepted side, with slack for noise.
         let max_points = (8.0 * cfg.max_side_px).ceil() as usize + 64;
         Ok(Self {
-            pre: Prefilter::new(cfg, width, height)?,
+            pre: Prefilter::new(cfg, highpass, width, height)?,
             tracer: BorderTracer::new(width, height, max_points),
             refiner: EdgeRefiner::new(cfg.max_side_px),
         })
@@ -97,6 +106,10 @@ impl Searcher {
                 match coarse_quad(self.tracer.points(), c.len, cfg) {
                     Err(r) => stats.count(r),
                     Ok(q) => {
+                        if has_clean_duplicate(out, &q, offset) {
+                            stats.duplicates += 1;
+                            continue;
+                        }
                         let Some(r) = self.refiner.refine(&self.pre.gx, &self.pre.gy, &q, cfg)
                         else {
                             stats.rejected_refine += 1;
@@ -136,6 +149,22 @@ fn coarse_quad(
         return Err(Reject::FitError);
     }
     Ok(q)
+}
+
+/// Whether `out` already holds a cleanly refined quad where the coarse quad `q`
+/// (local coordinates, shifted by `offset`) lies. Refining it again from another
+/// threshold level would converge to the same lines, so it is skipped; a duplicate of
+/// a poorly refined candidate is refined and the better score kept.
+fn has_clean_duplicate(out: &HVec<Quad, MAX_CANDIDATES>, q: &[[f64; 2]; 4], offset: [f64; 2]) -> bool {
+    let c = [
+        q.iter().map(|p| p[0]).sum::<f64>() / 4.0 + offset[0],
+        q.iter().map(|p| p[1]).sum::<f64>() / 4.0 + offset[1],
+    ];
+    let side = mean_side(q);
+    out.iter().any(|e| {
+        e.edge_rms_px <= CLEAN_EDGE_RMS_PX
+            && (e.centroid[0] - c[0]).hypot(e.centroid[1] - c[1]) < MERGE_FRAC * side
+    })
 }
 
 /// Adds `q` to `out`, or replaces the candidate at the same place if `q` scores

@@ -348,7 +348,7 @@ fn explore_timing() {
     let t = Instant::now();
     crate::kernels::sobel(&img, &mut b, &mut gy).unwrap();
     eprintln!("sobel {:?}", t.elapsed());
-    let mut pre = super::prefilter::Prefilter::new(&cfg, 512, 512).unwrap();
+    let mut pre = super::prefilter::Prefilter::new(&cfg, super::prefilter::HighPass::Blur, 512, 512).unwrap();
     let t = Instant::now();
     pre.process(&img).unwrap();
     eprintln!("prefilter {:?}", t.elapsed());
