@@ -20,7 +20,9 @@ use irfront_core::fiducial::contour::BorderTracer;
 use irfront_core::fiducial::prefilter::{HighPass, Prefilter};
 use irfront_core::fiducial::search::Searcher;
 use irfront_core::fiducial::synth::Scene;
-use irfront_core::fiducial::{DetectStats, FiducialConfig, FiducialDetector, MAX_CANDIDATES, SearchMode};
+use irfront_core::fiducial::{
+    DetectStats, FiducialConfig, FiducialDetector, MAX_CANDIDATES, SearchMode,
+};
 use irfront_core::kernels::{GaussianBlur, median3, sobel};
 use irfront_core::quad::Quad;
 use irfront_core::rig::Polarity;
@@ -97,8 +99,7 @@ fn breakdown(img: &Image<f32>, cfg: &FiducialConfig, centre: [f64; 2]) {
     let mut win = Image::new(s, s, 0.0f32);
     for y in 0..s {
         let (u0, v0) = (centre[0] as usize - s / 2, centre[1] as usize - s / 2);
-        win.row_mut(y)
-            .copy_from_slice(&img.row(v0 + y)[u0..u0 + s]);
+        win.row_mut(y).copy_from_slice(&img.row(v0 + y)[u0..u0 + s]);
     }
     let mut a = Image::new(s, s, 0.0f32);
     let mut b = Image::new(s, s, 0.0f32);
@@ -122,7 +123,11 @@ fn breakdown(img: &Image<f32>, cfg: &FiducialConfig, centre: [f64; 2]) {
     let t_gauss = time(&mut || g.process(&win, &mut b).expect("blur"));
     let t_sobel = time(&mut || sobel(&win, &mut b, &mut c).expect("sobel"));
     let t_pre = time(&mut || pre.process(&win).expect("prefilter"));
-    let peak = pre.filtered.as_slice().iter().fold(0.0f32, |m, &v| m.max(v));
+    let peak = pre
+        .filtered
+        .as_slice()
+        .iter()
+        .fold(0.0f32, |m, &v| m.max(v));
     let t_trace = time(&mut || {
         for l in 0..cfg.n_levels {
             tr.begin(peak * (0.08 + 0.07 * l as f32));
@@ -138,7 +143,10 @@ fn breakdown(img: &Image<f32>, cfg: &FiducialConfig, centre: [f64; 2]) {
             .run(&win, cfg, [0.0, 0.0], &mut found, &mut st)
             .expect("search")
     });
-    println!("one {s}² window search {t_search:.1?} ({} found)", found.len());
+    println!(
+        "one {s}² window search {t_search:.1?} ({} found)",
+        found.len()
+    );
     println!(
         "one {s}² window: box high-pass {t_box:.1?}, median3 {t_med:.1?}, gaussian {t_gauss:.1?}, sobel {t_sobel:.1?} (prefilter total {t_pre:.1?}); {} levels of border following {t_trace:.1?}",
         cfg.n_levels

@@ -30,7 +30,9 @@ impl BoxBlur3 {
         }
         // Var of one box of width 2r+1 is ((2r+1)^2 - 1)/12 = r(r+1)/3.
         let target = (sigma as f64).powi(2) / PASSES as f64;
-        let r = ((-1.0 + (1.0 + 12.0 * target).sqrt()) / 2.0).round().max(1.0) as usize;
+        let r = ((-1.0 + (1.0 + 12.0 * target).sqrt()) / 2.0)
+            .round()
+            .max(1.0) as usize;
         Ok(Self {
             radius: r,
             tmp: Image::new(width, height, 0.0),
@@ -72,9 +74,7 @@ fn horizontal(src: &Image<f32>, dst: &mut Image<f32>, r: usize) {
     for y in 0..h {
         let s = src.row(y);
         let d = dst.row_mut(y);
-        let mut acc: f64 = (-(r as isize)..=r as isize)
-            .map(|k| s[at(k)] as f64)
-            .sum();
+        let mut acc: f64 = (-(r as isize)..=r as isize).map(|k| s[at(k)] as f64).sum();
         for (x, o) in d.iter_mut().enumerate() {
             *o = (acc * inv) as f32;
             let x = x as isize;
@@ -108,6 +108,7 @@ fn vertical(src: &Image<f32>, dst: &mut Image<f32>, colsum: &mut [f64], r: usize
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

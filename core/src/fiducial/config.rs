@@ -74,8 +74,8 @@ impl FiducialConfig {
             for i in 0..c.len() {
                 let p = c[i];
                 let q = c[(i + 1) % c.len()];
-                side_mm += ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
-                    .sqrt();
+                side_mm +=
+                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
                 n += 1;
                 x0 = x0.min(p[0]);
                 x1 = x1.max(p[0]);
@@ -158,13 +158,13 @@ impl FiducialConfig {
         if !(self.min_angle_deg > 0.0 && self.min_angle_deg < 90.0) {
             return bad("min_angle_deg", self.min_angle_deg, "must be in (0, 90)");
         }
-        if !(self.max_aspect >= 1.0) {
+        if self.max_aspect.is_nan() || self.max_aspect < 1.0 {
             return bad("max_aspect", self.max_aspect, "must be >= 1");
         }
         if !(self.rdp_frac > 0.0 && self.rdp_frac < 0.2) {
             return bad("rdp_frac", self.rdp_frac, "must be in (0, 0.2)");
         }
-        if !(self.max_fit_frac > 0.0) {
+        if self.max_fit_frac.is_nan() || self.max_fit_frac <= 0.0 {
             return bad("max_fit_frac", self.max_fit_frac, "must be positive");
         }
         if !(self.corner_margin_frac >= 0.0 && self.corner_margin_frac < 0.4) {
@@ -174,7 +174,7 @@ impl FiducialConfig {
                 "must be in [0, 0.4)",
             );
         }
-        if !(self.max_edge_rms_px > 0.0) {
+        if self.max_edge_rms_px.is_nan() || self.max_edge_rms_px <= 0.0 {
             return bad("max_edge_rms_px", self.max_edge_rms_px, "must be positive");
         }
         if self.track_window_px < 16 {
@@ -184,8 +184,12 @@ impl FiducialConfig {
                 "must be >= 16",
             );
         }
-        if !(self.track_match_frac > 0.0) {
-            return bad("track_match_frac", self.track_match_frac, "must be positive");
+        if self.track_match_frac.is_nan() || self.track_match_frac <= 0.0 {
+            return bad(
+                "track_match_frac",
+                self.track_match_frac,
+                "must be positive",
+            );
         }
         Ok(())
     }

@@ -181,6 +181,7 @@ impl BorderTracer {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -152,7 +152,8 @@ impl FiducialDetector {
         self.check_input(temp)?;
         out.clear();
         let mut stats = DetectStats::default();
-        self.full.run(temp, &self.cfg, [0.0, 0.0], out, &mut stats)?;
+        self.full
+            .run(temp, &self.cfg, [0.0, 0.0], out, &mut stats)?;
         finish(out, &mut stats);
         Ok(stats)
     }
@@ -212,7 +213,8 @@ impl FiducialDetector {
                 pixels_searched: pixels,
                 ..DetectStats::default()
             };
-            self.full.run(temp, &self.cfg, [0.0, 0.0], out, &mut stats)?;
+            self.full
+                .run(temp, &self.cfg, [0.0, 0.0], out, &mut stats)?;
         }
         finish(out, &mut stats);
         Ok(stats)
@@ -244,7 +246,10 @@ impl FiducialDetector {
             let start = start.clamp(0.0, (size - win) as f64) as usize;
             (lo - margin >= start as f64 && hi + margin <= (start + win) as f64).then_some(start)
         };
-        Some((wi, [place(u0, u1, self.width)?, place(v0, v1, self.height)?]))
+        Some((
+            wi,
+            [place(u0, u1, self.width)?, place(v0, v1, self.height)?],
+        ))
     }
 
     fn check_input(&self, temp: &Image<f32>) -> Result<(), CoreError> {

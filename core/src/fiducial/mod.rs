@@ -39,6 +39,7 @@ pub mod search;
 pub mod synth;
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests;
 
 pub use config::{FiducialConfig, MedianSize};

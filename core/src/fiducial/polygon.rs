@@ -236,6 +236,7 @@ pub fn mean_side(q: &[[f64; 2]; 4]) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use crate::rig::Polarity;
@@ -286,8 +287,17 @@ mod tests {
 
     #[test]
     fn pentagon_with_short_side_is_repaired() {
-        let poly = [[0.0, 0.0], [30.0, 0.0], [40.0, 10.0], [40.0, 40.0], [0.0, 40.0]];
+        let poly = [
+            [0.0, 0.0],
+            [30.0, 0.0],
+            [40.0, 10.0],
+            [40.0, 40.0],
+            [0.0, 40.0],
+        ];
         let q = to_quad(&poly).unwrap();
-        assert!(q.iter().any(|p| (p[0] - 40.0).abs() < 1e-9 && p[1].abs() < 1e-9));
+        assert!(
+            q.iter()
+                .any(|p| (p[0] - 40.0).abs() < 1e-9 && p[1].abs() < 1e-9)
+        );
     }
 }

@@ -128,7 +128,10 @@ impl EdgeRefiner {
             (q[0][0] + q[1][0] + q[2][0] + q[3][0]) / 4.0,
             (q[0][1] + q[1][1] + q[2][1] + q[3][1]) / 4.0,
         ];
-        let mut lines = [Line { n: [0.0; 2], c: 0.0 }; 4];
+        let mut lines = [Line {
+            n: [0.0; 2],
+            c: 0.0,
+        }; 4];
         let (mut score, mut ss, mut n_all) = (0.0, 0.0, 0usize);
         for (i, line) in lines.iter_mut().enumerate() {
             let (a, b) = (q[i], q[(i + 1) % 4]);
@@ -210,7 +213,6 @@ impl EdgeRefiner {
                         best = (k, r);
                     }
                 }
-                let k = best.0;
                 // The centroid of the gradient slice is the edge position exactly for
                 // any symmetric blur (sums of box-filtered and normalised-kernel samples
                 // preserve area), unlike a peak fit on the samples, whose error depends
@@ -303,11 +305,15 @@ impl EdgeRefiner {
         let med_spread = *self.scratch.select_nth_unstable_by(n / 2, f64::total_cmp).1;
         let max_spread = SPREAD_FACTOR * med_spread.max(0.25);
         self.inlier.clear();
-        self.inlier.extend(self.pts.iter().map(|p| p[3] <= max_spread));
+        self.inlier
+            .extend(self.pts.iter().map(|p| p[3] <= max_spread));
         if self.inlier.iter().filter(|f| **f).count() < min_pts {
             return None;
         }
-        let mut line = Line { n: [0.0; 2], c: 0.0 };
+        let mut line = Line {
+            n: [0.0; 2],
+            c: 0.0,
+        };
         for round in 0..4 {
             line = fit_line(&self.pts, &self.inlier)?;
             if round == 3 {
@@ -323,7 +329,8 @@ impl EdgeRefiner {
             let thr = (3.0 * 1.4826 * mad).max(0.1);
             let mut kept = 0;
             for (flag, p) in self.inlier.iter_mut().zip(&self.pts) {
-                *flag = p[3] <= max_spread && (line.n[0] * p[0] + line.n[1] * p[1] - line.c).abs() <= thr;
+                *flag = p[3] <= max_spread
+                    && (line.n[0] * p[0] + line.n[1] * p[1] - line.c).abs() <= thr;
                 kept += *flag as usize;
             }
             if kept < min_pts {
@@ -370,6 +377,7 @@ fn fit_line(pts: &[[f64; 4]], inlier: &[bool]) -> Option<Line> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -155,7 +155,11 @@ fn coarse_quad(
 /// (local coordinates, shifted by `offset`) lies. Refining it again from another
 /// threshold level would converge to the same lines, so it is skipped; a duplicate of
 /// a poorly refined candidate is refined and the better score kept.
-fn has_clean_duplicate(out: &HVec<Quad, MAX_CANDIDATES>, q: &[[f64; 2]; 4], offset: [f64; 2]) -> bool {
+fn has_clean_duplicate(
+    out: &HVec<Quad, MAX_CANDIDATES>,
+    q: &[[f64; 2]; 4],
+    offset: [f64; 2],
+) -> bool {
     let c = [
         q.iter().map(|p| p[0]).sum::<f64>() / 4.0 + offset[0],
         q.iter().map(|p| p[1]).sum::<f64>() / 4.0 + offset[1],

@@ -7,7 +7,6 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-
 use crate::camera::CameraModel;
 use crate::image::Image;
 use crate::rig::{
@@ -183,7 +182,10 @@ impl Scene {
 
     /// Background temperature at pixel (u, v): the model-plane point it sees.
     fn background(&self, u: f64, v: f64, centre: &Vector3<f64>, rt: &Matrix3<f64>) -> f64 {
-        let (x, z) = self.model_point(u, v, centre, rt).unwrap_or([0.0, 0.0]).into();
+        let (x, z) = self
+            .model_point(u, v, centre, rt)
+            .unwrap_or([0.0, 0.0])
+            .into();
         let fx = self.front_x_mm + 8.0 * (z / 60.0).sin() + 0.05 * z;
         let step = 0.5 * (1.0 + ((x - fx) / 4.0).tanh());
         self.background_c

@@ -58,15 +58,30 @@ fn pooled_rms(errs: &[Option<f64>]) -> f64 {
     (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt()
 }
 
-fn assert_all_three(scene: &Scene, limit_px: f64) -> (HVec<Quad, MAX_CANDIDATES>, FiducialDetector) {
+fn assert_all_three(
+    scene: &Scene,
+    limit_px: f64,
+) -> (HVec<Quad, MAX_CANDIDATES>, FiducialDetector) {
     let (out, stats, det) = detect(scene);
     let errs = match_truth(&out, &scene.true_corners());
-    assert!(errs.iter().all(|e| e.is_some()), "not all found: {errs:?} {stats:?} {out:?}");
+    assert!(
+        errs.iter().all(|e| e.is_some()),
+        "not all found: {errs:?} {stats:?} {out:?}"
+    );
     let rms = pooled_rms(&errs);
-    eprintln!("corner rms {rms:.4} px, per fiducial {errs:?}, {} candidates", out.len());
-    assert!(rms <= limit_px, "corner rms {rms} px > {limit_px}: {errs:?}");
+    eprintln!(
+        "corner rms {rms:.4} px, per fiducial {errs:?}, {} candidates",
+        out.len()
+    );
+    assert!(
+        rms <= limit_px,
+        "corner rms {rms} px > {limit_px}: {errs:?}"
+    );
     for q in &out {
-        assert!(q.signed_area_displayed() > 0.0, "not CCW as displayed: {q:?}");
+        assert!(
+            q.signed_area_displayed() > 0.0,
+            "not CCW as displayed: {q:?}"
+        );
     }
     (out, det)
 }
@@ -143,7 +158,12 @@ fn distractors_are_rejected() {
     let hot = scene.fiducial_c;
     // A concave dart, a thin skewed parallelogram and a triangle, all fiducial-hot.
     let shapes = [
-        vec![[220.0, 380.0], [290.0, 410.0], [220.0, 440.0], [240.0, 410.0]],
+        vec![
+            [220.0, 380.0],
+            [290.0, 410.0],
+            [220.0, 440.0],
+            [240.0, 410.0],
+        ],
         vec![[300.0, 60.0], [370.0, 60.0], [400.0, 72.0], [330.0, 72.0]],
         vec![[200.0, 250.0], [250.0, 250.0], [225.0, 210.0]],
     ];
@@ -155,7 +175,10 @@ fn distractors_are_rejected() {
     }
     let (out, stats, _) = detect(&scene);
     let errs = match_truth(&out, &scene.true_corners());
-    assert!(errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)), "{errs:?}");
+    assert!(
+        errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)),
+        "{errs:?}"
+    );
     assert_eq!(out.len(), 3, "distractor accepted: {out:?} {stats:?}");
     assert!(stats.rejected_concave > 0, "{stats:?}");
     assert!(stats.rejected_skew > 0, "{stats:?}");
@@ -168,7 +191,12 @@ fn convex_distractor_of_the_right_shape_is_a_candidate() {
     // legitimate candidate that pose identification must sort out.
     let mut scene = Scene::standard(512, Polarity::Bright, 0.0);
     scene.distractors.push(PixelPolygon {
-        vertices: vec![[230.0, 400.0], [275.0, 400.0], [275.0, 445.0], [230.0, 445.0]],
+        vertices: vec![
+            [230.0, 400.0],
+            [275.0, 400.0],
+            [275.0, 445.0],
+            [230.0, 445.0],
+        ],
         temp_c: scene.fiducial_c,
     });
     let (out, _, _) = detect(&scene);
@@ -196,9 +224,15 @@ fn tracking_locks_follows_and_is_cheaper() {
         let s = det.detect(&img, &mut out).unwrap();
         times.push(t0.elapsed());
         assert_eq!(s.mode, SearchMode::Tracked, "{s:?}");
-        assert!(s.pixels_searched * 4 < s1.pixels_searched, "{s:?} vs {s1:?}");
+        assert!(
+            s.pixels_searched * 4 < s1.pixels_searched,
+            "{s:?} vs {s1:?}"
+        );
         let errs = match_truth(&out, &scene.true_corners());
-        assert!(errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)), "{errs:?}");
+        assert!(
+            errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)),
+            "{errs:?}"
+        );
         assert_eq!(out.len(), 3);
     }
     assert_eq!(det.scratch_bytes(), bytes, "scratch grew");
@@ -222,7 +256,10 @@ fn tracking_locks_follows_and_is_cheaper() {
         det.detect_tracked(&img, &prev, &mut out).unwrap();
     });
     eprintln!("512²: full {full:?}, tracked {tracked:?}, per-frame tracked {times:?}");
-    assert!(tracked < full, "tracked {tracked:?} not faster than full {full:?}");
+    assert!(
+        tracked < full,
+        "tracked {tracked:?} not faster than full {full:?}"
+    );
 }
 
 #[test]
@@ -239,7 +276,10 @@ fn lost_track_falls_back_to_full_search() {
     let s = det.detect_tracked(&img, &prev, &mut out).unwrap();
     assert_eq!(s.mode, SearchMode::TrackedFallback);
     let errs = match_truth(&out, &scene.true_corners());
-    assert!(errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)), "{errs:?}");
+    assert!(
+        errs.iter().all(|e| e.is_some_and(|e| e <= 0.05)),
+        "{errs:?}"
+    );
     // The stage's own state: a frame with only two fiducials drops the lock.
     scene.hidden = vec![0];
     det.detect(&scene.render(), &mut out).unwrap();
@@ -298,7 +338,10 @@ fn defaults_from_the_format_example_rig() {
     assert!(FiducialDetector::with_config(bad, 1024, 1024).is_err());
     let mut det = det;
     let mut out = HVec::new();
-    assert!(det.detect(&crate::Image::new(10, 10, 0.0), &mut out).is_err());
+    assert!(
+        det.detect(&crate::Image::new(10, 10, 0.0), &mut out)
+            .is_err()
+    );
 }
 
 #[test]
@@ -348,7 +391,8 @@ fn explore_timing() {
     let t = Instant::now();
     crate::kernels::sobel(&img, &mut b, &mut gy).unwrap();
     eprintln!("sobel {:?}", t.elapsed());
-    let mut pre = super::prefilter::Prefilter::new(&cfg, super::prefilter::HighPass::Blur, 512, 512).unwrap();
+    let mut pre =
+        super::prefilter::Prefilter::new(&cfg, super::prefilter::HighPass::Blur, 512, 512).unwrap();
     let t = Instant::now();
     pre.process(&img).unwrap();
     eprintln!("prefilter {:?}", t.elapsed());
