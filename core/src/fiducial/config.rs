@@ -1,6 +1,7 @@
 //! Detector settings, derived from the rig with documented defaults.
 
 use crate::CoreError;
+use crate::camera::CameraModel;
 use crate::rig::{Polarity, Rig};
 
 /// Which median filter the pre-filter uses (§5.1: "spatially median-filtered").
@@ -56,6 +57,10 @@ pub struct FiducialConfig {
     /// Side of the square search window used by tracking, px. Default
     /// clamp(4 × expected side, 64, sensor's shorter side).
     pub track_window_px: usize,
+    /// The camera whose lens distortion the refinement removes before fitting the
+    /// (then straight) sides; `None` fits straight lines in the distorted image.
+    /// Default: the rig's camera when any distortion coefficient is non-zero.
+    pub camera: Option<CameraModel>,
     /// A tracked quad is "found again" when its centroid moved less than this fraction of
     /// its mean side. Default 0.5.
     pub track_match_frac: f64,
@@ -87,7 +92,11 @@ impl FiducialConfig {
         let extent = (x1 - x0).max(z1 - z0).max(1.0);
         let px_per_mm = 0.8 * w.max(h) as f64 / extent;
         let expected = (side_mm * px_per_mm).clamp(8.0, w.min(h) as f64 / 3.0);
-        Self::with_expected_side(rig.fiducials.polarity, expected, w, h)
+        let mut cfg = Self::with_expected_side(rig.fiducials.polarity, expected, w, h);
+        if rig.camera.dist.iter().any(|&d| d != 0.0) {
+            cfg.camera = Some(CameraModel::from(&rig.camera));
+        }
+        cfg
     }
 
     /// Defaults for a given expected side length (px) on a `width × height` sensor.
@@ -115,6 +124,7 @@ impl FiducialConfig {
             corner_margin_frac: 0.15,
             max_edge_rms_px: 0.5,
             track_window_px: ((4.0 * expected_side_px).ceil() as usize).clamp(64.min(short), short),
+            camera: None,
             track_match_frac: 0.5,
         }
     }

@@ -59,6 +59,17 @@ impl FiducialDetector {
                 reason: "the image must be at least 16x16",
             });
         }
+        if let Some(cam) = &cfg.camera {
+            if (cam.width, cam.height) != (width, height) {
+                return Err(CoreError::SizeMismatch {
+                    what: "FiducialConfig.camera vs detector size",
+                    expected_w: width,
+                    expected_h: height,
+                    got_w: cam.width,
+                    got_h: cam.height,
+                });
+            }
+        }
         let largest = cfg.track_window_px.min(width).min(height);
         let mut windows = Vec::new();
         let mut side = MIN_WINDOW.min(largest) as f64;

@@ -87,7 +87,10 @@ impl EdgeRefiner {
     }
 
     /// Refines the coarse `quad` (counterclockwise as displayed) on the gradients
-    /// `gx`, `gy` of an image whose fiducials are bright. `None` if a side has too few
+    /// `gx`, `gy` of an image whose fiducials are bright; the image's pixel (0, 0) is
+    /// sensor pixel `offset`. With `cfg.camera` set, the edge samples are undistorted
+    /// before the lines are fitted (the sides of a square are straight only in the
+    /// undistorted image) and the corners distorted back. `None` if a side has too few
     /// good samples or the result is not a sane quad.
     pub fn refine(
         &mut self,
@@ -95,9 +98,10 @@ impl EdgeRefiner {
         gy: &Image<f32>,
         quad: &[[f64; 2]; 4],
         cfg: &FiducialConfig,
+        offset: [f64; 2],
     ) -> Option<Refined> {
-        let first = self.pass(gx, gy, quad, cfg, SEARCH_FIRST)?;
-        let second = self.pass(gx, gy, &first.corners, cfg, SEARCH_SECOND)?;
+        let first = self.pass(gx, gy, quad, cfg, SEARCH_FIRST, offset)?;
+        let second = self.pass(gx, gy, &first.corners, cfg, SEARCH_SECOND, offset)?;
         let moved = (0..4)
             .map(|i| {
                 ((second.corners[i][0] - quad[i][0]).powi(2)
@@ -123,6 +127,7 @@ impl EdgeRefiner {
         q: &[[f64; 2]; 4],
         cfg: &FiducialConfig,
         search: i32,
+        offset: [f64; 2],
     ) -> Option<Refined> {
         let centroid = [
             (q[0][0] + q[1][0] + q[2][0] + q[3][0]) / 4.0,
@@ -136,6 +141,17 @@ impl EdgeRefiner {
         for (i, line) in lines.iter_mut().enumerate() {
             let (a, b) = (q[i], q[(i + 1) % 4]);
             self.sample_side(gx, gy, a, b, centroid, cfg, search);
+            if let Some(cam) = &cfg.camera {
+                for p in &mut self.pts {
+                    match cam.undistort_pixel(p[0] + offset[0], p[1] + offset[1]) {
+                        Some((x, y)) => {
+                            p[0] = cam.fx * x + cam.cx - offset[0];
+                            p[1] = cam.fy * y + cam.cy - offset[1];
+                        }
+                        None => p[3] = f64::INFINITY,
+                    }
+                }
+            }
             let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
             let min_pts = ((0.25 * len) as usize).max(5);
             let (l, s, s2, n) = self.robust_fit(min_pts)?;
@@ -147,6 +163,12 @@ impl EdgeRefiner {
         let mut corners = [[0.0; 2]; 4];
         for (i, c) in corners.iter_mut().enumerate() {
             *c = lines[(i + 3) % 4].intersect(&lines[i])?;
+            if let Some(cam) = &cfg.camera {
+                let x = (c[0] + offset[0] - cam.cx) / cam.fx;
+                let y = (c[1] + offset[1] - cam.cy) / cam.fy;
+                let d = cam.normalized_to_pixel(x, y);
+                *c = [d[0] - offset[0], d[1] - offset[1]];
+            }
         }
         Some(Refined {
             corners,

@@ -110,7 +110,9 @@ impl Searcher {
                             stats.duplicates += 1;
                             continue;
                         }
-                        let Some(r) = self.refiner.refine(&self.pre.gx, &self.pre.gy, &q, cfg)
+                        let Some(r) =
+                            self.refiner
+                                .refine(&self.pre.gx, &self.pre.gy, &q, cfg, offset)
                         else {
                             stats.rejected_refine += 1;
                             continue;

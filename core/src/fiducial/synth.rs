@@ -238,17 +238,36 @@ impl Scene {
                 }
             }
         }
-        model
-            .iter()
-            .filter_map(|p| self.camera.project(&self.pose, &Vector3::from(*p)))
-            .collect()
+        // With distortion the projected sides are curves: subdivide them.
+        let steps = if self.camera.dist.iter().any(|&d| d != 0.0) {
+            64
+        } else {
+            1
+        };
+        let mut out = Vec::with_capacity(model.len() * steps);
+        for k in 0..model.len() {
+            let (a, b) = (model[k], model[(k + 1) % model.len()]);
+            for s in 0..steps {
+                let t = s as f64 / steps as f64;
+                let p = Vector3::new(
+                    a[0] + t * (b[0] - a[0]),
+                    a[1] + t * (b[1] - a[1]),
+                    a[2] + t * (b[2] - a[2]),
+                );
+                if let Some(px) = self.camera.project(&self.pose, &p) {
+                    out.push(px);
+                }
+            }
+        }
+        out
     }
 
     /// Renders the temperature image, °C. Coverage of every pixel by a fiducial or
     /// distractor is the exact area of the polygon clipped to the pixel square (no
     /// sub-sample quantisation: a 16×16 supersampling would put axis-aligned edges
     /// on a 1/16 px lattice, a 0.015 px "error" in the truth itself). Projected sides
-    /// are straight between projected vertices, which is exact without distortion.
+    /// are exact without distortion; with distortion each side is a 64-segment
+    /// polyline of projected points (sagitta error < 1e-4 px for 50 px sides).
     pub fn render(&self) -> Image<f32> {
         let (w, h) = (self.camera.width, self.camera.height);
         let mut img = Image::new(w, h, 0.0f32);

@@ -132,6 +132,36 @@ fn oblique_view() {
 }
 
 #[test]
+fn strong_distortion_is_undone_before_the_line_fit() {
+    // A tunnel-like wide lens: strong barrel distortion, oblique and rolled view.
+    let mut scene = Scene::standard(512, Polarity::Bright, 30.0);
+    scene.camera.fx = 900.0;
+    scene.camera.fy = 900.0;
+    scene.camera.dist = [-0.3, 0.1, 0.001, -0.0005, 0.0, 0.0, 0.0, 0.0];
+    scene.pose = super::synth::look_at([0.0, 0.0], 900.0, 30.0, 30.0);
+    let img = scene.render();
+    let rig = scene.rig();
+    let truth = scene.true_corners();
+    let run = |cfg: FiducialConfig| {
+        let mut det = FiducialDetector::with_config(cfg, 512, 512).unwrap();
+        let mut out = HVec::new();
+        det.detect(&img, &mut out).unwrap();
+        match_truth(&out, &truth)
+    };
+    let cfg = FiducialConfig::from_rig(&rig);
+    assert!(cfg.camera.is_some());
+    let with = run(cfg);
+    let without = run(FiducialConfig {
+        camera: None,
+        ..cfg
+    });
+    eprintln!("distorted: with undistortion {with:?}, straight lines in pixels {without:?}");
+    let rms = pooled_rms(&with);
+    assert!(rms <= 0.05, "{with:?}");
+    assert!(pooled_rms(&without) > 2.0 * rms, "{without:?}");
+}
+
+#[test]
 fn peeled_corner_does_not_bias_the_corners() {
     let mut scene = Scene::standard(512, Polarity::Bright, 20.0);
     scene.peeled = vec![(0, 2, 12.0), (2, 0, 8.0)];
