@@ -134,6 +134,10 @@ fn breakdown(img: &Image<f32>, cfg: &FiducialConfig, centre: [f64; 2]) {
             while tr.next(&pre.filtered).is_some() {}
         }
     });
+    println!(
+        "one {s}² window: box high-pass {t_box:.1?}, median3 {t_med:.1?}, gaussian {t_gauss:.1?}, sobel {t_sobel:.1?} (prefilter total {t_pre:.1?}); {} levels of border following {t_trace:.1?}",
+        cfg.n_levels
+    );
     let mut searcher = Searcher::new(cfg, HighPass::Mean, s, s).expect("searcher");
     let mut found: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut st = DetectStats::default();
@@ -146,10 +150,6 @@ fn breakdown(img: &Image<f32>, cfg: &FiducialConfig, centre: [f64; 2]) {
     println!(
         "one {s}² window search {t_search:.1?} ({} found)",
         found.len()
-    );
-    println!(
-        "one {s}² window: box high-pass {t_box:.1?}, median3 {t_med:.1?}, gaussian {t_gauss:.1?}, sobel {t_sobel:.1?} (prefilter total {t_pre:.1?}); {} levels of border following {t_trace:.1?}",
-        cfg.n_levels
     );
 }
 

@@ -34,6 +34,10 @@ pub struct FiducialConfig {
     /// Number of threshold levels, spread evenly over `level_range` × the filtered
     /// image's maximum. Default 12.
     pub n_levels: usize,
+    /// Number of levels in a tracking window (same range). Default 6: a window holds
+    /// one known fiducial, so fewer levels suffice, and border following is the
+    /// largest cost of a window search after the pre-filter.
+    pub track_levels: usize,
     /// Lowest and highest level as fractions of the filtered maximum. Default 0.08..0.85.
     pub level_range: (f32, f32),
     /// Shortest accepted quad side, px. Default max(6, expected/4).
@@ -114,6 +118,7 @@ impl FiducialConfig {
             median: MedianSize::Three,
             smooth_sigma_px: 1.0,
             n_levels: 12,
+            track_levels: 6,
             level_range: (0.08, 0.85),
             min_side_px: (expected_side_px / 4.0).max(6.0),
             max_side_px: (4.0 * expected_side_px).min(short as f64 / 2.0),
@@ -157,6 +162,9 @@ impl FiducialConfig {
         }
         if !(1..=64).contains(&self.n_levels) {
             return bad("n_levels", self.n_levels as f64, "must be 1..=64");
+        }
+        if !(1..=64).contains(&self.track_levels) {
+            return bad("track_levels", self.track_levels as f64, "must be 1..=64");
         }
         let (lo, hi) = self.level_range;
         if !(lo > 0.0 && hi < 1.0 && lo <= hi) {

@@ -27,13 +27,16 @@ const CLEAN_EDGE_RMS_PX: f32 = 0.1;
 /// Filters and buffers for searching images of one size.
 #[derive(Debug, Clone)]
 pub struct Searcher {
+    n_levels: usize,
     pre: Prefilter,
     tracer: BorderTracer,
     refiner: EdgeRefiner,
 }
 
 impl Searcher {
-    /// A searcher for `width × height` images.
+    /// A searcher for `width × height` images: the full-frame kind (`HighPass::Blur`,
+    /// `cfg.n_levels` levels) or a tracking window (`HighPass::Mean`,
+    /// `cfg.track_levels` levels).
     pub fn new(
         cfg: &FiducialConfig,
         highpass: HighPass,
@@ -43,6 +46,10 @@ impl Searcher {
         // A border of a quad of the largest accepted side, with slack for noise.
         let max_points = (8.0 * cfg.max_side_px).ceil() as usize + 64;
         Ok(Self {
+            n_levels: match highpass {
+                HighPass::Blur => cfg.n_levels,
+                HighPass::Mean => cfg.track_levels,
+            },
             pre: Prefilter::new(cfg, highpass, width, height)?,
             tracer: BorderTracer::new(width, height, max_points),
             refiner: EdgeRefiner::new(cfg.max_side_px),
@@ -84,11 +91,12 @@ impl Searcher {
         let min_len = (3.0 * cfg.min_side_px) as usize;
         let max_len = (6.0 * cfg.max_side_px) as usize;
         let (lo, hi) = cfg.level_range;
-        for li in 0..cfg.n_levels {
-            let f = if cfg.n_levels == 1 {
+        let n = self.n_levels;
+        for li in 0..n {
+            let f = if n == 1 {
                 0.5 * (lo + hi)
             } else {
-                lo + (hi - lo) * li as f32 / (cfg.n_levels - 1) as f32
+                lo + (hi - lo) * li as f32 / (n - 1) as f32
             };
             self.tracer.begin(f * peak);
             while let Some(c) = self.tracer.next(&self.pre.filtered) {

@@ -4,7 +4,6 @@ use heapless::Vec as HVec;
 
 use super::synth::{PixelPolygon, Scene};
 use super::*;
-use crate::Image;
 use crate::quad::Quad;
 use crate::rig::Polarity;
 
@@ -159,6 +158,24 @@ fn strong_distortion_is_undone_before_the_line_fit() {
     let rms = pooled_rms(&with);
     assert!(rms <= 0.05, "{with:?}");
     assert!(pooled_rms(&without) > 2.0 * rms, "{without:?}");
+}
+
+/// Known weakness, measured: a sharp front (1.5 K over ~8 px) crossing fiducials pulls
+/// the nearby edge samples; the step-shaped background model and the spread rejection
+/// keep the damage to ≈ 0.04–0.08 px on the fiducials it crosses (vs ≈ 0.015 clean).
+#[test]
+fn front_crossing_a_fiducial_corner() {
+    let mut scene = Scene::standard(512, Polarity::Bright, 45.0);
+    // Put the front through fiducial 0's corner nearest the image centre.
+    let f0 = scene.fiducials[0];
+    scene.front_x_mm = f0[1][0] - 4.0;
+    let (out, stats, _) = detect(&scene);
+    let errs = match_truth(&out, &scene.true_corners());
+    eprintln!("front through a corner: {errs:?}");
+    assert!(
+        errs.iter().all(|e| e.is_some_and(|e| e <= 0.12)),
+        "{errs:?} {stats:?}"
+    );
 }
 
 #[test]
@@ -372,68 +389,4 @@ fn defaults_from_the_format_example_rig() {
         det.detect(&crate::Image::new(10, 10, 0.0), &mut out)
             .is_err()
     );
-}
-
-#[test]
-#[ignore]
-fn explore_bias() {
-    for front in [0.0, 1.5] {
-        for roll in [40.0, 45.0, 50.0] {
-            let mut scene = Scene::standard(512, Polarity::Bright, roll);
-            scene.front_step_k = front;
-            let img = scene.render();
-            let mut det = FiducialDetector::new(&scene.rig(), 512, 512).unwrap();
-            let mut out = HVec::new();
-            det.detect(&img, &mut out).unwrap();
-            let t = scene.true_corners();
-            let errs = match_truth(&out, &t);
-            eprintln!("front {front} roll {roll}: {errs:?} {:?}", t[0]);
-            for q in &out {
-                if (q.centroid[0] - 234.0).abs() < 30.0 && q.centroid[1] < 120.0 {
-                    eprintln!("   found {:?} rms {}", q.corners, q.edge_rms_px);
-                }
-            }
-        }
-    }
-}
-
-#[test]
-#[ignore]
-fn explore_timing() {
-    use std::time::Instant;
-    let scene = Scene::standard(512, Polarity::Bright, 15.0);
-    let img = scene.render();
-    let cfg = FiducialConfig::from_rig(&scene.rig());
-    let mut a = Image::new(512, 512, 0.0f32);
-    let mut b = Image::new(512, 512, 0.0f32);
-    let mut bb = super::boxblur::BoxBlur3::new(512, 512, cfg.highpass_sigma_px).unwrap();
-    let t = Instant::now();
-    bb.process(&img, &mut a).unwrap();
-    eprintln!("boxblur {:?}", t.elapsed());
-    let t = Instant::now();
-    crate::kernels::median3(&img, &mut b).unwrap();
-    eprintln!("median3 {:?}", t.elapsed());
-    let mut g = crate::kernels::GaussianBlur::new(512, 512, 1.0).unwrap();
-    let t = Instant::now();
-    g.process(&img, &mut b).unwrap();
-    eprintln!("gauss {:?}", t.elapsed());
-    let mut gy = Image::new(512, 512, 0.0f32);
-    let t = Instant::now();
-    crate::kernels::sobel(&img, &mut b, &mut gy).unwrap();
-    eprintln!("sobel {:?}", t.elapsed());
-    let mut pre =
-        super::prefilter::Prefilter::new(&cfg, super::prefilter::HighPass::Blur, 512, 512).unwrap();
-    let t = Instant::now();
-    pre.process(&img).unwrap();
-    eprintln!("prefilter {:?}", t.elapsed());
-    let mut tr = super::contour::BorderTracer::new(512, 512, 4000);
-    let t = Instant::now();
-    let mut n = 0;
-    for l in 0..12 {
-        tr.begin(0.3 + 0.3 * l as f32);
-        while tr.next(&pre.filtered).is_some() {
-            n += 1;
-        }
-    }
-    eprintln!("12 levels tracing {:?} ({n} contours)", t.elapsed());
 }
