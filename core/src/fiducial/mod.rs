@@ -27,6 +27,13 @@
 //! [`FiducialDetector::reset_tracking`] forces the next call to search the full frame.
 //!
 //! All buffers are sized in `new`; detection allocates nothing.
+//!
+//! **Measured** (synthetic scenes of [`synth`], NETD 25 mK, 51 px fiducials): corner
+//! RMS 0.013–0.026 px bright, dark, rolled, oblique, peeled and strongly distorted; on
+//! the `sim` branch's `flight` frames 0.018–0.028 px (1024²). **Known limits:** a
+//! sharp front crossing a fiducial costs ≈ 0.04–0.08 px there; the `sim` `tunnel`
+//! scenario (oblique view of a curved surface) shows a systematic 0.13–0.25 px that
+//! lens undistortion does not change — the sides are fitted as straight lines.
 
 pub mod boxblur;
 pub mod config;
