@@ -147,9 +147,11 @@ fn breakdown(img: &Image<f32>, cfg: &FiducialConfig, centre: [f64; 2]) {
             .run(&win, cfg, [0.0, 0.0], &mut found, &mut st)
             .expect("search")
     });
+    let t_kernels = t_med + t_gauss + t_sobel;
     println!(
-        "one {s}² window search {t_search:.1?} ({} found)",
-        found.len()
+        "one {s}² window search {t_search:.1?} ({} found): shared kernels (median3 + gaussian + sobel) {t_kernels:.1?}, fiducial code {:.1?}",
+        found.len(),
+        t_search.saturating_sub(t_kernels)
     );
 }
 
