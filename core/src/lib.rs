@@ -13,6 +13,7 @@
 pub mod burst;
 pub mod camera;
 pub mod error;
+pub mod fiducial;
 pub mod front;
 pub mod grid;
 pub mod image;
