@@ -1,16 +1,37 @@
-//! Histogram equalisation on floats, with full precision: the output is the empirical
-//! CDF of the input (ties share their mid-rank), in [0, 1]. Non-finite pixels are
-//! ignored and come out as NaN.
+//! Histogram equalisation.
 //!
-//! Reference implementation by sorting into an owned scratch index.
+//! On floats the output is the empirical CDF of the input (ties share their mid-rank),
+//! in [0, 1]; non-finite pixels are ignored and come out as NaN.
+//! - [`HistEq::process_reference`]: exact, by sorting an index (the definition).
+//! - [`HistEq::process`]: a fine histogram of [`BINS`] bins over [min, max], its
+//!   cumulative counts, and linear interpolation of the rank inside a pixel's bin. The
+//!   error against the exact rank is at most the occupancy of the pixel's bin over
+//!   `n − 1` (≈ 1e-5 for 1 M pixels spread over the range; < 2e-3 in the test with 40 %
+//!   of the pixels in a peak 1/2000 of the range wide). It is large only where many
+//!   pixels fall in one 1/2^18 of the range *and* the density changes inside that bin.
+//!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel.
+//!
+//! [`HistEq::equalize_u16`] is the classic integer equalisation (OpenCV's
+//! `equalizeHist` formula, 16 bits) for the human-readable image.
+
+use rayon::prelude::*;
 
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
+
+/// Bins of the fine float histogram (2^18 = 1 MiB of counts; 2^16 measured equally fast
+/// but gives 4× larger rank error on peaked histograms).
+pub const BINS: usize = 1 << 18;
+/// Partial histograms built in parallel.
+pub const PARTS: usize = 2;
+/// Pixels per rayon task in the element-wise passes.
+const CHUNK: usize = 1 << 14;
 
 /// Float histogram equalisation for images of a fixed size; owns its scratch.
 #[derive(Debug, Clone)]
 pub struct HistEq {
     idx: Vec<u32>,
+    hist: Vec<Vec<u32>>,
 }
 
 impl HistEq {
@@ -18,16 +39,91 @@ impl HistEq {
     pub fn new(width: usize, height: usize) -> Self {
         Self {
             idx: Vec::with_capacity(width * height),
+            hist: vec![vec![0u32; BINS + 1]; PARTS],
         }
     }
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        self.idx.capacity() * 4
+        self.idx.capacity() * 4 + self.hist.iter().map(|h| h.capacity() * 4).sum::<usize>()
     }
 
-    /// Equalises `src` into `dst` (values in [0, 1]; NaN where `src` is not finite).
+    /// Equalises `src` into `dst` (values in [0, 1]; NaN where `src` is not finite); fast.
     pub fn process(&mut self, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+        check_same_size("HistEq src/dst", src, dst)?;
+        let s = src.as_slice();
+        let (lo, hi, n) = s
+            .par_chunks(CHUNK)
+            .map(|c| {
+                c.iter().fold((f32::INFINITY, f32::NEG_INFINITY, 0usize), |(l, h, n), &v| {
+                    if v.is_finite() { (l.min(v), h.max(v), n + 1) } else { (l, h, n) }
+                })
+            })
+            .reduce(
+                || (f32::INFINITY, f32::NEG_INFINITY, 0),
+                |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 + b.2),
+            );
+        let d = dst.as_mut_slice();
+        if n == 0 || lo == hi {
+            let mid = if n > 1 { 0.5 } else { 0.0 };
+            d.par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).for_each(|(d, s)| {
+                for (d, &v) in d.iter_mut().zip(s) {
+                    *d = if v.is_finite() { mid } else { f32::NAN };
+                }
+            });
+            return Ok(());
+        }
+        let scale = BINS as f64 / (hi as f64 - lo as f64);
+        let bin = move |v: f32| -> f64 { ((v as f64 - lo as f64) * scale).min(BINS as f64 - 0.5) };
+        // Partial histograms over halves of the image, in parallel, then summed.
+        let half = s.len().div_ceil(PARTS).max(1);
+        self.hist.par_iter_mut().zip(s.par_chunks(half)).for_each(|(h, part)| {
+            h.fill(0);
+            for &v in part {
+                if v.is_finite() {
+                    h[bin(v) as usize] += 1;
+                }
+            }
+        });
+        if let [h0, rest @ ..] = self.hist.as_mut_slice() {
+            for hk in rest.iter() {
+                for (a, &b) in h0.iter_mut().zip(hk.iter()) {
+                    *a += b;
+                }
+            }
+            // h0 → exclusive prefix sums, with the total in the extra last slot.
+            let mut acc = 0u32;
+            for c in h0.iter_mut() {
+                let v = *c;
+                *c = acc;
+                acc += v;
+            }
+        }
+        let cum = &self.hist[0];
+        let inv = 1.0 / (n - 1) as f64;
+        d.par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).for_each(|(d, s)| {
+            for (d, &v) in d.iter_mut().zip(s) {
+                *d = if v.is_finite() {
+                    let b = bin(v);
+                    let k = b as usize;
+                    let (c0, c1) = (cum[k] as f64, cum[k + 1] as f64);
+                    let cnt = c1 - c0;
+                    let r = (c0 + (b - k as f64) * cnt - 0.5).clamp(c0, c1 - 1.0);
+                    (r * inv) as f32
+                } else {
+                    f32::NAN
+                };
+            }
+        });
+        Ok(())
+    }
+
+    /// Equalises `src` into `dst` exactly (sorting; the reference).
+    pub fn process_reference(
+        &mut self,
+        src: &Image<f32>,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
         check_same_size("HistEq src/dst", src, dst)?;
         let s = src.as_slice();
         if self.idx.capacity() < s.len() {
@@ -66,6 +162,40 @@ impl HistEq {
         }
         Ok(())
     }
+
+    /// 16-bit equalisation: `round((cdf(v) − cdf_min) / (n − cdf_min) · 65535)`; an
+    /// image of one level is copied unchanged.
+    pub fn equalize_u16(&mut self, src: &Image<u16>, dst: &mut Image<u16>) -> Result<(), CoreError> {
+        check_same_size("HistEq::equalize_u16 src/dst", src, dst)?;
+        let s = src.as_slice();
+        let h = &mut self.hist[0][..1 << 16];
+        h.fill(0);
+        for &v in s {
+            h[v as usize] += 1;
+        }
+        let n = s.len() as u64;
+        let first = h.iter().position(|&c| c > 0);
+        let Some(first) = first else { return Ok(()) };
+        if h[first] as u64 == n {
+            dst.as_mut_slice().copy_from_slice(s);
+            return Ok(());
+        }
+        // h → the output level for each input level.
+        let cmin = h[first] as u64;
+        let scale = 65535.0 / (n - cmin) as f64;
+        let mut acc = 0u64;
+        for c in h.iter_mut() {
+            acc += *c as u64;
+            *c = ((acc.saturating_sub(cmin)) as f64 * scale).round() as u32;
+        }
+        let h = &*h;
+        dst.as_mut_slice().par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).for_each(|(d, s)| {
+            for (d, &v) in d.iter_mut().zip(s) {
+                *d = h[v as usize].min(65535) as u16;
+            }
+        });
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -76,10 +206,61 @@ mod tests {
     fn monotone_and_unit_range() {
         let src = Image::from_vec(4, 1, vec![10.0, -1.0, f32::NAN, 3.0]).unwrap();
         let mut dst = Image::new(4, 1, 0.0);
-        HistEq::new(4, 1).process(&src, &mut dst).unwrap();
-        assert_eq!(dst.get(1, 0), 0.0);
-        assert_eq!(dst.get(3, 0), 0.5);
-        assert_eq!(dst.get(0, 0), 1.0);
-        assert!(dst.get(2, 0).is_nan());
+        let mut he = HistEq::new(4, 1);
+        for fast in [false, true] {
+            if fast {
+                he.process(&src, &mut dst).unwrap();
+            } else {
+                he.process_reference(&src, &mut dst).unwrap();
+            }
+            assert_eq!(dst.get(1, 0), 0.0);
+            assert_eq!(dst.get(3, 0), 0.5);
+            assert_eq!(dst.get(0, 0), 1.0);
+            assert!(dst.get(2, 0).is_nan());
+        }
+    }
+
+    #[test]
+    fn fast_close_to_exact() {
+        let (w, h) = (300, 200);
+        let mut s = 99u64;
+        let data: Vec<f32> = (0..w * h)
+            .map(|i| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                let u = (s >> 40) as f32 / (1u64 << 24) as f32;
+                match i % 97 {
+                    0 => f32::NAN,
+                    1 => 1000.0, // outliers stretch the range
+                    2..=40 => 5.0 + 0.5 * u, // a peak (≈130 bins wide)
+                    _ => u * 30.0 + (i % 7) as f32, // ties
+                }
+            })
+            .collect();
+        let src = Image::from_vec(w, h, data).unwrap();
+        let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        let mut he = HistEq::new(w, h);
+        he.process(&src, &mut a).unwrap();
+        he.process_reference(&src, &mut b).unwrap();
+        let mut worst = 0.0f32;
+        for (x, y) in a.as_slice().iter().zip(b.as_slice()) {
+            assert_eq!(x.is_nan(), y.is_nan());
+            if !x.is_nan() {
+                worst = worst.max((x - y).abs());
+            }
+        }
+        assert!(worst < 2e-3, "worst {worst}");
+    }
+
+    #[test]
+    fn u16_equalisation() {
+        let src = Image::from_vec(4, 1, vec![100u16, 100, 200, 50000]).unwrap();
+        let mut dst = Image::new(4, 1, 0u16);
+        let mut he = HistEq::new(4, 1);
+        he.equalize_u16(&src, &mut dst).unwrap();
+        assert_eq!(dst.as_slice(), &[0, 0, 32768, 65535]);
+        let c = Image::new(3, 3, 7u16);
+        he.equalize_u16(&c, &mut Image::new(3, 3, 0)).unwrap();
     }
 }

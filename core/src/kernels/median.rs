@@ -1,7 +1,27 @@
-//! 3×3 and 5×5 median filters (reference implementations, edge pixels replicated).
+//! 3×3 and 5×5 median filters, edge pixels replicated.
+//!
+//! Fast paths (rayon over row blocks, no allocation):
+//! - 3×3: each column triple is sorted once (3 compare-exchanges) and shared by the three
+//!   windows that contain it; the median is then `med3(max of lows, med3 of mids, min of
+//!   highs)` — exact (Paeth / Smith 1990).
+//! - 5×5: each column of five is sorted once (9 compare-exchanges) and shared; per pixel
+//!   the five rows of the column-sorted window are sorted (a column-sorted then
+//!   row-sorted matrix stays column-sorted), after which element (i, j) has at least
+//!   (i+1)(j+1) elements ≤ it and (5−i)(5−j) ≥ it, so only 13 candidates can be the
+//!   median and it is their median (found by forgetful selection).
+//!
+//! The fast paths expect finite input (NaN orders differently from the reference's
+//! `total_cmp`); references are kept as `median3_reference` / `median5_reference`.
+
+use rayon::prelude::*;
 
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
+
+/// Pixels per inner block: the presorted columns of a block live on the stack.
+const CHUNK: usize = 64;
+/// Rows per rayon task.
+const ROWS_PER_TASK: usize = 8;
 
 fn median_n<const N: usize>(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
@@ -27,14 +47,149 @@ fn median_n<const N: usize>(src: &Image<f32>, dst: &mut Image<f32>) -> Result<()
     Ok(())
 }
 
-/// 3×3 median of `src` into `dst`.
-pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+/// 3×3 median of `src` into `dst` (scalar reference: sorts every window).
+pub fn median3_reference(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     median_n::<3>(src, dst)
 }
 
-/// 5×5 median of `src` into `dst`.
-pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+/// 5×5 median of `src` into `dst` (scalar reference: sorts every window).
+pub fn median5_reference(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     median_n::<5>(src, dst)
+}
+
+#[inline(always)]
+fn mn(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+#[inline(always)]
+fn mx(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+#[inline(always)]
+fn cx(v: &mut [f32], i: usize, j: usize) {
+    let (a, b) = (v[i], v[j]);
+    v[i] = mn(a, b);
+    v[j] = mx(a, b);
+}
+
+#[inline(always)]
+fn med3(a: f32, b: f32, c: f32) -> f32 {
+    mx(mn(a, b), mn(mx(a, b), c))
+}
+
+/// Sorts five values (optimal 9-exchange network).
+#[inline(always)]
+fn sort5(v: &mut [f32; 5]) {
+    for (i, j) in [(0, 1), (3, 4), (2, 4), (2, 3), (1, 4), (0, 3), (0, 2), (1, 3), (1, 2)] {
+        cx(v, i, j);
+    }
+}
+
+/// Median of 13 by forgetful selection: keep 8, drop min and max, add one, …
+#[inline(always)]
+fn median13(c: &mut [f32; 13]) -> f32 {
+    let mut lo = 0;
+    let mut hi = 8; // window c[lo..hi]
+    let mut next = 8;
+    while next < 13 {
+        for i in lo + 1..hi {
+            cx(c, lo, i);
+        }
+        for i in lo + 1..hi - 1 {
+            cx(c, i, hi - 1);
+        }
+        // Drop c[lo] (min) and c[hi-1] (max); bring in the next element.
+        c[hi - 1] = c[next];
+        lo += 1;
+        next += 1;
+    }
+    med3(c[lo], c[lo + 1], c[lo + 2])
+}
+
+fn rows_parallel(
+    src: &Image<f32>,
+    dst: &mut Image<f32>,
+    row: impl Fn(&Image<f32>, usize, &mut [f32]) + Sync,
+) -> Result<(), CoreError> {
+    check_same_size("median src/dst", src, dst)?;
+    let w = src.width();
+    if w == 0 {
+        return Ok(());
+    }
+    dst.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(blk, out)| {
+            for (k, o) in out.chunks_mut(w).enumerate() {
+                row(src, blk * ROWS_PER_TASK + k, o);
+            }
+        });
+    Ok(())
+}
+
+fn median3_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
+    let (w, h) = src.size();
+    let rows = [src.row(y.saturating_sub(1)), src.row(y), src.row((y + 1).min(h - 1))];
+    let mut x0 = 0;
+    while x0 < w {
+        let n = CHUNK.min(w - x0);
+        let (mut lo, mut mid, mut hi) = ([0.0f32; CHUNK + 2], [0.0f32; CHUNK + 2], [0.0f32; CHUNK + 2]);
+        for c in 0..n + 2 {
+            let x = (x0 + c).saturating_sub(1).min(w - 1);
+            let (a, b, d) = (rows[0][x], rows[1][x], rows[2][x]);
+            let (a, b) = (mn(a, b), mx(a, b));
+            let (b, d) = (mn(b, d), mx(b, d));
+            let (a, b) = (mn(a, b), mx(a, b));
+            (lo[c], mid[c], hi[c]) = (a, b, d);
+        }
+        for i in 0..n {
+            let l = mx(mx(lo[i], lo[i + 1]), lo[i + 2]);
+            let m = med3(mid[i], mid[i + 1], mid[i + 2]);
+            let u = mn(mn(hi[i], hi[i + 1]), hi[i + 2]);
+            out[x0 + i] = med3(l, m, u);
+        }
+        x0 += n;
+    }
+}
+
+fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
+    let (w, h) = src.size();
+    let rows: [&[f32]; 5] = core::array::from_fn(|k| src.row((y + k).saturating_sub(2).min(h - 1)));
+    let mut x0 = 0;
+    while x0 < w {
+        let n = CHUNK.min(w - x0);
+        let mut s = [[0.0f32; CHUNK + 4]; 5];
+        for c in 0..n + 4 {
+            let x = (x0 + c).saturating_sub(2).min(w - 1);
+            let mut v = [rows[0][x], rows[1][x], rows[2][x], rows[3][x], rows[4][x]];
+            sort5(&mut v);
+            for r in 0..5 {
+                s[r][c] = v[r];
+            }
+        }
+        for i in 0..n {
+            let mut m: [[f32; 5]; 5] = core::array::from_fn(|r| core::array::from_fn(|j| s[r][i + j]));
+            m.iter_mut().for_each(sort5);
+            let mut c = [
+                m[0][3], m[0][4], m[1][2], m[1][3], m[1][4], m[2][1], m[2][2], m[2][3], m[3][0],
+                m[3][1], m[3][2], m[4][0], m[4][1],
+            ];
+            out[x0 + i] = median13(&mut c);
+        }
+        x0 += n;
+    }
+}
+
+/// 3×3 median of `src` into `dst` (fast path; finite input).
+pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+    rows_parallel(src, dst, median3_row)
+}
+
+/// 5×5 median of `src` into `dst` (fast path; finite input).
+pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+    rows_parallel(src, dst, median5_row)
 }
 
 #[cfg(test)]
@@ -50,5 +205,42 @@ mod tests {
         assert_eq!(dst.get(4, 4), 1.0);
         median5(&src, &mut dst).unwrap();
         assert_eq!(dst.get(4, 4), 1.0);
+    }
+
+    #[test]
+    fn sort5_sorts_every_binary_input() {
+        for bits in 0..32u32 {
+            let mut v: [f32; 5] = core::array::from_fn(|i| ((bits >> i) & 1) as f32);
+            sort5(&mut v);
+            assert!(v.windows(2).all(|p| p[0] <= p[1]), "{bits:05b}");
+        }
+    }
+
+    fn noisy(w: usize, h: usize, levels: u32) -> Image<f32> {
+        let mut s = 0x1234_5678_9abc_def1u64;
+        let data = (0..w * h)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 33) as u32 % levels) as f32
+            })
+            .collect();
+        Image::from_vec(w, h, data).unwrap()
+    }
+
+    #[test]
+    fn fast_equals_reference() {
+        // Few levels → many ties; many levels → all distinct; odd sizes hit every edge.
+        for &(w, h, levels) in &[(1, 1, 5), (2, 3, 5), (7, 5, 3), (70, 41, 4), (131, 67, 1 << 20)] {
+            let src = noisy(w, h, levels);
+            let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            median3(&src, &mut a).unwrap();
+            median3_reference(&src, &mut b).unwrap();
+            assert_eq!(a, b, "3x3 {w}x{h}");
+            median5(&src, &mut a).unwrap();
+            median5_reference(&src, &mut b).unwrap();
+            assert_eq!(a, b, "5x5 {w}x{h}");
+        }
     }
 }

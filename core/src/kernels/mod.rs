@@ -2,13 +2,17 @@
 //! allocate; a stage that needs scratch owns it in a struct built once.
 //!
 //! Borders are handled by replicating the edge pixel unless a kernel says otherwise.
+//! Every kernel has a scalar reference beside its fast path; tests compare the two.
 
 pub mod gaussian;
+pub mod gaussian_reference;
 pub mod histeq;
 pub mod median;
+pub mod recursive;
 pub mod sobel;
 
 pub use gaussian::GaussianBlur;
+pub use gaussian_reference::gaussian_reference;
 pub use histeq::HistEq;
-pub use median::{median3, median5};
-pub use sobel::sobel;
+pub use median::{median3, median3_reference, median5, median5_reference};
+pub use sobel::{sobel, sobel_reference};
