@@ -139,7 +139,8 @@ impl GaussianBlur {
         self.rec.columns_transposed(dst.as_slice(), w, h, tmp);
         self.rec.columns_transposed(tmp, h, w, dst.as_mut_slice());
         self.rec.columns_transposed(self.mask.as_slice(), w, h, tmp);
-        self.rec.columns_transposed(tmp, h, w, self.mask.as_mut_slice());
+        self.rec
+            .columns_transposed(tmp, h, w, self.mask.as_mut_slice());
         dst.as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.mask.as_slice().par_chunks(chunk))
@@ -178,7 +179,11 @@ pub(crate) mod tests {
         let mut im = Image::new(w, h, 0.0f32);
         for y in 0..h {
             for x in 0..w {
-                let step = if x > w / 3 && y < 2 * h / 3 { 40.0 } else { 0.0 };
+                let step = if x > w / 3 && y < 2 * h / 3 {
+                    40.0
+                } else {
+                    0.0
+                };
                 let wave = 10.0 * ((x as f32 * 0.07).sin() + (y as f32 * 0.05).cos());
                 im.set(x, y, 30.0 + step + wave + noise * next());
             }
@@ -255,7 +260,10 @@ pub(crate) mod tests {
         let mut g = GaussianBlur::new(300, 200, 6.0).unwrap();
         let mut a = Image::new(300, 200, 0.0);
         g.process(&src, &mut a).unwrap();
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         let mut b = Image::new(300, 200, 0.0);
         pool.install(|| g.process(&src, &mut b)).unwrap();
         assert_eq!(a, b);

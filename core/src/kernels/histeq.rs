@@ -55,9 +55,16 @@ impl HistEq {
         let (lo, hi, n) = s
             .par_chunks(CHUNK)
             .map(|c| {
-                c.iter().fold((f32::INFINITY, f32::NEG_INFINITY, 0usize), |(l, h, n), &v| {
-                    if v.is_finite() { (l.min(v), h.max(v), n + 1) } else { (l, h, n) }
-                })
+                c.iter().fold(
+                    (f32::INFINITY, f32::NEG_INFINITY, 0usize),
+                    |(l, h, n), &v| {
+                        if v.is_finite() {
+                            (l.min(v), h.max(v), n + 1)
+                        } else {
+                            (l, h, n)
+                        }
+                    },
+                )
             })
             .reduce(
                 || (f32::INFINITY, f32::NEG_INFINITY, 0),
@@ -66,25 +73,30 @@ impl HistEq {
         let d = dst.as_mut_slice();
         if n == 0 || lo == hi {
             let mid = if n > 1 { 0.5 } else { 0.0 };
-            d.par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).for_each(|(d, s)| {
-                for (d, &v) in d.iter_mut().zip(s) {
-                    *d = if v.is_finite() { mid } else { f32::NAN };
-                }
-            });
+            d.par_chunks_mut(CHUNK)
+                .zip(s.par_chunks(CHUNK))
+                .for_each(|(d, s)| {
+                    for (d, &v) in d.iter_mut().zip(s) {
+                        *d = if v.is_finite() { mid } else { f32::NAN };
+                    }
+                });
             return Ok(());
         }
         let scale = BINS as f64 / (hi as f64 - lo as f64);
         let bin = move |v: f32| -> f64 { ((v as f64 - lo as f64) * scale).min(BINS as f64 - 0.5) };
         // Partial histograms over halves of the image, in parallel, then summed.
         let half = s.len().div_ceil(PARTS).max(1);
-        self.hist.par_iter_mut().zip(s.par_chunks(half)).for_each(|(h, part)| {
-            h.fill(0);
-            for &v in part {
-                if v.is_finite() {
-                    h[bin(v) as usize] += 1;
+        self.hist
+            .par_iter_mut()
+            .zip(s.par_chunks(half))
+            .for_each(|(h, part)| {
+                h.fill(0);
+                for &v in part {
+                    if v.is_finite() {
+                        h[bin(v) as usize] += 1;
+                    }
                 }
-            }
-        });
+            });
         if let [h0, rest @ ..] = self.hist.as_mut_slice() {
             for hk in rest.iter() {
                 for (a, &b) in h0.iter_mut().zip(hk.iter()) {
@@ -101,20 +113,22 @@ impl HistEq {
         }
         let cum = &self.hist[0];
         let inv = 1.0 / (n - 1) as f64;
-        d.par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).for_each(|(d, s)| {
-            for (d, &v) in d.iter_mut().zip(s) {
-                *d = if v.is_finite() {
-                    let b = bin(v);
-                    let k = b as usize;
-                    let (c0, c1) = (cum[k] as f64, cum[k + 1] as f64);
-                    let cnt = c1 - c0;
-                    let r = (c0 + (b - k as f64) * cnt - 0.5).clamp(c0, c1 - 1.0);
-                    (r * inv) as f32
-                } else {
-                    f32::NAN
-                };
-            }
-        });
+        d.par_chunks_mut(CHUNK)
+            .zip(s.par_chunks(CHUNK))
+            .for_each(|(d, s)| {
+                for (d, &v) in d.iter_mut().zip(s) {
+                    *d = if v.is_finite() {
+                        let b = bin(v);
+                        let k = b as usize;
+                        let (c0, c1) = (cum[k] as f64, cum[k + 1] as f64);
+                        let cnt = c1 - c0;
+                        let r = (c0 + (b - k as f64) * cnt - 0.5).clamp(c0, c1 - 1.0);
+                        (r * inv) as f32
+                    } else {
+                        f32::NAN
+                    };
+                }
+            });
         Ok(())
     }
 
@@ -165,7 +179,11 @@ impl HistEq {
 
     /// 16-bit equalisation: `round((cdf(v) − cdf_min) / (n − cdf_min) · 65535)`; an
     /// image of one level is copied unchanged.
-    pub fn equalize_u16(&mut self, src: &Image<u16>, dst: &mut Image<u16>) -> Result<(), CoreError> {
+    pub fn equalize_u16(
+        &mut self,
+        src: &Image<u16>,
+        dst: &mut Image<u16>,
+    ) -> Result<(), CoreError> {
         check_same_size("HistEq::equalize_u16 src/dst", src, dst)?;
         let s = src.as_slice();
         let h = &mut self.hist[0][..1 << 16];
@@ -189,11 +207,14 @@ impl HistEq {
             *c = ((acc.saturating_sub(cmin)) as f64 * scale).round() as u32;
         }
         let h = &*h;
-        dst.as_mut_slice().par_chunks_mut(CHUNK).zip(s.par_chunks(CHUNK)).for_each(|(d, s)| {
-            for (d, &v) in d.iter_mut().zip(s) {
-                *d = h[v as usize].min(65535) as u16;
-            }
-        });
+        dst.as_mut_slice()
+            .par_chunks_mut(CHUNK)
+            .zip(s.par_chunks(CHUNK))
+            .for_each(|(d, s)| {
+                for (d, &v) in d.iter_mut().zip(s) {
+                    *d = h[v as usize].min(65535) as u16;
+                }
+            });
         Ok(())
     }
 }
@@ -232,8 +253,8 @@ mod tests {
                 let u = (s >> 40) as f32 / (1u64 << 24) as f32;
                 match i % 97 {
                     0 => f32::NAN,
-                    1 => 1000.0, // outliers stretch the range
-                    2..=40 => 5.0 + 0.5 * u, // a peak (≈130 bins wide)
+                    1 => 1000.0,                    // outliers stretch the range
+                    2..=40 => 5.0 + 0.5 * u,        // a peak (≈130 bins wide)
                     _ => u * 30.0 + (i % 7) as f32, // ties
                 }
             })

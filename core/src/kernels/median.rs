@@ -82,7 +82,17 @@ fn med3(a: f32, b: f32, c: f32) -> f32 {
 /// Sorts five values (optimal 9-exchange network).
 #[inline(always)]
 fn sort5(v: &mut [f32; 5]) {
-    for (i, j) in [(0, 1), (3, 4), (2, 4), (2, 3), (1, 4), (0, 3), (0, 2), (1, 3), (1, 2)] {
+    for (i, j) in [
+        (0, 1),
+        (3, 4),
+        (2, 4),
+        (2, 3),
+        (1, 4),
+        (0, 3),
+        (0, 2),
+        (1, 3),
+        (1, 2),
+    ] {
         cx(v, i, j);
     }
 }
@@ -91,7 +101,7 @@ fn sort5(v: &mut [f32; 5]) {
 #[inline(always)]
 fn median13(c: &mut [f32; 13]) -> f32 {
     let mut lo = 0;
-    let mut hi = 8; // window c[lo..hi]
+    let hi = 8; // window c[lo..hi]
     let mut next = 8;
     while next < 13 {
         for i in lo + 1..hi {
@@ -131,11 +141,19 @@ fn rows_parallel(
 
 fn median3_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
     let (w, h) = src.size();
-    let rows = [src.row(y.saturating_sub(1)), src.row(y), src.row((y + 1).min(h - 1))];
+    let rows = [
+        src.row(y.saturating_sub(1)),
+        src.row(y),
+        src.row((y + 1).min(h - 1)),
+    ];
     let mut x0 = 0;
     while x0 < w {
         let n = CHUNK.min(w - x0);
-        let (mut lo, mut mid, mut hi) = ([0.0f32; CHUNK + 2], [0.0f32; CHUNK + 2], [0.0f32; CHUNK + 2]);
+        let (mut lo, mut mid, mut hi) = (
+            [0.0f32; CHUNK + 2],
+            [0.0f32; CHUNK + 2],
+            [0.0f32; CHUNK + 2],
+        );
         for c in 0..n + 2 {
             let x = (x0 + c).saturating_sub(1).min(w - 1);
             let (a, b, d) = (rows[0][x], rows[1][x], rows[2][x]);
@@ -170,7 +188,8 @@ fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
             }
         }
         for i in 0..n {
-            let mut m: [[f32; 5]; 5] = core::array::from_fn(|r| core::array::from_fn(|j| s[r][i + j]));
+            let mut m: [[f32; 5]; 5] =
+                core::array::from_fn(|r| core::array::from_fn(|j| s[r][i + j]));
             m.iter_mut().for_each(sort5);
             let mut c = [
                 m[0][3], m[0][4], m[1][2], m[1][3], m[1][4], m[2][1], m[2][2], m[2][3], m[3][0],
@@ -232,7 +251,13 @@ mod tests {
     #[test]
     fn fast_equals_reference() {
         // Few levels → many ties; many levels → all distinct; odd sizes hit every edge.
-        for &(w, h, levels) in &[(1, 1, 5), (2, 3, 5), (7, 5, 3), (70, 41, 4), (131, 67, 1 << 20)] {
+        for &(w, h, levels) in &[
+            (1, 1, 5),
+            (2, 3, 5),
+            (7, 5, 3),
+            (70, 41, 4),
+            (131, 67, 1 << 20),
+        ] {
             let src = noisy(w, h, levels);
             let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
             median3(&src, &mut a).unwrap();

@@ -50,7 +50,11 @@ fn pixel(a: &[f32], b: &[f32], c: &[f32], xm: usize, x: usize, xp: usize) -> (f3
 
 fn sobel_row(src: &Image<f32>, y: usize, gx: &mut [f32], gy: &mut [f32]) {
     let (w, h) = src.size();
-    let (a, b, c) = (src.row(y.saturating_sub(1)), src.row(y), src.row((y + 1).min(h - 1)));
+    let (a, b, c) = (
+        src.row(y.saturating_sub(1)),
+        src.row(y),
+        src.row((y + 1).min(h - 1)),
+    );
     let edge = |x: usize| pixel(a, b, c, x.saturating_sub(1), x, (x + 1).min(w - 1));
     (gx[0], gy[0]) = edge(0);
     if w > 1 {
@@ -115,7 +119,9 @@ mod tests {
             let src = Image::from_vec(
                 w,
                 h,
-                (0..w * h).map(|i| ((i * 7919) % 101) as f32 * 0.37).collect(),
+                (0..w * h)
+                    .map(|i| ((i * 7919) % 101) as f32 * 0.37)
+                    .collect(),
             )
             .unwrap();
             let (mut gx, mut gy) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));

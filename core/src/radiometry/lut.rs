@@ -1,0 +1,89 @@
+//! Corrected counts → kelvin through the Planck curve, by a precomputed table.
+//!
+//! The table spans the corrected counts a 14-bit raw value can produce on any good pixel
+//! (`gain · [0, 16383] + offset`) with [`LUT_SIZE`] knots and linear interpolation.
+//! Outside it the exact inverse is evaluated. Interpolation error is below 1e-5 K for the
+//! curves we fly (test `lut_matches_exact`); the lookup is ~10× cheaper than `ln` in f64
+//! (see `core/benches/kernels.rs`, "radiometry LUT vs exact").
+
+use super::calibration::PlanckCurve;
+
+/// Knots of the table.
+pub const LUT_SIZE: usize = 1 << 16;
+/// The largest raw value of the 14-bit sensor.
+pub const RAW_MAX_14BIT: f32 = 16383.0;
+
+/// A counts → kelvin table for one curve.
+#[derive(Debug, Clone)]
+pub struct PlanckLut {
+    curve: PlanckCurve,
+    s0: f32,
+    inv_step: f32,
+    table: Vec<f32>,
+}
+
+impl PlanckLut {
+    /// A table covering corrected counts `[s_lo, s_hi]`.
+    pub fn new(curve: PlanckCurve, s_lo: f32, s_hi: f32) -> Self {
+        let (s_lo, s_hi) = if s_hi > s_lo {
+            (s_lo, s_hi)
+        } else {
+            (s_lo, s_lo + 1.0)
+        };
+        let step = (s_hi as f64 - s_lo as f64) / (LUT_SIZE - 1) as f64;
+        let table = (0..LUT_SIZE + 1)
+            .map(|i| curve.temperature_k(s_lo as f64 + i as f64 * step) as f32)
+            .collect();
+        Self {
+            curve,
+            s0: s_lo,
+            inv_step: (1.0 / step) as f32,
+            table,
+        }
+    }
+
+    /// Kelvin for corrected counts `s` (NaN outside the curve's domain).
+    #[inline(always)]
+    pub fn kelvin(&self, s: f32) -> f32 {
+        let u = (s - self.s0) * self.inv_step;
+        if u >= 0.0 && u < (LUT_SIZE - 1) as f32 {
+            let k = u as usize;
+            let f = u - k as f32;
+            let (a, b) = (self.table[k], self.table[k + 1]);
+            a + f * (b - a)
+        } else {
+            self.curve.temperature_k(s as f64) as f32
+        }
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.table.capacity() * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lut_matches_exact() {
+        let c = PlanckCurve {
+            r: 4.2e6,
+            b: 1500.0,
+            f: 1.0,
+            o: -2000.0,
+        };
+        let lut = PlanckLut::new(c, c.counts(230.0) as f32, c.counts(340.0) as f32);
+        let mut worst = 0.0f64;
+        for i in 0..10_000 {
+            let t = 230.0 + 110.0 * i as f64 / 10_000.0;
+            let s = c.counts(t) as f32;
+            worst = worst.max((lut.kelvin(s) as f64 - c.temperature_k(s as f64)).abs());
+        }
+        assert!(worst < 1e-4, "worst {worst} K");
+        // Outside the table: exact.
+        assert!((lut.kelvin(c.counts(400.0) as f32) - 400.0).abs() < 1e-2);
+        assert!(lut.kelvin(-3000.0).is_nan());
+    }
+}

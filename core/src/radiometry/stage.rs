@@ -1,0 +1,258 @@
+//! The radiometric front-end stage (paper §4).
+//!
+//! Per frame, on caller-owned buffers, allocation-free:
+//! 1. `corrected = gain · raw + offset` (two-point correction to the array's median
+//!    pixel), then kelvin through the Planck curve by table ([`PlanckLut`]);
+//! 2. bad pixels rebuilt from their precomputed good neighbours ([`BadFix`]);
+//! 3. `temp_out` = temperature in °C; `ΔT = T − T_freestream`;
+//! 4. `L = Gaussian(ΔT, lowpass_sigma_px)` (the masked variant when any ΔT is NaN);
+//! 5. `var_out = ΔT / L − 1`, the local fractional variation of heat transfer, hence of
+//!    shear stress (×100 gives percent). Where `|L| < min_heating_k` (or L is NaN) the
+//!    pixel is NaN and counted as flagged.
+//!
+//! Dividing by the low-pass makes it agnostic of heating (ΔT > 0) or cooling (ΔT < 0).
+
+use rayon::prelude::*;
+
+use super::badfix::{BadFix, build_fixes};
+use super::calibration::{BadPixel, RadiometricCalibration};
+use super::lut::{PlanckLut, RAW_MAX_14BIT};
+use crate::CoreError;
+use crate::image::{Image, check_same_size};
+use crate::kernels::GaussianBlur;
+use crate::rig::ProcessingSpec;
+
+/// Kelvin at 0 °C.
+pub const ZERO_C_K: f32 = 273.15;
+/// Rows per rayon task in the element-wise passes (4 rows = 16 KiB of f32 at 1024 wide).
+const ROWS_PER_TASK: usize = 4;
+
+/// What one frame's radiometry did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RadiometryStats {
+    /// Pixels of `var_out` set NaN by the heating guard (|L| < min_heating_k or L NaN).
+    pub flagged_pixels: usize,
+    /// Pixels whose corrected counts fell outside the Planck curve's domain (NaN T).
+    pub nonfinite_temperature: usize,
+    /// Bad pixels rebuilt this frame.
+    pub rebuilt_pixels: usize,
+    /// Bad pixels with no good neighbour in reach (left NaN).
+    pub unrepaired_pixels: usize,
+    /// Mean ΔT = T − T_freestream over finite pixels, kelvin.
+    pub mean_delta_t_k: f64,
+    /// Coldest finite temperature, °C.
+    pub min_temp_c: f32,
+    /// Warmest finite temperature, °C.
+    pub max_temp_c: f32,
+}
+
+/// The radiometric front-end for one calibration and processing spec.
+#[derive(Debug)]
+pub struct Radiometry {
+    width: usize,
+    height: usize,
+    gain: Vec<f32>,
+    offset: Vec<f32>,
+    lut: PlanckLut,
+    fixes: Vec<BadFix>,
+    delta: Image<f32>,
+    low: Image<f32>,
+    blur: GaussianBlur,
+    min_heating_k: f32,
+}
+
+impl Radiometry {
+    /// Builds the stage: checks the calibration, precomputes the table and the
+    /// bad-pixel recipes, sizes every buffer.
+    pub fn new(
+        calib: &RadiometricCalibration,
+        processing: &ProcessingSpec,
+    ) -> Result<Self, CoreError> {
+        let (w, h) = (calib.width, calib.height);
+        let n = w * h;
+        for (what, len) in [
+            ("calibration gain", calib.gain.len()),
+            ("calibration offset", calib.offset.len()),
+            ("calibration bad-pixel map", calib.bad.len()),
+        ] {
+            if len != n {
+                return Err(CoreError::SizeMismatch {
+                    what,
+                    expected_w: w,
+                    expected_h: h,
+                    got_w: len,
+                    got_h: 1,
+                });
+            }
+        }
+        if !(processing.min_heating_k.is_finite() && processing.min_heating_k >= 0.0) {
+            return Err(CoreError::InvalidParameter {
+                name: "processing.min_heating_k",
+                value: processing.min_heating_k,
+                reason: "must be finite and ≥ 0",
+            });
+        }
+        let c = calib.curve;
+        if ![c.r, c.b, c.f, c.o].iter().all(|v| v.is_finite()) || c.b <= 0.0 {
+            return Err(CoreError::InvalidParameter {
+                name: "calibration.curve.b",
+                value: c.b,
+                reason: "Planck curve parameters must be finite with B > 0",
+            });
+        }
+        let blur = GaussianBlur::new(w, h, processing.lowpass_sigma_px as f32)?;
+        let (mut s_lo, mut s_hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for i in (0..n).filter(|&i| calib.bad[i] == BadPixel::Good) {
+            for raw in [0.0, RAW_MAX_14BIT] {
+                let s = calib.gain[i] * raw + calib.offset[i];
+                if s.is_finite() {
+                    s_lo = s_lo.min(s);
+                    s_hi = s_hi.max(s);
+                }
+            }
+        }
+        if !s_lo.is_finite() {
+            (s_lo, s_hi) = (0.0, RAW_MAX_14BIT);
+        }
+        Ok(Self {
+            width: w,
+            height: h,
+            gain: calib.gain.clone(),
+            offset: calib.offset.clone(),
+            lut: PlanckLut::new(c, s_lo, s_hi),
+            fixes: build_fixes(w, h, &calib.bad),
+            delta: Image::new(w, h, 0.0),
+            low: Image::new(w, h, 0.0),
+            blur,
+            min_heating_k: processing.min_heating_k as f32,
+        })
+    }
+
+    /// `(width, height)` of the frames this stage takes.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Bytes of scratch and tables held.
+    pub fn scratch_bytes(&self) -> usize {
+        (self.gain.capacity() + self.offset.capacity()) * 4
+            + self.lut.bytes()
+            + self.fixes.capacity() * core::mem::size_of::<BadFix>()
+            + self.delta.bytes()
+            + self.low.bytes()
+            + self.blur.scratch_bytes()
+    }
+
+    /// The low-pass `L` of the last frame (kelvin), for diagnostics.
+    pub fn lowpass(&self) -> &Image<f32> {
+        &self.low
+    }
+
+    /// Raw counts → `temp_out` (°C) and `var_out` (ΔT / L − 1; ×100 for percent).
+    pub fn process(
+        &mut self,
+        raw: &Image<u16>,
+        freestream_c: f64,
+        temp_out: &mut Image<f32>,
+        var_out: &mut Image<f32>,
+    ) -> Result<RadiometryStats, CoreError> {
+        check_same_size("Radiometry raw/delta", &self.delta, raw)?;
+        check_same_size("Radiometry temp_out", &self.delta, temp_out)?;
+        check_same_size("Radiometry var_out", &self.delta, var_out)?;
+        if !freestream_c.is_finite() {
+            return Err(CoreError::InvalidParameter {
+                name: "freestream_c",
+                value: freestream_c,
+                reason: "must be finite",
+            });
+        }
+        let fs = freestream_c as f32;
+        let chunk = self.width * ROWS_PER_TASK;
+        let lut = &self.lut;
+        // 1 + 3: counts → °C and ΔT.
+        let nonfinite: usize = temp_out
+            .as_mut_slice()
+            .par_chunks_mut(chunk)
+            .zip(self.delta.as_mut_slice().par_chunks_mut(chunk))
+            .zip(raw.as_slice().par_chunks(chunk))
+            .zip(
+                self.gain
+                    .par_chunks(chunk)
+                    .zip(self.offset.par_chunks(chunk)),
+            )
+            .map(|(((t, d), r), (g, o))| {
+                let mut bad = 0;
+                for i in 0..t.len() {
+                    let s = g[i] * r[i] as f32 + o[i];
+                    let tc = lut.kelvin(s) - ZERO_C_K;
+                    bad += usize::from(!tc.is_finite());
+                    t[i] = tc;
+                    d[i] = tc - fs;
+                }
+                bad
+            })
+            .sum();
+        // 2: bad pixels from good neighbours only.
+        let (temp, delta) = (temp_out.as_mut_slice(), self.delta.as_mut_slice());
+        let (mut unrepaired, mut bad_nonfinite) = (0, 0);
+        for f in &self.fixes {
+            let v = f.value(temp);
+            unrepaired += usize::from(f.n == 0);
+            bad_nonfinite += usize::from(!temp[f.idx as usize].is_finite());
+            temp[f.idx as usize] = v;
+            delta[f.idx as usize] = v - fs;
+        }
+        // Bad pixels' own (overwritten) values do not count.
+        let nonfinite = nonfinite - bad_nonfinite;
+        let any_nan = nonfinite > 0 || unrepaired > 0;
+        // 4: low-pass.
+        if any_nan {
+            self.blur.process_masked(&self.delta, &mut self.low)?;
+        } else {
+            self.blur.process(&self.delta, &mut self.low)?;
+        }
+        // 5: fractional variation with the heating guard; statistics.
+        let guard = self.min_heating_k;
+        let init = (0usize, 0usize, 0.0f64, f32::INFINITY, f32::NEG_INFINITY);
+        let (flagged, finite, sum, tmin, tmax) = var_out
+            .as_mut_slice()
+            .par_chunks_mut(chunk)
+            .zip(self.delta.as_slice().par_chunks(chunk))
+            .zip(self.low.as_slice().par_chunks(chunk))
+            .zip(temp_out.as_slice().par_chunks(chunk))
+            .map(|(((v, d), l), t)| {
+                let (mut fl, mut nf, mut s, mut lo, mut hi) = init;
+                let mut row_sum = 0.0f32;
+                for i in 0..v.len() {
+                    let ok = l[i].abs() >= guard; // false for NaN
+                    v[i] = if ok { d[i] / l[i] - 1.0 } else { f32::NAN };
+                    fl += usize::from(!ok);
+                    if d[i].is_finite() {
+                        nf += 1;
+                        row_sum += d[i];
+                        lo = lo.min(t[i]);
+                        hi = hi.max(t[i]);
+                    }
+                }
+                s += row_sum as f64;
+                (fl, nf, s, lo, hi)
+            })
+            .reduce(
+                || init,
+                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
+            );
+        Ok(RadiometryStats {
+            flagged_pixels: flagged,
+            nonfinite_temperature: nonfinite,
+            rebuilt_pixels: self.fixes.len() - unrepaired,
+            unrepaired_pixels: unrepaired,
+            mean_delta_t_k: if finite > 0 {
+                sum / finite as f64
+            } else {
+                f64::NAN
+            },
+            min_temp_c: tmin,
+            max_temp_c: tmax,
+        })
+    }
+}
