@@ -1,7 +1,26 @@
-//! Radiometric fitting from uniform-plate stacks (paper §4). (Stub.)
+//! Radiometric fitting from uniform-plate stacks (paper §4).
+//!
+//! 1. Per pixel, per plate: temporal mean and variance ([`crate::plate_stats`]).
+//! 2. Bad-pixel map ([`crate::bad_pixels`]).
+//! 3. Two-point gain/offset from the coldest and warmest plates, normalising every pixel
+//!    to the array's median response: `corrected = gain · raw + offset` with
+//!    `gain = median(warm − cold) / (warm − cold)` and
+//!    `offset = median(cold) − gain · cold`.
+//! 4. The counts → temperature curve through all plates: the good-pixel mean of the
+//!    corrected plate means vs plate temperature ([`crate::planck_fit`]).
+//! 5. Per plate, the RMS over good pixels of (curve⁻¹(corrected mean) − plate T), kelvin.
 
 use irfront_core::Image;
-use irfront_core::radiometry::RadiometricCalibration;
+use irfront_core::radiometry::{BadPixel, RadiometricCalibration};
+use rayon::prelude::*;
+
+use crate::bad_pixels::classify;
+pub use crate::error::CalibError;
+use crate::planck_fit::fit_planck;
+use crate::plate_stats::{median, temporal_stats};
+
+/// Kelvin at 0 °C.
+const ZERO_C_K: f64 = 273.15;
 
 /// Several frames of one uniform plate at a known temperature.
 #[derive(Debug, Clone)]
@@ -12,23 +31,124 @@ pub struct PlateStack {
     pub frames: Vec<Image<u16>>,
 }
 
-/// Errors of the fit.
-#[derive(Debug, thiserror::Error)]
-pub enum CalibError {
-    /// Not enough data.
-    #[error("radiometric calibration needs {need}, got {got}")]
-    NotEnoughData {
-        /// What was needed.
-        need: &'static str,
-        /// What was given.
-        got: String,
-    },
+fn check_input(plates: &[PlateStack]) -> Result<(usize, usize), CalibError> {
+    if plates.len() < 3 {
+        return Err(CalibError::NotEnoughData {
+            need: "at least 3 plates",
+            got: format!("{} plates", plates.len()),
+        });
+    }
+    let Some(first) = plates[0].frames.first() else {
+        return Err(CalibError::NotEnoughData {
+            need: "at least 2 frames per plate",
+            got: "a plate with none".into(),
+        });
+    };
+    let (w, h) = first.size();
+    for p in plates {
+        if p.frames.len() < 2 {
+            return Err(CalibError::NotEnoughData {
+                need: "at least 2 frames per plate",
+                got: format!("{} at {} °C", p.frames.len(), p.temp_c),
+            });
+        }
+        if !p.temp_c.is_finite() {
+            return Err(CalibError::NotEnoughData {
+                need: "finite plate temperatures",
+                got: format!("{}", p.temp_c),
+            });
+        }
+        for f in &p.frames {
+            if f.size() != (w, h) {
+                return Err(CalibError::SizeMismatch {
+                    what: format!("plate frame at {} °C", p.temp_c),
+                    expected_w: w,
+                    expected_h: h,
+                    got_w: f.width(),
+                    got_h: f.height(),
+                });
+            }
+        }
+    }
+    Ok((w, h))
 }
 
 /// Fits gain/offset, the bad-pixel map and the counts → temperature curve.
-pub fn fit(_plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> {
-    Err(CalibError::NotEnoughData {
-        need: "an implementation",
-        got: "a stub".into(),
+pub fn fit(plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> {
+    let (w, h) = check_input(plates)?;
+    let mut order: Vec<usize> = (0..plates.len()).collect();
+    order.sort_by(|&a, &b| plates[a].temp_c.total_cmp(&plates[b].temp_c));
+    let (tc, tw) = (
+        plates[order[0]].temp_c,
+        plates[order[order.len() - 1]].temp_c,
+    );
+    if tw - tc < 1.0 {
+        return Err(CalibError::NotEnoughData {
+            need: "coldest and warmest plates at least 1 K apart",
+            got: format!("{tc} °C and {tw} °C"),
+        });
+    }
+    let stats: Vec<_> = order
+        .iter()
+        .map(|&i| temporal_stats(&plates[i].frames))
+        .collect();
+    let bad = classify(&stats);
+    let (cold, warm) = (&stats[0], &stats[stats.len() - 1]);
+    let n = w * h;
+    let good: Vec<usize> = (0..n).filter(|&i| bad[i] == BadPixel::Good).collect();
+    if good.len() < n / 2 {
+        return Err(CalibError::NotEnoughData {
+            need: "a majority of good pixels",
+            got: format!("{} of {n}", good.len()),
+        });
+    }
+    let resp_good: Vec<f64> = good.iter().map(|&i| warm.mean[i] - cold.mean[i]).collect();
+    let med_resp = median(&resp_good);
+    let cold_good: Vec<f64> = good.iter().map(|&i| cold.mean[i]).collect();
+    let med_cold = median(&cold_good);
+    let (gain, offset): (Vec<f32>, Vec<f32>) = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if bad[i] != BadPixel::Good {
+                return (1.0, 0.0);
+            }
+            let g = med_resp / (warm.mean[i] - cold.mean[i]);
+            (g as f32, (med_cold - g * cold.mean[i]) as f32)
+        })
+        .unzip();
+    // Array-mean corrected counts per plate (good pixels), with the applied f32 gain/offset.
+    let corrected = |p: &crate::plate_stats::TemporalStats, i: usize| {
+        gain[i] as f64 * p.mean[i] + offset[i] as f64
+    };
+    let s: Vec<f64> = stats
+        .iter()
+        .map(|p| good.par_iter().map(|&i| corrected(p, i)).sum::<f64>() / good.len() as f64)
+        .collect();
+    let t_k: Vec<f64> = order.iter().map(|&i| plates[i].temp_c + ZERO_C_K).collect();
+    let curve = fit_planck(&t_k, &s)?;
+    let sorted_residual: Vec<f64> = stats
+        .iter()
+        .zip(&t_k)
+        .map(|(p, &t)| {
+            let ss: f64 = good
+                .par_iter()
+                .map(|&i| (curve.temperature_k(corrected(p, i)) - t).powi(2))
+                .sum();
+            (ss / good.len() as f64).sqrt()
+        })
+        .collect();
+    // Residuals in the caller's plate order.
+    let mut plate_residual_k = vec![0.0; plates.len()];
+    for (k, &i) in order.iter().enumerate() {
+        plate_residual_k[i] = sorted_residual[k];
+    }
+    Ok(RadiometricCalibration {
+        width: w,
+        height: h,
+        gain,
+        offset,
+        bad,
+        curve,
+        plate_residual_k,
     })
 }
