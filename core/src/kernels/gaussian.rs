@@ -1,8 +1,8 @@
 //! Gaussian low-pass whose cost does not grow with σ.
 //!
-//! [`GaussianBlur::process`] runs the recursive filter of [`super::recursive`] (two
-//! column passes, each writing transposed, rayon over column blocks), edge pixels
-//! replicated. [`GaussianBlur::process_reference`] is the exact 3σ-truncated separable
+//! [`GaussianBlur::process`] runs the recursive filter of [`super::recursive`] (a
+//! vertical pass over column blocks, a horizontal pass over row groups, both rayon),
+//! edge pixels replicated. [`GaussianBlur::process_reference`] is the exact 3σ-truncated separable
 //! convolution it is tested against.
 //!
 //! Accuracy against the exact kernel (test `fast_matches_exact_kernel`, a field with a
@@ -39,8 +39,8 @@ pub struct GaussianBlur {
     height: usize,
     rec: RecursiveGaussian,
     kernel: Vec<f32>,
-    /// Transposed intermediate (`width` rows of `height`); the reference uses it as a
-    /// plain `width × height` image.
+    /// Intermediate in column blocks (see `RecursiveGaussian::vertical_to_blocks`); the
+    /// reference uses it as a plain `width × height` image.
     tmp: Image<f32>,
     /// Mask weights for the masked variant.
     mask: Image<f32>,
@@ -87,8 +87,8 @@ impl GaussianBlur {
         self.check("GaussianBlur dst", dst)?;
         let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
-        self.rec.columns_transposed(src.as_slice(), w, h, tmp);
-        self.rec.columns_transposed(tmp, h, w, dst.as_mut_slice());
+        self.rec.vertical_to_blocks(src.as_slice(), w, h, tmp);
+        self.rec.horizontal_from_blocks(tmp, w, h, dst.as_mut_slice());
         Ok(())
     }
 
@@ -97,8 +97,8 @@ impl GaussianBlur {
         self.check("GaussianBlur buf", buf)?;
         let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
-        self.rec.columns_transposed(buf.as_slice(), w, h, tmp);
-        self.rec.columns_transposed(tmp, h, w, buf.as_mut_slice());
+        self.rec.vertical_to_blocks(buf.as_slice(), w, h, tmp);
+        self.rec.horizontal_from_blocks(tmp, w, h, buf.as_mut_slice());
         Ok(())
     }
 
@@ -136,11 +136,11 @@ impl GaussianBlur {
             });
         let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
-        self.rec.columns_transposed(dst.as_slice(), w, h, tmp);
-        self.rec.columns_transposed(tmp, h, w, dst.as_mut_slice());
-        self.rec.columns_transposed(self.mask.as_slice(), w, h, tmp);
+        self.rec.vertical_to_blocks(dst.as_slice(), w, h, tmp);
+        self.rec.horizontal_from_blocks(tmp, w, h, dst.as_mut_slice());
+        self.rec.vertical_to_blocks(self.mask.as_slice(), w, h, tmp);
         self.rec
-            .columns_transposed(tmp, h, w, self.mask.as_mut_slice());
+            .horizontal_from_blocks(tmp, w, h, self.mask.as_mut_slice());
         dst.as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.mask.as_slice().par_chunks(chunk))

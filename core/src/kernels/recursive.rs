@@ -8,18 +8,22 @@
 //!   the last three causal outputs, computed numerically at construction (so it does not
 //!   depend on a sign convention for the published matrix).
 //!
-//! Each pass filters the *columns* of its input and writes the result transposed; two
-//! passes give the 2-D blur in the original orientation. Columns are processed in blocks
-//! of [`LANES`] so the inner loop runs on contiguous lanes (vectorised) and the blocks run
-//! in parallel with rayon; every block is computed the same way serially or in parallel,
-//! so the output does not depend on the thread count.
+//! The vertical pass runs over column blocks of [`BLOCK_W`] (contiguous lanes,
+//! vectorised, one rayon task per block) into a block-major scratch, so each task owns
+//! its block and streams through it; the horizontal pass filters [`ROWS`] rows at a time
+//! as lanes, row groups in parallel. (A first version wrote both passes transposed: the
+//! 4 KiB-strided stores of 1024² images alias in L1 and it ran 20× slower.) Every block
+//! and row group is computed the same way serially or in parallel, so the output does
+//! not depend on the thread count.
 
 use rayon::prelude::*;
 
-/// Columns per block: 16 f32 lanes = four SSE / two AVX / four NEON registers per state,
-/// enough independent chains to hide the recursion's latency. 8 measured ~30 % slower
-/// on 1024², 32 no faster.
-pub const LANES: usize = 16;
+/// Columns per block of the vertical pass (a 64-column × 1024-row block is 256 KiB and
+/// stays in L2 between the causal and anticausal sweeps).
+pub const BLOCK_W: usize = 64;
+/// Rows filtered together as lanes by the horizontal pass: 8 f32 = two SSE / NEON
+/// vectors per state, two independent recursion chains.
+pub const ROWS: usize = 8;
 
 /// The recursive filter's coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,71 +109,155 @@ impl RecursiveGaussian {
         }
     }
 
-    /// Filters the columns of `src` (`h` rows of `w`) and writes the result transposed
-    /// into `dst` (`w` rows of `h`). Blocks of columns run in parallel.
-    pub fn columns_transposed(&self, src: &[f32], w: usize, h: usize, dst: &mut [f32]) {
-        debug_assert_eq!(src.len(), w * h);
-        debug_assert_eq!(dst.len(), w * h);
-        dst.par_chunks_mut(LANES * h)
-            .enumerate()
-            .for_each(|(blk, out)| self.block(src, w, h, blk * LANES, out));
+    /// The anticausal start `y[N], y[N+1], y[N+2]` from the last input `u` and the last
+    /// three causal outputs `w1 = w[N−1], w2, w3`.
+    #[inline(always)]
+    fn tail(&self, u: f32, w1: f32, w2: f32, w3: f32) -> [f32; 3] {
+        let d = [w1 - u, w2 - u, w3 - u];
+        core::array::from_fn(|j| {
+            let m = self.m[j];
+            u + m[0] * d[0] + m[1] * d[1] + m[2] * d[2]
+        })
     }
 
-    /// One block of up to [`LANES`] columns starting at `x0`; `out` is their transposed rows.
-    fn block(&self, src: &[f32], w: usize, h: usize, x0: usize, out: &mut [f32]) {
-        let n = out.len() / h;
-        let (b, [a0, a1, a2]) = (self.b, self.a);
-        let mut x = [0.0f32; LANES];
-        let load = |y: usize, x: &mut [f32; LANES]| {
-            x[..n].copy_from_slice(&src[y * w + x0..y * w + x0 + n]);
-        };
-        // Causal pass, steady state of the replicated first row.
-        load(0, &mut x);
-        let first = x;
-        let (mut s1, mut s2, mut s3) = (x, x, x);
-        for y in 0..h {
-            load(y, &mut x);
-            let mut v = [0.0f32; LANES];
-            for l in 0..LANES {
-                v[l] = b * x[l] + a0 * s1[l] + a1 * s2[l] + a2 * s3[l];
-            }
-            for l in 0..n {
-                out[l * h + y] = v[l];
-            }
-            (s3, s2, s1) = (s2, s1, v);
+    /// Vertical pass: filters the columns of `src` (`h` rows of `w`, row-major) into
+    /// `tmp` laid out in column blocks of [`BLOCK_W`] (block `b` is a contiguous
+    /// `h × bw` row-major tile), so each rayon task owns one block and streams through it.
+    pub fn vertical_to_blocks(&self, src: &[f32], w: usize, h: usize, tmp: &mut [f32]) {
+        debug_assert_eq!(src.len(), w * h);
+        debug_assert_eq!(tmp.len(), w * h);
+        if w == 0 || h == 0 {
+            return;
         }
-        // Anticausal initial state from the replicated last row (Triggs–Sdika).
-        load(h - 1, &mut x);
-        let u = x;
-        let wat = |k: usize, l: usize| {
-            if k < h {
-                out[l * h + h - 1 - k]
-            } else {
-                first[l]
+        tmp.par_chunks_mut(BLOCK_W * h)
+            .enumerate()
+            .for_each(|(blk, out)| self.vertical_block(src, w, h, blk * BLOCK_W, out));
+    }
+
+    fn vertical_block(&self, src: &[f32], w: usize, h: usize, x0: usize, out: &mut [f32]) {
+        let bw = out.len() / h;
+        let (b, [a0, a1, a2]) = (self.b, self.a);
+        let first = &src[x0..x0 + bw];
+        let mut s1 = [0.0f32; BLOCK_W];
+        s1[..bw].copy_from_slice(first);
+        let (mut s2, mut s3) = (s1, s1);
+        let (s1, s2, s3) = (&mut s1[..bw], &mut s2[..bw], &mut s3[..bw]);
+        for y in 0..h {
+            let x = &src[y * w + x0..y * w + x0 + bw];
+            let o = &mut out[y * bw..(y + 1) * bw];
+            for l in 0..bw {
+                let v = b * x[l] + a0 * s1[l] + a1 * s2[l] + a2 * s3[l];
+                o[l] = v;
+                s3[l] = s2[l];
+                s2[l] = s1[l];
+                s1[l] = v;
             }
+        }
+        // Anticausal start from the replicated last row (Triggs–Sdika).
+        let last = &src[(h - 1) * w + x0..(h - 1) * w + x0 + bw];
+        let at = |k: usize, l: usize| if k < h { out[(h - 1 - k) * bw + l] } else { first[l] };
+        let (mut t1, mut t2, mut t3) = ([0.0f32; BLOCK_W], [0.0f32; BLOCK_W], [0.0f32; BLOCK_W]);
+        for l in 0..bw {
+            [t1[l], t2[l], t3[l]] = self.tail(last[l], at(0, l), at(1, l), at(2, l));
+        }
+        let (t1, t2, t3) = (&mut t1[..bw], &mut t2[..bw], &mut t3[..bw]);
+        for y in (0..h).rev() {
+            let o = &mut out[y * bw..(y + 1) * bw];
+            for l in 0..bw {
+                let v = b * o[l] + a0 * t1[l] + a1 * t2[l] + a2 * t3[l];
+                o[l] = v;
+                t3[l] = t2[l];
+                t2[l] = t1[l];
+                t1[l] = v;
+            }
+        }
+    }
+
+    /// Horizontal pass: filters the rows of the block-laid-out `tmp` (see
+    /// [`Self::vertical_to_blocks`]) into row-major `dst`, [`ROWS`] rows at a time as
+    /// independent lanes (hiding the recursion's latency), row groups in parallel.
+    pub fn horizontal_from_blocks(&self, tmp: &[f32], w: usize, h: usize, dst: &mut [f32]) {
+        debug_assert_eq!(tmp.len(), w * h);
+        debug_assert_eq!(dst.len(), w * h);
+        if w == 0 || h == 0 {
+            return;
+        }
+        dst.par_chunks_mut(ROWS * w)
+            .enumerate()
+            .for_each(|(g, out)| self.horizontal_group(tmp, w, h, g * ROWS, out));
+    }
+
+    fn horizontal_group(&self, tmp: &[f32], w: usize, h: usize, y0: usize, out: &mut [f32]) {
+        let nr = out.len() / w;
+        let (b, [a0, a1, a2]) = (self.b, self.a);
+        let nblk = w.div_ceil(BLOCK_W);
+        // A tile of BLOCK_W columns × ROWS rows, lane-major (tile[x][row]) so the
+        // recursion runs on whole vectors; lanes past nr repeat the last row.
+        let mut tile = [[0.0f32; ROWS]; BLOCK_W];
+        let tile_of = |blk: usize| {
+            let bw = BLOCK_W.min(w - blk * BLOCK_W);
+            (bw, &tmp[blk * BLOCK_W * h..blk * BLOCK_W * h + bw * h])
         };
-        let mut t = [[0.0f32; LANES]; 3];
-        for l in 0..n {
-            let d = [wat(0, l) - u[l], wat(1, l) - u[l], wat(2, l) - u[l]];
-            for (j, tj) in t.iter_mut().enumerate() {
-                let m = self.m[j];
-                tj[l] = u[l] + m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
+        let first: [f32; ROWS] = core::array::from_fn(|l| tile_of(0).1[(y0 + l.min(nr - 1)) * tile_of(0).0]);
+        let (mut s1, mut s2, mut s3) = (first, first, first);
+        for blk in 0..nblk {
+            let (bw, src) = tile_of(blk);
+            for l in 0..ROWS {
+                let row = &src[(y0 + l.min(nr - 1)) * bw..][..bw];
+                for (xi, &v) in row.iter().enumerate() {
+                    tile[xi][l] = v;
+                }
+            }
+            for t in tile.iter_mut().take(bw) {
+                let mut v = [0.0f32; ROWS];
+                for l in 0..ROWS {
+                    v[l] = b * t[l] + a0 * s1[l] + a1 * s2[l] + a2 * s3[l];
+                }
+                *t = v;
+                (s3, s2, s1) = (s2, s1, v);
+            }
+            let x0 = blk * BLOCK_W;
+            for l in 0..nr {
+                for (xi, o) in out[l * w + x0..l * w + x0 + bw].iter_mut().enumerate() {
+                    *o = tile[xi][l];
+                }
+            }
+        }
+        // Anticausal start from the replicated last column.
+        let (bw_last, src_last) = tile_of(nblk - 1);
+        let mut t = [[0.0f32; ROWS]; 3];
+        for l in 0..ROWS {
+            let r = l.min(nr - 1);
+            let at = |k: usize| if k < w { out[r * w + w - 1 - k] } else { first[l] };
+            let u = src_last[(y0 + r) * bw_last + bw_last - 1];
+            let tl = self.tail(u, at(0), at(1), at(2));
+            for j in 0..3 {
+                t[j][l] = tl[j];
             }
         }
         let [mut t1, mut t2, mut t3] = t;
-        for y in (0..h).rev() {
-            let mut wv = [0.0f32; LANES];
-            for l in 0..n {
-                wv[l] = out[l * h + y];
+        for blk in (0..nblk).rev() {
+            let x0 = blk * BLOCK_W;
+            let bw = BLOCK_W.min(w - x0);
+            for l in 0..ROWS {
+                let r = l.min(nr - 1);
+                for (xi, &v) in out[r * w + x0..r * w + x0 + bw].iter().enumerate() {
+                    tile[xi][l] = v;
+                }
             }
-            let mut v = [0.0f32; LANES];
-            for l in 0..LANES {
-                v[l] = b * wv[l] + a0 * t1[l] + a1 * t2[l] + a2 * t3[l];
+            for t in tile.iter_mut().take(bw).rev() {
+                let mut v = [0.0f32; ROWS];
+                for l in 0..ROWS {
+                    v[l] = b * t[l] + a0 * t1[l] + a1 * t2[l] + a2 * t3[l];
+                }
+                *t = v;
+                (t3, t2, t1) = (t2, t1, v);
             }
-            for l in 0..n {
-                out[l * h + y] = v[l];
+            for l in 0..nr {
+                for (xi, o) in out[l * w + x0..l * w + x0 + bw].iter_mut().enumerate() {
+                    *o = tile[xi][l];
+                }
             }
-            (t3, t2, t1) = (t2, t1, v);
         }
     }
 }
@@ -195,13 +283,16 @@ mod tests {
 
     #[test]
     fn constant_columns_are_preserved_at_edges() {
-        let (w, h) = (20, 37);
+        let (w, h) = (70, 37);
         let src: Vec<f32> = (0..w * h).map(|i| (i % w) as f32).collect();
-        let mut dst = vec![0.0; w * h];
-        RecursiveGaussian::new(5.0).columns_transposed(&src, w, h, &mut dst);
+        let mut tmp = vec![0.0; w * h];
+        RecursiveGaussian::new(5.0).vertical_to_blocks(&src, w, h, &mut tmp);
         for x in 0..w {
+            let (blk, xi) = (x / BLOCK_W, x % BLOCK_W);
+            let bw = BLOCK_W.min(w - blk * BLOCK_W);
             for y in 0..h {
-                assert!((dst[x * h + y] - x as f32).abs() < 1e-3 * (1.0 + x as f32));
+                let v = tmp[blk * BLOCK_W * h + y * bw + xi];
+                assert!((v - x as f32).abs() < 1e-3 * (1.0 + x as f32));
             }
         }
     }

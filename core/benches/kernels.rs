@@ -1,0 +1,193 @@
+//! Kernel and front-end timings on 1024² f32 (plain binary; criterion is not a
+//! dependency). `cargo bench -p irfront-core --bench kernels`
+//!
+//! Prints ms per call (best of several runs) for every kernel, fast path on 1 and 2
+//! threads (local rayon pools) and the scalar reference on 1, then the whole radiometric
+//! front-end, and heap allocations per call of each fast path (a counting allocator).
+//! The OpenCV side-by-side is `core/benches/opencv_kernels.py`.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::hint::black_box;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use irfront_core::Image;
+use irfront_core::kernels::{
+    GaussianBlur, HistEq, median3, median3_reference, median5, median5_reference, sobel,
+    sobel_reference,
+};
+use irfront_core::radiometry::lut::PlanckLut;
+use irfront_core::radiometry::{BadPixel, PlanckCurve, RadiometricCalibration, Radiometry};
+use irfront_core::rig::ProcessingSpec;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards every call unchanged to the system allocator; only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+const N: usize = 1024;
+
+fn time(mut f: impl FnMut()) -> (f64, f64) {
+    f(); // warm-up
+    let a0 = ALLOCS.load(Ordering::Relaxed);
+    let mut best = Duration::MAX;
+    let start = Instant::now();
+    let mut runs = 0usize;
+    while runs < 5 || (start.elapsed() < Duration::from_millis(400) && runs < 200) {
+        let t = Instant::now();
+        f();
+        best = best.min(t.elapsed());
+        runs += 1;
+    }
+    let allocs = (ALLOCS.load(Ordering::Relaxed) - a0) as f64 / runs as f64;
+    (best.as_secs_f64() * 1e3, allocs)
+}
+
+fn once(mut f: impl FnMut()) -> f64 {
+    let t = Instant::now();
+    f();
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn image() -> Image<f32> {
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    let data = (0..N * N)
+        .map(|i| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let (x, y) = ((i % N) as f32, (i / N) as f32);
+            20.0 + 5.0 * (x * 0.01).sin() * (y * 0.013).cos() + (s >> 40) as f32 / (1u64 << 24) as f32
+        })
+        .collect();
+    Image::from_vec(N, N, data).unwrap_or_else(|_| Image::new(N, N, 0.0))
+}
+
+fn row(name: &str, fast: impl FnMut() + Send, reference: Option<&mut (dyn FnMut() + Send)>, pools: &[rayon::ThreadPool]) {
+    let mut fast = fast;
+    let (t1, a1) = pools[0].install(|| time(&mut fast));
+    let (t2, a2) = pools[1].install(|| time(&mut fast));
+    let r = reference.map(|f| pools[0].install(|| once(f)));
+    let rs = r.map_or("        -".into(), |r| format!("{r:9.2}"));
+    println!("{name:<28} {t1:9.3} {t2:9.3} {rs}   {:.1}/{:.1}", a1, a2);
+}
+
+fn main() {
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool"))
+        .collect();
+    let src = image();
+    let mut dst = Image::new(N, N, 0.0f32);
+    let mut dst2 = Image::new(N, N, 0.0f32);
+    println!("1024x1024 f32, ms per call (best of runs); reference timed once");
+    println!("{:<28} {:>9} {:>9} {:>9}   allocs/call (1T/2T)", "kernel", "fast 1T", "fast 2T", "ref 1T");
+    if std::env::var("PASSES").is_ok() {
+        let rg = irfront_core::kernels::recursive::RecursiveGaussian::new(24.0);
+        let mut tmp = vec![0.0f32; N * N];
+        let (tv, _) = pools[0].install(|| time(|| rg.vertical_to_blocks(src.as_slice(), N, N, &mut tmp)));
+        let d = dst.as_mut_slice();
+        let (th, _) = pools[0].install(|| time(|| rg.horizontal_from_blocks(&tmp, N, N, d)));
+        println!("passes: vertical {tv:.3} horizontal {th:.3}");
+        return;
+    }
+    for sigma in [2.0f32, 8.0, 24.0] {
+        let mut g = GaussianBlur::new(N, N, sigma).expect("blur");
+        let mut gr = g.clone();
+        let (s, d) = (&src, &mut dst);
+        let mut d2 = Image::new(N, N, 0.0);
+        row(
+            &format!("gaussian sigma {sigma}"),
+            || g.process(s, d).expect("blur"),
+            Some(&mut || gr.process_reference(s, &mut d2).expect("ref")),
+            &pools,
+        );
+    }
+    {
+        let mut holes = src.clone();
+        for y in 0..N {
+            for x in 0..N / 8 {
+                holes.set(x, y, f32::NAN);
+            }
+        }
+        let mut g = GaussianBlur::new(N, N, 24.0).expect("blur");
+        let d = &mut dst;
+        row("gaussian masked sigma 24", || g.process_masked(&holes, d).expect("m"), None, &pools);
+    }
+    {
+        let d = &mut dst;
+        let mut d2 = Image::new(N, N, 0.0);
+        row("median 3x3", || median3(&src, d).expect("m"), Some(&mut || median3_reference(&src, &mut d2).expect("m")), &pools);
+    }
+    {
+        let d = &mut dst;
+        let mut d2 = Image::new(N, N, 0.0);
+        row("median 5x5", || median5(&src, d).expect("m"), Some(&mut || median5_reference(&src, &mut d2).expect("m")), &pools);
+    }
+    {
+        let (gx, gy) = (&mut dst, &mut dst2);
+        let (mut rx, mut ry) = (Image::new(N, N, 0.0), Image::new(N, N, 0.0));
+        row("sobel", || sobel(&src, gx, gy).expect("s"), Some(&mut || sobel_reference(&src, &mut rx, &mut ry).expect("s")), &pools);
+    }
+    {
+        let mut he = HistEq::new(N, N);
+        let mut hr = HistEq::new(N, N);
+        let d = &mut dst;
+        let mut d2 = Image::new(N, N, 0.0);
+        row("histeq f32", || he.process(&src, d).expect("h"), Some(&mut || hr.process_reference(&src, &mut d2).expect("h")), &pools);
+        let raw = Image::from_vec(N, N, src.as_slice().iter().map(|v| (v * 1000.0) as u16).collect()).expect("raw");
+        let mut out = Image::new(N, N, 0u16);
+        let mut he = HistEq::new(N, N);
+        row("histeq u16", || he.equalize_u16(&raw, &mut out).expect("h"), None, &pools);
+    }
+    // LUT vs the exact Planck inverse.
+    let curve = PlanckCurve { r: 1.46e6, b: 1500.0, f: 1.0, o: -1336.0 };
+    {
+        let lut = PlanckLut::new(curve, 0.0, 16383.0);
+        let counts: Vec<f32> = (0..N * N).map(|i| 2000.0 + (i % 12000) as f32).collect();
+        let mut out = vec![0.0f32; N * N];
+        let (tl, _) = time(|| {
+            for (o, &c) in out.iter_mut().zip(&counts) {
+                *o = lut.kelvin(c);
+            }
+            black_box(&out);
+        });
+        let (te, _) = time(|| {
+            for (o, &c) in out.iter_mut().zip(&counts) {
+                *o = curve.temperature_k(c as f64) as f32;
+            }
+            black_box(&out);
+        });
+        println!("radiometry LUT vs exact      {tl:9.3} {te:9.3}   (1T, table / ln)");
+    }
+    // The whole front-end.
+    let n = N * N;
+    let calib = RadiometricCalibration {
+        width: N,
+        height: N,
+        gain: (0..n).map(|i| 1.0 + 0.02 * ((i % 13) as f32 / 13.0 - 0.5)).collect(),
+        offset: (0..n).map(|i| 10.0 * ((i % 7) as f32 / 7.0 - 0.5)).collect(),
+        bad: (0..n).map(|i| if i % 997 == 0 { BadPixel::Dead } else { BadPixel::Good }).collect(),
+        curve,
+        plate_residual_k: vec![],
+    };
+    let mut st = Radiometry::new(&calib, &ProcessingSpec::default()).expect("stage");
+    let raw = Image::from_vec(N, N, src.as_slice().iter().map(|&t| curve.counts(t as f64 + 273.15) as u16).collect()).expect("raw");
+    let (t, v) = (&mut dst, &mut dst2);
+    row("front-end (sigma 24)", || { st.process(&raw, 10.0, t, v).expect("front"); }, None, &pools);
+}
