@@ -97,14 +97,13 @@ fn main() {
     let mut dst2 = Image::new(N, N, 0.0f32);
     println!("1024x1024 f32, ms per call (best of runs); reference timed once");
     println!("{:<28} {:>9} {:>9} {:>9}   allocs/call (1T/2T)", "kernel", "fast 1T", "fast 2T", "ref 1T");
-    if std::env::var("PASSES").is_ok() {
+    {
         let rg = irfront_core::kernels::recursive::RecursiveGaussian::new(24.0);
         let mut tmp = vec![0.0f32; N * N];
         let (tv, _) = pools[0].install(|| time(|| rg.vertical_to_blocks(src.as_slice(), N, N, &mut tmp)));
         let d = dst.as_mut_slice();
         let (th, _) = pools[0].install(|| time(|| rg.horizontal_from_blocks(&tmp, N, N, d)));
-        println!("passes: vertical {tv:.3} horizontal {th:.3}");
-        return;
+        println!("recursive gaussian passes (1T): vertical {tv:.3} ms, horizontal {th:.3} ms");
     }
     for sigma in [2.0f32, 8.0, 24.0] {
         let mut g = GaussianBlur::new(N, N, sigma).expect("blur");

@@ -6,9 +6,9 @@
 //! - [`HistEq::process`]: a fine histogram of [`BINS`] bins over [min, max], its
 //!   cumulative counts, and linear interpolation of the rank inside a pixel's bin. The
 //!   error against the exact rank is at most the occupancy of the pixel's bin over
-//!   `n − 1` (≈ 1e-5 for 1 M pixels spread over the range; < 2e-3 in the test with 40 %
+//!   `n − 1` (≈ 1e-5 for 1 M pixels spread over the range; < 5e-3 in the test with 40 %
 //!   of the pixels in a peak 1/2000 of the range wide). It is large only where many
-//!   pixels fall in one 1/2^18 of the range *and* the density changes inside that bin.
+//!   pixels fall in one 1/2^16 of the range *and* the density changes inside that bin.
 //!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel.
 //!
 //! [`HistEq::equalize_u16`] is the classic integer equalisation (OpenCV's
@@ -19,13 +19,37 @@ use rayon::prelude::*;
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 
-/// Bins of the fine float histogram (2^18 = 1 MiB of counts; 2^16 measured equally fast
-/// but gives 4× larger rank error on peaked histograms).
-pub const BINS: usize = 1 << 18;
+/// Bins of the fine float histogram (2^16 = 256 KiB of counts, L2-resident: 2^18 measured
+/// 3× slower on 1024² from cache misses, for 4× smaller rank error on peaked histograms).
+pub const BINS: usize = 1 << 16;
 /// Partial histograms built in parallel.
 pub const PARTS: usize = 2;
 /// Pixels per rayon task in the element-wise passes.
 const CHUNK: usize = 1 << 14;
+
+/// `(min, max, count)` of the finite values, in 8 lanes so it vectorises.
+fn finite_range(c: &[f32]) -> (f32, f32, usize) {
+    let (mut lo, mut hi, mut n) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0u32; 8]);
+    let mut it = c.chunks_exact(8);
+    for v in &mut it {
+        for l in 0..8 {
+            let f = v[l].is_finite();
+            lo[l] = if f && v[l] < lo[l] { v[l] } else { lo[l] };
+            hi[l] = if f && v[l] > hi[l] { v[l] } else { hi[l] };
+            n[l] += u32::from(f);
+        }
+    }
+    let mut out = (f32::INFINITY, f32::NEG_INFINITY, 0usize);
+    for l in 0..8 {
+        out = (out.0.min(lo[l]), out.1.max(hi[l]), out.2 + n[l] as usize);
+    }
+    for &v in it.remainder() {
+        if v.is_finite() {
+            out = (out.0.min(v), out.1.max(v), out.2 + 1);
+        }
+    }
+    out
+}
 
 /// Float histogram equalisation for images of a fixed size; owns its scratch.
 #[derive(Debug, Clone)]
@@ -52,24 +76,10 @@ impl HistEq {
     pub fn process(&mut self, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
         check_same_size("HistEq src/dst", src, dst)?;
         let s = src.as_slice();
-        let (lo, hi, n) = s
-            .par_chunks(CHUNK)
-            .map(|c| {
-                c.iter().fold(
-                    (f32::INFINITY, f32::NEG_INFINITY, 0usize),
-                    |(l, h, n), &v| {
-                        if v.is_finite() {
-                            (l.min(v), h.max(v), n + 1)
-                        } else {
-                            (l, h, n)
-                        }
-                    },
-                )
-            })
-            .reduce(
-                || (f32::INFINITY, f32::NEG_INFINITY, 0),
-                |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 + b.2),
-            );
+        let (lo, hi, n) = s.par_chunks(CHUNK).map(finite_range).reduce(
+            || (f32::INFINITY, f32::NEG_INFINITY, 0),
+            |a, b| (a.0.min(b.0), a.1.max(b.1), a.2 + b.2),
+        );
         let d = dst.as_mut_slice();
         if n == 0 || lo == hi {
             let mid = if n > 1 { 0.5 } else { 0.0 };
@@ -82,8 +92,12 @@ impl HistEq {
                 });
             return Ok(());
         }
-        let scale = BINS as f64 / (hi as f64 - lo as f64);
-        let bin = move |v: f32| -> f64 { ((v as f64 - lo as f64) * scale).min(BINS as f64 - 0.5) };
+        // f32 throughout (measured 2.5× faster than f64 here); the same `bin` is used to
+        // build the histogram and to read it, so rounding cannot put a pixel in a bin it
+        // was not counted in. Ranks ≤ 2^24 are exact in f32.
+        let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
+        let top = BINS as f32 - 0.5;
+        let bin = move |v: f32| -> f32 { ((v - lo) * scale).clamp(0.0, top) };
         // Partial histograms over halves of the image, in parallel, then summed.
         let half = s.len().div_ceil(PARTS).max(1);
         self.hist
@@ -93,7 +107,7 @@ impl HistEq {
                 h.fill(0);
                 for &v in part {
                     if v.is_finite() {
-                        h[bin(v) as usize] += 1;
+                        h[bin(v) as i32 as usize] += 1;
                     }
                 }
             });
@@ -112,18 +126,17 @@ impl HistEq {
             }
         }
         let cum = &self.hist[0];
-        let inv = 1.0 / (n - 1) as f64;
+        let inv = 1.0 / (n - 1) as f32;
         d.par_chunks_mut(CHUNK)
             .zip(s.par_chunks(CHUNK))
             .for_each(|(d, s)| {
                 for (d, &v) in d.iter_mut().zip(s) {
                     *d = if v.is_finite() {
                         let b = bin(v);
-                        let k = b as usize;
-                        let (c0, c1) = (cum[k] as f64, cum[k + 1] as f64);
-                        let cnt = c1 - c0;
-                        let r = (c0 + (b - k as f64) * cnt - 0.5).clamp(c0, c1 - 1.0);
-                        (r * inv) as f32
+                        let k = b as i32 as usize;
+                        let (c0, c1) = (cum[k] as f32, cum[k + 1] as f32);
+                        let r = (c0 + (b - k as f32) * (c1 - c0) - 0.5).max(c0).min(c1 - 1.0);
+                        r * inv
                     } else {
                         f32::NAN
                     };
@@ -271,7 +284,7 @@ mod tests {
                 worst = worst.max((x - y).abs());
             }
         }
-        assert!(worst < 2e-3, "worst {worst}");
+        assert!(worst < 5e-3, "worst {worst}");
     }
 
     #[test]

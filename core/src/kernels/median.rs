@@ -68,54 +68,8 @@ fn mx(a: f32, b: f32) -> f32 {
 }
 
 #[inline(always)]
-fn cx(v: &mut [f32], i: usize, j: usize) {
-    let (a, b) = (v[i], v[j]);
-    v[i] = mn(a, b);
-    v[j] = mx(a, b);
-}
-
-#[inline(always)]
 fn med3(a: f32, b: f32, c: f32) -> f32 {
     mx(mn(a, b), mn(mx(a, b), c))
-}
-
-/// Sorts five values (optimal 9-exchange network).
-#[inline(always)]
-fn sort5(v: &mut [f32; 5]) {
-    for (i, j) in [
-        (0, 1),
-        (3, 4),
-        (2, 4),
-        (2, 3),
-        (1, 4),
-        (0, 3),
-        (0, 2),
-        (1, 3),
-        (1, 2),
-    ] {
-        cx(v, i, j);
-    }
-}
-
-/// Median of 13 by forgetful selection: keep 8, drop min and max, add one, …
-#[inline(always)]
-fn median13(c: &mut [f32; 13]) -> f32 {
-    let mut lo = 0;
-    let hi = 8; // window c[lo..hi]
-    let mut next = 8;
-    while next < 13 {
-        for i in lo + 1..hi {
-            cx(c, lo, i);
-        }
-        for i in lo + 1..hi - 1 {
-            cx(c, i, hi - 1);
-        }
-        // Drop c[lo] (min) and c[hi-1] (max); bring in the next element.
-        c[hi - 1] = c[next];
-        lo += 1;
-        next += 1;
-    }
-    med3(c[lo], c[lo + 1], c[lo + 2])
 }
 
 fn rows_parallel(
@@ -172,30 +126,77 @@ fn median3_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
     }
 }
 
+/// `K` lanes of `CHUNK` pixels: the 5×5 fast path works on whole arrays (structure of
+/// arrays), so every compare-exchange is a vectorised min/max over a block of pixels.
+type Lanes<const K: usize> = [[f32; CHUNK]; K];
+
+#[inline(always)]
+fn cx_lanes<const K: usize>(v: &mut Lanes<K>, i: usize, j: usize) {
+    let (lo, hi) = v.split_at_mut(j);
+    let (a, b) = (&mut lo[i], &mut hi[0]);
+    for x in 0..CHUNK {
+        let (p, q) = (a[x], b[x]);
+        a[x] = mn(p, q);
+        b[x] = mx(p, q);
+    }
+}
+
+const SORT5: [(usize, usize); 9] = [(0, 1), (3, 4), (2, 4), (2, 3), (1, 4), (0, 3), (0, 2), (1, 3), (1, 2)];
+
+/// Window index r·5 + j of the 13 median candidates after column and row sorts.
+const CANDIDATES: [usize; 13] = [3, 4, 7, 8, 9, 11, 12, 13, 15, 16, 17, 20, 21];
+
 fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
     let (w, h) = src.size();
-    let rows: [&[f32]; 5] = core::array::from_fn(|k| src.row((y + k).saturating_sub(2).min(h - 1)));
+    let rows: [&[f32]; 5] =
+        core::array::from_fn(|k| src.row((y + k).saturating_sub(2).min(h - 1)));
+    // Column-sorted values for CHUNK + 4 columns, padded to whole lanes.
+    let mut col: [[f32; CHUNK + 4]; 5] = [[0.0; CHUNK + 4]; 5];
+    let mut win: Lanes<25> = [[0.0; CHUNK]; 25];
+    let mut cand: Lanes<13> = [[0.0; CHUNK]; 13];
     let mut x0 = 0;
     while x0 < w {
         let n = CHUNK.min(w - x0);
-        let mut s = [[0.0f32; CHUNK + 4]; 5];
-        for c in 0..n + 4 {
-            let x = (x0 + c).saturating_sub(2).min(w - 1);
-            let mut v = [rows[0][x], rows[1][x], rows[2][x], rows[3][x], rows[4][x]];
-            sort5(&mut v);
-            for r in 0..5 {
-                s[r][c] = v[r];
+        for (r, c) in col.iter_mut().enumerate() {
+            for (k, v) in c.iter_mut().enumerate().take(n + 4) {
+                *v = rows[r][(x0 + k).saturating_sub(2).min(w - 1)];
             }
         }
+        for (i, j) in SORT5 {
+            let (lo, hi) = col.split_at_mut(j);
+            for k in 0..CHUNK + 4 {
+                let (p, q) = (lo[i][k], hi[0][k]);
+                lo[i][k] = mn(p, q);
+                hi[0][k] = mx(p, q);
+            }
+        }
+        for r in 0..5 {
+            for j in 0..5 {
+                win[r * 5 + j].copy_from_slice(&col[r][j..j + CHUNK]);
+            }
+        }
+        for r in 0..5 {
+            for (i, j) in SORT5 {
+                cx_lanes(&mut win, r * 5 + i, r * 5 + j);
+            }
+        }
+        for (c, &k) in cand.iter_mut().zip(CANDIDATES.iter()) {
+            *c = win[k];
+        }
+        // Median of the 13 by forgetful selection: keep 8, drop min and max, add one, …
+        let (mut lo, hi) = (0, 8);
+        for next in 8..13 {
+            for i in lo + 1..hi {
+                cx_lanes(&mut cand, lo, i);
+            }
+            for i in lo + 1..hi - 1 {
+                cx_lanes(&mut cand, i, hi - 1);
+            }
+            cand[hi - 1] = cand[next];
+            lo += 1;
+        }
         for i in 0..n {
-            let mut m: [[f32; 5]; 5] =
-                core::array::from_fn(|r| core::array::from_fn(|j| s[r][i + j]));
-            m.iter_mut().for_each(sort5);
-            let mut c = [
-                m[0][3], m[0][4], m[1][2], m[1][3], m[1][4], m[2][1], m[2][2], m[2][3], m[3][0],
-                m[3][1], m[3][2], m[4][0], m[4][1],
-            ];
-            out[x0 + i] = median13(&mut c);
+            out[x0 + i] = med3(cand[lo][i], cand[lo + 1][i], cand[lo + 2][i]);
         }
         x0 += n;
     }
@@ -230,7 +231,10 @@ mod tests {
     fn sort5_sorts_every_binary_input() {
         for bits in 0..32u32 {
             let mut v: [f32; 5] = core::array::from_fn(|i| ((bits >> i) & 1) as f32);
-            sort5(&mut v);
+            for (i, j) in SORT5 {
+                let (a, b) = (v[i], v[j]);
+                (v[i], v[j]) = (mn(a, b), mx(a, b));
+            }
             assert!(v.windows(2).all(|p| p[0] <= p[1]), "{bits:05b}");
         }
     }
