@@ -59,7 +59,10 @@ pub fn classify(plates: &[TemporalStats]) -> Vec<BadPixel> {
     (0..n)
         .into_par_iter()
         .map(|i| {
-            let no_response = !(resp[i] >= NO_RESPONSE_FRACTION * med_resp);
+            // NaN-safe: a NaN response counts as none.
+            let no_response = resp[i]
+                .partial_cmp(&(NO_RESPONSE_FRACTION * med_resp))
+                .is_none_or(|o| o.is_lt());
             if no_response {
                 if cold.mean[i] < LOW_LEVEL_FRACTION * med_cold {
                     BadPixel::Dead

@@ -226,6 +226,7 @@ pub fn load(dir: &Path) -> Result<RadiometricCalibration, CalibError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -63,8 +63,11 @@ pub fn encode_u8(h: usize, w: usize, data: &[u8]) -> Vec<u8> {
     out
 }
 
+/// A decoded array: element type, `(height, width)`, and its data bytes.
+pub type Decoded<'a> = (Dtype, (usize, usize), &'a [u8]);
+
 /// Parses the header: `(dtype, (h, w), data)`.
-pub fn decode(bytes: &[u8]) -> Result<(Dtype, (usize, usize), &[u8]), String> {
+pub fn decode(bytes: &[u8]) -> Result<Decoded<'_>, String> {
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
         return Err("not an NPY file (bad magic)".into());
     }
@@ -128,6 +131,7 @@ pub fn f32_values(data: &[u8]) -> Vec<f32> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -157,6 +157,7 @@ pub fn fit_planck(t_k: &[f64], s: &[f64]) -> Result<PlanckCurve, CalibError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

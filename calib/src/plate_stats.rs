@@ -71,6 +71,7 @@ pub fn median_and_robust_sigma(v: &[f64]) -> (f64, f64) {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

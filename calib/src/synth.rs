@@ -114,10 +114,8 @@ impl SyntheticSensor {
             match self.bad[i] {
                 BadPixel::Dead => s = 40.0 + (i % 17) as f64,
                 BadPixel::Stuck => s = 8000.0 + (i % 301) as f64,
-                BadPixel::Flickering => {
-                    if self.rng.uniform() < 0.5 {
-                        s += 300.0 + 700.0 * self.rng.uniform();
-                    }
+                BadPixel::Flickering if self.rng.uniform() < 0.5 => {
+                    s += 300.0 + 700.0 * self.rng.uniform();
                 }
                 _ => {}
             }

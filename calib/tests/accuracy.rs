@@ -1,5 +1,6 @@
 //! End-to-end radiometric accuracy on a synthetic sensor with the simulator's model
 //! (`irfront_calib::synth`): fit from plates, then apply with the core stage.
+#![allow(clippy::unwrap_used)]
 
 use irfront_calib::radiometric::fit;
 use irfront_calib::synth::SyntheticSensor;

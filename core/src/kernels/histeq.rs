@@ -135,7 +135,9 @@ impl HistEq {
                         let b = bin(v);
                         let k = b as i32 as usize;
                         let (c0, c1) = (cum[k] as f32, cum[k + 1] as f32);
-                        let r = (c0 + (b - k as f32) * (c1 - c0) - 0.5).max(c0).min(c1 - 1.0);
+                        let r = (c0 + (b - k as f32) * (c1 - c0) - 0.5)
+                            .max(c0)
+                            .min(c1 - 1.0);
                         r * inv
                     } else {
                         f32::NAN
@@ -233,6 +235,7 @@ impl HistEq {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

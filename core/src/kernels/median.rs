@@ -141,15 +141,24 @@ fn cx_lanes<const K: usize>(v: &mut Lanes<K>, i: usize, j: usize) {
     }
 }
 
-const SORT5: [(usize, usize); 9] = [(0, 1), (3, 4), (2, 4), (2, 3), (1, 4), (0, 3), (0, 2), (1, 3), (1, 2)];
+const SORT5: [(usize, usize); 9] = [
+    (0, 1),
+    (3, 4),
+    (2, 4),
+    (2, 3),
+    (1, 4),
+    (0, 3),
+    (0, 2),
+    (1, 3),
+    (1, 2),
+];
 
 /// Window index r·5 + j of the 13 median candidates after column and row sorts.
 const CANDIDATES: [usize; 13] = [3, 4, 7, 8, 9, 11, 12, 13, 15, 16, 17, 20, 21];
 
 fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
     let (w, h) = src.size();
-    let rows: [&[f32]; 5] =
-        core::array::from_fn(|k| src.row((y + k).saturating_sub(2).min(h - 1)));
+    let rows: [&[f32]; 5] = core::array::from_fn(|k| src.row((y + k).saturating_sub(2).min(h - 1)));
     // Column-sorted values for CHUNK + 4 columns, padded to whole lanes.
     let mut col: [[f32; CHUNK + 4]; 5] = [[0.0; CHUNK + 4]; 5];
     let mut win: Lanes<25> = [[0.0; CHUNK]; 25];
@@ -213,6 +222,7 @@ pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> 
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -96,6 +96,7 @@ pub fn sobel(src: &Image<f32>, gx: &mut Image<f32>, gy: &mut Image<f32>) -> Resu
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

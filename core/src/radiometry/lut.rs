@@ -47,13 +47,19 @@ impl PlanckLut {
     pub fn kelvin(&self, s: f32) -> f32 {
         let u = (s - self.s0) * self.inv_step;
         if u >= 0.0 && u < (LUT_SIZE - 1) as f32 {
-            let k = u as usize;
+            // i32 conversion: one instruction (u is in range), unlike the saturating usize one.
+            let k = u as i32 as usize;
             let f = u - k as f32;
             let (a, b) = (self.table[k], self.table[k + 1]);
             a + f * (b - a)
         } else {
-            self.curve.temperature_k(s as f64) as f32
+            self.exact(s)
         }
+    }
+
+    #[cold]
+    fn exact(&self, s: f32) -> f32 {
+        self.curve.temperature_k(s as f64) as f32
     }
 
     /// Bytes held.
@@ -63,6 +69,7 @@ impl PlanckLut {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -11,4 +11,5 @@ pub use calibration::{BadPixel, PlanckCurve, RadiometricCalibration};
 pub use stage::{Radiometry, RadiometryStats};
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests;

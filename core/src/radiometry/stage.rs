@@ -27,22 +27,98 @@ pub const ZERO_C_K: f32 = 273.15;
 /// Rows per rayon task in the element-wise passes (4 rows = 16 KiB of f32 at 1024 wide).
 const ROWS_PER_TASK: usize = 4;
 
+/// Lanes of the vectorised element-wise loops.
+const LANES: usize = 8;
+
+/// ΔT into `d`; `(non-finite count, ΣΔT, finite count, min T, max T)` over good pixels.
+fn temperature_stats(t: &[f32], d: &mut [f32], m: &[u8], fs: f32) -> (usize, f64, usize, f32, f32) {
+    let mut nf = [0u32; LANES];
+    let mut nok = [0u32; LANES];
+    let mut sum = [0.0f32; LANES];
+    let mut lo = [f32::INFINITY; LANES];
+    let mut hi = [f32::NEG_INFINITY; LANES];
+    let n = t.len() / LANES * LANES;
+    for k in (0..n).step_by(LANES) {
+        for l in 0..LANES {
+            let (tv, good) = (t[k + l], m[k + l] != 0);
+            let dv = tv - fs;
+            d[k + l] = dv;
+            let fin = tv.is_finite();
+            let use_it = fin && good;
+            nf[l] += u32::from(!fin && good);
+            nok[l] += u32::from(use_it);
+            sum[l] += if use_it { dv } else { 0.0 };
+            lo[l] = if use_it && tv < lo[l] { tv } else { lo[l] };
+            hi[l] = if use_it && tv > hi[l] { tv } else { hi[l] };
+        }
+    }
+    let mut out = (0usize, 0.0f64, 0usize, f32::INFINITY, f32::NEG_INFINITY);
+    for l in 0..LANES {
+        out = (
+            out.0 + nf[l] as usize,
+            out.1 + sum[l] as f64,
+            out.2 + nok[l] as usize,
+            out.3.min(lo[l]),
+            out.4.max(hi[l]),
+        );
+    }
+    for i in n..t.len() {
+        let (tv, good) = (t[i], m[i] != 0);
+        d[i] = tv - fs;
+        if good {
+            if tv.is_finite() {
+                out = (
+                    out.0,
+                    out.1 + (tv - fs) as f64,
+                    out.2 + 1,
+                    out.3.min(tv),
+                    out.4.max(tv),
+                );
+            } else {
+                out.0 += 1;
+            }
+        }
+    }
+    out
+}
+
+/// `v = d / l − 1` where `|l| ≥ guard`, else NaN; returns how many were flagged.
+fn variation(v: &mut [f32], d: &[f32], l: &[f32], guard: f32) -> usize {
+    let mut fl = [0u32; LANES];
+    let n = v.len() / LANES * LANES;
+    for k in (0..n).step_by(LANES) {
+        for j in 0..LANES {
+            let lv = l[k + j];
+            let ok = lv.abs() >= guard; // false for NaN
+            v[k + j] = if ok { d[k + j] / lv - 1.0 } else { f32::NAN };
+            fl[j] += u32::from(!ok);
+        }
+    }
+    let mut flagged: usize = fl.iter().map(|&c| c as usize).sum();
+    for i in n..v.len() {
+        let ok = l[i].abs() >= guard;
+        v[i] = if ok { d[i] / l[i] - 1.0 } else { f32::NAN };
+        flagged += usize::from(!ok);
+    }
+    flagged
+}
+
 /// What one frame's radiometry did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RadiometryStats {
     /// Pixels of `var_out` set NaN by the heating guard (|L| < min_heating_k or L NaN).
     pub flagged_pixels: usize,
-    /// Pixels whose corrected counts fell outside the Planck curve's domain (NaN T).
+    /// Good pixels whose corrected counts fell outside the Planck curve's domain (NaN T).
     pub nonfinite_temperature: usize,
     /// Bad pixels rebuilt this frame.
     pub rebuilt_pixels: usize,
     /// Bad pixels with no good neighbour in reach (left NaN).
     pub unrepaired_pixels: usize,
-    /// Mean ΔT = T − T_freestream over finite pixels, kelvin.
+    /// Mean ΔT = T − T_freestream over finite good pixels, kelvin.
     pub mean_delta_t_k: f64,
-    /// Coldest finite temperature, °C.
+    /// Coldest finite temperature of a good pixel, °C.
     pub min_temp_c: f32,
-    /// Warmest finite temperature, °C.
+    /// Warmest finite temperature of a good pixel, °C.
     pub max_temp_c: f32,
 }
 
@@ -55,6 +131,8 @@ pub struct Radiometry {
     offset: Vec<f32>,
     lut: PlanckLut,
     fixes: Vec<BadFix>,
+    /// 1 for good pixels, 0 for bad (statistics are over good pixels).
+    good: Vec<u8>,
     delta: Image<f32>,
     low: Image<f32>,
     blur: GaussianBlur,
@@ -121,6 +199,11 @@ impl Radiometry {
             offset: calib.offset.clone(),
             lut: PlanckLut::new(c, s_lo, s_hi),
             fixes: build_fixes(w, h, &calib.bad),
+            good: calib
+                .bad
+                .iter()
+                .map(|&b| u8::from(b == BadPixel::Good))
+                .collect(),
             delta: Image::new(w, h, 0.0),
             low: Image::new(w, h, 0.0),
             blur,
@@ -136,6 +219,7 @@ impl Radiometry {
     /// Bytes of scratch and tables held.
     pub fn scratch_bytes(&self) -> usize {
         (self.gain.capacity() + self.offset.capacity()) * 4
+            + self.good.capacity()
             + self.lut.bytes()
             + self.fixes.capacity() * core::mem::size_of::<BadFix>()
             + self.delta.bytes()
@@ -169,8 +253,9 @@ impl Radiometry {
         let fs = freestream_c as f32;
         let chunk = self.width * ROWS_PER_TASK;
         let lut = &self.lut;
-        // 1 + 3: counts → °C and ΔT.
-        let nonfinite: usize = temp_out
+        // 1 + 3: counts → °C and ΔT; statistics over good pixels.
+        let init = (0usize, 0.0f64, 0usize, f32::INFINITY, f32::NEG_INFINITY);
+        let (nonfinite, sum, finite, tmin, tmax) = temp_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.delta.as_mut_slice().par_chunks_mut(chunk))
@@ -180,30 +265,30 @@ impl Radiometry {
                     .par_chunks(chunk)
                     .zip(self.offset.par_chunks(chunk)),
             )
-            .map(|(((t, d), r), (g, o))| {
-                let mut bad = 0;
+            .zip(self.good.par_chunks(chunk))
+            .map(|((((t, d), r), (g, o)), m)| {
+                // Corrected counts (vectorised), then the table (a gather).
                 for i in 0..t.len() {
-                    let s = g[i] * r[i] as f32 + o[i];
-                    let tc = lut.kelvin(s) - ZERO_C_K;
-                    bad += usize::from(!tc.is_finite());
-                    t[i] = tc;
-                    d[i] = tc - fs;
+                    t[i] = g[i] * r[i] as f32 + o[i];
                 }
-                bad
+                for v in t.iter_mut() {
+                    *v = lut.kelvin(*v) - ZERO_C_K;
+                }
+                temperature_stats(t, d, m, fs)
             })
-            .sum();
+            .reduce(
+                || init,
+                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
+            );
         // 2: bad pixels from good neighbours only.
         let (temp, delta) = (temp_out.as_mut_slice(), self.delta.as_mut_slice());
-        let (mut unrepaired, mut bad_nonfinite) = (0, 0);
+        let mut unrepaired = 0;
         for f in &self.fixes {
             let v = f.value(temp);
             unrepaired += usize::from(f.n == 0);
-            bad_nonfinite += usize::from(!temp[f.idx as usize].is_finite());
             temp[f.idx as usize] = v;
             delta[f.idx as usize] = v - fs;
         }
-        // Bad pixels' own (overwritten) values do not count.
-        let nonfinite = nonfinite - bad_nonfinite;
         let any_nan = nonfinite > 0 || unrepaired > 0;
         // 4: low-pass.
         if any_nan {
@@ -211,36 +296,15 @@ impl Radiometry {
         } else {
             self.blur.process(&self.delta, &mut self.low)?;
         }
-        // 5: fractional variation with the heating guard; statistics.
+        // 5: fractional variation with the heating guard.
         let guard = self.min_heating_k;
-        let init = (0usize, 0usize, 0.0f64, f32::INFINITY, f32::NEG_INFINITY);
-        let (flagged, finite, sum, tmin, tmax) = var_out
+        let flagged: usize = var_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.delta.as_slice().par_chunks(chunk))
             .zip(self.low.as_slice().par_chunks(chunk))
-            .zip(temp_out.as_slice().par_chunks(chunk))
-            .map(|(((v, d), l), t)| {
-                let (mut fl, mut nf, mut s, mut lo, mut hi) = init;
-                let mut row_sum = 0.0f32;
-                for i in 0..v.len() {
-                    let ok = l[i].abs() >= guard; // false for NaN
-                    v[i] = if ok { d[i] / l[i] - 1.0 } else { f32::NAN };
-                    fl += usize::from(!ok);
-                    if d[i].is_finite() {
-                        nf += 1;
-                        row_sum += d[i];
-                        lo = lo.min(t[i]);
-                        hi = hi.max(t[i]);
-                    }
-                }
-                s += row_sum as f64;
-                (fl, nf, s, lo, hi)
-            })
-            .reduce(
-                || init,
-                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
-            );
+            .map(|((v, d), l)| variation(v, d, l, guard))
+            .sum();
         Ok(RadiometryStats {
             flagged_pixels: flagged,
             nonfinite_temperature: nonfinite,
