@@ -58,6 +58,28 @@ fn time(mut f: impl FnMut()) -> (f64, f64) {
     (best.as_secs_f64() * 1e3, allocs)
 }
 
+/// CPU time of the calling thread, ns (Linux `/proc/thread-self/schedstat`; 0 elsewhere).
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
+        .unwrap_or(0)
+}
+
+/// Best on-CPU time per call, ms, of `f` run on the calling thread (use inside a
+/// 1-thread pool): unlike wall time it is not inflated when a loaded machine preempts
+/// the run (longer calls are preempted more often).
+fn cpu_time(mut f: impl FnMut()) -> f64 {
+    f();
+    let mut best = u64::MAX;
+    for _ in 0..8 {
+        let c = thread_cpu_ns();
+        f();
+        best = best.min(thread_cpu_ns() - c);
+    }
+    best as f64 * 1e-6
+}
+
 fn once(mut f: impl FnMut()) -> f64 {
     let t = Instant::now();
     f();
@@ -88,9 +110,10 @@ fn row(
     let mut fast = fast;
     let (t1, a1) = pools[0].install(|| time(&mut fast));
     let (t2, a2) = pools[1].install(|| time(&mut fast));
+    let c1 = pools[0].install(|| cpu_time(&mut fast));
     let r = reference.map(|f| pools[0].install(|| once(f)));
     let rs = r.map_or("        -".into(), |r| format!("{r:9.2}"));
-    println!("{name:<28} {t1:9.3} {t2:9.3} {rs}   {:.1}/{:.1}", a1, a2);
+    println!("{name:<28} {t1:9.3} {t2:9.3} {c1:9.3} {rs}   {:.1}/{:.1}", a1, a2);
 }
 
 fn main() {
@@ -106,10 +129,11 @@ fn main() {
     let src = image();
     let mut dst = Image::new(N, N, 0.0f32);
     let mut dst2 = Image::new(N, N, 0.0f32);
-    println!("1024x1024 f32, ms per call (best of runs); reference timed once");
+    println!("1024x1024 f32, ms per call: wall best of runs on 1 and 2 threads, on-CPU best");
+    println!("of 8 on 1 thread (robust to preemption on a loaded machine); reference timed once");
     println!(
-        "{:<28} {:>9} {:>9} {:>9}   allocs/call (1T/2T)",
-        "kernel", "fast 1T", "fast 2T", "ref 1T"
+        "{:<28} {:>9} {:>9} {:>9} {:>9}   allocs/call (1T/2T)",
+        "kernel", "fast 1T", "fast 2T", "cpu 1T", "ref 1T"
     );
     let front_only = std::env::var("FRONT_ONLY").is_ok();
     if front_only {
@@ -279,6 +303,16 @@ fn front_end(pools: &[rayon::ThreadPool], src: &Image<f32>) {
             .collect(),
     )
     .expect("raw");
+    if std::env::var("FRONT_DIAG").is_ok() {
+        let stats = st.process(&raw, 10.0, &mut dst, &mut dst2).expect("front");
+        println!("stats {stats:?}");
+        let mut g = GaussianBlur::new(N, N, 24.0).expect("g");
+        let mut lowp = Image::new(N, N, 0.0);
+        let (tb, _) = time(|| g.process(&dst, &mut lowp).expect("g"));
+        let (tb2, _) = time(|| g.process(src, &mut lowp).expect("g"));
+        let sub = dst.as_slice().iter().filter(|v| v.is_subnormal()).count();
+        println!("blur of temp {tb:.3} blur of src {tb2:.3}; subnormal {sub}; t[0..4] {:?}", &dst.as_slice()[..4]);
+    }
     let (t, v) = (&mut dst, &mut dst2);
     row(
         "front-end (sigma 24)",

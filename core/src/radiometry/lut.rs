@@ -3,8 +3,9 @@
 //! The table spans the corrected counts a 14-bit raw value can produce on any good pixel
 //! (`gain · [0, 16383] + offset`) with [`LUT_SIZE`] knots and linear interpolation.
 //! Outside it the exact inverse is evaluated. Interpolation error is below 1e-5 K for the
-//! curves we fly (test `lut_matches_exact`); the lookup is ~10× cheaper than `ln` in f64
-//! (see `core/benches/kernels.rs`, "radiometry LUT vs exact").
+//! curves we fly (test `lut_matches_exact`); the lookup is cheaper than `ln` in f64
+//! (see `core/benches/kernels.rs`, "radiometry LUT vs exact": 2.5–3.0 ms vs 5.3–9.2 ms
+//! per 1 M pixels on one loaded core, i.e. 2–3× faster than `ln` in f64).
 
 use super::calibration::PlanckCurve;
 
@@ -48,8 +49,8 @@ impl PlanckLut {
         let u = (s - self.s0) * self.inv_step;
         if u >= 0.0 && u < (LUT_SIZE - 1) as f32 {
             // i32 conversion: one instruction (u is in range), unlike the saturating usize one.
-            let k = u as i32 as usize;
-            let f = u - k as f32;
+            let ki = u as i32;
+            let (k, f) = (ki as usize, u - ki as f32);
             let (a, b) = (self.table[k], self.table[k + 1]);
             a + f * (b - a)
         } else {

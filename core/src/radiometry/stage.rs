@@ -38,14 +38,20 @@ fn temperature_stats(t: &[f32], d: &mut [f32], m: &[u8], fs: f32) -> (usize, f64
     let mut lo = [f32::INFINITY; LANES];
     let mut hi = [f32::NEG_INFINITY; LANES];
     let n = t.len() / LANES * LANES;
-    for k in (0..n).step_by(LANES) {
+    for ((tc, dc), mc) in t
+        .chunks_exact(LANES)
+        .zip(d.chunks_exact_mut(LANES))
+        .zip(m.chunks_exact(LANES))
+    {
         for l in 0..LANES {
-            let (tv, good) = (t[k + l], m[k + l] != 0);
+            let tv = tc[l];
             let dv = tv - fs;
-            d[k + l] = dv;
-            let fin = tv.is_finite();
-            let use_it = fin && good;
-            nf[l] += u32::from(!fin && good);
+            dc[l] = dv;
+            // `x − x == 0` is the finite test in a form that vectorises (NaN/∞ give NaN).
+            let fin = tv - tv == 0.0;
+            let good = mc[l] != 0;
+            let use_it = fin & good;
+            nf[l] += u32::from(!fin & good);
             nok[l] += u32::from(use_it);
             sum[l] += if use_it { dv } else { 0.0 };
             lo[l] = if use_it && tv < lo[l] { tv } else { lo[l] };
