@@ -113,7 +113,10 @@ fn row(
     let c1 = pools[0].install(|| cpu_time(&mut fast));
     let r = reference.map(|f| pools[0].install(|| once(f)));
     let rs = r.map_or("        -".into(), |r| format!("{r:9.2}"));
-    println!("{name:<28} {t1:9.3} {t2:9.3} {c1:9.3} {rs}   {:.1}/{:.1}", a1, a2);
+    println!(
+        "{name:<28} {t1:9.3} {t2:9.3} {c1:9.3} {rs}   {:.1}/{:.1}",
+        a1, a2
+    );
 }
 
 fn main() {
@@ -311,7 +314,10 @@ fn front_end(pools: &[rayon::ThreadPool], src: &Image<f32>) {
         let (tb, _) = time(|| g.process(&dst, &mut lowp).expect("g"));
         let (tb2, _) = time(|| g.process(src, &mut lowp).expect("g"));
         let sub = dst.as_slice().iter().filter(|v| v.is_subnormal()).count();
-        println!("blur of temp {tb:.3} blur of src {tb2:.3}; subnormal {sub}; t[0..4] {:?}", &dst.as_slice()[..4]);
+        println!(
+            "blur of temp {tb:.3} blur of src {tb2:.3}; subnormal {sub}; t[0..4] {:?}",
+            &dst.as_slice()[..4]
+        );
     }
     let (t, v) = (&mut dst, &mut dst2);
     row(

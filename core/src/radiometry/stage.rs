@@ -30,83 +30,79 @@ const ROWS_PER_TASK: usize = 4;
 /// Lanes of the vectorised element-wise loops.
 const LANES: usize = 8;
 
-/// ΔT into `d`; `(non-finite count, ΣΔT, finite count, min T, max T)` over good pixels.
-fn temperature_stats(t: &[f32], d: &mut [f32], m: &[u8], fs: f32) -> (usize, f64, usize, f32, f32) {
+/// `(x − x) == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
+#[inline(always)]
+fn finite(x: f32) -> bool {
+    x - x == 0.0
+}
+
+/// ΔT into `d`; returns how many of `t` are not finite.
+fn delta_and_count(t: &[f32], d: &mut [f32], fs: f32) -> usize {
     let mut nf = [0u32; LANES];
-    let mut nok = [0u32; LANES];
-    let mut sum = [0.0f32; LANES];
-    let mut lo = [f32::INFINITY; LANES];
-    let mut hi = [f32::NEG_INFINITY; LANES];
-    let n = t.len() / LANES * LANES;
-    for ((tc, dc), mc) in t
-        .chunks_exact(LANES)
-        .zip(d.chunks_exact_mut(LANES))
-        .zip(m.chunks_exact(LANES))
-    {
+    for (tc, dc) in t.chunks_exact(LANES).zip(d.chunks_exact_mut(LANES)) {
         for l in 0..LANES {
-            let tv = tc[l];
-            let dv = tv - fs;
-            dc[l] = dv;
-            // `x − x == 0` is the finite test in a form that vectorises (NaN/∞ give NaN).
-            let fin = tv - tv == 0.0;
-            let good = mc[l] != 0;
-            let use_it = fin & good;
-            nf[l] += u32::from(!fin & good);
-            nok[l] += u32::from(use_it);
-            sum[l] += if use_it { dv } else { 0.0 };
-            lo[l] = if use_it && tv < lo[l] { tv } else { lo[l] };
-            hi[l] = if use_it && tv > hi[l] { tv } else { hi[l] };
+            dc[l] = tc[l] - fs;
+            nf[l] += u32::from(!finite(tc[l]));
         }
     }
-    let mut out = (0usize, 0.0f64, 0usize, f32::INFINITY, f32::NEG_INFINITY);
-    for l in 0..LANES {
-        out = (
-            out.0 + nf[l] as usize,
-            out.1 + sum[l] as f64,
-            out.2 + nok[l] as usize,
-            out.3.min(lo[l]),
-            out.4.max(hi[l]),
-        );
-    }
+    let n = t.len() / LANES * LANES;
+    let mut out: usize = nf.iter().map(|&c| c as usize).sum();
     for i in n..t.len() {
-        let (tv, good) = (t[i], m[i] != 0);
-        d[i] = tv - fs;
-        if good {
-            if tv.is_finite() {
-                out = (
-                    out.0,
-                    out.1 + (tv - fs) as f64,
-                    out.2 + 1,
-                    out.3.min(tv),
-                    out.4.max(tv),
-                );
-            } else {
-                out.0 += 1;
-            }
-        }
+        d[i] = t[i] - fs;
+        out += usize::from(!finite(t[i]));
     }
     out
 }
 
-/// `v = d / l − 1` where `|l| ≥ guard`, else NaN; returns how many were flagged.
-fn variation(v: &mut [f32], d: &[f32], l: &[f32], guard: f32) -> usize {
+/// Per-chunk results of the last pass: flagged, finite count, ΣΔT, min ΔT, max ΔT.
+type VarStats = (usize, usize, f64, f32, f32);
+
+/// `v = d / l − 1` where `|l| ≥ guard`, else NaN; with the ΔT statistics.
+fn variation(v: &mut [f32], d: &[f32], l: &[f32], guard: f32) -> VarStats {
     let mut fl = [0u32; LANES];
+    let mut nok = [0u32; LANES];
+    let mut sum = [0.0f32; LANES];
+    let mut lo = [f32::INFINITY; LANES];
+    let mut hi = [f32::NEG_INFINITY; LANES];
     let n = v.len() / LANES * LANES;
     for k in (0..n).step_by(LANES) {
         for j in 0..LANES {
-            let lv = l[k + j];
+            let (dv, lv) = (d[k + j], l[k + j]);
             let ok = lv.abs() >= guard; // false for NaN
-            v[k + j] = if ok { d[k + j] / lv - 1.0 } else { f32::NAN };
+            v[k + j] = if ok { dv / lv - 1.0 } else { f32::NAN };
             fl[j] += u32::from(!ok);
+            let f = finite(dv);
+            nok[j] += u32::from(f);
+            sum[j] += if f { dv } else { 0.0 };
+            lo[j] = if f && dv < lo[j] { dv } else { lo[j] };
+            hi[j] = if f && dv > hi[j] { dv } else { hi[j] };
         }
     }
-    let mut flagged: usize = fl.iter().map(|&c| c as usize).sum();
+    let mut out: VarStats = (0, 0, 0.0, f32::INFINITY, f32::NEG_INFINITY);
+    for j in 0..LANES {
+        out = (
+            out.0 + fl[j] as usize,
+            out.1 + nok[j] as usize,
+            out.2 + sum[j] as f64,
+            out.3.min(lo[j]),
+            out.4.max(hi[j]),
+        );
+    }
     for i in n..v.len() {
         let ok = l[i].abs() >= guard;
         v[i] = if ok { d[i] / l[i] - 1.0 } else { f32::NAN };
-        flagged += usize::from(!ok);
+        out.0 += usize::from(!ok);
+        if finite(d[i]) {
+            out = (
+                out.0,
+                out.1 + 1,
+                out.2 + d[i] as f64,
+                out.3.min(d[i]),
+                out.4.max(d[i]),
+            );
+        }
     }
-    flagged
+    out
 }
 
 /// What one frame's radiometry did.
@@ -120,11 +116,11 @@ pub struct RadiometryStats {
     pub rebuilt_pixels: usize,
     /// Bad pixels with no good neighbour in reach (left NaN).
     pub unrepaired_pixels: usize,
-    /// Mean ΔT = T − T_freestream over finite good pixels, kelvin.
+    /// Mean ΔT = T − T_freestream over finite pixels (bad ones at their rebuilt value), K.
     pub mean_delta_t_k: f64,
-    /// Coldest finite temperature of a good pixel, °C.
+    /// Coldest finite temperature (bad pixels at their rebuilt value), °C.
     pub min_temp_c: f32,
-    /// Warmest finite temperature of a good pixel, °C.
+    /// Warmest finite temperature (bad pixels at their rebuilt value), °C.
     pub max_temp_c: f32,
 }
 
@@ -137,8 +133,6 @@ pub struct Radiometry {
     offset: Vec<f32>,
     lut: PlanckLut,
     fixes: Vec<BadFix>,
-    /// 1 for good pixels, 0 for bad (statistics are over good pixels).
-    good: Vec<u8>,
     delta: Image<f32>,
     low: Image<f32>,
     blur: GaussianBlur,
@@ -205,11 +199,6 @@ impl Radiometry {
             offset: calib.offset.clone(),
             lut: PlanckLut::new(c, s_lo, s_hi),
             fixes: build_fixes(w, h, &calib.bad),
-            good: calib
-                .bad
-                .iter()
-                .map(|&b| u8::from(b == BadPixel::Good))
-                .collect(),
             delta: Image::new(w, h, 0.0),
             low: Image::new(w, h, 0.0),
             blur,
@@ -225,7 +214,6 @@ impl Radiometry {
     /// Bytes of scratch and tables held.
     pub fn scratch_bytes(&self) -> usize {
         (self.gain.capacity() + self.offset.capacity()) * 4
-            + self.good.capacity()
             + self.lut.bytes()
             + self.fixes.capacity() * core::mem::size_of::<BadFix>()
             + self.delta.bytes()
@@ -259,9 +247,8 @@ impl Radiometry {
         let fs = freestream_c as f32;
         let chunk = self.width * ROWS_PER_TASK;
         let lut = &self.lut;
-        // 1 + 3: counts → °C and ΔT; statistics over good pixels.
-        let init = (0usize, 0.0f64, 0usize, f32::INFINITY, f32::NEG_INFINITY);
-        let (nonfinite, sum, finite, tmin, tmax) = temp_out
+        // 1 + 3: counts → °C and ΔT.
+        let nonfinite_all: usize = temp_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.delta.as_mut_slice().par_chunks_mut(chunk))
@@ -271,8 +258,7 @@ impl Radiometry {
                     .par_chunks(chunk)
                     .zip(self.offset.par_chunks(chunk)),
             )
-            .zip(self.good.par_chunks(chunk))
-            .map(|((((t, d), r), (g, o)), m)| {
+            .map(|(((t, d), r), (g, o))| {
                 // Corrected counts (vectorised), then the table (a gather).
                 for i in 0..t.len() {
                     t[i] = g[i] * r[i] as f32 + o[i];
@@ -280,21 +266,21 @@ impl Radiometry {
                 for v in t.iter_mut() {
                     *v = lut.kelvin(*v) - ZERO_C_K;
                 }
-                temperature_stats(t, d, m, fs)
+                delta_and_count(t, d, fs)
             })
-            .reduce(
-                || init,
-                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
-            );
+            .sum();
         // 2: bad pixels from good neighbours only.
         let (temp, delta) = (temp_out.as_mut_slice(), self.delta.as_mut_slice());
-        let mut unrepaired = 0;
+        let (mut unrepaired, mut bad_nonfinite) = (0, 0);
         for f in &self.fixes {
             let v = f.value(temp);
             unrepaired += usize::from(f.n == 0);
+            bad_nonfinite += usize::from(!temp[f.idx as usize].is_finite());
             temp[f.idx as usize] = v;
             delta[f.idx as usize] = v - fs;
         }
+        // Bad pixels' own (overwritten) values do not count.
+        let nonfinite = nonfinite_all - bad_nonfinite;
         let any_nan = nonfinite > 0 || unrepaired > 0;
         // 4: low-pass.
         if any_nan {
@@ -304,13 +290,16 @@ impl Radiometry {
         }
         // 5: fractional variation with the heating guard.
         let guard = self.min_heating_k;
-        let flagged: usize = var_out
+        let (flagged, finite, sum, dmin, dmax) = var_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.delta.as_slice().par_chunks(chunk))
             .zip(self.low.as_slice().par_chunks(chunk))
             .map(|((v, d), l)| variation(v, d, l, guard))
-            .sum();
+            .reduce(
+                || (0, 0, 0.0, f32::INFINITY, f32::NEG_INFINITY),
+                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
+            );
         Ok(RadiometryStats {
             flagged_pixels: flagged,
             nonfinite_temperature: nonfinite,
@@ -321,8 +310,8 @@ impl Radiometry {
             } else {
                 f64::NAN
             },
-            min_temp_c: tmin,
-            max_temp_c: tmax,
+            min_temp_c: dmin + fs,
+            max_temp_c: dmax + fs,
         })
     }
 }
