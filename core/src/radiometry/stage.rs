@@ -30,10 +30,10 @@ const ROWS_PER_TASK: usize = 4;
 /// Lanes of the vectorised element-wise loops.
 const LANES: usize = 8;
 
-/// `(x − x) == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
+/// `x · 0 == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
 #[inline(always)]
 fn finite(x: f32) -> bool {
-    x - x == 0.0
+    x * 0.0 == 0.0
 }
 
 /// ΔT into `d`; returns how many of `t` are not finite.
