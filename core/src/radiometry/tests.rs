@@ -199,3 +199,21 @@ fn scratch_is_fixed() {
     }
     assert_eq!(st.scratch_bytes(), b0);
 }
+
+/// A good pixel whose corrected counts fall below the curve's domain is NaN, counted,
+/// and the low-pass ignores it (masked path) so its neighbours stay finite.
+#[test]
+fn out_of_domain_pixel_is_counted_and_masked() {
+    let (w, h) = (40, 30);
+    let mut c = calib(w, h, &[]);
+    c.offset[15 * w + 20] = -1.0e5;
+    let tt = truth(w, h, 0.0, 5.0);
+    let raw = raw_for(&calib(w, h, &[]), &tt);
+    let mut st = Radiometry::new(&c, &ProcessingSpec::default()).unwrap();
+    let (mut t, mut v) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+    let s = st.process(&raw, 0.0, &mut t, &mut v).unwrap();
+    assert_eq!(s.nonfinite_temperature, 1);
+    assert!(t.get(20, 15).is_nan() && v.get(20, 15).is_nan());
+    assert!(v.get(21, 15).is_finite() && v.get(19, 14).is_finite());
+    assert_eq!(s.flagged_pixels, 1);
+}
