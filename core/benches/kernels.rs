@@ -133,7 +133,8 @@ fn main() {
     let mut dst = Image::new(N, N, 0.0f32);
     let mut dst2 = Image::new(N, N, 0.0f32);
     println!("1024x1024 f32, ms per call: wall best of runs on 1 and 2 threads, on-CPU best");
-    println!("of 8 on 1 thread (robust to preemption on a loaded machine); reference timed once");
+    println!("of 8 on 1 thread (robust to preemption on a loaded machine; '-' = below the");
+    println!("scheduler tick, use the wall figure); reference timed once");
     println!(
         "{:<28} {:>9} {:>9} {:>9} {:>9}   allocs/call (1T/2T)",
         "kernel", "fast 1T", "fast 2T", "cpu 1T", "ref 1T"
