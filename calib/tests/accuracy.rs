@@ -155,3 +155,19 @@ fn cooled_model_variation() {
     let (a, b) = (var.get(W / 4, H / 2), var.get(3 * W / 4, H / 2));
     assert!(a < 0.0 && b > 0.0, "{a} {b}");
 }
+
+/// Fit time on a full 1024² sensor, 3 plates × 8 frames (run with `--ignored`; the
+/// synthesis dominates the test's wall time, only the fit is timed).
+#[test]
+#[ignore]
+fn fit_speed_1024() {
+    let mut s = SyntheticSensor::new(1024, 1024, 7, 0.001, 0.025);
+    let plates: Vec<_> = [-20.0, 10.0, 40.0].iter().map(|&t| s.plate(t, 8)).collect();
+    let t = std::time::Instant::now();
+    let c = fit(&plates).unwrap();
+    eprintln!(
+        "fit 1024² × 24 frames: {:.1} ms, residuals {:?}",
+        t.elapsed().as_secs_f64() * 1e3,
+        c.plate_residual_k
+    );
+}
