@@ -1,0 +1,296 @@
+//! Renders one frame's ideal (noise-free, array-average) counts by backward mapping:
+//! every pixel is supersampled 3×3; pixels on a fiducial's edge or corner are
+//! resampled with a 233-point Fibonacci lattice so partial-pixel coverage is right to
+//! ~1/233 of a pixel along both axes (fiducial corners are checked to 0.05 px).
+//! Samples are averaged in counts (radiance), not in temperature.
+
+use irfront_core::camera::CameraModel;
+use irfront_core::transform::Pose;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use super::optics::{RayLattice, Viewer};
+use super::raster::WallRaster;
+use super::scenario::Scenario;
+use super::sensor::CURVE;
+
+/// Regular supersampling per axis.
+const SS: usize = 3;
+/// Points of the dense Fibonacci lattice used on fiducial edges (a Fibonacci number).
+const DENSE_N: usize = 233;
+/// Its generator (the previous Fibonacci number).
+const DENSE_STRIDE: usize = 144;
+/// Radius of the cold patch painted over an occluded fiducial, mm.
+pub const PATCH_RADIUS_MM: f64 = 45.0;
+const KELVIN: f64 = 273.15;
+
+/// Where a sample landed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Region {
+    /// Off the model: sky / tunnel wall.
+    Background,
+    /// On the heated model surface.
+    Model,
+    /// On a visible fiducial.
+    Fiducial,
+    /// On the cold patch over an occluded fiducial.
+    Patch,
+}
+
+/// One fiducial as the renderer sees it in one frame.
+#[derive(Debug, Clone, Copy)]
+pub struct FidGeom {
+    xz: [[f64; 2]; 4],
+    bbox: [f64; 4],
+    centroid: [f64; 2],
+    occluded: bool,
+    px_bbox: [f64; 4],
+    corners_px: [[f64; 2]; 4],
+}
+
+impl FidGeom {
+    /// From the model corners and their projection in this frame.
+    pub fn new(corners_mm: &[[f64; 3]], corners_px: [[f64; 2]; 4], occluded: bool) -> Self {
+        let mut xz = [[0.0; 2]; 4];
+        let mut bbox = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
+        let mut px_bbox = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
+        let mut centroid = [0.0; 2];
+        for k in 0..4 {
+            xz[k] = [corners_mm[k][0], corners_mm[k][2]];
+            bbox = [
+                bbox[0].min(xz[k][0]),
+                bbox[1].max(xz[k][0]),
+                bbox[2].min(xz[k][1]),
+                bbox[3].max(xz[k][1]),
+            ];
+            let p = corners_px[k];
+            px_bbox = [
+                px_bbox[0].min(p[0]),
+                px_bbox[1].max(p[0]),
+                px_bbox[2].min(p[1]),
+                px_bbox[3].max(p[1]),
+            ];
+            centroid[0] += xz[k][0] / 4.0;
+            centroid[1] += xz[k][1] / 4.0;
+        }
+        let m = 3.0;
+        px_bbox = [px_bbox[0] - m, px_bbox[1] + m, px_bbox[2] - m, px_bbox[3] + m];
+        Self {
+            xz,
+            bbox,
+            centroid,
+            occluded,
+            px_bbox,
+            corners_px,
+        }
+    }
+
+    #[inline]
+    fn contains(&self, x: f64, z: f64) -> bool {
+        if x < self.bbox[0] || x > self.bbox[1] || z < self.bbox[2] || z > self.bbox[3] {
+            return false;
+        }
+        (0..4).all(|k| {
+            let p = self.xz[k];
+            let q = self.xz[(k + 1) % 4];
+            (q[0] - p[0]) * (z - p[1]) - (q[1] - p[1]) * (x - p[0]) >= 0.0
+        })
+    }
+}
+
+/// Projects the rig's fiducial corners with `pose` (12 points, rig order).
+pub fn project_corners(cam: &CameraModel, pose: &Pose, sc: &Scenario) -> [[f64; 2]; 12] {
+    let mut out = [[f64::NAN; 2]; 12];
+    for (i, f) in sc.rig.fiducial.iter().enumerate() {
+        for (k, c) in f.corners_mm.iter().enumerate() {
+            if let Some(p) = cam.project(pose, &Vector3::new(c[0], c[1], c[2])) {
+                out[i * 4 + k] = p;
+            }
+        }
+    }
+    out
+}
+
+/// Everything needed to render one frame.
+#[derive(Debug)]
+pub struct FrameRender<'a> {
+    /// Pixel-corner ray lattice.
+    pub lattice: &'a RayLattice,
+    /// The frame's camera placement.
+    pub viewer: Viewer,
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The burst's blurred wall ΔT.
+    pub raster: &'a WallRaster,
+    /// The three fiducials.
+    pub fids: [FidGeom; 3],
+    /// Freestream, °C.
+    pub freestream_c: f64,
+    s_bg: f64,
+    s_env: f64,
+    s_patch: f64,
+    dense: &'a [[f64; 2]],
+}
+
+/// The dense sub-pixel pattern for edge pixels (offsets from the pixel centre).
+pub fn dense_pattern() -> Vec<[f64; 2]> {
+    (0..DENSE_N)
+        .map(|k| {
+            let a = (k as f64 + 0.5) / DENSE_N as f64;
+            let b = ((k * DENSE_STRIDE) % DENSE_N) as f64 / DENSE_N as f64 + 0.5 / DENSE_N as f64;
+            [a - 0.5, b - 0.5]
+        })
+        .collect()
+}
+
+impl<'a> FrameRender<'a> {
+    /// Prepares a frame.
+    pub fn new(
+        lattice: &'a RayLattice,
+        pose: &Pose,
+        scenario: &'a Scenario,
+        raster: &'a WallRaster,
+        fids: [FidGeom; 3],
+        freestream_c: f64,
+        dense: &'a [[f64; 2]],
+    ) -> Self {
+        let t_fs = freestream_c + KELVIN;
+        let env = match scenario.rig.fiducials.polarity {
+            irfront_core::rig::Polarity::Bright => scenario.fid_env_c.max(freestream_c + 10.0),
+            irfront_core::rig::Polarity::Dark => scenario.fid_env_c,
+        };
+        Self {
+            lattice,
+            viewer: Viewer {
+                centre: pose.camera_centre(),
+                rt: pose.rotation().transpose(),
+            },
+            scenario,
+            raster,
+            fids,
+            freestream_c,
+            s_bg: CURVE.counts(t_fs + scenario.background_dk),
+            s_env: CURVE.counts(env + KELVIN),
+            s_patch: CURVE.counts(t_fs),
+            dense,
+        }
+    }
+
+    /// Region, model point and true temperature (°C) along the ray through (u, v).
+    pub fn probe(&self, u: f64, v: f64) -> (Region, Option<[f64; 2]>, f64) {
+        let t_fs = self.freestream_c;
+        let t_bg = t_fs + self.scenario.background_dk;
+        let Some(p) = self.viewer.hit(self.lattice.ray(u, v), &self.scenario.surface) else {
+            return (Region::Background, None, t_bg);
+        };
+        let (x, z) = (p[0], p[2]);
+        let xz = Some([x, z]);
+        for f in &self.fids {
+            if f.occluded {
+                let d2 = (x - f.centroid[0]).powi(2) + (z - f.centroid[1]).powi(2);
+                if d2 < PATCH_RADIUS_MM * PATCH_RADIUS_MM {
+                    return (Region::Patch, xz, t_fs);
+                }
+            } else if f.contains(x, z) {
+                let wall = t_fs + self.raster.sample(x, z);
+                let eps = self.scenario.fid_emissivity;
+                let s = eps * (CURVE.counts(wall + KELVIN) - CURVE.o)
+                    + (1.0 - eps) * (self.s_env - CURVE.o)
+                    + CURVE.o;
+                return (Region::Fiducial, xz, CURVE.temperature_k(s) - KELVIN);
+            }
+        }
+        if self.scenario.on_model(x, z) {
+            (Region::Model, xz, t_fs + self.raster.sample(x, z))
+        } else {
+            (Region::Background, xz, t_bg)
+        }
+    }
+
+    /// Ideal counts of one sample at (u, v).
+    #[inline]
+    fn sample(&self, u: f64, v: f64) -> f64 {
+        let Some(p) = self.viewer.hit(self.lattice.ray(u, v), &self.scenario.surface) else {
+            return self.s_bg;
+        };
+        let (x, z) = (p[0], p[2]);
+        for f in &self.fids {
+            if f.occluded {
+                let d2 = (x - f.centroid[0]).powi(2) + (z - f.centroid[1]).powi(2);
+                if d2 < PATCH_RADIUS_MM * PATCH_RADIUS_MM {
+                    return self.s_patch;
+                }
+            } else if f.contains(x, z) {
+                let wall = self.freestream_c + self.raster.sample(x, z) + KELVIN;
+                let eps = self.scenario.fid_emissivity;
+                return eps * (CURVE.counts(wall) - CURVE.o) + (1.0 - eps) * (self.s_env - CURVE.o) + CURVE.o;
+            }
+        }
+        if self.scenario.on_model(x, z) {
+            CURVE.counts(self.freestream_c + self.raster.sample(x, z) + KELVIN)
+        } else {
+            self.s_bg
+        }
+    }
+
+    fn in_fid(&self, u: f64, v: f64, f: &FidGeom) -> bool {
+        self.viewer
+            .hit(self.lattice.ray(u, v), &self.scenario.surface)
+            .is_some_and(|p| f.contains(p[0], p[2]))
+    }
+
+    /// Whether pixel (u, v) straddles a visible fiducial's edge or holds a corner.
+    fn needs_dense(&self, u: f64, v: f64) -> bool {
+        for f in &self.fids {
+            if f.occluded
+                || u < f.px_bbox[0]
+                || u > f.px_bbox[1]
+                || v < f.px_bbox[2]
+                || v > f.px_bbox[3]
+            {
+                continue;
+            }
+            if f
+                .corners_px
+                .iter()
+                .any(|c| (c[0] - u).abs() < 1.5 && (c[1] - v).abs() < 1.5)
+            {
+                return true;
+            }
+            let first = self.in_fid(u - 0.5, v - 0.5, f);
+            let probes = [(0.5, -0.5), (-0.5, 0.5), (0.5, 0.5), (0.0, 0.0)];
+            if probes.iter().any(|&(du, dv)| self.in_fid(u + du, v + dv, f) != first) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Mean ideal counts over pixel (u, v).
+    pub fn pixel(&self, u: usize, v: usize) -> f64 {
+        let (uf, vf) = (u as f64, v as f64);
+        if self.needs_dense(uf, vf) {
+            let s: f64 = self.dense.iter().map(|o| self.sample(uf + o[0], vf + o[1])).sum();
+            return s / self.dense.len() as f64;
+        }
+        let mut s = 0.0;
+        for j in 0..SS {
+            let dv = (j as f64 + 0.5) / SS as f64 - 0.5;
+            for i in 0..SS {
+                let du = (i as f64 + 0.5) / SS as f64 - 0.5;
+                s += self.sample(uf + du, vf + dv);
+            }
+        }
+        s / (SS * SS) as f64
+    }
+
+    /// Renders every pixel's ideal counts into `out` (row-major, sensor-sized).
+    pub fn render(&self, width: usize, out: &mut [f32]) {
+        out.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+            for (u, o) in row.iter_mut().enumerate() {
+                *o = self.pixel(u, v) as f32;
+            }
+        });
+    }
+}
