@@ -3,4 +3,5 @@
 //! The truth-rendering simulator and ground tools.
 #![deny(missing_docs)]
 
+pub mod preview;
 pub mod sim;

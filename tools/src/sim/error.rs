@@ -8,7 +8,9 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum SimError {
     /// The scenario name is not one of the built-in scenarios.
-    #[error("unknown scenario {name:?} (expected one of: flight, tunnel, bugstrike, weak-heating, ts)")]
+    #[error(
+        "unknown scenario {name:?} (expected one of: flight, tunnel, bugstrike, weak-heating, ts)"
+    )]
     UnknownScenario {
         /// The name given.
         name: String,

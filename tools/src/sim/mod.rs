@@ -106,11 +106,16 @@ pub struct SimCamera {
 
 fn jitter_pose(sc: &Scenario, seed: u64, index: usize) -> Pose {
     let g = |k: u64, sigma: f64| {
-        (sigma * rng::normal(seed, Stream::Jitter, index as u64, k)).clamp(-2.5 * sigma, 2.5 * sigma)
+        (sigma * rng::normal(seed, Stream::Jitter, index as u64, k))
+            .clamp(-2.5 * sigma, 2.5 * sigma)
     };
     let r = sc.jitter_rot_deg.to_radians();
     let jr = Vector3::new(g(0, r), g(1, r), g(2, r));
-    let jt = Vector3::new(g(3, sc.jitter_t_mm), g(4, sc.jitter_t_mm), g(5, sc.jitter_t_mm));
+    let jt = Vector3::new(
+        g(3, sc.jitter_t_mm),
+        g(4, sc.jitter_t_mm),
+        g(5, sc.jitter_t_mm),
+    );
     let rj = nalgebra::Rotation3::new(jr).into_inner();
     let n = &sc.nominal;
     Pose::from_rt(&(rj * n.rotation()), rj * n.t + jt)
@@ -132,9 +137,17 @@ fn raster_layout(sc: &Scenario, cam: &CameraModel, lattice: &RayLattice) -> (Bou
     is.push(cam.width - 1);
     for &j in &js {
         for &i in &is {
-            let (u, vv) = (i as f64 - 0.5 + i as f64 / (w - 1.0), j as f64 - 0.5 + j as f64 / (h - 1.0));
+            let (u, vv) = (
+                i as f64 - 0.5 + i as f64 / (w - 1.0),
+                j as f64 - 0.5 + j as f64 / (h - 1.0),
+            );
             if let Some(p) = v.hit(lattice.ray(u, vv), &sc.surface) {
-                b = [b[0].min(p[0]), b[1].max(p[0]), b[2].min(p[2]), b[3].max(p[2])];
+                b = [
+                    b[0].min(p[0]),
+                    b[1].max(p[0]),
+                    b[2].min(p[2]),
+                    b[3].max(p[2]),
+                ];
             }
         }
     }
@@ -152,10 +165,12 @@ fn raster_layout(sc: &Scenario, cam: &CameraModel, lattice: &RayLattice) -> (Bou
     let p0 = v.hit(lattice.ray(cu, cv), &sc.surface);
     let p1 = v.hit(lattice.ray(cu + 1.0, cv), &sc.surface);
     let mm_px = match (p0, p1) {
-        (Some(a), Some(b)) => ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt(),
+        (Some(a), Some(b)) => {
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+        }
         _ => 1.0,
     };
-    (bounds, (mm_px / 2.5).clamp(0.4, 1.6))
+    (bounds, (mm_px / 2.0).clamp(0.5, 1.6))
 }
 
 impl SimCamera {
@@ -187,7 +202,9 @@ impl SimCamera {
             .map(|b| BurstScene::new(&scenario, opts.seed, b))
             .collect();
         let n = opts.bursts * opts.frames_per_burst;
-        let poses: Vec<Pose> = (0..n).map(|i| jitter_pose(&scenario, opts.seed, i)).collect();
+        let poses: Vec<Pose> = (0..n)
+            .map(|i| jitter_pose(&scenario, opts.seed, i))
+            .collect();
         let mut frames = Vec::with_capacity(n);
         for (i, pose) in poses.iter().enumerate() {
             let corners = project_corners(&cam, pose, &scenario);
@@ -315,6 +332,24 @@ impl SimCamera {
         self.poses.get(index).copied()
     }
 
+    /// The noise-free, array-average counts of the last rendered frame (row-major):
+    /// the image before the sensor's non-uniformity, bad pixels and noise.
+    pub fn ideal_counts(&self) -> &[f32] {
+        &self.ideal
+    }
+
+    /// The last rendered frame's ideal counts as a `u16` image scaled by `scale`
+    /// (for previews).
+    pub fn ideal_image(&self, scale: f32) -> Image<u16> {
+        let (w, h) = (self.cam.width, self.cam.height);
+        let data = self
+            .ideal
+            .iter()
+            .map(|v| (v * scale).round().clamp(0.0, 65535.0) as u16)
+            .collect();
+        Image::from_vec(w, h, data).unwrap_or_else(|_| Image::new(w, h, 0))
+    }
+
     /// Total frames in the flight.
     pub fn n_frames(&self) -> usize {
         self.opts.bursts * self.opts.frames_per_burst
@@ -322,7 +357,10 @@ impl SimCamera {
 
     /// Bytes of memory the camera holds (lattice, raster, sensor maps, scratch).
     pub fn scratch_bytes(&self) -> usize {
-        self.lattice.bytes() + self.raster.bytes() + self.ideal.len() * 4 + self.cam.width * self.cam.height * 10
+        self.lattice.bytes()
+            + self.raster.bytes()
+            + self.ideal.len() * 4
+            + self.cam.width * self.cam.height * 10
     }
 
     /// Calibration plates rendered through the same sensor: (temp °C, frames).
@@ -336,7 +374,12 @@ impl SimCamera {
                 let frames = (0..PLATE_FRAMES)
                     .map(|k| {
                         let mut img = Image::new(w, h, 0u16);
-                        self.sensor.expose(&self.ideal, Stream::PlateNoise, (p * 1000 + k) as u64, &mut img);
+                        self.sensor.expose(
+                            &self.ideal,
+                            Stream::PlateNoise,
+                            (p * 1000 + k) as u64,
+                            &mut img,
+                        );
                         img
                     })
                     .collect();
@@ -365,8 +408,17 @@ impl SimCamera {
         };
         let corners = project_corners(&self.cam, &pose, &self.scenario);
         let fid = |i: usize| {
-            let c = [corners[4 * i], corners[4 * i + 1], corners[4 * i + 2], corners[4 * i + 3]];
-            FidGeom::new(&self.rig.fiducial[i].corners_mm, c, self.opts.occlude_fiducial == Some(i))
+            let c = [
+                corners[4 * i],
+                corners[4 * i + 1],
+                corners[4 * i + 2],
+                corners[4 * i + 3],
+            ];
+            FidGeom::new(
+                &self.rig.fiducial[i].corners_mm,
+                c,
+                self.opts.occlude_fiducial == Some(i),
+            )
         };
         let fids = [fid(0), fid(1), fid(2)];
         let fr = FrameRender::new(
@@ -379,7 +431,8 @@ impl SimCamera {
             &self.dense,
         );
         fr.render(w, &mut self.ideal);
-        self.sensor.expose(&self.ideal, Stream::FrameNoise, index as u64, dst);
+        self.sensor
+            .expose(&self.ideal, Stream::FrameNoise, index as u64, dst);
         if let Some(ft) = self.truth.frames.get_mut(index) {
             ft.samples.clear();
             for &(u, v) in &self.sample_px {
@@ -420,7 +473,9 @@ fn check_fiducials_clear_of_grid(rig: &Rig) -> Result<(), SimError> {
             z1 = z1.max(c[2]);
         }
         if x1 > g.x_min_mm && x0 < g.x_max_mm && z1 > g.z_min_mm && z0 < g.z_max_mm {
-            return Err(SimError::Geometry(format!("fiducial {i} overlaps the grid")));
+            return Err(SimError::Geometry(format!(
+                "fiducial {i} overlaps the grid"
+            )));
         }
     }
     Ok(())

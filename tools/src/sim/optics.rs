@@ -51,7 +51,10 @@ impl RayLattice {
         let d = self.xy[(j + 1) * s + i + 1];
         let top = [a[0] + (b[0] - a[0]) * tx, a[1] + (b[1] - a[1]) * tx];
         let bot = [c[0] + (d[0] - c[0]) * tx, c[1] + (d[1] - c[1]) * tx];
-        [top[0] + (bot[0] - top[0]) * ty, top[1] + (bot[1] - top[1]) * ty]
+        [
+            top[0] + (bot[0] - top[0]) * ty,
+            top[1] + (bot[1] - top[1]) * ty,
+        ]
     }
 
     /// Bytes held.
@@ -82,21 +85,22 @@ impl Viewer {
             return None;
         }
         let c = &self.centre;
-        let mut ys = 0.0;
-        let mut lambda = (ys - c.y) / d.y;
+        let mut lambda = -c.y / d.y;
         if !surface.is_plane() {
-            // Fixed-point iteration on the height: converges fast where the surface
-            // slope times the ray's obliquity is well below 1.
-            for _ in 0..8 {
-                let x = c.x + lambda * d.x;
-                let z = c.z + lambda * d.z;
-                let ny = surface.y(x, z);
-                lambda = (ny - c.y) / d.y;
-                if (ny - ys).abs() < 1e-7 {
+            // Root of g(λ) = c.y + λ·d.y − Y(c + λ·d): one fixed-point step from the
+            // plane, then secant steps (2–4 surface evaluations to 1e-7 mm).
+            let g = |l: f64| c.y + l * d.y - surface.y(c.x + l * d.x, c.z + l * d.z);
+            let (mut l0, mut g0) = (lambda, g(lambda));
+            let mut l1 = l0 - g0 / d.y;
+            for _ in 0..12 {
+                let g1 = g(l1);
+                if g1.abs() < 1e-7 || g1 == g0 {
                     break;
                 }
-                ys = ny;
+                let l2 = l1 - g1 * (l1 - l0) / (g1 - g0);
+                (l0, g0, l1) = (l1, g1, l2);
             }
+            lambda = l1;
         }
         if lambda <= 0.0 {
             return None;
@@ -125,7 +129,10 @@ mod tests {
                 let p = v.hit(lat.ray(u, vv), &sc.surface).unwrap();
                 assert!((p[1] - sc.surface.y(p[0], p[2])).abs() < 1e-5);
                 let q = cam.project(&pose, &Vector3::new(p[0], p[1], p[2])).unwrap();
-                assert!((q[0] - u).abs() < 1e-3 && (q[1] - vv).abs() < 1e-3, "{kind:?} {q:?}");
+                assert!(
+                    (q[0] - u).abs() < 1e-3 && (q[1] - vv).abs() < 1e-3,
+                    "{kind:?} {q:?}"
+                );
             }
         }
     }

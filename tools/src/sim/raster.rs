@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 
 use super::scene::BurstScene;
+use super::sensor::CURVE;
 
 /// Lateral-conduction blur, mm (Gaussian sigma in model space).
 pub const CONDUCTION_SIGMA_MM: f64 = 1.5;
@@ -12,7 +13,8 @@ pub const CONDUCTION_SIGMA_MM: f64 = 1.5;
 /// Model-space bounds `[x_min, x_max, z_min, z_max]`, mm.
 pub type Bounds = [f64; 4];
 
-/// ΔT (wall − freestream, K) on a uniform (x, z) raster.
+/// The wall's ideal counts `S(T_fs + ΔT)` on a uniform (x, z) raster (ΔT sampled,
+/// blurred, then converted).
 #[derive(Debug, Clone)]
 pub struct WallRaster {
     x0: f64,
@@ -23,6 +25,7 @@ pub struct WallRaster {
     data: Vec<f32>,
     tmp: Vec<f32>,
     taps: Vec<f32>,
+    freestream_k: f64,
     /// Which burst it holds (`usize::MAX`: none yet).
     pub burst: usize,
 }
@@ -51,6 +54,7 @@ impl WallRaster {
             data: vec![0f32; nx * nz],
             tmp: vec![0f32; nx * nz],
             taps: gaussian_taps(CONDUCTION_SIGMA_MM / pitch),
+            freestream_k: f64::NAN,
             burst: usize::MAX,
         }
     }
@@ -65,13 +69,16 @@ impl WallRaster {
     /// Re-samples `scene` in place (no allocation) and applies the conduction blur.
     pub fn rebuild(&mut self, scene: &BurstScene) {
         let (nx, nz, x0, z0, pitch) = (self.nx, self.nz, self.x0, self.z0, self.pitch);
-        self.tmp.par_chunks_mut(nx).enumerate().for_each(|(iz, row)| {
-            let z = z0 + iz as f64 * pitch;
-            let xf = scene.front_x(z);
-            for (ix, v) in row.iter_mut().enumerate() {
-                *v = scene.delta_t(x0 + ix as f64 * pitch, z, xf) as f32;
-            }
-        });
+        self.tmp
+            .par_chunks_mut(nx)
+            .enumerate()
+            .for_each(|(iz, row)| {
+                let z = z0 + iz as f64 * pitch;
+                let ctx = scene.row(z);
+                for (ix, v) in row.iter_mut().enumerate() {
+                    *v = scene.delta_t(x0 + ix as f64 * pitch, &ctx) as f32;
+                }
+            });
         let taps = &self.taps;
         let r = taps.len() / 2;
         // Horizontal pass: tmp → data.
@@ -90,23 +97,43 @@ impl WallRaster {
             });
         // Vertical pass data → tmp, output rows in parallel (input rows stay contiguous).
         let data = &self.data;
-        self.tmp.par_chunks_mut(nx).enumerate().for_each(|(iz, out)| {
-            out.fill(0.0);
-            for (k, w) in taps.iter().enumerate() {
-                let j = (iz + k).saturating_sub(r).min(nz - 1);
-                let src = &data[j * nx..(j + 1) * nx];
-                for (o, s) in out.iter_mut().zip(src) {
-                    *o += w * s;
+        self.tmp
+            .par_chunks_mut(nx)
+            .enumerate()
+            .for_each(|(iz, out)| {
+                out.fill(0.0);
+                for (k, w) in taps.iter().enumerate() {
+                    let j = (iz + k).saturating_sub(r).min(nz - 1);
+                    let src = &data[j * nx..(j + 1) * nx];
+                    for (o, s) in out.iter_mut().zip(src) {
+                        *o += w * s;
+                    }
                 }
-            }
+            });
+        // Store ideal counts: the renderer then needs no exp() per sample.
+        let t_fs = scene.freestream_c + 273.15;
+        self.tmp.par_chunks_mut(nx).for_each(|row| {
+            row.iter_mut()
+                .for_each(|v| *v = CURVE.counts(t_fs + *v as f64) as f32)
         });
         std::mem::swap(&mut self.data, &mut self.tmp);
         self.burst = scene.burst;
+        self.freestream_k = t_fs;
     }
 
-    /// ΔT at (x, z) by bilinear interpolation (clamped at the raster's edges), K.
+    /// Wall temperature at (x, z), K (from the interpolated counts).
+    pub fn temperature_k(&self, x: f64, z: f64) -> f64 {
+        CURVE.temperature_k(self.counts(x, z))
+    }
+
+    /// Wall ΔT above freestream at (x, z), K.
+    pub fn delta_t(&self, x: f64, z: f64) -> f64 {
+        self.temperature_k(x, z) - self.freestream_k
+    }
+
+    /// Ideal counts at (x, z) by bilinear interpolation (clamped at the raster's edges).
     #[inline]
-    pub fn sample(&self, x: f64, z: f64) -> f64 {
+    pub fn counts(&self, x: f64, z: f64) -> f64 {
         let fx = ((x - self.x0) / self.pitch).clamp(0.0, (self.nx - 1) as f64);
         let fz = ((z - self.z0) / self.pitch).clamp(0.0, (self.nz - 1) as f64);
         let ix = (fx as usize).min(self.nx - 2);
@@ -136,12 +163,12 @@ mod tests {
         let b = BurstScene::new(&sc, 2, 0);
         let xf = b.front_x(0.0);
         let r = WallRaster::build(&b, [xf - 60.0, xf + 60.0, -30.0, 30.0], 0.5);
-        let far = b.delta_t(xf - 50.0, 0.0, xf);
-        assert!((r.sample(xf - 50.0, 0.0) - far).abs() < 0.02 * far);
+        let far = b.delta_t_at(xf - 50.0, 0.0);
+        assert!((r.delta_t(xf - 50.0, 0.0) - far).abs() < 0.02 * far);
         // The blurred ramp still crosses its midpoint at the front.
-        let lo = r.sample(xf - 15.0, 0.0);
-        let hi = r.sample(xf + 15.0, 0.0);
-        let mid = r.sample(xf, 0.0);
+        let lo = r.delta_t(xf - 15.0, 0.0);
+        let hi = r.delta_t(xf + 15.0, 0.0);
+        let mid = r.delta_t(xf, 0.0);
         assert!(mid < lo && mid > hi);
     }
 }

@@ -1,5 +1,5 @@
 //! Renders one frame's ideal (noise-free, array-average) counts by backward mapping:
-//! every pixel is supersampled 3×3; pixels on a fiducial's edge or corner are
+//! every pixel is supersampled 2×2; pixels on a fiducial's edge or corner are
 //! resampled with a 233-point Fibonacci lattice so partial-pixel coverage is right to
 //! ~1/233 of a pixel along both axes (fiducial corners are checked to 0.05 px).
 //! Samples are averaged in counts (radiance), not in temperature.
@@ -14,8 +14,9 @@ use super::raster::WallRaster;
 use super::scenario::Scenario;
 use super::sensor::CURVE;
 
-/// Regular supersampling per axis.
-const SS: usize = 3;
+/// Regular supersampling per axis (edges of fiducials get the dense lattice instead;
+/// everything else in the scene is smooth on the scale of a pixel after conduction).
+const SS: usize = 2;
 /// Points of the dense Fibonacci lattice used on fiducial edges (a Fibonacci number).
 const DENSE_N: usize = 233;
 /// Its generator (the previous Fibonacci number).
@@ -75,7 +76,12 @@ impl FidGeom {
             centroid[1] += xz[k][1] / 4.0;
         }
         let m = 3.0;
-        px_bbox = [px_bbox[0] - m, px_bbox[1] + m, px_bbox[2] - m, px_bbox[3] + m];
+        px_bbox = [
+            px_bbox[0] - m,
+            px_bbox[1] + m,
+            px_bbox[2] - m,
+            px_bbox[3] + m,
+        ];
         Self {
             xz,
             bbox,
@@ -181,7 +187,10 @@ impl<'a> FrameRender<'a> {
     pub fn probe(&self, u: f64, v: f64) -> (Region, Option<[f64; 2]>, f64) {
         let t_fs = self.freestream_c;
         let t_bg = t_fs + self.scenario.background_dk;
-        let Some(p) = self.viewer.hit(self.lattice.ray(u, v), &self.scenario.surface) else {
+        let Some(p) = self
+            .viewer
+            .hit(self.lattice.ray(u, v), &self.scenario.surface)
+        else {
             return (Region::Background, None, t_bg);
         };
         let (x, z) = (p[0], p[2]);
@@ -193,16 +202,15 @@ impl<'a> FrameRender<'a> {
                     return (Region::Patch, xz, t_fs);
                 }
             } else if f.contains(x, z) {
-                let wall = t_fs + self.raster.sample(x, z);
                 let eps = self.scenario.fid_emissivity;
-                let s = eps * (CURVE.counts(wall + KELVIN) - CURVE.o)
+                let s = eps * (self.raster.counts(x, z) - CURVE.o)
                     + (1.0 - eps) * (self.s_env - CURVE.o)
                     + CURVE.o;
                 return (Region::Fiducial, xz, CURVE.temperature_k(s) - KELVIN);
             }
         }
         if self.scenario.on_model(x, z) {
-            (Region::Model, xz, t_fs + self.raster.sample(x, z))
+            (Region::Model, xz, self.raster.temperature_k(x, z) - KELVIN)
         } else {
             (Region::Background, xz, t_bg)
         }
@@ -211,7 +219,10 @@ impl<'a> FrameRender<'a> {
     /// Ideal counts of one sample at (u, v).
     #[inline]
     fn sample(&self, u: f64, v: f64) -> f64 {
-        let Some(p) = self.viewer.hit(self.lattice.ray(u, v), &self.scenario.surface) else {
+        let Some(p) = self
+            .viewer
+            .hit(self.lattice.ray(u, v), &self.scenario.surface)
+        else {
             return self.s_bg;
         };
         let (x, z) = (p[0], p[2]);
@@ -222,13 +233,14 @@ impl<'a> FrameRender<'a> {
                     return self.s_patch;
                 }
             } else if f.contains(x, z) {
-                let wall = self.freestream_c + self.raster.sample(x, z) + KELVIN;
                 let eps = self.scenario.fid_emissivity;
-                return eps * (CURVE.counts(wall) - CURVE.o) + (1.0 - eps) * (self.s_env - CURVE.o) + CURVE.o;
+                return eps * (self.raster.counts(x, z) - CURVE.o)
+                    + (1.0 - eps) * (self.s_env - CURVE.o)
+                    + CURVE.o;
             }
         }
         if self.scenario.on_model(x, z) {
-            CURVE.counts(self.freestream_c + self.raster.sample(x, z) + KELVIN)
+            self.raster.counts(x, z)
         } else {
             self.s_bg
         }
@@ -251,8 +263,7 @@ impl<'a> FrameRender<'a> {
             {
                 continue;
             }
-            if f
-                .corners_px
+            if f.corners_px
                 .iter()
                 .any(|c| (c[0] - u).abs() < 1.5 && (c[1] - v).abs() < 1.5)
             {
@@ -260,7 +271,10 @@ impl<'a> FrameRender<'a> {
             }
             let first = self.in_fid(u - 0.5, v - 0.5, f);
             let probes = [(0.5, -0.5), (-0.5, 0.5), (0.5, 0.5), (0.0, 0.0)];
-            if probes.iter().any(|&(du, dv)| self.in_fid(u + du, v + dv, f) != first) {
+            if probes
+                .iter()
+                .any(|&(du, dv)| self.in_fid(u + du, v + dv, f) != first)
+            {
                 return true;
             }
         }
@@ -271,7 +285,11 @@ impl<'a> FrameRender<'a> {
     pub fn pixel(&self, u: usize, v: usize) -> f64 {
         let (uf, vf) = (u as f64, v as f64);
         if self.needs_dense(uf, vf) {
-            let s: f64 = self.dense.iter().map(|o| self.sample(uf + o[0], vf + o[1])).sum();
+            let s: f64 = self
+                .dense
+                .iter()
+                .map(|o| self.sample(uf + o[0], vf + o[1]))
+                .sum();
             return s / self.dense.len() as f64;
         }
         let mut s = 0.0;

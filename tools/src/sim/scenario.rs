@@ -1,13 +1,13 @@
 //! The built-in scenarios: a rig (camera, model, fiducials, grid, detection), the
 //! nominal camera pose and the physical parameters of the scene.
 
+use irfront_core::Rig;
 use irfront_core::rig::{
     CameraSpec, DetectionSpec, FiducialSpec, FiducialsSpec, GridSpec, ModelSpec, Polarity,
     ProcessingSpec, SurfaceSpec,
 };
 use irfront_core::surface::Surface;
 use irfront_core::transform::Pose;
-use irfront_core::Rig;
 use nalgebra::{Matrix3, Vector3};
 
 use super::SimError;
@@ -137,10 +137,7 @@ fn square(x: f64, z: f64, surface: &Surface) -> FiducialSpec {
     let s = 51.0;
     let pts = [(x, z), (x + s, z), (x + s, z + s), (x, z + s)];
     FiducialSpec {
-        corners_mm: pts
-            .iter()
-            .map(|&(x, z)| [x, surface.y(x, z), z])
-            .collect(),
+        corners_mm: pts.iter().map(|&(x, z)| [x, surface.y(x, z), z]).collect(),
     }
 }
 
@@ -243,7 +240,11 @@ impl Scenario {
             } else {
                 FrontShape::Crossflow
             },
-            n_wedges: if kind == ScenarioKind::Bugstrike { 2 } else { 0 },
+            n_wedges: if kind == ScenarioKind::Bugstrike {
+                2
+            } else {
+                0
+            },
             streak_deg: 9.0,
             streak_lambda_mm: 7.0,
             streak_amp: if kind == ScenarioKind::Ts { 0.0 } else { 0.06 },

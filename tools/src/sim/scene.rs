@@ -97,9 +97,23 @@ impl BurstScene {
         let xc_set = sc.xc + 0.002 * step;
         let chord = sc.rig.model.chord_mm;
         let angles = &sc.rig.detection.angles_deg;
-        let pos = angles.iter().copied().filter(|a| *a > 0.0 && *a < 89.0).fold(f64::NAN, f64::max);
-        let neg = angles.iter().copied().filter(|a| *a < 0.0 && *a > -89.0).fold(f64::NAN, f64::min);
-        let cot = |a: f64| if a.is_finite() { 1.0 / a.abs().to_radians().tan() } else { f64::NAN };
+        let pos = angles
+            .iter()
+            .copied()
+            .filter(|a| *a > 0.0 && *a < 89.0)
+            .fold(f64::NAN, f64::max);
+        let neg = angles
+            .iter()
+            .copied()
+            .filter(|a| *a < 0.0 && *a > -89.0)
+            .fold(f64::NAN, f64::min);
+        let cot = |a: f64| {
+            if a.is_finite() {
+                1.0 / a.abs().to_radians().tan()
+            } else {
+                f64::NAN
+            }
+        };
         let (cot_pos, cot_neg) = (cot(pos), cot(neg));
         let mut teeth = Vec::new();
         let mut bumps = Vec::new();
@@ -182,7 +196,11 @@ impl BurstScene {
         let mut x = base;
         for t in &self.teeth {
             let dz = z - t.z;
-            let c = if dz >= 0.0 { self.cot_pos } else { self.cot_neg };
+            let c = if dz >= 0.0 {
+                self.cot_pos
+            } else {
+                self.cot_neg
+            };
             if c.is_finite() {
                 x = x.min(base + t.x + dz.abs() * c);
             }
@@ -201,19 +219,33 @@ impl BurstScene {
         self.wedges.iter().position(|w| w.depth(x, z) > 0.0)
     }
 
+    /// The z-only part of the field on span station `z` (hoisted out of row sweeps).
+    pub fn row(&self, z: f64) -> RowCtx {
+        RowCtx {
+            z,
+            x_front: self.front_x(z),
+            le: self.le_x(z),
+            q_z: 1.0 + 0.015 * (z * TAU / 25.0).cos()
+                - 0.05 * (-0.5 * ((z - self.rib_z) / 15.0).powi(2)).exp(),
+        }
+    }
+
     /// Wall temperature above freestream, K, before lateral conduction, at (x, z).
-    /// `x_front` is `front_x(z)` (hoisted by callers that sweep a row).
-    pub fn delta_t(&self, x: f64, z: f64, x_front: f64) -> f64 {
-        let le = self.le_x(z);
+    pub fn delta_t_at(&self, x: f64, z: f64) -> f64 {
+        self.delta_t(x, &self.row(z))
+    }
+
+    /// Wall temperature above freestream, K, before lateral conduction, at x on the
+    /// span station of `row`.
+    pub fn delta_t(&self, x: f64, row: &RowCtx) -> f64 {
+        let (z, le, x_front) = (row.z, row.le, row.x_front);
         let s = (x - le).max(10.0);
         let sn = s / self.s_ref;
-        // Flux: wire ripple (25 mm wire spacing, wires chordwise) and structure.
+        // Flux: wire ripple (25 mm wire spacing, wires chordwise) and structure
+        // (a spanwise rib in `row.q_z`, two chordwise spars here).
         let xc = (x - le) / self.chord;
         let spar = |c: f64, w: f64| (-0.5 * ((xc - c) * self.chord / w).powi(2)).exp();
-        let q = 1.0 + 0.015 * (z * TAU / 25.0).cos()
-            - 0.06 * spar(0.12, 25.0)
-            - 0.05 * spar(0.62, 30.0)
-            - 0.05 * (-0.5 * ((z - self.rib_z) / 15.0).powi(2)).exp();
+        let q = row.q_z - 0.06 * spar(0.12, 25.0) - 0.05 * spar(0.62, 30.0);
         // Intermittency: front ramp and wedges.
         let g_front = smoothstep((x - x_front) / RAMP_MM + 0.5);
         let mut g_wedge: f64 = 0.0;
@@ -221,18 +253,36 @@ impl BurstScene {
             g_wedge = g_wedge.max(smoothstep(w.depth(x, z) / (0.5 * RAMP_MM) + 0.5));
         }
         let gamma = g_front.max(g_wedge);
-        let h_lam = sn.powf(-0.5);
+        let h_lam = 1.0 / sn.sqrt();
         let streak = if self.streak_amp > 0.0 && x < x_front {
             let a = self.streak_amp * (-(x_front - x) / STREAK_GROWTH_MM).exp();
             1.0 + a * ((z - (x - le) * self.streak_tan) * self.streak_k + self.streak_phase).cos()
         } else {
             1.0
         };
-        let overshoot = 1.0 + OVERSHOOT * g_front * (-(x - x_front).max(0.0) / OVERSHOOT_MM).exp();
-        let h_turb = self.ratio * h_lam * sn.powf(0.3) * overshoot;
-        let h = (1.0 - gamma) * h_lam * streak + gamma * h_turb;
+        let h = if gamma > 0.0 {
+            let overshoot =
+                1.0 + OVERSHOOT * g_front * (-(x - x_front).max(0.0) / OVERSHOOT_MM).exp();
+            let h_turb = self.ratio * h_lam * sn.powf(0.3) * overshoot;
+            (1.0 - gamma) * h_lam * streak + gamma * h_turb
+        } else {
+            h_lam * streak
+        };
         self.heating * q / h
     }
+}
+
+/// The z-only quantities of one span station.
+#[derive(Debug, Clone, Copy)]
+pub struct RowCtx {
+    /// Span station, mm.
+    pub z: f64,
+    /// Front x there, mm.
+    pub x_front: f64,
+    /// Leading-edge x there, mm.
+    pub le: f64,
+    /// The z-only part of the heat flux (wire ripple, rib).
+    pub q_z: f64,
 }
 
 #[cfg(test)]
@@ -245,7 +295,7 @@ mod tests {
         let sc = Scenario::new(ScenarioKind::Flight, Some(256)).unwrap();
         let b = BurstScene::new(&sc, 1, 0);
         let xf = b.front_x(0.0);
-        assert!(b.delta_t(xf - 20.0, 0.0, xf) > 1.5 * b.delta_t(xf + 20.0, 0.0, xf));
+        assert!(b.delta_t_at(xf - 20.0, 0.0) > 1.5 * b.delta_t_at(xf + 20.0, 0.0));
         let straight = (0..800)
             .filter(|i| {
                 let z = -200.0 + *i as f64 * 0.5;

@@ -67,7 +67,8 @@ impl Sensor {
             // cos⁴-like fall-off, 4 % at the corners.
             let r2 = ((u - cx).powi(2) + (v - cy).powi(2)) / r2max;
             let vig = 1.0 - 0.04 * r2;
-            let g = 1.0 + (0.03 * rng::normal(seed, Stream::Sensor, i as u64, 1)).clamp(-0.09, 0.09);
+            let g =
+                1.0 + (0.03 * rng::normal(seed, Stream::Sensor, i as u64, 1)).clamp(-0.09, 0.09);
             gain[i] = (g * vig) as f32;
             offset[i] = (120.0 * rng::normal(seed, Stream::Sensor, i as u64, 2)) as f32;
             let kind = rng::unit(rng::hash(seed, Stream::Sensor, i as u64, 3));
@@ -130,11 +131,21 @@ impl Sensor {
                         BadPixel::Dead | BadPixel::Stuck => self.fixed[i] as f64,
                         b => {
                             let t = CURVE.temperature_k(s);
-                            let sigma = if t.is_finite() { self.netd_k * slope(t) } else { 1.0 };
+                            let sigma = if t.is_finite() {
+                                self.netd_k * slope(t)
+                            } else {
+                                1.0
+                            };
                             let n = rng::normal(self.seed, stream, key, i as u64);
-                            let mut raw = self.gain[i] as f64 * (s + sigma * n) + self.offset[i] as f64;
+                            let mut raw =
+                                self.gain[i] as f64 * (s + sigma * n) + self.offset[i] as f64;
                             if b == BadPixel::Flickering {
-                                let h = rng::hash(self.seed, Stream::Flicker, key ^ (stream as u64) << 56, i as u64);
+                                let h = rng::hash(
+                                    self.seed,
+                                    Stream::Flicker,
+                                    key ^ (stream as u64) << 56,
+                                    i as u64,
+                                );
                                 if rng::unit(h) < FLICKER_PROB {
                                     let m = 500.0 + 1500.0 * rng::unit(h.rotate_left(17));
                                     raw += if h & 1 == 0 { m } else { -m };

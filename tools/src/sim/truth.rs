@@ -152,7 +152,13 @@ pub fn dominant_xc(xcs: impl IntoIterator<Item = f64>) -> Option<f64> {
 }
 
 /// The truth of one burst on `grid`.
-pub fn burst_truth(scene: &BurstScene, grid: &Grid, le_x0: f64, le_dxdz: f64, chord: f64) -> BurstTruth {
+pub fn burst_truth(
+    scene: &BurstScene,
+    grid: &Grid,
+    le_x0: f64,
+    le_dxdz: f64,
+    chord: f64,
+) -> BurstTruth {
     let mut front = Vec::with_capacity(grid.height);
     let mut in_wedge_rows = Vec::new();
     let x_max = grid.x(grid.width - 1);
