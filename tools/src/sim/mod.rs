@@ -338,6 +338,23 @@ impl SimCamera {
         &self.ideal
     }
 
+    /// The wall's ideal counts at model (x, z) in the burst last rendered (the field
+    /// under the fiducials too; for coverage checks).
+    pub fn wall_counts_at(&self, x: f64, z: f64) -> f64 {
+        self.raster.counts(x, z)
+    }
+
+    /// Where the centre ray of pixel position (u, v) meets the model under the true
+    /// pose of frame `index`: model (X, Y, Z), mm.
+    pub fn model_point(&self, index: usize, u: f64, v: f64) -> Option<[f64; 3]> {
+        let pose = self.poses.get(index)?;
+        let viewer = Viewer {
+            centre: pose.camera_centre(),
+            rt: pose.rotation().transpose(),
+        };
+        viewer.hit(self.lattice.ray(u, v), &self.scenario.surface)
+    }
+
     /// The last rendered frame's ideal counts as a `u16` image scaled by `scale`
     /// (for previews).
     pub fn ideal_image(&self, scale: f32) -> Image<u16> {

@@ -162,10 +162,7 @@ impl<'a> FrameRender<'a> {
         dense: &'a [[f64; 2]],
     ) -> Self {
         let t_fs = freestream_c + KELVIN;
-        let env = match scenario.rig.fiducials.polarity {
-            irfront_core::rig::Polarity::Bright => scenario.fid_env_c.max(freestream_c + 10.0),
-            irfront_core::rig::Polarity::Dark => scenario.fid_env_c,
-        };
+        let env = scenario.fiducial_env_c(freestream_c);
         Self {
             lattice,
             viewer: Viewer {
@@ -310,5 +307,106 @@ impl<'a> FrameRender<'a> {
                 *o = self.pixel(u, v) as f32;
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use irfront_core::Image;
+    use nalgebra::Vector3;
+
+    use crate::sim::sensor::CURVE;
+    use crate::sim::{SimCamera, SimOptions};
+
+    /// The rendered partial-pixel coverage of each fiducial matches its true projected
+    /// outline: area within 0.02 px × perimeter and centroid within 0.01 px. (The
+    /// detector is held to 0.05 px on corners; an edge bias would show here first.)
+    fn check_coverage(name: &str, px: usize) {
+        let mut cam = SimCamera::new(
+            name,
+            SimOptions {
+                sensor_px: Some(px),
+                bursts: 1,
+                frames_per_burst: 1,
+                truth_samples: 0,
+                ..SimOptions::default()
+            },
+        )
+        .unwrap();
+        let mut img = Image::new(px, px, 0u16);
+        let info = cam.render_frame(0, &mut img);
+        let sc = cam.scenario().clone();
+        let s_env = CURVE.counts(sc.fiducial_env_c(info.freestream_c) + 273.15);
+        let ideal = cam.ideal_counts().to_vec();
+        let cm = irfront_core::camera::CameraModel::from(&sc.rig.camera);
+        let pose = cam.true_pose(0).unwrap();
+        for f in 0..3 {
+            // True outline: the model edges, on the surface, densely projected.
+            let c = &sc.rig.fiducial[f].corners_mm;
+            let mut poly = Vec::new();
+            for k in 0..4 {
+                let (a, b) = (c[k], c[(k + 1) % 4]);
+                for s in 0..200 {
+                    let t = s as f64 / 200.0;
+                    let (x, z) = (a[0] + t * (b[0] - a[0]), a[2] + t * (b[2] - a[2]));
+                    let p = Vector3::new(x, sc.surface.y(x, z), z);
+                    poly.push(cm.project(&pose, &p).unwrap());
+                }
+            }
+            let (mut area, mut cx, mut cy, mut per) = (0.0, 0.0, 0.0, 0.0);
+            for i in 0..poly.len() {
+                let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
+                let cr = p[0] * q[1] - q[0] * p[1];
+                area += cr / 2.0;
+                cx += (p[0] + q[0]) * cr / 6.0;
+                cy += (p[1] + q[1]) * cr / 6.0;
+                per += ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+            }
+            let (cx, cy) = (cx / area, cy / area);
+            let area = area.abs();
+            let (u0, u1) = poly
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+            let (v0, v1) = poly
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+            let (mut m, mut mu, mut mv) = (0.0, 0.0, 0.0);
+            for v in (v0.floor() as usize - 2)..=(v1.ceil() as usize + 2) {
+                for u in (u0.floor() as usize - 2)..=(u1.ceil() as usize + 2) {
+                    let q = cam.model_point(0, u as f64, v as f64).unwrap();
+                    let s_w = cam.wall_counts_at(q[0], q[2]);
+                    let eps = sc.fid_emissivity;
+                    let cov = (ideal[v * px + u] as f64 - s_w) / ((1.0 - eps) * (s_env - s_w));
+                    m += cov;
+                    mu += cov * u as f64;
+                    mv += cov * v as f64;
+                }
+            }
+            let (mu, mv) = (mu / m, mv / m);
+            eprintln!(
+                "{name} fid {f}: area err {:.4} px² (perimeter {per:.1} px), centroid err ({:.5}, {:.5}) px",
+                m - area,
+                mu - cx,
+                mv - cy
+            );
+            assert!(
+                (m - area).abs() < 0.02 * per,
+                "{name} fid {f}: coverage {m} vs area {area}"
+            );
+            assert!(
+                (mu - cx).abs() < 0.01 && (mv - cy).abs() < 0.01,
+                "{name} fid {f}: centroid ({mu}, {mv}) vs ({cx}, {cy})"
+            );
+        }
+    }
+
+    #[test]
+    fn fiducial_coverage_matches_projection_flight() {
+        check_coverage("flight", 256);
+    }
+
+    #[test]
+    fn fiducial_coverage_matches_projection_tunnel() {
+        check_coverage("tunnel", 256);
     }
 }

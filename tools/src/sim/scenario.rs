@@ -216,7 +216,7 @@ impl Scenario {
             processing: ProcessingSpec::default(),
         };
         let target = Vector3::new(615.5, 0.0, 0.0);
-        let centre = Vector3::new(700.0, -2900.0, 60.0);
+        let centre = Vector3::new(700.0, -3050.0, 60.0);
         let (heating_k, netd_k, xc, freestream_c) = match kind {
             ScenarioKind::WeakHeating => (0.65, 0.060, 0.3005, 0.0),
             ScenarioKind::Ts => (3.0, 0.025, 0.4505, 5.0),
@@ -330,6 +330,14 @@ impl Scenario {
             fid_env_c: -40.0,
             jitter_rot_deg: 0.05,
             jitter_t_mm: 0.3,
+        }
+    }
+
+    /// The reflected environment temperature the fiducials show at freestream `fs_c`, °C.
+    pub fn fiducial_env_c(&self, fs_c: f64) -> f64 {
+        match self.rig.fiducials.polarity {
+            Polarity::Bright => self.fid_env_c.max(fs_c + 10.0),
+            Polarity::Dark => self.fid_env_c,
         }
     }
 
