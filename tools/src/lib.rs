@@ -2,6 +2,7 @@
 //!
 //! The truth-rendering simulator and ground tools.
 #![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod preview;
 pub mod sim;

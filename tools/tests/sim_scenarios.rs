@@ -1,4 +1,5 @@
 //! End-to-end checks of the simulator on small sensors.
+#![allow(clippy::unwrap_used)]
 
 use std::time::Instant;
 
