@@ -11,6 +11,7 @@ pub mod optics;
 pub mod raster;
 pub mod render;
 pub mod rng;
+pub mod rows;
 pub mod scenario;
 pub mod scene;
 pub mod sensor;
@@ -102,6 +103,7 @@ pub struct SimCamera {
     ideal: Vec<f32>,
     sample_px: Vec<(usize, usize)>,
     truth: Truth,
+    parallel: bool,
 }
 
 fn jitter_pose(sc: &Scenario, seed: u64, index: usize) -> Pose {
@@ -289,7 +291,15 @@ impl SimCamera {
             dense: dense_pattern(),
             sample_px,
             truth,
+            parallel: true,
         })
+    }
+
+    /// Renders rows on rayon's pool (`true`, the default) or serially (`false`: no
+    /// allocation at all in [`Self::render_frame`] after the first frame of each
+    /// burst's raster; the output is bit-identical either way).
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
     }
 
     /// The scenario's rig.
@@ -383,6 +393,7 @@ impl SimCamera {
     /// Calibration plates rendered through the same sensor: (temp °C, frames).
     pub fn plates(&mut self) -> Vec<(f64, Vec<Image<u16>>)> {
         let (w, h) = (self.cam.width, self.cam.height);
+        let parallel = self.parallel;
         PLATE_TEMPS_C
             .iter()
             .enumerate()
@@ -396,6 +407,7 @@ impl SimCamera {
                             Stream::PlateNoise,
                             (p * 1000 + k) as u64,
                             &mut img,
+                            parallel,
                         );
                         img
                     })
@@ -417,7 +429,7 @@ impl SimCamera {
         let b = (index / fpb) % self.opts.bursts;
         let scene = &self.scenes[b];
         if self.raster.burst != b {
-            self.raster.rebuild(scene);
+            self.raster.rebuild(scene, self.parallel);
         }
         let pose = match self.poses.get(index) {
             Some(p) => *p,
@@ -447,9 +459,14 @@ impl SimCamera {
             scene.freestream_c,
             &self.dense,
         );
-        fr.render(w, &mut self.ideal);
-        self.sensor
-            .expose(&self.ideal, Stream::FrameNoise, index as u64, dst);
+        fr.render(w, &mut self.ideal, self.parallel);
+        self.sensor.expose(
+            &self.ideal,
+            Stream::FrameNoise,
+            index as u64,
+            dst,
+            self.parallel,
+        );
         if let Some(ft) = self.truth.frames.get_mut(index) {
             ft.samples.clear();
             for &(u, v) in &self.sample_px {

@@ -2,8 +2,7 @@
 //! lateral conduction (a small Gaussian in model space), then read back bilinearly by
 //! the renderer.
 
-use rayon::prelude::*;
-
+use super::rows::for_rows;
 use super::scene::BurstScene;
 use super::sensor::CURVE;
 
@@ -62,59 +61,51 @@ impl WallRaster {
     /// Samples `scene` over `bounds` at `pitch` mm and applies the conduction blur.
     pub fn build(scene: &BurstScene, bounds: Bounds, pitch: f64) -> Self {
         let mut r = Self::new(bounds, pitch);
-        r.rebuild(scene);
+        r.rebuild(scene, true);
         r
     }
 
     /// Re-samples `scene` in place (no allocation) and applies the conduction blur.
-    pub fn rebuild(&mut self, scene: &BurstScene) {
+    pub fn rebuild(&mut self, scene: &BurstScene, parallel: bool) {
         let (nx, nz, x0, z0, pitch) = (self.nx, self.nz, self.x0, self.z0, self.pitch);
-        self.tmp
-            .par_chunks_mut(nx)
-            .enumerate()
-            .for_each(|(iz, row)| {
-                let z = z0 + iz as f64 * pitch;
-                let ctx = scene.row(z);
-                for (ix, v) in row.iter_mut().enumerate() {
-                    *v = scene.delta_t(x0 + ix as f64 * pitch, &ctx) as f32;
-                }
-            });
+        for_rows(&mut self.tmp, nx, parallel, |iz, row| {
+            let z = z0 + iz as f64 * pitch;
+            let ctx = scene.row(z);
+            for (ix, v) in row.iter_mut().enumerate() {
+                *v = scene.delta_t(x0 + ix as f64 * pitch, &ctx) as f32;
+            }
+        });
         let taps = &self.taps;
         let r = taps.len() / 2;
         // Horizontal pass: tmp → data.
-        self.data
-            .par_chunks_mut(nx)
-            .zip(self.tmp.par_chunks(nx))
-            .for_each(|(out, inp)| {
-                for (i, o) in out.iter_mut().enumerate() {
-                    let mut acc = 0f32;
-                    for (k, w) in taps.iter().enumerate() {
-                        let j = (i + k).saturating_sub(r).min(nx - 1);
-                        acc += w * inp[j];
-                    }
-                    *o = acc;
-                }
-            });
-        // Vertical pass data → tmp, output rows in parallel (input rows stay contiguous).
-        let data = &self.data;
-        self.tmp
-            .par_chunks_mut(nx)
-            .enumerate()
-            .for_each(|(iz, out)| {
-                out.fill(0.0);
+        let tmp = &self.tmp;
+        for_rows(&mut self.data, nx, parallel, |iz, out| {
+            let inp = &tmp[iz * nx..(iz + 1) * nx];
+            for (i, o) in out.iter_mut().enumerate() {
+                let mut acc = 0f32;
                 for (k, w) in taps.iter().enumerate() {
-                    let j = (iz + k).saturating_sub(r).min(nz - 1);
-                    let src = &data[j * nx..(j + 1) * nx];
-                    for (o, s) in out.iter_mut().zip(src) {
-                        *o += w * s;
-                    }
+                    let j = (i + k).saturating_sub(r).min(nx - 1);
+                    acc += w * inp[j];
                 }
-            });
-        // Store ideal counts: the renderer then needs no exp() per sample.
+                *o = acc;
+            }
+        });
+        // Vertical pass data → tmp, output rows in parallel (input rows stay contiguous),
+        // then ΔT → ideal counts, so the renderer needs no exp() per sample.
+        let data = &self.data;
         let t_fs = scene.freestream_c + 273.15;
-        self.tmp.par_chunks_mut(nx).for_each(|row| {
-            row.iter_mut()
-                .for_each(|v| *v = CURVE.counts(t_fs + *v as f64) as f32)
+        for_rows(&mut self.tmp, nx, parallel, |iz, out| {
+            out.fill(0.0);
+            for (k, w) in taps.iter().enumerate() {
+                let j = (iz + k).saturating_sub(r).min(nz - 1);
+                let src = &data[j * nx..(j + 1) * nx];
+                for (o, s) in out.iter_mut().zip(src) {
+                    *o += w * s;
+                }
+            }
+            for v in out.iter_mut() {
+                *v = CURVE.counts(t_fs + *v as f64) as f32;
+            }
         });
         std::mem::swap(&mut self.data, &mut self.tmp);
         self.burst = scene.burst;

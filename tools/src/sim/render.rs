@@ -7,10 +7,10 @@
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
 use nalgebra::Vector3;
-use rayon::prelude::*;
 
 use super::optics::{RayLattice, Viewer};
 use super::raster::WallRaster;
+use super::rows::for_rows;
 use super::scenario::Scenario;
 use super::sensor::CURVE;
 
@@ -301,8 +301,8 @@ impl<'a> FrameRender<'a> {
     }
 
     /// Renders every pixel's ideal counts into `out` (row-major, sensor-sized).
-    pub fn render(&self, width: usize, out: &mut [f32]) {
-        out.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+    pub fn render(&self, width: usize, out: &mut [f32], parallel: bool) {
+        for_rows(out, width, parallel, |v, row| {
             for (u, o) in row.iter_mut().enumerate() {
                 *o = self.pixel(u, v) as f32;
             }

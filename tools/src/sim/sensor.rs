@@ -7,9 +7,9 @@
 
 use irfront_core::Image;
 use irfront_core::radiometry::{BadPixel, PlanckCurve};
-use rayon::prelude::*;
 
 use super::rng::{self, Stream};
+use super::rows::for_rows;
 
 /// Largest raw count (14-bit).
 pub const MAX_COUNT: f64 = 16383.0;
@@ -117,46 +117,49 @@ impl Sensor {
 
     /// Turns ideal array-average counts (one per pixel) into raw counts in `dst`;
     /// temporal noise is keyed by `(stream, key)` so each frame's noise is its own.
-    pub fn expose(&self, ideal: &[f32], stream: Stream, key: u64, dst: &mut Image<u16>) {
+    pub fn expose(
+        &self,
+        ideal: &[f32],
+        stream: Stream,
+        key: u64,
+        dst: &mut Image<u16>,
+        parallel: bool,
+    ) {
         let w = self.width;
         debug_assert_eq!(dst.size(), (self.width, self.height));
-        dst.as_mut_slice()
-            .par_chunks_mut(w)
-            .enumerate()
-            .for_each(|(v, row)| {
-                for (u, out) in row.iter_mut().enumerate() {
-                    let i = v * w + u;
-                    let s = ideal[i] as f64;
-                    let val = match self.bad[i] {
-                        BadPixel::Dead | BadPixel::Stuck => self.fixed[i] as f64,
-                        b => {
-                            let t = CURVE.temperature_k(s);
-                            let sigma = if t.is_finite() {
-                                self.netd_k * slope(t)
-                            } else {
-                                1.0
-                            };
-                            let n = rng::normal(self.seed, stream, key, i as u64);
-                            let mut raw =
-                                self.gain[i] as f64 * (s + sigma * n) + self.offset[i] as f64;
-                            if b == BadPixel::Flickering {
-                                let h = rng::hash(
-                                    self.seed,
-                                    Stream::Flicker,
-                                    key ^ (stream as u64) << 56,
-                                    i as u64,
-                                );
-                                if rng::unit(h) < FLICKER_PROB {
-                                    let m = 500.0 + 1500.0 * rng::unit(h.rotate_left(17));
-                                    raw += if h & 1 == 0 { m } else { -m };
-                                }
+        for_rows(dst.as_mut_slice(), w, parallel, |v, row| {
+            for (u, out) in row.iter_mut().enumerate() {
+                let i = v * w + u;
+                let s = ideal[i] as f64;
+                let val = match self.bad[i] {
+                    BadPixel::Dead | BadPixel::Stuck => self.fixed[i] as f64,
+                    b => {
+                        let t = CURVE.temperature_k(s);
+                        let sigma = if t.is_finite() {
+                            self.netd_k * slope(t)
+                        } else {
+                            1.0
+                        };
+                        let n = rng::normal(self.seed, stream, key, i as u64);
+                        let mut raw = self.gain[i] as f64 * (s + sigma * n) + self.offset[i] as f64;
+                        if b == BadPixel::Flickering {
+                            let h = rng::hash(
+                                self.seed,
+                                Stream::Flicker,
+                                key ^ (stream as u64) << 56,
+                                i as u64,
+                            );
+                            if rng::unit(h) < FLICKER_PROB {
+                                let m = 500.0 + 1500.0 * rng::unit(h.rotate_left(17));
+                                raw += if h & 1 == 0 { m } else { -m };
                             }
-                            raw
                         }
-                    };
-                    *out = val.round().clamp(0.0, MAX_COUNT) as u16;
-                }
-            });
+                        raw
+                    }
+                };
+                *out = val.round().clamp(0.0, MAX_COUNT) as u16;
+            }
+        });
     }
 }
 
@@ -173,8 +176,8 @@ mod tests {
         let ideal = vec![CURVE.counts(t) as f32; 64 * 64];
         let mut a = Image::new(64, 64, 0u16);
         let mut b = Image::new(64, 64, 0u16);
-        s.expose(&ideal, Stream::FrameNoise, 0, &mut a);
-        s.expose(&ideal, Stream::FrameNoise, 1, &mut b);
+        s.expose(&ideal, Stream::FrameNoise, 0, &mut a, true);
+        s.expose(&ideal, Stream::FrameNoise, 1, &mut b, false);
         // Temporal difference of good pixels ≈ √2 · NETD · slope · gain.
         let mut acc = 0.0;
         let mut n = 0.0;
