@@ -53,6 +53,20 @@ pub fn equalize_to_u8(img: &Image<u16>) -> Vec<u8> {
     img.as_slice().iter().map(|&p| cdf[p as usize]).collect()
 }
 
+/// A raw frame with a per-pixel two-point correction `(raw − offset) / gain` applied
+/// (the simulator's true gain and offset: what a perfect non-uniformity correction
+/// gives), for looking at small signals such as the weak-heating front.
+pub fn corrected(img: &Image<u16>, gain: &[f32], offset: &[f32]) -> Image<u16> {
+    let data = img
+        .as_slice()
+        .iter()
+        .zip(gain.iter().zip(offset))
+        .map(|(&p, (&g, &o))| ((p as f32 - o) / g.max(1e-3)).round().clamp(0.0, 65535.0) as u16)
+        .collect();
+    Image::from_vec(img.width(), img.height(), data)
+        .unwrap_or_else(|_| Image::new(img.width(), img.height(), 0))
+}
+
 /// Writes a contrast-stretched 8-bit greyscale PNG of `img` to `path`.
 pub fn write_preview_png(path: &Path, img: &Image<u16>) -> Result<(), SimError> {
     write_png_u8(path, img.width(), img.height(), &stretch_to_u8(img))

@@ -242,6 +242,7 @@ fn bundle_round_trips() {
     assert_eq!(b.rig.camera.width, 96);
     let img = irfront_bundle::read_frame(&b.frame_path(3)).unwrap();
     let mut cam = SimCamera::new("ts", o).unwrap();
+    assert_eq!(b.rig, *cam.rig());
     let mut again = Image::new(96, 96, 0u16);
     cam.render_frame(3, &mut again);
     assert_eq!(img, again);

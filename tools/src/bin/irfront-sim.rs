@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Parser;
 use irfront_core::Image;
-use irfront_tools::preview::{write_equalized_png, write_preview_png};
+use irfront_tools::preview::{corrected, write_equalized_png, write_preview_png};
 use irfront_tools::sim::{SimCamera, SimOptions, write::write_camera_bundle};
 
 /// Renders a simulated flight-data bundle with its truth.
@@ -36,7 +36,8 @@ struct Args {
     #[arg(long, default_value_t = 256)]
     truth_samples: usize,
     /// Also write contrast-stretched 8-bit PNG previews (first frame of each burst,
-    /// its noise-free image histogram-equalised, and a mid plate) to OUTDIR/preview/.
+    /// the same after a perfect two-point correction and noise-free, both
+    /// histogram-equalised, and a mid plate) to OUTDIR/preview/.
     #[arg(long)]
     preview: bool,
 }
@@ -77,6 +78,8 @@ fn main() -> anyhow::Result<()> {
             let i = b * a.frames_per_burst;
             cam.render_frame(i, &mut img);
             write_preview_png(&dir.join(format!("frame_{i:05}.png")), &img)?;
+            let nuc = corrected(&img, cam.sensor().gain(), cam.sensor().offset());
+            write_equalized_png(&dir.join(format!("frame_{i:05}_nuc_eq.png")), &nuc)?;
             let ideal = cam.ideal_image(4.0);
             write_equalized_png(&dir.join(format!("frame_{i:05}_ideal_eq.png")), &ideal)?;
         }
