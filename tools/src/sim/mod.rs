@@ -445,6 +445,7 @@ impl SimCamera {
             ];
             FidGeom::new(
                 &self.rig.fiducial[i].corners_mm,
+                &pose,
                 c,
                 self.opts.occlude_fiducial == Some(i),
             )

@@ -40,10 +40,17 @@ pub enum Region {
 }
 
 /// One fiducial as the renderer sees it in one frame.
+///
+/// Its outline is the quadrilateral of straight 3-D chords between its corners, as
+/// FORMAT.md §2 lets the pipeline assume: membership is tested in undistorted
+/// normalised image coordinates, where those chords project to straight lines. (On the
+/// tunnel's curved surface, tape following the surface would sag ~0.16 mm mid-edge,
+/// which a straight-edge detector turns into a ~0.2 px corner bias.)
 #[derive(Debug, Clone, Copy)]
 pub struct FidGeom {
-    xz: [[f64; 2]; 4],
-    bbox: [f64; 4],
+    nc: [[f64; 2]; 4],
+    nbox: [f64; 4],
+    orient: f64,
     centroid: [f64; 2],
     occluded: bool,
     px_bbox: [f64; 4],
@@ -51,19 +58,26 @@ pub struct FidGeom {
 }
 
 impl FidGeom {
-    /// From the model corners and their projection in this frame.
-    pub fn new(corners_mm: &[[f64; 3]], corners_px: [[f64; 2]; 4], occluded: bool) -> Self {
-        let mut xz = [[0.0; 2]; 4];
-        let mut bbox = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
+    /// From the model corners, the frame's pose and the corners' projection.
+    pub fn new(
+        corners_mm: &[[f64; 3]],
+        pose: &Pose,
+        corners_px: [[f64; 2]; 4],
+        occluded: bool,
+    ) -> Self {
+        let mut nc = [[0.0; 2]; 4];
+        let mut nbox = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
         let mut px_bbox = [f64::MAX, f64::MIN, f64::MAX, f64::MIN];
         let mut centroid = [0.0; 2];
         for k in 0..4 {
-            xz[k] = [corners_mm[k][0], corners_mm[k][2]];
-            bbox = [
-                bbox[0].min(xz[k][0]),
-                bbox[1].max(xz[k][0]),
-                bbox[2].min(xz[k][1]),
-                bbox[3].max(xz[k][1]),
+            let c = corners_mm[k];
+            let pc = pose.apply(&Vector3::new(c[0], c[1], c[2]));
+            nc[k] = [pc.x / pc.z, pc.y / pc.z];
+            nbox = [
+                nbox[0].min(nc[k][0]),
+                nbox[1].max(nc[k][0]),
+                nbox[2].min(nc[k][1]),
+                nbox[3].max(nc[k][1]),
             ];
             let p = corners_px[k];
             px_bbox = [
@@ -72,8 +86,13 @@ impl FidGeom {
                 px_bbox[2].min(p[1]),
                 px_bbox[3].max(p[1]),
             ];
-            centroid[0] += xz[k][0] / 4.0;
-            centroid[1] += xz[k][1] / 4.0;
+            centroid[0] += c[0] / 4.0;
+            centroid[1] += c[2] / 4.0;
+        }
+        let mut area = 0.0;
+        for k in 0..4 {
+            let (p, q) = (nc[k], nc[(k + 1) % 4]);
+            area += p[0] * q[1] - q[0] * p[1];
         }
         let m = 3.0;
         px_bbox = [
@@ -83,8 +102,9 @@ impl FidGeom {
             px_bbox[3] + m,
         ];
         Self {
-            xz,
-            bbox,
+            nc,
+            nbox,
+            orient: area.signum(),
             centroid,
             occluded,
             px_bbox,
@@ -92,15 +112,17 @@ impl FidGeom {
         }
     }
 
+    /// Whether the ray through normalised (x, y) passes inside the fiducial.
     #[inline]
-    fn contains(&self, x: f64, z: f64) -> bool {
-        if x < self.bbox[0] || x > self.bbox[1] || z < self.bbox[2] || z > self.bbox[3] {
+    fn contains(&self, xy: [f64; 2]) -> bool {
+        let (x, y) = (xy[0], xy[1]);
+        if x < self.nbox[0] || x > self.nbox[1] || y < self.nbox[2] || y > self.nbox[3] {
             return false;
         }
         (0..4).all(|k| {
-            let p = self.xz[k];
-            let q = self.xz[(k + 1) % 4];
-            (q[0] - p[0]) * (z - p[1]) - (q[1] - p[1]) * (x - p[0]) >= 0.0
+            let p = self.nc[k];
+            let q = self.nc[(k + 1) % 4];
+            self.orient * ((q[0] - p[0]) * (y - p[1]) - (q[1] - p[1]) * (x - p[0])) >= 0.0
         })
     }
 }
@@ -184,10 +206,8 @@ impl<'a> FrameRender<'a> {
     pub fn probe(&self, u: f64, v: f64) -> (Region, Option<[f64; 2]>, f64) {
         let t_fs = self.freestream_c;
         let t_bg = t_fs + self.scenario.background_dk;
-        let Some(p) = self
-            .viewer
-            .hit(self.lattice.ray(u, v), &self.scenario.surface)
-        else {
+        let xy = self.lattice.ray(u, v);
+        let Some(p) = self.viewer.hit(xy, &self.scenario.surface) else {
             return (Region::Background, None, t_bg);
         };
         let (x, z) = (p[0], p[2]);
@@ -198,7 +218,7 @@ impl<'a> FrameRender<'a> {
                 if d2 < PATCH_RADIUS_MM * PATCH_RADIUS_MM {
                     return (Region::Patch, xz, t_fs);
                 }
-            } else if f.contains(x, z) {
+            } else if f.contains(xy) {
                 let eps = self.scenario.fid_emissivity;
                 let s = eps * (self.raster.counts(x, z) - CURVE.o)
                     + (1.0 - eps) * (self.s_env - CURVE.o)
@@ -216,10 +236,8 @@ impl<'a> FrameRender<'a> {
     /// Ideal counts of one sample at (u, v).
     #[inline]
     fn sample(&self, u: f64, v: f64) -> f64 {
-        let Some(p) = self
-            .viewer
-            .hit(self.lattice.ray(u, v), &self.scenario.surface)
-        else {
+        let xy = self.lattice.ray(u, v);
+        let Some(p) = self.viewer.hit(xy, &self.scenario.surface) else {
             return self.s_bg;
         };
         let (x, z) = (p[0], p[2]);
@@ -229,7 +247,7 @@ impl<'a> FrameRender<'a> {
                 if d2 < PATCH_RADIUS_MM * PATCH_RADIUS_MM {
                     return self.s_patch;
                 }
-            } else if f.contains(x, z) {
+            } else if f.contains(xy) {
                 let eps = self.scenario.fid_emissivity;
                 return eps * (self.raster.counts(x, z) - CURVE.o)
                     + (1.0 - eps) * (self.s_env - CURVE.o)
@@ -244,9 +262,7 @@ impl<'a> FrameRender<'a> {
     }
 
     fn in_fid(&self, u: f64, v: f64, f: &FidGeom) -> bool {
-        self.viewer
-            .hit(self.lattice.ray(u, v), &self.scenario.surface)
-            .is_some_and(|p| f.contains(p[0], p[2]))
+        f.contains(self.lattice.ray(u, v))
     }
 
     /// Whether pixel (u, v) straddles a visible fiducial's edge or holds a corner.
@@ -341,15 +357,19 @@ mod tests {
         let cm = irfront_core::camera::CameraModel::from(&sc.rig.camera);
         let pose = cam.true_pose(0).unwrap();
         for f in 0..3 {
-            // True outline: the model edges, on the surface, densely projected.
+            // True outline: the straight 3-D chords between the corners, densely
+            // projected (curved in the image by the lens distortion).
             let c = &sc.rig.fiducial[f].corners_mm;
             let mut poly = Vec::new();
             for k in 0..4 {
                 let (a, b) = (c[k], c[(k + 1) % 4]);
                 for s in 0..200 {
                     let t = s as f64 / 200.0;
-                    let (x, z) = (a[0] + t * (b[0] - a[0]), a[2] + t * (b[2] - a[2]));
-                    let p = Vector3::new(x, sc.surface.y(x, z), z);
+                    let p = Vector3::new(
+                        a[0] + t * (b[0] - a[0]),
+                        a[1] + t * (b[1] - a[1]),
+                        a[2] + t * (b[2] - a[2]),
+                    );
                     poly.push(cm.project(&pose, &p).unwrap());
                 }
             }
