@@ -231,7 +231,7 @@ impl SimCamera {
         let m = &rig.model;
         let bursts = scenes
             .iter()
-            .map(|s| truth::burst_truth(s, &grid, m.le_x0_mm, m.le_dxdz, m.chord_mm))
+            .map(|s| truth::burst_truth(s, &scenario))
             .collect();
         let bad_pixels = sensor
             .bad()

@@ -5,6 +5,7 @@ use irfront_core::radiometry::BadPixel;
 use serde::{Deserialize, Serialize};
 
 use super::render::Region;
+use super::scenario::Scenario;
 use super::scene::BurstScene;
 
 /// Histogram bin of the dominant x/c.
@@ -83,6 +84,12 @@ pub struct BurstTruth {
     pub freestream_c: f64,
     /// The x/c the straight part of the front was set to.
     pub xc_set: f64,
+    /// Reflected environment temperature the fiducials show, °C.
+    pub fiducial_env_c: f64,
+    /// Fiducial emissivity (their apparent radiance is `ε·wall + (1 − ε)·environment`).
+    pub fiducial_emissivity: f64,
+    /// Off-model background temperature, °C.
+    pub background_c: f64,
     /// Mode of the true front's x/c over the grid rows outside any wedge (histogram
     /// of bin 0.001 x/c, the bin centre of the maximum; ties → the lower bin).
     pub dominant_xc: Option<f64>,
@@ -148,17 +155,15 @@ pub fn dominant_xc(xcs: impl IntoIterator<Item = f64>) -> Option<f64> {
             best = Some((k, n));
         }
     }
-    best.map(|(k, _)| (k as f64 + 0.5) * XC_BIN)
+    // (2k + 1) / 2000 rather than (k + ½)·0.001: the correctly rounded bin centre.
+    best.map(|(k, _)| (2 * k + 1) as f64 * (0.5 * XC_BIN))
 }
 
-/// The truth of one burst on `grid`.
-pub fn burst_truth(
-    scene: &BurstScene,
-    grid: &Grid,
-    le_x0: f64,
-    le_dxdz: f64,
-    chord: f64,
-) -> BurstTruth {
+/// The truth of one burst of scenario `sc` on its grid.
+pub fn burst_truth(scene: &BurstScene, sc: &Scenario) -> BurstTruth {
+    let grid = &Grid::from(&sc.rig.grid);
+    let m = &sc.rig.model;
+    let (le_x0, le_dxdz, chord) = (m.le_x0_mm, m.le_dxdz, m.chord_mm);
     let mut front = Vec::with_capacity(grid.height);
     let mut in_wedge_rows = Vec::new();
     let x_max = grid.x(grid.width - 1);
@@ -193,6 +198,9 @@ pub fn burst_truth(
         burst: scene.burst as i64,
         freestream_c: scene.freestream_c,
         xc_set: scene.xc_set,
+        fiducial_env_c: sc.fiducial_env_c(scene.freestream_c),
+        fiducial_emissivity: sc.fid_emissivity,
+        background_c: scene.freestream_c + sc.background_dk,
         dominant_xc: dominant_xc(xcs),
         front_x_mm: front,
         wedge_z_intervals: intervals,
