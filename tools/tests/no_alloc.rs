@@ -59,4 +59,11 @@ fn serial_frame_loop_does_not_allocate_and_matches_parallel() {
     }
     let n = ALLOCS.load(Ordering::Relaxed) - before;
     assert_eq!(n, 0, "{n} allocations in the serial frame loop");
+    // Report (not assert) what rayon's pool does on the parallel path.
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for i in [1, 2, 3, 4, 0, 5, 7] {
+        par.render_frame(i, &mut a);
+    }
+    let n = ALLOCS.load(Ordering::Relaxed) - before;
+    eprintln!("parallel path: {n} allocations over 7 frames");
 }
