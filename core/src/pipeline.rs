@@ -2,16 +2,36 @@
 //! [`Pipeline::new`]. The aircraft runtime, `irfront replay` and `irfront demo` all run
 //! frames through this one type.
 //!
-//! (Skeleton: stages are wired in as they land; until then frames yield no pose.)
+//! Per frame ([`Pipeline::process_frame`]): radiometry (counts → °C and the local
+//! variation) → fiducial detection on the °C image (tracked after the first lock) →
+//! identification and PnP → grid map and Lanczos remap of the variation image →
+//! front detection → per-frame statistics; the frame then enters the open burst.
+//! Per burst ([`Pipeline::finish_burst`]): the aggregate statistics, the burst average
+//! and the human-readable image.
+//!
+//! Memory: every buffer is allocated in `new`, except the human-image stage, whose
+//! low-pass width depends on the grid-to-sensor scale and is built once, at the first
+//! burst that has a pose. After that first burst nothing allocates.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+use heapless::Vec as HVec;
 
 use crate::CoreError;
+use crate::burst::{BurstAverager, HumanImage};
+use crate::camera::CameraModel;
+use crate::fiducial::{FiducialDetector, MAX_CANDIDATES};
+use crate::front::FrontDetector;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::radiometry::RadiometricCalibration;
+use crate::pose::PoseSolver;
+use crate::quad::Quad;
+use crate::radiometry::{RadiometricCalibration, Radiometry, RadiometryStats};
 use crate::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
+use crate::resample::{GridMap, Lanczos};
 use crate::rig::Rig;
+use crate::stats::{BurstStats, FrameStats, FrameSummary};
+use crate::surface::Surface;
 
 /// What the source knows about a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,7 +72,13 @@ pub struct FrameOutput<'a> {
     pub front: &'a FrontLine,
     /// This frame's dominant x/c (NaN without a front).
     pub dominant_xc: f64,
-    /// The % variation image on the model grid (NaN where masked).
+    /// This frame's statistics (n = 0 without a front).
+    pub stats: FrameSummary,
+    /// Radiometry figures (flagged pixels, temperatures).
+    pub radiometry: RadiometryStats,
+    /// Fiducial candidates found.
+    pub n_candidates: usize,
+    /// The % variation image on the model grid (NaN where masked or without a pose).
     pub grid_image: &'a Image<f32>,
     /// Time per stage.
     pub timings: StageTimings,
@@ -63,44 +89,89 @@ pub struct FrameOutput<'a> {
 pub struct BurstProducts<'a> {
     /// The summary numbers.
     pub summary: &'a BurstSummary,
-    /// Burst-averaged % variation on the grid.
+    /// Burst-averaged % variation on the grid (NaN where no frame saw the cell).
     pub average: &'a Image<f32>,
     /// Human-readable 16-bit image (DC added back, histogram-equalised).
     pub human: &'a Image<u16>,
+    /// The burst's median front (the one the human image was built from).
+    pub front: &'a FrontLine,
 }
 
-/// The pipeline with all its buffers.
+/// The most frames one burst may hold; frames past it still count in `n_frames` but
+/// do not enter the statistics.
+pub const MAX_FRAMES_PER_BURST: usize = 256;
+
+/// The pipeline with all its stages and buffers.
 #[derive(Debug)]
 pub struct Pipeline {
+    rig: Rig,
     grid: Grid,
+    camera: CameraModel,
+    surface: Surface,
+    radiometry: Radiometry,
+    fiducials: FiducialDetector,
+    pose: PoseSolver,
+    map: GridMap,
+    lanczos: Lanczos,
+    front_detector: FrontDetector,
+    frame_stats: FrameStats,
+    burst_stats: BurstStats,
+    averager: BurstAverager,
+    human_stage: Option<HumanImage>,
+    // Buffers.
+    temp: Image<f32>,
+    var: Image<f32>,
+    quads: HVec<Quad, MAX_CANDIDATES>,
     front: FrontLine,
     grid_image: Image<f32>,
     average: Image<f32>,
     human: Image<u16>,
+    burst_front: FrontLine,
     summary: BurstSummary,
     frames_in_burst: usize,
+    /// Grid pixels per sensor pixel of the last posed frame (for the human image).
+    last_scale: Option<f64>,
 }
 
 impl Pipeline {
     /// Builds every stage and sizes every buffer for this rig and calibration.
     pub fn new(rig: &Rig, calib: &RadiometricCalibration) -> Result<Self, CoreError> {
         rig.validate()?;
-        if (calib.width, calib.height) != (rig.camera.width, rig.camera.height) {
+        let (w, h) = (rig.camera.width, rig.camera.height);
+        if (calib.width, calib.height) != (w, h) {
             return Err(CoreError::SizeMismatch {
                 what: "calibration vs rig camera",
-                expected_w: rig.camera.width,
-                expected_h: rig.camera.height,
+                expected_w: w,
+                expected_h: h,
                 got_w: calib.width,
                 got_h: calib.height,
             });
         }
         let grid = Grid::from(&rig.grid);
+        let lanczos = Lanczos::new(rig.processing.lanczos_a)?;
         Ok(Self {
+            rig: rig.clone(),
             grid,
+            camera: CameraModel::from(&rig.camera),
+            surface: Surface::from_spec(rig.model.surface.as_ref()),
+            radiometry: Radiometry::new(calib, &rig.processing)?,
+            fiducials: FiducialDetector::new(rig, w, h)?,
+            pose: PoseSolver::new(rig)?,
+            map: GridMap::new(rig),
+            lanczos,
+            front_detector: FrontDetector::new(rig)?,
+            frame_stats: FrameStats::for_rig(rig)?,
+            burst_stats: BurstStats::for_rig(rig)?,
+            averager: BurstAverager::new(grid.width, grid.height),
+            human_stage: None,
+            temp: Image::new(w, h, 0.0),
+            var: Image::new(w, h, 0.0),
+            quads: HVec::new(),
             front: FrontLine::new(grid.height),
             grid_image: Image::new(grid.width, grid.height, f32::NAN),
             average: Image::new(grid.width, grid.height, f32::NAN),
             human: Image::new(grid.width, grid.height, 0),
+            burst_front: FrontLine::new(grid.height),
             summary: BurstSummary {
                 burst: 0,
                 n_frames: 0,
@@ -115,6 +186,7 @@ impl Pipeline {
                 frame_dominants_xc: Vec::with_capacity(MAX_FRAMES_PER_BURST),
             },
             frames_in_burst: 0,
+            last_scale: None,
         })
     }
 
@@ -123,45 +195,148 @@ impl Pipeline {
         self.grid
     }
 
-    /// Runs one raw frame through every stage.
+    /// The rig this pipeline was built for.
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+
+    /// The sensor-sized temperature image of the last frame, °C.
+    pub fn temperature(&self) -> &Image<f32> {
+        &self.temp
+    }
+
+    /// Runs one raw frame through every stage; the frame joins the open burst (a new
+    /// burst opens with the first frame after [`Self::finish_burst`]). Callers close
+    /// the open burst before feeding a frame of another burst.
     pub fn process_frame(
         &mut self,
         raw: &Image<u16>,
         meta: FrameMeta,
     ) -> Result<FrameOutput<'_>, CoreError> {
-        let _ = raw;
-        if self.frames_in_burst == 0 {
-            self.summary.burst = meta.burst;
-            self.summary.t_start_s = meta.t_s;
+        if raw.size() != self.temp.size() {
+            return Err(CoreError::SizeMismatch {
+                what: "raw frame vs rig camera",
+                expected_w: self.temp.width(),
+                expected_h: self.temp.height(),
+                got_w: raw.width(),
+                got_h: raw.height(),
+            });
         }
-        self.summary.t_end_s = meta.t_s;
+        if self.frames_in_burst == 0 {
+            self.burst_stats.reset(meta.burst);
+            self.averager.reset();
+        }
         self.frames_in_burst += 1;
-        self.front.clear();
+        let mut timings = StageTimings::default();
+
+        let t = Instant::now();
+        let radiometry =
+            self.radiometry
+                .process(raw, meta.freestream_c, &mut self.temp, &mut self.var)?;
+        timings.radiometry = t.elapsed();
+
+        let t = Instant::now();
+        self.quads.clear();
+        self.fiducials.detect(&self.temp, &mut self.quads)?;
+        timings.fiducials = t.elapsed();
+
+        let t = Instant::now();
+        let pose = self.pose.solve(&self.quads);
+        timings.pose = t.elapsed();
+
+        let mut stats = FrameSummary {
+            n: 0,
+            dominant_xc: f64::NAN,
+            mean_xc: f64::NAN,
+            median_xc: f64::NAN,
+        };
+        match &pose {
+            Ok(est) => {
+                // Track the three fiducials the pose actually used.
+                let mut used = [Quad::from_corners([[0.0; 2]; 4], 0.0, 0.0); 3];
+                for (f, q) in used.iter_mut().enumerate() {
+                    let mut c = [[0.0; 2]; 4];
+                    c.copy_from_slice(&est.corners_px[4 * f..4 * f + 4]);
+                    *q = Quad::from_corners(c, 1.0, 0.0);
+                }
+                self.fiducials.set_tracks(&used);
+
+                let t = Instant::now();
+                self.map.build(&self.camera, &est.pose, &self.surface);
+                self.lanczos
+                    .remap(&self.var, &self.map, &mut self.grid_image)?;
+                if let Some(s) = self.map.grid_px_per_sensor_px() {
+                    self.last_scale = Some(s);
+                }
+                timings.resample = t.elapsed();
+
+                let t = Instant::now();
+                self.front_detector
+                    .detect(&self.grid_image, &mut self.front)?;
+                stats = self.frame_stats.compute(&self.front);
+                timings.front = t.elapsed();
+                self.burst_stats.add_frame(
+                    meta.t_s,
+                    Some((&self.front, &stats)),
+                    est.mapping_sigma_mm,
+                );
+                self.averager.add(&self.grid_image)?;
+            }
+            Err(_) => {
+                self.fiducials.reset_tracking();
+                self.grid_image.fill(f32::NAN);
+                self.front.clear();
+                self.burst_stats.add_frame(meta.t_s, None, f64::NAN);
+            }
+        }
         Ok(FrameOutput {
             meta,
-            pose: Err(NoPoseReason::FiducialsNotFound),
+            pose,
             front: &self.front,
-            dominant_xc: f64::NAN,
+            dominant_xc: stats.dominant_xc,
+            stats,
+            radiometry,
+            n_candidates: self.quads.len(),
             grid_image: &self.grid_image,
-            timings: StageTimings::default(),
+            timings,
         })
     }
 
-    /// Closes the current burst and returns its products (`None` if it had no frames).
+    /// Closes the open burst and returns its products (`None` if it had no frames).
     pub fn finish_burst(&mut self) -> Option<BurstProducts<'_>> {
         if self.frames_in_burst == 0 {
             return None;
         }
-        self.summary.n_frames = self.frames_in_burst;
         self.frames_in_burst = 0;
+        self.burst_stats.finish(&mut self.summary);
+        self.burst_front.clear();
+        self.burst_stats.median_front(&mut self.burst_front);
+        if self.averager.average(&mut self.average).is_err() {
+            self.average.fill(f32::NAN);
+        }
+        if self.human_stage.is_none()
+            && let Some(scale) = self.last_scale
+        {
+            // One-time construction (see the module docs): σ of the normalisation
+            // low-pass, in grid pixels.
+            let sigma = self.rig.processing.lowpass_sigma_px * scale;
+            self.human_stage = HumanImage::new(self.grid, sigma).ok();
+        }
+        match self.human_stage.as_mut() {
+            Some(h) if self.summary.n_used > 0 => {
+                if h.render(&self.average, &self.burst_front, None, &mut self.human)
+                    .is_err()
+                {
+                    self.human.fill(0);
+                }
+            }
+            _ => self.human.fill(0),
+        }
         Some(BurstProducts {
             summary: &self.summary,
             average: &self.average,
             human: &self.human,
+            front: &self.burst_front,
         })
     }
 }
-
-/// The most frames one burst may hold; frames past it still count in `n_frames` but
-/// do not enter the statistics.
-pub const MAX_FRAMES_PER_BURST: usize = 256;

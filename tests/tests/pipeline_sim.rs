@@ -1,0 +1,114 @@
+//! The whole pipeline on simulator frames, checked against the simulator's truth:
+//! calibration fitted from the simulated plates, every frame through
+//! `irfront_core::pipeline::Pipeline`, per-burst numbers compared with the true ones.
+
+use irfront_calib::radiometric::{PlateStack, fit};
+use irfront_core::Image;
+use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_tools::sim::{SimCamera, SimOptions};
+
+/// Per-burst outcome.
+#[derive(Debug)]
+struct BurstResult {
+    truth_xc: f64,
+    dominant_xc: f64,
+    mean_xc: f64,
+    median_xc: f64,
+    uncertainty_xc: f64,
+    n_frames: usize,
+    n_used: usize,
+    front_median_err_mm: f64,
+    rows_decided: f64,
+    pose_err_px: f64,
+}
+
+fn run(scenario: &str, sensor: usize, bursts: usize, frames: usize, seed: u64) -> Vec<BurstResult> {
+    let opts = SimOptions {
+        seed,
+        bursts,
+        frames_per_burst: frames,
+        sensor_px: Some(sensor),
+        ..SimOptions::default()
+    };
+    let mut cam = SimCamera::new(scenario, opts).unwrap();
+    let rig = cam.rig().clone();
+    let plates: Vec<PlateStack> = cam
+        .plates()
+        .into_iter()
+        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
+        .collect();
+    let calib = fit(&plates).unwrap();
+    let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+    let camera = irfront_core::camera::CameraModel::from(&rig.camera);
+    let grid = pipe.grid();
+    let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
+    let mut out = Vec::new();
+    let n = cam.n_frames();
+    let mut errs: Vec<f64> = Vec::new();
+    let mut decided = 0usize;
+    let mut eligible = 0usize;
+    let mut pose_errs: Vec<f64> = Vec::new();
+    for i in 0..n {
+        let info = cam.render_frame(i, &mut raw);
+        let meta = FrameMeta { index: i as u64, t_s: info.t_s, burst: info.burst, freestream_c: info.freestream_c };
+        let truth_pose = cam.true_pose(i).unwrap();
+        let bt = cam.burst_truth(info.burst as usize).unwrap().clone();
+        let o = pipe.process_frame(&raw, meta).unwrap();
+        if let Ok(est) = &o.pose {
+            // Mapping error: grid points projected with the estimated vs true pose.
+            for &(j, r) in &[(0, 0), (grid.width - 1, 0), (grid.width / 2, grid.height / 2), (0, grid.height - 1)] {
+                let p = nalgebra::Vector3::new(grid.x(j), 0.0, grid.z(r));
+                if let (Some(a), Some(b)) = (camera.project(&est.pose, &p), camera.project(&truth_pose, &p)) {
+                    pose_errs.push(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
+                }
+            }
+        }
+        for (r, t) in bt.front_x_mm.iter().enumerate() {
+            if let Some(tx) = t {
+                eligible += 1;
+                let x = o.front.x_mm[r];
+                if x.is_finite() {
+                    decided += 1;
+                    errs.push((x as f64 - tx).abs());
+                }
+            }
+        }
+        let last_of_burst = i + 1 == n || cam.frame_truth(i + 1).map(|f| f.burst) != Some(info.burst);
+        if last_of_burst {
+            let p = pipe.finish_burst().unwrap();
+            let s = p.summary;
+            errs.sort_by(f64::total_cmp);
+            pose_errs.sort_by(f64::total_cmp);
+            out.push(BurstResult {
+                truth_xc: bt.dominant_xc.unwrap(),
+                dominant_xc: s.dominant_xc,
+                mean_xc: s.mean_xc,
+                median_xc: s.median_xc,
+                uncertainty_xc: s.uncertainty_xc,
+                n_frames: s.n_frames,
+                n_used: s.n_used,
+                front_median_err_mm: errs.get(errs.len() / 2).copied().unwrap_or(f64::NAN),
+                rows_decided: decided as f64 / eligible.max(1) as f64,
+                pose_err_px: pose_errs.get(pose_errs.len() / 2).copied().unwrap_or(f64::NAN),
+            });
+            errs.clear();
+            pose_errs.clear();
+            decided = 0;
+            eligible = 0;
+        }
+    }
+    for b in &out {
+        eprintln!("{scenario}: {b:?}");
+    }
+    out
+}
+
+#[test]
+fn flight_end_to_end() {
+    let r = run("flight", 512, 2, 4, 7);
+    for b in &r {
+        assert_eq!(b.n_used, b.n_frames, "every flight frame posed and fronted: {b:?}");
+        assert!(b.pose_err_px < 0.2, "{b:?}");
+        assert!((b.dominant_xc - b.truth_xc).abs() < 0.01, "{b:?}");
+    }
+}
