@@ -9,9 +9,11 @@
 //! Per burst ([`Pipeline::finish_burst`]): the aggregate statistics, the burst average
 //! and the human-readable image.
 //!
-//! Memory: every buffer is allocated in `new`, except the human-image stage, whose
-//! low-pass width depends on the grid-to-sensor scale and is built once, at the first
-//! burst that has a pose. After that first burst nothing allocates.
+//! Memory: every buffer is allocated in `new`, except two stages whose filter widths
+//! depend on the sensor-pixel footprint on the grid, known only once a frame has a
+//! pose: the front detector's low-pass (rebuilt once, at the first posed frame, if the
+//! footprint needs a wider one) and the human-image stage (built once, at the first
+//! burst with a pose). After that first burst nothing allocates.
 
 use std::time::{Duration, Instant};
 
@@ -114,6 +116,9 @@ pub struct Pipeline {
     map: GridMap,
     lanczos: Lanczos,
     front_detector: FrontDetector,
+    /// Whether the front low-pass has been matched to the sensor footprint (done once,
+    /// at the first posed frame).
+    front_matched: bool,
     frame_stats: FrameStats,
     burst_stats: BurstStats,
     averager: BurstAverager,
@@ -160,6 +165,7 @@ impl Pipeline {
             map: GridMap::new(rig),
             lanczos,
             front_detector: FrontDetector::new(rig)?,
+            front_matched: false,
             frame_stats: FrameStats::for_rig(rig)?,
             burst_stats: BurstStats::for_rig(rig)?,
             averager: BurstAverager::new(grid.width, grid.height),
@@ -267,6 +273,16 @@ impl Pipeline {
                     .remap(&self.var, &self.map, &mut self.grid_image)?;
                 if let Some(s) = self.map.grid_px_per_sensor_px() {
                     self.last_scale = Some(s);
+                    if !self.front_matched {
+                        // One-time rebuild (see the module docs): the front low-pass must
+                        // also cover the sensor-pixel footprint on the grid.
+                        self.front_matched = true;
+                        let sigma = FrontDetector::sigma_for_footprint(&self.rig, s);
+                        if sigma > self.front_detector.lowpass_sigma_px() as f64 * 1.05 {
+                            self.front_detector =
+                                FrontDetector::with_lowpass_sigma(&self.rig, sigma)?;
+                        }
+                    }
                 }
                 timings.resample = t.elapsed();
 

@@ -103,14 +103,35 @@ pub fn wedge_half_angle_deg(angles_deg: &[f64]) -> f64 {
     }
 }
 
+/// Minimum front low-pass σ in sensor pixels (see [`FrontDetector::sigma_for_footprint`]).
+pub const SIGMA_PER_SENSOR_PIXEL: f64 = 0.6;
+
 impl FrontDetector {
     /// Builds the detector for the rig's grid and `[detection]`/`[processing]` settings.
     pub fn new(rig: &Rig) -> Result<Self, CoreError> {
+        let grid = Grid::from(&rig.grid);
+        let sigma = SIGMA_PER_CUTOFF_WAVELENGTH * rig.processing.front_lowpass_mm / grid.pitch;
+        Self::with_lowpass_sigma(rig, sigma)
+    }
+
+    /// The low-pass σ (grid pixels) that also suppresses sensor-pixel noise: at least
+    /// [`SIGMA_PER_SENSOR_PIXEL`] sensor pixels, given the grid pixels per sensor pixel
+    /// of a posed frame. The paper's 2 mm cutoff assumes a sensor pixel of ~0.9 mm on
+    /// the model; with coarser pixels the resampled noise is correlated over several
+    /// grid cells and a 2 mm low-pass leaves it in (simulator `weak-heating` at 512 px:
+    /// rows locked onto turbulent-region noise).
+    pub fn sigma_for_footprint(rig: &Rig, grid_px_per_sensor_px: f64) -> f64 {
+        let grid = Grid::from(&rig.grid);
+        let cutoff = SIGMA_PER_CUTOFF_WAVELENGTH * rig.processing.front_lowpass_mm / grid.pitch;
+        cutoff.max(SIGMA_PER_SENSOR_PIXEL * grid_px_per_sensor_px)
+    }
+
+    /// Builds the detector with an explicit low-pass σ in grid pixels.
+    pub fn with_lowpass_sigma(rig: &Rig, sigma: f64) -> Result<Self, CoreError> {
         rig.validate()?;
         let grid = Grid::from(&rig.grid);
         let (w, h) = (grid.width, grid.height);
         let pitch = grid.pitch;
-        let sigma = SIGMA_PER_CUTOFF_WAVELENGTH * rig.processing.front_lowpass_mm / pitch;
         let alpha = wedge_half_angle_deg(&rig.detection.angles_deg).to_radians();
         let cfg = SelectConfig {
             slope_limit: (SLOPE_SLACK / alpha.tan()) as f32,
@@ -129,7 +150,7 @@ impl FrontDetector {
             wide_median,
             heq: HistEq::new(w, h),
             blur: MaskedBlur::new(w, h, sigma.max(0.3) as f32)?,
-            dirs: Directions::from_angles(&rig.detection.angles_deg)?,
+            dirs: Directions::for_detection(&rig.detection.angles_deg)?,
             select: Selector::new(h, cfg),
             a: Image::new(w, h, 0.0),
             b: Image::new(w, h, 0.0),

@@ -58,6 +58,25 @@ impl Directions {
         Ok(Self { normals })
     }
 
+    /// The directions the detector uses: the rig's angles plus 90° (the pure
+    /// streamwise descent) when it is not among them — the paper's polar function
+    /// "selecting for both 90° and ±θ". Without it a spanwise segment of a crossflow
+    /// front (between teeth) weighs only sin θ ≈ 0.17 and loses to equalised noise in
+    /// the turbulent region (seen on the simulator's `flight` frames: half the rows
+    /// picked downstream noise).
+    pub fn for_detection(angles_deg: &[f64]) -> Result<Self, CoreError> {
+        let mut all: heapless::Vec<f64, MAX_DIRECTIONS> = heapless::Vec::new();
+        for &a in angles_deg {
+            if all.push(a).is_err() {
+                return Self::from_angles(angles_deg);
+            }
+        }
+        if !angles_deg.iter().any(|a| (a.abs() - 90.0).abs() < 1e-9) && all.push(90.0).is_err() {
+            return Self::from_angles(angles_deg);
+        }
+        Self::from_angles(&all)
+    }
+
     /// The unit normals.
     pub fn normals(&self) -> &[[f32; 2]] {
         &self.normals

@@ -1,10 +1,14 @@
 //! Per-burst statistics: the aggregate PDF of all front points of all frames, the SEM of
 //! the per-frame dominants and the combined uncertainty.
 //!
-//! `uncertainty_xc = √(SEM² + (σ_map / chord)²)` where SEM = s / √n over the per-frame
+//! `uncertainty_xc = √(SEM² + (σ_map / chord)² + (pitch / chord)²)` where SEM = s / √n over the per-frame
 //! dominant locations (s with n − 1) and σ_map is the RMS over the used frames of the
 //! pose stage's `mapping_sigma_mm`. With fewer than two used frames the SEM, and so
-//! the uncertainty, is NaN (it cannot be estimated).
+//! the uncertainty, is NaN (it cannot be estimated). The last term is the estimator's
+//! resolution: fronts are located on grid rows of one pitch, and the SEM of a burst
+//! whose front does not move can be far below that (measured on the simulator: SEM
+//! 4e-5 x/c while the dominant's bias was 7e-4); a one-cell term keeps the stated
+//! uncertainty honest. `BurstStats::new` leaves it 0; `for_rig` sets it from the grid.
 
 use super::frame::{FrameSummary, median_in_place};
 use super::kde::Kde;
@@ -17,6 +21,8 @@ use crate::records::{BurstSummary, FrontLine};
 pub struct BurstStats {
     rows: usize,
     chord: f64,
+    /// Estimator resolution term, x/c (0 unless set by `for_rig`).
+    resolution_xc: f64,
     kde: Kde,
     /// `xc[f * rows + i]`, `x[f * rows + i]` of the used frames (NaN = none).
     xc: Vec<f32>,
@@ -43,6 +49,7 @@ impl BurstStats {
         Ok(Self {
             rows,
             chord: chord_mm,
+            resolution_xc: 0.0,
             kde: Kde::new(lo, hi, bandwidth_xc)?,
             xc: vec![f32::NAN; cap],
             x: vec![f32::NAN; cap],
@@ -60,13 +67,15 @@ impl BurstStats {
     pub fn for_rig(rig: &crate::Rig) -> Result<Self, CoreError> {
         let (lo, hi) = super::xc_range(rig);
         let rows = crate::grid::Grid::from(&rig.grid).height;
-        Self::new(
+        let mut s = Self::new(
             rows,
             lo,
             hi,
             super::DEFAULT_BANDWIDTH_XC,
             rig.model.chord_mm,
-        )
+        )?;
+        s.resolution_xc = rig.grid.pitch_mm / rig.model.chord_mm;
+        Ok(s)
     }
 
     /// Bytes held.
@@ -178,7 +187,8 @@ impl BurstStats {
         } else {
             f64::NAN
         };
-        out.uncertainty_xc = (out.sem_xc * out.sem_xc + map * map).sqrt();
+        let res = self.resolution_xc;
+        out.uncertainty_xc = (out.sem_xc * out.sem_xc + map * map + res * res).sqrt();
         out.t_start_s = self.t_start;
         out.t_end_s = self.t_end;
         out.frame_dominants_xc.clear();
