@@ -1,0 +1,104 @@
+//! Fixed memory: after a warm-up burst, the whole pipeline — radiometry, fiducials,
+//! pose, grid map, Lanczos, front, statistics, burst average and human image — runs
+//! frames and closes bursts without a single heap allocation (counting allocator).
+//!
+//! The frames are rendered by the simulator before counting starts; the pipeline runs
+//! inside a dedicated rayon pool, as the runtime's processing thread does (a thread
+//! outside the pool would go through rayon's injector queue, which allocates blocks).
+#![allow(clippy::unwrap_used)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use irfront_calib::radiometric::{PlateStack, fit};
+use irfront_core::Image;
+use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_tools::sim::{SimCamera, SimOptions};
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards every call unchanged to the system allocator; it only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn steady_state_pipeline_does_not_allocate() {
+    let opts = SimOptions {
+        seed: 5,
+        bursts: 2,
+        frames_per_burst: 3,
+        sensor_px: Some(384),
+        ..SimOptions::default()
+    };
+    let mut cam = SimCamera::new("flight", opts).unwrap();
+    let rig = cam.rig().clone();
+    let plates: Vec<PlateStack> = cam
+        .plates()
+        .into_iter()
+        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
+        .collect();
+    let calib = fit(&plates).unwrap();
+    let mut frames = Vec::new();
+    for i in 0..cam.n_frames() {
+        let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
+        let info = cam.render_frame(i, &mut raw);
+        frames.push((
+            raw,
+            FrameMeta {
+                index: i as u64,
+                t_s: info.t_s,
+                burst: info.burst,
+                freestream_c: info.freestream_c,
+            },
+        ));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+        let mut run_burst = |b: i64| {
+            let mut posed = 0;
+            for (raw, meta) in frames.iter().filter(|(_, m)| m.burst == b) {
+                let out = pipe.process_frame(raw, *meta).unwrap();
+                posed += usize::from(out.pose.is_ok());
+            }
+            let p = pipe.finish_burst().unwrap();
+            assert!(p.summary.dominant_xc.is_finite());
+            posed
+        };
+        let b0 = frames[0].1.burst;
+        let b1 = frames.last().unwrap().1.burst;
+        assert_eq!(run_burst(b0), 3, "warm-up burst posed");
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let posed = run_burst(b1);
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(posed, 3);
+        assert_eq!(
+            after - before,
+            0,
+            "allocations in the steady-state frame loop"
+        );
+    });
+}
