@@ -4,4 +4,5 @@
 //! stacks, and (later) camera intrinsics from chessboard images.
 #![deny(missing_docs)]
 
+pub mod intrinsics;
 pub mod radiometric;

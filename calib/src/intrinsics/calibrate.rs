@@ -1,0 +1,202 @@
+//! [`calibrate`]: Zhang initialisation then joint LM over intrinsics, distortion and
+//! board poses.
+
+use irfront_core::camera::CameraModel;
+use irfront_core::rig::CameraSpec;
+use irfront_core::transform::Pose;
+
+use super::IntrinsicsError;
+use super::lm::{Problem, State};
+use super::zhang::{focal_with_centre, homography, intrinsics_closed_form, pose_from_homography};
+
+/// Fewest views [`calibrate`] accepts.
+pub const MIN_VIEWS: usize = 3;
+/// Views from which [`DistortionModel::default_for`] picks the rational model.
+pub const RATIONAL_MIN_VIEWS: usize = 10;
+
+/// Which distortion terms are fitted (the others stay zero).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DistortionModel {
+    /// k1, k2, p1, p2, k3 (OpenCV's default).
+    Standard5,
+    /// k1, k2, p1, p2, k3, k4, k5, k6 (OpenCV's `CALIB_RATIONAL_MODEL`).
+    Rational8,
+}
+
+impl DistortionModel {
+    /// The default for `n_views` views: [`Rational8`](Self::Rational8) from
+    /// [`RATIONAL_MIN_VIEWS`] views on (the three extra terms are poorly
+    /// constrained by fewer), else [`Standard5`](Self::Standard5).
+    pub fn default_for(n_views: usize) -> Self {
+        if n_views >= RATIONAL_MIN_VIEWS {
+            Self::Rational8
+        } else {
+            Self::Standard5
+        }
+    }
+
+    fn free_slots(self) -> &'static [usize] {
+        match self {
+            Self::Standard5 => &[0, 1, 2, 3, 4],
+            Self::Rational8 => &[0, 1, 2, 3, 4, 5, 6, 7],
+        }
+    }
+}
+
+/// The outcome of a calibration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntrinsicsResult {
+    /// The fitted camera, ready for `[camera]` in rig.toml.
+    pub camera: CameraSpec,
+    /// RMS reprojection error over all corners, pixels:
+    /// `sqrt(Σ |p̂ − p|² / N)` (OpenCV's definition).
+    pub rms_px: f64,
+    /// The same per view, in input order.
+    pub per_view_rms_px: Vec<f64>,
+    /// Views used.
+    pub n_views: usize,
+    /// Fitted board poses (board → camera, mm), in input order.
+    pub poses: Vec<Pose>,
+    /// Warnings, e.g. images skipped by [`super::run`] because the board was not
+    /// found (one line each, naming the file).
+    pub warnings: Vec<String>,
+}
+
+/// Board coordinates (mm, Z = 0) of the inner corners in the order of
+/// [`super::find_chessboard_corners`]: `k = r·cols + c` → `(c·S, r·S)`.
+pub fn object_points(cols: usize, rows: usize, square_mm: f64) -> Vec<[f64; 2]> {
+    (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| [c as f64 * square_mm, r as f64 * square_mm]))
+        .collect()
+}
+
+/// Calibrates a camera from the corners of `image_points.len()` views of a
+/// `cols × rows` board with `square_mm` squares on a `width × height` sensor.
+///
+/// Zhang's closed form (zero skew) initialises fx, fy, cx, cy (falling back to the
+/// image centre as principal point when the closed form is ill-posed), the poses come
+/// from the homographies, and a joint Levenberg–Marquardt refines fx, fy, cx, cy,
+/// the distortion terms of `model` and all poses. Skew is zero and fx, fy are
+/// independent, as in OpenCV's `calibrateCamera` without flags.
+pub fn calibrate(
+    image_points: &[Vec<[f64; 2]>],
+    cols: usize,
+    rows: usize,
+    square_mm: f64,
+    width: usize,
+    height: usize,
+    model: DistortionModel,
+) -> Result<IntrinsicsResult, IntrinsicsError> {
+    if cols < 2 || rows < 2 || cols * rows < 4 {
+        return Err(IntrinsicsError::InvalidArgument(format!(
+            "board must have at least 2x2 inner corners, got {cols}x{rows}"
+        )));
+    }
+    if !(square_mm.is_finite() && square_mm > 0.0) {
+        return Err(IntrinsicsError::InvalidArgument(format!(
+            "square size must be positive, got {square_mm} mm"
+        )));
+    }
+    if width == 0 || height == 0 {
+        return Err(IntrinsicsError::InvalidArgument(format!(
+            "image size must be positive, got {width}x{height}"
+        )));
+    }
+    if image_points.len() < MIN_VIEWS {
+        return Err(IntrinsicsError::TooFewViews {
+            need: MIN_VIEWS,
+            got: image_points.len(),
+        });
+    }
+    for (v, pts) in image_points.iter().enumerate() {
+        if pts.len() != cols * rows {
+            return Err(IntrinsicsError::WrongCornerCount {
+                view: v,
+                got: pts.len(),
+                cols,
+                rows,
+            });
+        }
+        if pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            return Err(IntrinsicsError::Degenerate {
+                reason: format!("view {v} has a non-finite corner"),
+            });
+        }
+    }
+    let obj = object_points(cols, rows, square_mm);
+    let mut hs = Vec::with_capacity(image_points.len());
+    for (v, pts) in image_points.iter().enumerate() {
+        hs.push(homography(&obj, pts).ok_or_else(|| IntrinsicsError::Degenerate {
+            reason: format!("view {v}: corners do not define a homography (collinear?)"),
+        })?);
+    }
+    let (w, h) = (width as f64, height as f64);
+    let (cx0, cy0) = (0.5 * (w - 1.0), 0.5 * (h - 1.0));
+    let plausible = |k: &[f64; 4]| {
+        k[0] > 0.05 * w && k[1] > 0.05 * w && k[0] < 100.0 * w && k[1] < 100.0 * w && {
+            let r = k[0] / k[1];
+            (0.5..2.0).contains(&r)
+        } && k[2] > 0.0 && k[2] < w && k[3] > 0.0 && k[3] < h
+    };
+    let k0 = intrinsics_closed_form(&hs)
+        .filter(plausible)
+        .or_else(|| focal_with_centre(&hs, cx0, cy0).filter(plausible))
+        .ok_or_else(|| IntrinsicsError::Degenerate {
+            reason: "the views do not determine the focal length (all fronto-parallel or parallel to each other?); tilt the board more".into(),
+        })?;
+    let mut poses = Vec::with_capacity(hs.len());
+    for (v, hm) in hs.iter().enumerate() {
+        poses.push(pose_from_homography(hm, k0).ok_or_else(|| IntrinsicsError::Degenerate {
+            reason: format!("view {v}: no pose from the homography"),
+        })?);
+    }
+    let cam = CameraModel {
+        fx: k0[0],
+        fy: k0[1],
+        cx: k0[2],
+        cy: k0[3],
+        dist: [0.0; 8],
+        width,
+        height,
+    };
+    let problem = Problem {
+        obj: &obj,
+        views: image_points,
+        free_dist: model.free_slots(),
+    };
+    // A first pass with the pinhole model only settles the poses; then the full model.
+    let pinhole = Problem {
+        free_dist: &[],
+        ..problem
+    };
+    let s = pinhole.solve(State { cam, poses });
+    let s = problem.solve(s);
+    let res = problem.residuals(&s);
+    let npts = obj.len();
+    let per_view: Vec<f64> = res
+        .chunks(2 * npts)
+        .map(|c| (c.iter().map(|x| x * x).sum::<f64>() / npts as f64).sqrt())
+        .collect();
+    let rms = (res.iter().map(|x| x * x).sum::<f64>() / (npts * image_points.len()) as f64).sqrt();
+    if !(rms.is_finite() && s.cam.fx > 0.0 && s.cam.fy > 0.0) {
+        return Err(IntrinsicsError::Degenerate {
+            reason: format!("the optimisation diverged (rms {rms} px)"),
+        });
+    }
+    Ok(IntrinsicsResult {
+        camera: CameraSpec {
+            width,
+            height,
+            fx: s.cam.fx,
+            fy: s.cam.fy,
+            cx: s.cam.cx,
+            cy: s.cam.cy,
+            dist: s.cam.dist,
+        },
+        rms_px: rms,
+        per_view_rms_px: per_view,
+        n_views: image_points.len(),
+        poses: s.poses,
+        warnings: Vec::new(),
+    })
+}

@@ -1,0 +1,106 @@
+//! [`find_chessboard_corners`]: X-junction candidates → lattice growing → ordering →
+//! sub-pixel refinement.
+
+use std::path::PathBuf;
+
+use irfront_core::Image;
+
+use super::IntrinsicsError;
+use super::filter::gaussian_blur;
+use super::lattice::{grow, order};
+use super::saddle::candidates;
+use super::subpix::{gradients, refine};
+
+/// Smoothing before the saddle response and ring test, pixels.
+const RESPONSE_SIGMA: f64 = 1.5;
+/// Smoothing before the sub-pixel gradients, pixels.
+const SUBPIX_SIGMA: f64 = 1.0;
+/// Seeds tried, strongest first.
+const MAX_SEEDS: usize = 12;
+
+fn not_found(cols: usize, rows: usize, reason: String) -> IntrinsicsError {
+    IntrinsicsError::BoardNotFound {
+        path: PathBuf::from("<image>"),
+        cols,
+        rows,
+        reason,
+    }
+}
+
+/// Finds the `cols × rows` inner corners of a chessboard in `img`, to sub-pixel
+/// accuracy, in pixel coordinates with pixel centres at integers (FORMAT.md §1).
+///
+/// Order: row-major, corner `k = r·cols + c` at board coordinates `(c·S, r·S, 0)`
+/// (what [`super::calibrate`] assumes); the board's first axis turned toward its
+/// second is clockwise in the image, and corner 0 is, of the labellings allowed by
+/// that, the one nearest the image's top-left (smallest u + v). The intensity scale
+/// does not matter; either square colour may come first. Works at any in-plane
+/// rotation; needs squares of about 10 px or more.
+///
+/// Errors: [`IntrinsicsError::BoardNotFound`] (path `<image>`; see
+/// [`IntrinsicsError::with_path`]).
+pub fn find_chessboard_corners(
+    img: &Image<f32>,
+    cols: usize,
+    rows: usize,
+) -> Result<Vec<[f64; 2]>, IntrinsicsError> {
+    if cols < 2 || rows < 2 {
+        return Err(IntrinsicsError::InvalidArgument(format!(
+            "board must have at least 2x2 inner corners, got {cols}x{rows}"
+        )));
+    }
+    let n = cols * rows;
+    let b = gaussian_blur(img, RESPONSE_SIGMA);
+    let cand = candidates(&b, n, 6 * n + 100);
+    if cand.len() < n {
+        return Err(not_found(
+            cols,
+            rows,
+            format!("only {} corner candidates, need {n}", cand.len()),
+        ));
+    }
+    let mut best_size = 0;
+    let mut ordered = None;
+    for seed in 0..cand.len().min(MAX_SEEDS) {
+        let grid = grow(&cand, seed);
+        best_size = best_size.max(grid.len());
+        if let Some(idx) = order(&cand, &grid, cols, rows) {
+            ordered = Some(idx);
+            break;
+        }
+    }
+    let Some(idx) = ordered else {
+        return Err(not_found(
+            cols,
+            rows,
+            format!("largest corner lattice has {best_size} corners, not a {cols}x{rows} grid"),
+        ));
+    };
+    // Window half-size from the local spacing: large for noise averaging, but well
+    // inside the neighbouring squares.
+    let sm = gaussian_blur(img, SUBPIX_SIGMA);
+    let (gx, gy) = gradients(&sm);
+    let pts: Vec<[f64; 2]> = idx.iter().map(|&k| cand[k].p).collect();
+    let mut out = Vec::with_capacity(n);
+    for (k, &p) in pts.iter().enumerate() {
+        let (r, c) = (k / cols, k % cols);
+        let mut spacing = f64::MAX;
+        for (dr, dc) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
+            let (rr, cc) = (r as i64 + dr, c as i64 + dc);
+            if rr >= 0 && cc >= 0 && (rr as usize) < rows && (cc as usize) < cols {
+                let q = pts[rr as usize * cols + cc as usize];
+                spacing = spacing.min((q[0] - p[0]).hypot(q[1] - p[1]));
+            }
+        }
+        let half = ((0.4 * spacing).round() as usize).clamp(2, 12);
+        let q = refine(&gx, &gy, p, half).ok_or_else(|| {
+            not_found(
+                cols,
+                rows,
+                format!("sub-pixel refinement failed at corner {k} ({:.1}, {:.1})", p[0], p[1]),
+            )
+        })?;
+        out.push(q);
+    }
+    Ok(out)
+}

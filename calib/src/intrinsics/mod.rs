@@ -1,0 +1,31 @@
+//! Camera intrinsics from chessboard images (`irfront calib intrinsics`, FORMAT.md §3).
+//!
+//! - [`find_chessboard_corners`]: X-junction candidates (saddle response of the
+//!   smoothed image + a ring test), lattice growing, ordering, sub-pixel refinement.
+//! - [`calibrate`]: Zhang's closed form, then joint Levenberg–Marquardt over
+//!   fx, fy, cx, cy, distortion ([`DistortionModel`]) and every board pose.
+//! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them.
+//! - [`synth`]: rendered chessboards for tests.
+//!
+//! Pixel coordinates have pixel centres at integers (FORMAT.md §1); the corner
+//! order is documented on [`find_chessboard_corners`] and matches
+//! [`object_points`].
+
+mod calibrate;
+mod detect;
+mod error;
+mod filter;
+mod io;
+mod lattice;
+mod lm;
+mod saddle;
+mod subpix;
+pub mod synth;
+mod zhang;
+
+pub use calibrate::{
+    DistortionModel, IntrinsicsResult, MIN_VIEWS, RATIONAL_MIN_VIEWS, calibrate, object_points,
+};
+pub use detect::find_chessboard_corners;
+pub use error::IntrinsicsError;
+pub use io::{camera_toml, load_image, run, write_camera_toml};

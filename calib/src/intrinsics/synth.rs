@@ -1,0 +1,146 @@
+//! Synthetic chessboard images for tests and simulation: a planar board rendered
+//! through a [`CameraModel`] and [`Pose`] with area-sampled (supersampled) edges,
+//! then Gaussian blur and Gaussian noise (deterministic, seeded).
+
+use irfront_core::camera::CameraModel;
+use irfront_core::transform::Pose;
+use irfront_core::Image;
+use nalgebra::{Matrix3, Vector3};
+
+use super::filter::gaussian_blur;
+
+/// How to render a board.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardRender {
+    /// Inner corners along the board's first axis.
+    pub cols: usize,
+    /// Inner corners along the board's second axis.
+    pub rows: usize,
+    /// Square size, mm.
+    pub square_mm: f64,
+    /// Dark-square level.
+    pub dark: f32,
+    /// Light-square level (also the one-square margin around the squares).
+    pub light: f32,
+    /// Level outside the board.
+    pub background: f32,
+    /// Sub-samples per pixel along each axis.
+    pub supersample: usize,
+    /// Gaussian blur sigma, pixels (0 = none).
+    pub blur_sigma: f64,
+    /// Gaussian noise sigma, in intensity units (0 = none).
+    pub noise_sigma: f32,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+impl Default for BoardRender {
+    fn default() -> Self {
+        Self {
+            cols: 9,
+            rows: 6,
+            square_mm: 25.0,
+            dark: 0.3,
+            light: 0.7,
+            background: 0.45,
+            supersample: 4,
+            blur_sigma: 0.0,
+            noise_sigma: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+/// The true pixel positions of the inner corners, in the order of
+/// [`super::object_points`].
+pub fn true_corners(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Vec<[f64; 2]> {
+    super::object_points(r.cols, r.rows, r.square_mm)
+        .iter()
+        .filter_map(|p| cam.project(pose, &Vector3::new(p[0], p[1], 0.0)))
+        .collect()
+}
+
+/// A small xorshift generator with Box–Muller normals (no dependency needed for
+/// test noise).
+struct Rng(u64);
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.next_f64(), self.next_f64());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// Renders the board seen by `cam` from `pose`.
+pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f32> {
+    let (w, h) = (cam.width, cam.height);
+    // Undistorted normalised coordinates at pixel corners; sub-samples interpolate
+    // them bilinearly (the distortion is smooth on the pixel scale).
+    let (cw, ch) = (w + 1, h + 1);
+    let mut und = vec![[f64::NAN; 2]; cw * ch];
+    for y in 0..ch {
+        for x in 0..cw {
+            if let Some((xn, yn)) = cam.undistort_pixel(x as f64 - 0.5, y as f64 - 0.5) {
+                und[y * cw + x] = [xn, yn];
+            }
+        }
+    }
+    // Normalised image point → board plane: inverse of H = [r1 r2 t].
+    let rm = pose.rotation();
+    let hmat = Matrix3::from_columns(&[rm.column(0).into(), rm.column(1).into(), pose.t]);
+    let hinv = hmat.try_inverse().unwrap_or_else(Matrix3::zeros);
+    let s = r.square_mm;
+    let (x_lo, x_hi) = (-s, r.cols as f64 * s);
+    let (y_lo, y_hi) = (-s, r.rows as f64 * s);
+    let level = |bx: f64, by: f64| -> f32 {
+        if bx < x_lo - s || bx > x_hi + s || by < y_lo - s || by > y_hi + s {
+            return r.background;
+        }
+        if bx < x_lo || bx > x_hi || by < y_lo || by > y_hi {
+            return r.light;
+        }
+        let (i, j) = ((bx / s).floor() as i64, (by / s).floor() as i64);
+        if (i + j).rem_euclid(2) == 0 { r.dark } else { r.light }
+    };
+    let ss = r.supersample.max(1);
+    let mut img = Image::new(w, h, r.background);
+    for y in 0..h {
+        for x in 0..w {
+            let c00 = und[y * cw + x];
+            let c10 = und[y * cw + x + 1];
+            let c01 = und[(y + 1) * cw + x];
+            let c11 = und[(y + 1) * cw + x + 1];
+            let mut acc = 0.0f32;
+            for sy in 0..ss {
+                let fy = (sy as f64 + 0.5) / ss as f64;
+                for sx in 0..ss {
+                    let fx = (sx as f64 + 0.5) / ss as f64;
+                    let xn = (c00[0] * (1.0 - fx) + c10[0] * fx) * (1.0 - fy)
+                        + (c01[0] * (1.0 - fx) + c11[0] * fx) * fy;
+                    let yn = (c00[1] * (1.0 - fx) + c10[1] * fx) * (1.0 - fy)
+                        + (c01[1] * (1.0 - fx) + c11[1] * fx) * fy;
+                    let b = hinv * Vector3::new(xn, yn, 1.0);
+                    acc += if xn.is_finite() && b.z > 0.0 {
+                        level(b.x / b.z, b.y / b.z)
+                    } else {
+                        r.background
+                    };
+                }
+            }
+            img.set(x, y, acc / (ss * ss) as f32);
+        }
+    }
+    let mut img = gaussian_blur(&img, r.blur_sigma);
+    if r.noise_sigma > 0.0 {
+        let mut rng = Rng(r.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+        for v in img.as_mut_slice() {
+            *v += r.noise_sigma * rng.normal() as f32;
+        }
+    }
+    img
+}
