@@ -92,7 +92,7 @@ pub fn find_chessboard_corners(
                 spacing = spacing.min((q[0] - p[0]).hypot(q[1] - p[1]));
             }
         }
-        let half = ((0.4 * spacing).round() as usize).clamp(2, 12);
+        let half = ((0.5 * spacing).round() as usize).clamp(2, 16);
         let q = refine(&gx, &gy, p, half).ok_or_else(|| {
             not_found(
                 cols,

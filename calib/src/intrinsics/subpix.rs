@@ -34,7 +34,7 @@ pub(crate) fn gradients(img: &Image<f32>) -> (Image<f32>, Image<f32>) {
 pub(crate) fn refine(gx: &Image<f32>, gy: &Image<f32>, p: [f64; 2], half: usize) -> Option<[f64; 2]> {
     let (w, h) = gx.size();
     let hw = half as isize;
-    let sigma = 0.6 * half as f64;
+    let sigma = 1.0 * half as f64;
     let inv2s2 = 0.5 / (sigma * sigma);
     let mut q = p;
     for _ in 0..40 {

@@ -24,7 +24,7 @@ pub struct BoardRender {
     pub light: f32,
     /// Level outside the board.
     pub background: f32,
-    /// Sub-samples per pixel along each axis.
+    /// Sub-sampling: `supersample²` samples per pixel, on an n-rooks pattern.
     pub supersample: usize,
     /// Gaussian blur sigma, pixels (0 = none).
     pub blur_sigma: f64,
@@ -43,7 +43,7 @@ impl Default for BoardRender {
             dark: 0.3,
             light: 0.7,
             background: 0.45,
-            supersample: 4,
+            supersample: 5,
             blur_sigma: 0.0,
             noise_sigma: 0.0,
             seed: 1,
@@ -107,7 +107,11 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
         let (i, j) = ((bx / s).floor() as i64, (by / s).floor() as i64);
         if (i + j).rem_euclid(2) == 0 { r.dark } else { r.light }
     };
+    // `ss²` samples on an n-rooks pattern (every sample at a distinct x and a
+    // distinct y), so that edges aligned with the pixel grid are resolved to
+    // 1/ss² px rather than 1/ss.
     let ss = r.supersample.max(1);
+    let n_sub = ss * ss;
     let mut img = Image::new(w, h, r.background);
     for y in 0..h {
         for x in 0..w {
@@ -116,23 +120,21 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
             let c01 = und[(y + 1) * cw + x];
             let c11 = und[(y + 1) * cw + x + 1];
             let mut acc = 0.0f32;
-            for sy in 0..ss {
-                let fy = (sy as f64 + 0.5) / ss as f64;
-                for sx in 0..ss {
-                    let fx = (sx as f64 + 0.5) / ss as f64;
-                    let xn = (c00[0] * (1.0 - fx) + c10[0] * fx) * (1.0 - fy)
-                        + (c01[0] * (1.0 - fx) + c11[0] * fx) * fy;
-                    let yn = (c00[1] * (1.0 - fx) + c10[1] * fx) * (1.0 - fy)
-                        + (c01[1] * (1.0 - fx) + c11[1] * fx) * fy;
-                    let b = hinv * Vector3::new(xn, yn, 1.0);
-                    acc += if xn.is_finite() && b.z > 0.0 {
-                        level(b.x / b.z, b.y / b.z)
-                    } else {
-                        r.background
-                    };
-                }
+            for k in 0..n_sub {
+                let fx = (k as f64 + 0.5) / n_sub as f64;
+                let fy = ((k * (ss + 1)) % n_sub) as f64 / n_sub as f64 + 0.5 / n_sub as f64;
+                let xn = (c00[0] * (1.0 - fx) + c10[0] * fx) * (1.0 - fy)
+                    + (c01[0] * (1.0 - fx) + c11[0] * fx) * fy;
+                let yn = (c00[1] * (1.0 - fx) + c10[1] * fx) * (1.0 - fy)
+                    + (c01[1] * (1.0 - fx) + c11[1] * fx) * fy;
+                let b = hinv * Vector3::new(xn, yn, 1.0);
+                acc += if xn.is_finite() && b.z > 0.0 {
+                    level(b.x / b.z, b.y / b.z)
+                } else {
+                    r.background
+                };
             }
-            img.set(x, y, acc / (ss * ss) as f32);
+            img.set(x, y, acc / n_sub as f32);
         }
     }
     let mut img = gaussian_blur(&img, r.blur_sigma);
