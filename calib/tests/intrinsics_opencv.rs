@@ -12,7 +12,9 @@ use irfront_calib::intrinsics::{DistortionModel, calibrate};
 use serde_json::Value;
 
 fn load(name: &str) -> Value {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name);
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name);
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
@@ -60,29 +62,55 @@ fn check(name: &str, model: DistortionModel, k_abs: f64, k_rel: f64) {
         g("cx"),
         g("cy")
     );
-    assert!(res.rms_px <= g("rms") + 1e-3, "rms {} vs cv2 {}", res.rms_px, g("rms"));
+    assert!(
+        res.rms_px <= g("rms") + 1e-3,
+        "rms {} vs cv2 {}",
+        res.rms_px,
+        g("rms")
+    );
     for (ours, key) in [(c.fx, "fx"), (c.fy, "fy"), (c.cx, "cx"), (c.cy, "cy")] {
         let tol = k_abs.max(k_rel * g(key).abs());
-        assert!((ours - g(key)).abs() <= tol, "{key}: ours {ours} cv2 {}", g(key));
+        assert!(
+            (ours - g(key)).abs() <= tol,
+            "{key}: ours {ours} cv2 {}",
+            g(key)
+        );
     }
     let cd = cv["dist"].as_array().unwrap();
     if model == DistortionModel::Standard5 {
         for (a, b) in c.dist.iter().zip(cd) {
-            assert!((a - b.as_f64().unwrap()).abs() < 1e-5, "dist {:?} vs {cd:?}", c.dist);
+            assert!(
+                (a - b.as_f64().unwrap()).abs() < 1e-5,
+                "dist {:?} vs {cd:?}",
+                c.dist
+            );
         }
     }
     let pv = cv["per_view_rms"].as_array().unwrap();
     for (a, b) in res.per_view_rms_px.iter().zip(pv) {
-        assert!((a - b.as_f64().unwrap()).abs() < 1e-4, "per-view {a} vs {b}");
+        assert!(
+            (a - b.as_f64().unwrap()).abs() < 1e-4,
+            "per-view {a} vs {b}"
+        );
     }
 }
 
 #[test]
 fn standard5_matches_opencv() {
-    check("chessboard_standard5.json", DistortionModel::Standard5, 1e-3, 0.0);
+    check(
+        "chessboard_standard5.json",
+        DistortionModel::Standard5,
+        1e-3,
+        0.0,
+    );
 }
 
 #[test]
 fn rational8_matches_opencv() {
-    check("chessboard_rational8.json", DistortionModel::Rational8, 1e-2, 0.0);
+    check(
+        "chessboard_rational8.json",
+        DistortionModel::Rational8,
+        1e-2,
+        0.0,
+    );
 }

@@ -86,12 +86,19 @@ fn corners_are_accurate_at_moderate_noise_and_blur_any_rotation() {
     let cam = camera();
     let r = BoardRender {
         blur_sigma: 1.0,
-        noise_sigma: std::env::var("NS").map(|s| s.parse().unwrap()).unwrap_or(0.02), // contrast 0.4: SNR 20
+        noise_sigma: 0.02, // contrast 0.4: SNR 20
         ..BoardRender::default()
     };
     let mut worst: f64 = 0.0;
     for (v, p) in views(&r).iter().enumerate() {
-        let img = render_board(&cam, p, &BoardRender { seed: v as u64 + 1, ..r });
+        let img = render_board(
+            &cam,
+            p,
+            &BoardRender {
+                seed: v as u64 + 1,
+                ..r
+            },
+        );
         let truth = true_corners(&cam, p, &r);
         let det = find_chessboard_corners(&img, r.cols, r.rows)
             .unwrap_or_else(|e| panic!("view {v}: {e}"));
@@ -115,7 +122,14 @@ fn calibration_from_rendered_views_recovers_the_camera() {
         .iter()
         .enumerate()
         .map(|(v, p)| {
-            let img = render_board(&cam, p, &BoardRender { seed: v as u64 + 11, ..r });
+            let img = render_board(
+                &cam,
+                p,
+                &BoardRender {
+                    seed: v as u64 + 11,
+                    ..r
+                },
+            );
             find_chessboard_corners(&img, r.cols, r.rows).unwrap()
         })
         .collect();
@@ -143,9 +157,20 @@ fn calibration_from_rendered_views_recovers_the_camera() {
 fn calibration_from_exact_projections_is_exact() {
     let cam = camera();
     let r = BoardRender::default();
-    let pts: Vec<Vec<[f64; 2]>> = views(&r).iter().map(|p| true_corners(&cam, p, &r)).collect();
-    let res = calibrate(&pts, r.cols, r.rows, r.square_mm, 640, 512, DistortionModel::Standard5)
-        .unwrap();
+    let pts: Vec<Vec<[f64; 2]>> = views(&r)
+        .iter()
+        .map(|p| true_corners(&cam, p, &r))
+        .collect();
+    let res = calibrate(
+        &pts,
+        r.cols,
+        r.rows,
+        r.square_mm,
+        640,
+        512,
+        DistortionModel::Standard5,
+    )
+    .unwrap();
     let c = &res.camera;
     assert!(res.rms_px < 1e-6, "rms {}", res.rms_px);
     assert!((c.fx - cam.fx).abs() < 1e-4 && (c.fy - cam.fy).abs() < 1e-4);

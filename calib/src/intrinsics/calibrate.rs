@@ -126,17 +126,27 @@ pub fn calibrate(
     let obj = object_points(cols, rows, square_mm);
     let mut hs = Vec::with_capacity(image_points.len());
     for (v, pts) in image_points.iter().enumerate() {
-        hs.push(homography(&obj, pts).ok_or_else(|| IntrinsicsError::Degenerate {
-            reason: format!("view {v}: corners do not define a homography (collinear?)"),
-        })?);
+        hs.push(
+            homography(&obj, pts).ok_or_else(|| IntrinsicsError::Degenerate {
+                reason: format!("view {v}: corners do not define a homography (collinear?)"),
+            })?,
+        );
     }
     let (w, h) = (width as f64, height as f64);
     let (cx0, cy0) = (0.5 * (w - 1.0), 0.5 * (h - 1.0));
     let plausible = |k: &[f64; 4]| {
-        k[0] > 0.05 * w && k[1] > 0.05 * w && k[0] < 100.0 * w && k[1] < 100.0 * w && {
-            let r = k[0] / k[1];
-            (0.5..2.0).contains(&r)
-        } && k[2] > 0.0 && k[2] < w && k[3] > 0.0 && k[3] < h
+        k[0] > 0.05 * w
+            && k[1] > 0.05 * w
+            && k[0] < 100.0 * w
+            && k[1] < 100.0 * w
+            && {
+                let r = k[0] / k[1];
+                (0.5..2.0).contains(&r)
+            }
+            && k[2] > 0.0
+            && k[2] < w
+            && k[3] > 0.0
+            && k[3] < h
     };
     let k0 = intrinsics_closed_form(&hs)
         .filter(plausible)
@@ -146,9 +156,11 @@ pub fn calibrate(
         })?;
     let mut poses = Vec::with_capacity(hs.len());
     for (v, hm) in hs.iter().enumerate() {
-        poses.push(pose_from_homography(hm, k0).ok_or_else(|| IntrinsicsError::Degenerate {
-            reason: format!("view {v}: no pose from the homography"),
-        })?);
+        poses.push(
+            pose_from_homography(hm, k0).ok_or_else(|| IntrinsicsError::Degenerate {
+                reason: format!("view {v}: no pose from the homography"),
+            })?,
+        );
     }
     let cam = CameraModel {
         fx: k0[0],

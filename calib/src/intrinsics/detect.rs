@@ -97,7 +97,10 @@ pub fn find_chessboard_corners(
             not_found(
                 cols,
                 rows,
-                format!("sub-pixel refinement failed at corner {k} ({:.1}, {:.1})", p[0], p[1]),
+                format!(
+                    "sub-pixel refinement failed at corner {k} ({:.1}, {:.1})",
+                    p[0], p[1]
+                ),
             )
         })?;
         out.push(q);

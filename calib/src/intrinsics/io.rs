@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 use irfront_core::Image;
 use irfront_core::rig::CameraSpec;
 
-use super::{DistortionModel, IntrinsicsError, IntrinsicsResult, calibrate, find_chessboard_corners};
+use super::{
+    DistortionModel, IntrinsicsError, IntrinsicsResult, calibrate, find_chessboard_corners,
+};
 
 fn read_err(path: &Path, reason: impl std::fmt::Display) -> IntrinsicsError {
     IntrinsicsError::ImageRead {
@@ -51,7 +53,10 @@ fn parse_pgm8(bytes: &[u8], path: &Path) -> Result<Option<Image<f32>>, Intrinsic
         return Ok(None);
     }
     if maxval == 0 || w == 0 || h == 0 {
-        return Err(read_err(path, format!("bad PGM header {w}x{h} maxval {maxval}")));
+        return Err(read_err(
+            path,
+            format!("bad PGM header {w}x{h} maxval {maxval}"),
+        ));
     }
     pos += 1;
     let n = w

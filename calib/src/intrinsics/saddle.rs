@@ -90,7 +90,11 @@ pub(crate) fn ring_test(b: &Image<f32>, p: [f64; 2]) -> Option<[[f64; 2]; 2]> {
     let mut v = [0.0f32; RING_SAMPLES];
     for (k, s) in v.iter_mut().enumerate() {
         let a = std::f64::consts::TAU * k as f64 / n as f64;
-        *s = bilinear(b, p[0] + RING_RADIUS * a.cos(), p[1] + RING_RADIUS * a.sin());
+        *s = bilinear(
+            b,
+            p[0] + RING_RADIUS * a.cos(),
+            p[1] + RING_RADIUS * a.sin(),
+        );
     }
     let (lo, hi) = v
         .iter()
@@ -132,7 +136,10 @@ pub(crate) fn ring_test(b: &Image<f32>, p: [f64; 2]) -> Option<[[f64; 2]; 2]> {
         }
         // Mean direction of the two half-lines (doubled-angle average).
         let (a1, a2) = (trans[k], trans[k + 2] - pi);
-        let (s, c) = ((2.0 * a1).sin() + (2.0 * a2).sin(), (2.0 * a1).cos() + (2.0 * a2).cos());
+        let (s, c) = (
+            (2.0 * a1).sin() + (2.0 * a2).sin(),
+            (2.0 * a1).cos() + (2.0 * a2).cos(),
+        );
         let a = 0.5 * s.atan2(c);
         *d = [a.cos(), a.sin()];
     }

@@ -31,7 +31,12 @@ pub(crate) fn gradients(img: &Image<f32>) -> (Image<f32>, Image<f32>) {
 
 /// Refines `p` with a `(2·half + 1)²` Gaussian-weighted window; `None` if the
 /// system is singular or the estimate walks further than `half` from `p`.
-pub(crate) fn refine(gx: &Image<f32>, gy: &Image<f32>, p: [f64; 2], half: usize) -> Option<[f64; 2]> {
+pub(crate) fn refine(
+    gx: &Image<f32>,
+    gy: &Image<f32>,
+    p: [f64; 2],
+    half: usize,
+) -> Option<[f64; 2]> {
     let (w, h) = gx.size();
     let hw = half as isize;
     let sigma = 1.0 * half as f64;
@@ -93,6 +98,9 @@ mod tests {
         let b = super::super::filter::gaussian_blur(&img, 1.0);
         let (gx, gy) = gradients(&b);
         let q = refine(&gx, &gy, [15.0, 15.0], 5).unwrap();
-        assert!((q[0] - cx).abs() < 0.01 && (q[1] - cy).abs() < 0.01, "{q:?}");
+        assert!(
+            (q[0] - cx).abs() < 0.01 && (q[1] - cy).abs() < 0.01,
+            "{q:?}"
+        );
     }
 }

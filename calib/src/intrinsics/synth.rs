@@ -2,9 +2,9 @@
 //! through a [`CameraModel`] and [`Pose`] with area-sampled (supersampled) edges,
 //! then Gaussian blur and Gaussian noise (deterministic, seeded).
 
+use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
-use irfront_core::Image;
 use nalgebra::{Matrix3, Vector3};
 
 use super::filter::gaussian_blur;
@@ -105,7 +105,11 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
             return r.light;
         }
         let (i, j) = ((bx / s).floor() as i64, (by / s).floor() as i64);
-        if (i + j).rem_euclid(2) == 0 { r.dark } else { r.light }
+        if (i + j).rem_euclid(2) == 0 {
+            r.dark
+        } else {
+            r.light
+        }
     };
     // `ss²` samples on an n-rooks pattern (every sample at a distinct x and a
     // distinct y), so that edges aligned with the pixel grid are resolved to

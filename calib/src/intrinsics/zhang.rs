@@ -13,12 +13,12 @@ fn normaliser(p: &[[f64; 2]]) -> Matrix3<f64> {
     let (mx, my) = p
         .iter()
         .fold((0.0, 0.0), |(a, b), q| (a + q[0] / n, b + q[1] / n));
-    let d = p
-        .iter()
-        .map(|q| (q[0] - mx).hypot(q[1] - my))
-        .sum::<f64>()
-        / n;
-    let s = if d > 0.0 { std::f64::consts::SQRT_2 / d } else { 1.0 };
+    let d = p.iter().map(|q| (q[0] - mx).hypot(q[1] - my)).sum::<f64>() / n;
+    let s = if d > 0.0 {
+        std::f64::consts::SQRT_2 / d
+    } else {
+        1.0
+    };
     Matrix3::new(s, 0.0, -s * mx, 0.0, s, -s * my, 0.0, 0.0, 1.0)
 }
 
@@ -167,7 +167,11 @@ pub(crate) fn pose_from_homography(h: &Matrix3<f64>, k: [f64; 4]) -> Option<Pose
         1.0,
     );
     let m = kinv * h;
-    let (m1, m2, m3) = (m.column(0).into_owned(), m.column(1).into_owned(), m.column(2));
+    let (m1, m2, m3) = (
+        m.column(0).into_owned(),
+        m.column(1).into_owned(),
+        m.column(2),
+    );
     let n1 = m1.norm();
     let n2 = m2.norm();
     if n1 < 1e-300 || n2 < 1e-300 {
