@@ -8,6 +8,8 @@
 //! the rational terms trade off against each other). K must agree to 1e-3 px for
 //! the 5-term model and 1e-2 px for the rational one (its minimum is flat).
 
+#![allow(clippy::unwrap_used)]
+
 use irfront_calib::intrinsics::{DistortionModel, calibrate};
 use serde_json::Value;
 

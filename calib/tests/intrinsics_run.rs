@@ -2,6 +2,8 @@
 //! PNG (and one image without a board), calibrated, written as `[camera]` TOML and
 //! read back.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 
 use irfront_calib::intrinsics::synth::{BoardRender, render_board};

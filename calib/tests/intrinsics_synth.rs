@@ -1,6 +1,8 @@
 //! Corner detection and calibration on rendered chessboards (known camera, poses,
 //! blur and noise).
 
+#![allow(clippy::unwrap_used)]
+
 use irfront_calib::intrinsics::synth::{BoardRender, render_board, true_corners};
 use irfront_calib::intrinsics::{DistortionModel, calibrate, find_chessboard_corners};
 use irfront_core::camera::CameraModel;
@@ -69,6 +71,7 @@ fn match_rms(det: &[[f64; 2]], truth: &[[f64; 2]]) -> (f64, Vec<usize>) {
 /// The detected order is the truth order up to a board symmetry (an orientation-
 /// preserving lattice map), so it is a valid labelling for calibration.
 fn assert_lattice_order(idx: &[usize], cols: usize, rows: usize) {
+    assert_eq!(idx.len(), cols * rows);
     let cr = |k: usize| ((k % cols) as i64, (k / cols) as i64);
     let (o, a, b) = (cr(idx[0]), cr(idx[1]), cr(idx[cols]));
     let (ex, ey) = ((a.0 - o.0, a.1 - o.1), (b.0 - o.0, b.1 - o.1));
