@@ -5,7 +5,10 @@
 
 use irfront_core::Image;
 
-use super::filter::bilinear;
+/// Pixels this close to the estimate are left out: at the junction itself the
+/// blurred edges curve and their gradients are not orthogonal to `p − q`
+/// (OpenCV's `zeroZone`). Pixels.
+const DEAD_ZONE: f64 = 1.0;
 
 /// Central-difference gradients of `img`, zero on the border.
 pub(crate) fn gradients(img: &Image<f32>) -> (Image<f32>, Image<f32>) {
@@ -44,21 +47,30 @@ pub(crate) fn refine(
     let mut q = p;
     for _ in 0..40 {
         let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        // Integer pixels around the estimate (no resampling: interpolating the
+        // gradients biases the result toward the pixel grid), weighted by their
+        // distance from the estimate.
+        let (ix, iy) = (q[0].round() as isize, q[1].round() as isize);
         for dy in -hw..=hw {
             for dx in -hw..=hw {
-                let (x, y) = (q[0] + dx as f64, q[1] + dy as f64);
-                if x < 1.0 || y < 1.0 || x > (w - 2) as f64 || y > (h - 2) as f64 {
+                let (x, y) = (ix + dx, iy + dy);
+                if x < 1 || y < 1 || x > w as isize - 2 || y > h as isize - 2 {
                     continue;
                 }
-                let wt = (-((dx * dx + dy * dy) as f64) * inv2s2).exp();
-                let g0 = bilinear(gx, x, y) as f64;
-                let g1 = bilinear(gy, x, y) as f64;
+                let (xf, yf) = (x as f64, y as f64);
+                let d2 = (xf - q[0]).powi(2) + (yf - q[1]).powi(2);
+                if d2 < DEAD_ZONE * DEAD_ZONE {
+                    continue;
+                }
+                let wt = (-d2 * inv2s2).exp();
+                let g0 = gx.get(x as usize, y as usize) as f64;
+                let g1 = gy.get(x as usize, y as usize) as f64;
                 let (m11, m12, m22) = (wt * g0 * g0, wt * g0 * g1, wt * g1 * g1);
                 a11 += m11;
                 a12 += m12;
                 a22 += m22;
-                b1 += m11 * x + m12 * y;
-                b2 += m12 * x + m22 * y;
+                b1 += m11 * xf + m12 * yf;
+                b2 += m12 * xf + m22 * yf;
             }
         }
         let det = a11 * a22 - a12 * a12;
