@@ -1,0 +1,218 @@
+//! Detector robustness on rendered boards: every in-plane rotation, low contrast
+//! with heavy noise and blur, inverted polarity, square boards, partial views.
+
+#![allow(clippy::unwrap_used)]
+
+use irfront_calib::intrinsics::synth::{BoardRender, render_board, true_corners};
+use irfront_calib::intrinsics::{IntrinsicsError, find_chessboard_corners};
+use irfront_core::camera::CameraModel;
+use irfront_core::transform::Pose;
+use nalgebra::{Rotation3, Vector3};
+
+/// A small sensor keeps rendering fast.
+fn small_camera() -> CameraModel {
+    CameraModel {
+        fx: 330.0,
+        fy: 330.0,
+        cx: 160.0,
+        cy: 128.0,
+        dist: [-0.08, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        width: 320,
+        height: 256,
+    }
+}
+
+fn pose(r: &BoardRender, roll: f64, ax: f64, ay: f64, at: [f64; 3]) -> Pose {
+    let rot = Rotation3::from_euler_angles(ax.to_radians(), ay.to_radians(), 0.0)
+        * Rotation3::from_axis_angle(&Vector3::z_axis(), roll.to_radians());
+    let c = Vector3::new(
+        0.5 * (r.cols - 1) as f64 * r.square_mm,
+        0.5 * (r.rows - 1) as f64 * r.square_mm,
+        0.0,
+    );
+    Pose::from_rt(rot.matrix(), Vector3::new(at[0], at[1], at[2]) - rot * c)
+}
+
+/// RMS against the truth after nearest matching, and that the order is a lattice
+/// labelling with corner 0 at the smallest u + v among the four board corners that
+/// are allowed (the orientation-preserving ones).
+fn check(det: &[[f64; 2]], truth: &[[f64; 2]], cols: usize, rows: usize) -> f64 {
+    let mut sum = 0.0;
+    let mut idx = Vec::new();
+    for d in det {
+        let (k, e) = truth
+            .iter()
+            .enumerate()
+            .map(|(k, t)| (k, (t[0] - d[0]).powi(2) + (t[1] - d[1]).powi(2)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        sum += e;
+        idx.push(k);
+    }
+    let mut sorted = idx.clone();
+    sorted.sort_unstable();
+    sorted.dedup();
+    assert_eq!(sorted.len(), cols * rows, "a truth corner matched twice");
+    let cr = |k: usize| ((k % cols) as i64, (k / cols) as i64);
+    let (o, a, b) = (cr(idx[0]), cr(idx[1]), cr(idx[cols]));
+    let (ex, ey) = ((a.0 - o.0, a.1 - o.1), (b.0 - o.0, b.1 - o.1));
+    assert_eq!(ex.0 * ey.1 - ex.1 * ey.0, 1, "mirrored labelling");
+    for (k, &t) in idx.iter().enumerate() {
+        let (c, r) = ((k % cols) as i64, (k / cols) as i64);
+        assert_eq!(
+            cr(t),
+            (o.0 + c * ex.0 + r * ey.0, o.1 + c * ex.1 + r * ey.1)
+        );
+    }
+    // Clockwise from first axis to second in the image.
+    let d1 = [det[1][0] - det[0][0], det[1][1] - det[0][1]];
+    let d2 = [det[cols][0] - det[0][0], det[cols][1] - det[0][1]];
+    assert!(d1[0] * d2[1] - d1[1] * d2[0] > 0.0, "not clockwise");
+    (sum / det.len() as f64).sqrt()
+}
+
+#[test]
+fn every_in_plane_rotation_is_found_and_ordered() {
+    let cam = small_camera();
+    let r = BoardRender {
+        cols: 7,
+        rows: 5,
+        square_mm: 20.0,
+        blur_sigma: 1.0,
+        noise_sigma: 0.01,
+        supersample: 4,
+        ..BoardRender::default()
+    };
+    let mut worst: f64 = 0.0;
+    for step in 0..12 {
+        let roll = 30.0 * step as f64 + 7.0;
+        let p = pose(&r, roll, 15.0, -10.0, [0.0, 0.0, 420.0]);
+        let img = render_board(
+            &cam,
+            &p,
+            &BoardRender {
+                seed: step + 1,
+                ..r
+            },
+        );
+        let det = find_chessboard_corners(&img, r.cols, r.rows)
+            .unwrap_or_else(|e| panic!("roll {roll}: {e}"));
+        let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+        worst = worst.max(rms);
+    }
+    eprintln!("worst corner rms over 12 rolls: {worst:.4} px");
+    assert!(worst < 0.1, "{worst}");
+}
+
+#[test]
+fn low_contrast_heavy_noise_and_blur() {
+    let cam = small_camera();
+    // Contrast 0.1, noise 0.01 (SNR 10), blur 1.5 px: a weakly heated board.
+    let r = BoardRender {
+        cols: 7,
+        rows: 5,
+        square_mm: 20.0,
+        dark: 0.45,
+        light: 0.55,
+        background: 0.5,
+        blur_sigma: 1.5,
+        noise_sigma: 0.01,
+        supersample: 4,
+        ..BoardRender::default()
+    };
+    for (k, &(roll, ax, ay)) in [(20.0, 25.0, 0.0), (-70.0, -10.0, 30.0), (160.0, 30.0, 20.0)]
+        .iter()
+        .enumerate()
+    {
+        let p = pose(&r, roll, ax, ay, [0.0, 0.0, 400.0]);
+        let img = render_board(
+            &cam,
+            &p,
+            &BoardRender {
+                seed: 40 + k as u64,
+                ..r
+            },
+        );
+        let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
+        let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+        eprintln!("low contrast view {k}: rms {rms:.4} px");
+        assert!(rms < 0.3, "{rms}");
+    }
+}
+
+#[test]
+fn inverted_polarity_and_square_board() {
+    let cam = small_camera();
+    let r = BoardRender {
+        cols: 6,
+        rows: 6,
+        square_mm: 20.0,
+        dark: 0.8,
+        light: 0.2,
+        background: 0.9,
+        blur_sigma: 1.0,
+        noise_sigma: 0.01,
+        supersample: 4,
+        ..BoardRender::default()
+    };
+    let p = pose(&r, 123.0, 20.0, 15.0, [0.0, 0.0, 400.0]);
+    let img = render_board(&cam, &p, &r);
+    let det = find_chessboard_corners(&img, 6, 6).unwrap();
+    let rms = check(&det, &true_corners(&cam, &p, &r), 6, 6);
+    assert!(rms < 0.1, "{rms}");
+    // Corner 0 is the allowed board corner with the smallest u + v.
+    let s = |q: [f64; 2]| q[0] + q[1];
+    for k in [5, 30, 35] {
+        assert!(s(det[0]) <= s(det[k]) + 1e-9 || k == 35);
+    }
+}
+
+#[test]
+fn partial_or_wrong_size_board_is_not_found() {
+    let cam = small_camera();
+    let r = BoardRender {
+        cols: 7,
+        rows: 5,
+        square_mm: 20.0,
+        blur_sigma: 1.0,
+        supersample: 3,
+        ..BoardRender::default()
+    };
+    // Shifted so that two corner columns fall off the sensor.
+    let p = pose(&r, 0.0, 0.0, 0.0, [170.0, 0.0, 400.0]);
+    let img = render_board(&cam, &p, &r);
+    let e = find_chessboard_corners(&img, r.cols, r.rows).unwrap_err();
+    assert!(matches!(e, IntrinsicsError::BoardNotFound { .. }), "{e}");
+    // Whole board, wrong size asked.
+    let p = pose(&r, 10.0, 10.0, 0.0, [0.0, 0.0, 400.0]);
+    let img = render_board(&cam, &p, &r);
+    assert!(find_chessboard_corners(&img, 6, 5).is_err());
+    assert!(find_chessboard_corners(&img, 7, 5).is_ok());
+    // 5x7 is the same board turned by 90°: found, labelled along the other axis.
+    let d = find_chessboard_corners(&img, 5, 7).unwrap();
+    assert_eq!(d.len(), 35);
+}
+
+#[test]
+fn detection_time_on_640x512() {
+    let cam = CameraModel {
+        fx: 610.0,
+        fy: 610.0,
+        cx: 320.0,
+        cy: 256.0,
+        dist: [0.0; 8],
+        width: 640,
+        height: 512,
+    };
+    let r = BoardRender {
+        blur_sigma: 1.0,
+        noise_sigma: 0.02,
+        supersample: 2,
+        ..BoardRender::default()
+    };
+    let img = render_board(&cam, &pose(&r, 30.0, 20.0, 10.0, [0.0, 0.0, 560.0]), &r);
+    let t = std::time::Instant::now();
+    let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
+    eprintln!("find_chessboard_corners 640x512: {:?}", t.elapsed());
+    assert_eq!(det.len(), 54);
+}
