@@ -182,3 +182,62 @@ fn calibration_from_exact_projections_is_exact() {
         assert!((c.dist[k] - cam.dist[k]).abs() < 1e-6, "dist {:?}", c.dist);
     }
 }
+
+#[test]
+fn calibration_time_30_views_rational() {
+    let cam = CameraModel {
+        dist: [-0.2, 0.05, 0.001, -0.0005, 0.01, 0.1, 0.01, 0.002],
+        ..camera()
+    };
+    let r = BoardRender::default();
+    let mut pts = Vec::new();
+    let mut state = 12345u64;
+    let mut rnd = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    while pts.len() < 30 {
+        let p = pose(
+            &r,
+            360.0 * rnd(),
+            60.0 * rnd() - 30.0,
+            60.0 * rnd() - 30.0,
+            [
+                300.0 * rnd() - 150.0,
+                200.0 * rnd() - 100.0,
+                500.0 + 150.0 * rnd(),
+            ],
+        );
+        let c = true_corners(&cam, &p, &r);
+        if c.iter().all(|q| cam.contains(*q, 2.0)) {
+            // 0.05 px of deterministic pseudo-noise.
+            pts.push(
+                c.iter()
+                    .map(|q| [q[0] + 0.1 * (rnd() - 0.5), q[1] + 0.1 * (rnd() - 0.5)])
+                    .collect::<Vec<_>>(),
+            );
+        }
+    }
+    let t = std::time::Instant::now();
+    let res = calibrate(
+        &pts,
+        r.cols,
+        r.rows,
+        r.square_mm,
+        640,
+        512,
+        DistortionModel::Rational8,
+    )
+    .unwrap();
+    eprintln!(
+        "calibrate 30 views rational: {:?}, rms {} px, {:?}",
+        t.elapsed(),
+        res.rms_px,
+        res.camera
+    );
+    assert!((res.camera.fx / cam.fx - 1.0).abs() < 0.005);
+    assert!((res.camera.cx - cam.cx).abs() < 1.0 && (res.camera.cy - cam.cy).abs() < 1.0);
+    assert!(res.rms_px < 0.05);
+}

@@ -1,9 +1,12 @@
 //! Joint Levenberg–Marquardt refinement of intrinsics, distortion and all board
 //! poses, minimising the summed squared reprojection error (as OpenCV's
 //! `calibrateCamera`). Jacobian: analytic for fx, fy, cx, cy; central differences
-//! for the distortion terms and the six pose parameters of each view (each view's
-//! pose perturbs only that view's residuals, so the cost is a few projections per
-//! parameter). Marquardt scaling (damping ∝ diag JᵀJ).
+//! (step 1e-6, relative for translations) for the distortion terms and the six pose
+//! parameters of each view. Each view's residuals depend only on the intrinsics and
+//! its own pose, so `JᵀJ` is assembled from per-view blocks and the dense `J` is
+//! never formed. Marquardt scaling (damping ∝ diag JᵀJ); stops when a step gains
+//! less than [`REL_TOL`] of the cost (30 views, rational model: ≈ 0.15 s; the
+//! long tail below 1e-11 moved K by < 1e-4 px and took 3× longer).
 
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
@@ -11,6 +14,8 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Maximum LM iterations.
 const MAX_ITERS: usize = 500;
+/// Stop when a step lowers the cost by less than this fraction.
+const REL_TOL: f64 = 1e-11;
 
 /// The problem: board points (Z = 0) and the observed pixels of each view.
 pub(crate) struct Problem<'a> {
@@ -83,69 +88,91 @@ impl Problem<'_> {
         n
     }
 
-    fn jacobian(&self, s: &State) -> DMatrix<f64> {
+    /// The Jacobian block of view `v`: `2n × (n_intr + 6)`, intrinsics then the
+    /// view's own pose (the rest of its row is zero).
+    fn view_jacobian(
+        &self,
+        s: &State,
+        v: usize,
+        rp: &mut Vec<f64>,
+        rm: &mut Vec<f64>,
+    ) -> DMatrix<f64> {
         let npts = self.obj.len();
-        let nres = 2 * npts * self.views.len();
-        let mut j = DMatrix::zeros(nres, self.n_params());
+        let ni = self.n_intr();
+        let mut j = DMatrix::zeros(2 * npts, ni + 6);
         let cam = &s.cam;
+        let pose = &s.poses[v];
         // Intrinsics: analytic.
-        for (v, pose) in s.poses.iter().enumerate() {
-            let r = pose.rotation();
-            for (k, o) in self.obj.iter().enumerate() {
-                let pc = r * Vector3::new(o[0], o[1], 0.0) + pose.t;
-                if pc.z <= 1e-9 {
-                    continue;
-                }
-                let (xd, yd) = cam.distort_normalized(pc.x / pc.z, pc.y / pc.z);
-                let row = 2 * (v * npts + k);
-                j[(row, 0)] = xd;
-                j[(row, 2)] = 1.0;
-                j[(row + 1, 1)] = yd;
-                j[(row + 1, 3)] = 1.0;
+        let r = pose.rotation();
+        for (k, o) in self.obj.iter().enumerate() {
+            let pc = r * Vector3::new(o[0], o[1], 0.0) + pose.t;
+            if pc.z <= 1e-9 {
+                continue;
             }
+            let (xd, yd) = cam.distort_normalized(pc.x / pc.z, pc.y / pc.z);
+            j[(2 * k, 0)] = xd;
+            j[(2 * k, 2)] = 1.0;
+            j[(2 * k + 1, 1)] = yd;
+            j[(2 * k + 1, 3)] = 1.0;
         }
-        // Distortion: central differences over all views.
-        let (mut rp, mut rm) = (Vec::with_capacity(nres), Vec::with_capacity(nres));
-        for (c, &slot) in self.free_dist.iter().enumerate() {
-            let h = 1e-6;
+        // Distortion and pose: central differences.
+        let tscale = pose.t.norm().max(1.0);
+        for c in 0..self.free_dist.len() + 6 {
             let (mut cp, mut cm) = (*cam, *cam);
-            cp.dist[slot] += h;
-            cm.dist[slot] -= h;
-            rp.clear();
-            rm.clear();
-            for (v, pose) in s.poses.iter().enumerate() {
-                self.view_residuals(&cp, pose, v, &mut rp);
-                self.view_residuals(&cm, pose, v, &mut rm);
-            }
-            for i in 0..nres {
-                j[(i, 4 + c)] = (rp[i] - rm[i]) / (2.0 * h);
-            }
-        }
-        // Poses: central differences, one view at a time.
-        let b = self.n_intr();
-        for (v, pose) in s.poses.iter().enumerate() {
-            let tscale = pose.t.norm().max(1.0);
-            for q in 0..6 {
-                let h = if q < 3 { 1e-6 } else { 1e-6 * tscale };
-                let (mut pp, mut pm) = (*pose, *pose);
+            let (mut pp, mut pm) = (*pose, *pose);
+            let h;
+            if c < self.free_dist.len() {
+                h = 1e-6;
+                cp.dist[self.free_dist[c]] += h;
+                cm.dist[self.free_dist[c]] -= h;
+            } else {
+                let q = c - self.free_dist.len();
                 if q < 3 {
+                    h = 1e-6;
                     pp.rvec[q] += h;
                     pm.rvec[q] -= h;
                 } else {
+                    h = 1e-6 * tscale;
                     pp.t[q - 3] += h;
                     pm.t[q - 3] -= h;
                 }
-                rp.clear();
-                rm.clear();
-                self.view_residuals(cam, &pp, v, &mut rp);
-                self.view_residuals(cam, &pm, v, &mut rm);
-                let row0 = 2 * v * npts;
-                for i in 0..2 * npts {
-                    j[(row0 + i, b + 6 * v + q)] = (rp[i] - rm[i]) / (2.0 * h);
-                }
+            }
+            rp.clear();
+            rm.clear();
+            self.view_residuals(&cp, &pp, v, rp);
+            self.view_residuals(&cm, &pm, v, rm);
+            for i in 0..2 * npts {
+                j[(i, 4 + c)] = (rp[i] - rm[i]) / (2.0 * h);
             }
         }
         j
+    }
+
+    /// `JᵀJ` and `Jᵀr`, assembled from the per-view blocks (the pose columns of
+    /// different views never overlap, so the dense `J` is never formed).
+    fn normal_equations(&self, s: &State, r: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
+        let ni = self.n_intr();
+        let np = self.n_params();
+        let npts = self.obj.len();
+        let mut a = DMatrix::zeros(np, np);
+        let mut g = DVector::zeros(np);
+        let (mut rp, mut rm) = (Vec::new(), Vec::new());
+        for v in 0..self.views.len() {
+            let jv = self.view_jacobian(s, v, &mut rp, &mut rm);
+            let rv = r.rows(2 * v * npts, 2 * npts);
+            let jtj = jv.transpose() * &jv;
+            let jtr = jv.transpose() * rv;
+            let o = ni + 6 * v;
+            // Map block column index → global parameter index.
+            let map = |c: usize| if c < ni { c } else { o + c - ni };
+            for c1 in 0..ni + 6 {
+                g[map(c1)] += jtr[c1];
+                for c2 in 0..ni + 6 {
+                    a[(map(c1), map(c2))] += jtj[(c1, c2)];
+                }
+            }
+        }
+        (a, g)
     }
 
     /// Runs LM from `s`; returns the refined state.
@@ -154,10 +181,7 @@ impl Problem<'_> {
         let mut cost = r.norm_squared();
         let mut lambda = 1e-3;
         for _ in 0..MAX_ITERS {
-            let j = self.jacobian(&s);
-            let jt = j.transpose();
-            let jtj = &jt * &j;
-            let g = &jt * &r;
+            let (jtj, g) = self.normal_equations(&s, &r);
             let mut improved = false;
             while lambda < 1e12 {
                 let mut a = jtj.clone();
@@ -178,7 +202,7 @@ impl Problem<'_> {
                     r = nr;
                     cost = nc;
                     lambda = (lambda / 10.0).max(1e-12);
-                    improved = rel > 1e-14;
+                    improved = rel > REL_TOL;
                     break;
                 }
                 lambda *= 10.0;
