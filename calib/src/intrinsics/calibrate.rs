@@ -212,3 +212,57 @@ pub fn calibrate(
         warnings: Vec::new(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn argument_and_view_errors() {
+        let v = vec![object_points(3, 3, 1.0); 2];
+        let e = calibrate(&v, 3, 3, 10.0, 100, 100, DistortionModel::Standard5).unwrap_err();
+        assert!(
+            matches!(e, IntrinsicsError::TooFewViews { need: 3, got: 2 }),
+            "{e}"
+        );
+        let mut v = vec![object_points(3, 3, 1.0); 3];
+        v[1].pop();
+        let e = calibrate(&v, 3, 3, 10.0, 100, 100, DistortionModel::Standard5).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IntrinsicsError::WrongCornerCount {
+                    view: 1,
+                    got: 8,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let v = vec![object_points(3, 3, 1.0); 3];
+        let e = calibrate(&v, 3, 3, -1.0, 100, 100, DistortionModel::Standard5).unwrap_err();
+        assert!(matches!(e, IntrinsicsError::InvalidArgument(_)), "{e}");
+    }
+
+    #[test]
+    fn identical_fronto_parallel_views_are_degenerate() {
+        // The same affine (fronto-parallel) view three times: no focal length.
+        let v: Vec<Vec<[f64; 2]>> = (0..3)
+            .map(|_| {
+                object_points(9, 6, 25.0)
+                    .iter()
+                    .map(|p| [100.0 + 2.0 * p[0], 80.0 + 2.0 * p[1]])
+                    .collect()
+            })
+            .collect();
+        let e = calibrate(&v, 9, 6, 25.0, 640, 512, DistortionModel::Standard5).unwrap_err();
+        assert!(matches!(e, IntrinsicsError::Degenerate { .. }), "{e}");
+        assert!(!e.to_string().contains('\n'));
+    }
+
+    #[test]
+    fn default_model_by_view_count() {
+        assert_eq!(DistortionModel::default_for(9), DistortionModel::Standard5);
+        assert_eq!(DistortionModel::default_for(10), DistortionModel::Rational8);
+    }
+}

@@ -214,3 +214,39 @@ pub fn run(
     res.warnings = warnings;
     Ok(res)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_toml_has_the_format_md_keys_in_order() {
+        let cam = CameraSpec {
+            width: 1024,
+            height: 1024,
+            fx: 2800.0,
+            fy: 2800.5,
+            cx: 511.5,
+            cy: 511.5,
+            dist: [-0.1, 0.0, 1e-4, 0.0, 0.0, 0.0, 0.0, 0.0],
+        };
+        let s = camera_toml(&cam);
+        assert_eq!(
+            s,
+            "[camera]\nwidth = 1024\nheight = 1024\nfx = 2800.0\nfy = 2800.5\ncx = 511.5\n\
+             cy = 511.5\ndist = [-0.1, 0.0, 0.0001, 0.0, 0.0, 0.0, 0.0, 0.0]   \
+             # k1 k2 p1 p2 k3 k4 k5 k6\n"
+        );
+    }
+
+    #[test]
+    fn pgm8_parses_with_comments_and_defers_16_bit() {
+        let mut b = b"P5 # c\n3 2\n# more\n255\n".to_vec();
+        b.extend([0, 1, 2, 3, 4, 255]);
+        let img = parse_pgm8(&b, Path::new("x.pgm")).unwrap().unwrap();
+        assert_eq!(img.size(), (3, 2));
+        assert_eq!(img.as_slice(), &[0.0, 1.0, 2.0, 3.0, 4.0, 255.0]);
+        let b16 = b"P5\n1 1\n65535\n\0\0".to_vec();
+        assert!(parse_pgm8(&b16, Path::new("y.pgm")).unwrap().is_none());
+    }
+}

@@ -195,3 +195,59 @@ pub(crate) fn pose_from_homography(h: &Matrix3<f64>, k: [f64; 4]) -> Option<Pose
     }
     Some(Pose::from_rt(&rot, t))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Rotation3;
+
+    fn views() -> (Vec<[f64; 2]>, Vec<Matrix3<f64>>, [f64; 4]) {
+        let k = [800.0, 790.0, 330.0, 245.0];
+        let obj: Vec<[f64; 2]> = (0..5)
+            .flat_map(|r| (0..7).map(move |c| [c as f64 * 20.0, r as f64 * 20.0]))
+            .collect();
+        let km = Matrix3::new(k[0], 0.0, k[2], 0.0, k[1], k[3], 0.0, 0.0, 1.0);
+        let hs = [(0.3, -0.2, 0.4), (-0.35, 0.1, 2.0), (0.1, 0.4, -1.0)]
+            .iter()
+            .map(|&(a, b, c)| {
+                let r = Rotation3::from_euler_angles(a, b, c).into_inner();
+                let t = Vector3::new(-60.0, -40.0, 700.0);
+                km * Matrix3::from_columns(&[r.column(0).into(), r.column(1).into(), t])
+            })
+            .collect();
+        (obj, hs, k)
+    }
+
+    #[test]
+    fn homography_and_closed_form_are_exact_on_exact_data() {
+        let (obj, hs, k) = views();
+        let mut est = Vec::new();
+        for h in &hs {
+            let img: Vec<[f64; 2]> = obj.iter().map(|&o| apply(h, o)).collect();
+            let he = homography(&obj, &img).unwrap();
+            for (o, i) in obj.iter().zip(&img) {
+                let p = apply(&he, *o);
+                assert!((p[0] - i[0]).abs() < 1e-8 && (p[1] - i[1]).abs() < 1e-8);
+            }
+            est.push(he);
+        }
+        let ke = intrinsics_closed_form(&est).unwrap();
+        for (a, b) in ke.iter().zip(k) {
+            assert!((a - b).abs() < 1e-5, "{ke:?}");
+        }
+        let kf = focal_with_centre(&est, k[2], k[3]).unwrap();
+        assert!(
+            (kf[0] - k[0]).abs() < 1e-5 && (kf[1] - k[1]).abs() < 1e-5,
+            "{kf:?}"
+        );
+        let pose = pose_from_homography(&est[0], k).unwrap();
+        assert!((pose.t - Vector3::new(-60.0, -40.0, 700.0)).norm() < 1e-6);
+    }
+
+    #[test]
+    fn collinear_points_have_no_homography() {
+        let obj: Vec<[f64; 2]> = (0..6).map(|i| [i as f64, 0.0]).collect();
+        let img: Vec<[f64; 2]> = (0..6).map(|i| [2.0 * i as f64, 1.0]).collect();
+        assert!(homography(&obj, &img).is_none());
+    }
+}
