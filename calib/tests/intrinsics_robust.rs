@@ -136,7 +136,8 @@ fn low_contrast_heavy_noise_and_blur() {
         let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
         let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
         eprintln!("low contrast view {k}: rms {rms:.4} px");
-        assert!(rms < 0.3, "{rms}");
+        // Measured 0.10–0.11 px (gradient orthogonality alone: 0.23–0.25).
+        assert!(rms < 0.15, "{rms}");
     }
 }
 

@@ -110,7 +110,8 @@ fn corners_are_accurate_at_moderate_noise_and_blur_any_rotation() {
         eprintln!("view {v}: corner rms {rms:.4} px");
         worst = worst.max(rms);
     }
-    assert!(worst <= 0.1, "worst corner rms {worst} px");
+    // Measured 0.029–0.034 px per view (gradient orthogonality alone: 0.055–0.07).
+    assert!(worst <= 0.05, "worst corner rms {worst} px");
 }
 
 #[test]
@@ -152,7 +153,7 @@ fn calibration_from_rendered_views_recovers_the_camera() {
     assert!((c.fy / cam.fy - 1.0).abs() < 0.005, "fy {}", c.fy);
     assert!((c.cx - cam.cx).abs() < 1.0, "cx {}", c.cx);
     assert!((c.cy - cam.cy).abs() < 1.0, "cy {}", c.cy);
-    assert!(res.rms_px < 0.1, "rms {}", res.rms_px);
+    assert!(res.rms_px < 0.05, "rms {}", res.rms_px);
     assert_eq!(res.per_view_rms_px.len(), 8);
 }
 

@@ -10,11 +10,14 @@ use super::filter::gaussian_blur;
 use super::lattice::{grow, order};
 use super::saddle::candidates;
 use super::subpix::{gradients, refine};
+use super::symmetry::refine_symmetric;
 
 /// Smoothing before the saddle response and ring test, pixels.
 const RESPONSE_SIGMA: f64 = 1.5;
 /// Smoothing before the sub-pixel gradients, pixels.
 const SUBPIX_SIGMA: f64 = 1.0;
+/// Whether the point-symmetry stage runs after gradient orthogonality.
+const USE_SYMMETRY: bool = true;
 /// Seeds tried, strongest first.
 const MAX_SEEDS: usize = 12;
 
@@ -103,6 +106,12 @@ pub fn find_chessboard_corners(
                 ),
             )
         })?;
+        // Second stage: point symmetry (lower noise); keep stage one if it fails.
+        let q = if USE_SYMMETRY {
+            refine_symmetric(&sm, &gx, &gy, q, half).unwrap_or(q)
+        } else {
+            q
+        };
         out.push(q);
     }
     Ok(out)

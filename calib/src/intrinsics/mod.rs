@@ -20,6 +20,7 @@ mod lattice;
 mod lm;
 mod saddle;
 mod subpix;
+mod symmetry;
 pub mod synth;
 mod zhang;
 
