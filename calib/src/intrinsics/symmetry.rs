@@ -52,7 +52,7 @@ pub(crate) fn refine_symmetric(
             }
         }
         let det = a11 * a22 - a12 * a12;
-        if !(det > 1e-12 * (a11 + a22).powi(2)) {
+        if det.is_nan() || det <= 1e-12 * (a11 + a22).powi(2) {
             return None;
         }
         let d = [-(a22 * b1 - a12 * b2) / det, -(a11 * b2 - a12 * b1) / det];
