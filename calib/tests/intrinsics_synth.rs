@@ -110,7 +110,7 @@ fn corners_are_accurate_at_moderate_noise_and_blur_any_rotation() {
         eprintln!("view {v}: corner rms {rms:.4} px");
         worst = worst.max(rms);
     }
-    // Measured 0.029–0.034 px per view (gradient orthogonality alone: 0.055–0.07).
+    // Measured 0.031–0.039 px per view (gradient orthogonality alone: 0.055–0.07).
     assert!(worst <= 0.05, "worst corner rms {worst} px");
 }
 

@@ -6,6 +6,7 @@ use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
 use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
 
 use super::filter::gaussian_blur;
 
@@ -117,30 +118,34 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
     let ss = r.supersample.max(1);
     let n_sub = ss * ss;
     let mut img = Image::new(w, h, r.background);
-    for y in 0..h {
-        for x in 0..w {
-            let c00 = und[y * cw + x];
-            let c10 = und[y * cw + x + 1];
-            let c01 = und[(y + 1) * cw + x];
-            let c11 = und[(y + 1) * cw + x + 1];
-            let mut acc = 0.0f32;
-            for k in 0..n_sub {
-                let fx = (k as f64 + 0.5) / n_sub as f64;
-                let fy = ((k * (ss + 1)) % n_sub) as f64 / n_sub as f64 + 0.5 / n_sub as f64;
-                let xn = (c00[0] * (1.0 - fx) + c10[0] * fx) * (1.0 - fy)
-                    + (c01[0] * (1.0 - fx) + c11[0] * fx) * fy;
-                let yn = (c00[1] * (1.0 - fx) + c10[1] * fx) * (1.0 - fy)
-                    + (c01[1] * (1.0 - fx) + c11[1] * fx) * fy;
-                let b = hinv * Vector3::new(xn, yn, 1.0);
-                acc += if xn.is_finite() && b.z > 0.0 {
-                    level(b.x / b.z, b.y / b.z)
-                } else {
-                    r.background
-                };
+    // Rows in parallel (each pixel is independent; identical to serial).
+    img.as_mut_slice()
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, out) in row.iter_mut().enumerate() {
+                let c00 = und[y * cw + x];
+                let c10 = und[y * cw + x + 1];
+                let c01 = und[(y + 1) * cw + x];
+                let c11 = und[(y + 1) * cw + x + 1];
+                let mut acc = 0.0f32;
+                for k in 0..n_sub {
+                    let fx = (k as f64 + 0.5) / n_sub as f64;
+                    let fy = ((k * (ss + 1)) % n_sub) as f64 / n_sub as f64 + 0.5 / n_sub as f64;
+                    let xn = (c00[0] * (1.0 - fx) + c10[0] * fx) * (1.0 - fy)
+                        + (c01[0] * (1.0 - fx) + c11[0] * fx) * fy;
+                    let yn = (c00[1] * (1.0 - fx) + c10[1] * fx) * (1.0 - fy)
+                        + (c01[1] * (1.0 - fx) + c11[1] * fx) * fy;
+                    let b = hinv * Vector3::new(xn, yn, 1.0);
+                    acc += if xn.is_finite() && b.z > 0.0 {
+                        level(b.x / b.z, b.y / b.z)
+                    } else {
+                        r.background
+                    };
+                }
+                *out = acc / n_sub as f32;
             }
-            img.set(x, y, acc / n_sub as f32);
-        }
-    }
+        });
     let mut img = gaussian_blur(&img, r.blur_sigma);
     if r.noise_sigma > 0.0 {
         let mut rng = Rng(r.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
