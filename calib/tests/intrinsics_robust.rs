@@ -246,3 +246,28 @@ fn uneven_heating_gradient_and_hot_spot() {
     eprintln!("uneven heating: rms {rms:.4} px");
     assert!(rms < 0.1, "{rms}");
 }
+
+#[test]
+fn heavy_blur_and_steep_tilt() {
+    let cam = small_camera();
+    let r = BoardRender {
+        cols: 7,
+        rows: 5,
+        square_mm: 20.0,
+        blur_sigma: 2.5,
+        noise_sigma: 0.01,
+        supersample: 4,
+        ..BoardRender::default()
+    };
+    let p = pose(&r, 30.0, 10.0, 5.0, [0.0, 0.0, 380.0]);
+    let img = render_board(&cam, &p, &r);
+    let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
+    let blur_rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+    let r2 = BoardRender { blur_sigma: 1.0, ..r };
+    let p = pose(&r2, -20.0, 50.0, 0.0, [0.0, 0.0, 330.0]);
+    let img = render_board(&cam, &p, &r2);
+    let det = find_chessboard_corners(&img, r2.cols, r2.rows).unwrap();
+    let tilt_rms = check(&det, &true_corners(&cam, &p, &r2), r2.cols, r2.rows);
+    eprintln!("blur 2.5 px: rms {blur_rms:.4} px; tilt 50°: rms {tilt_rms:.4} px");
+    assert!(blur_rms < 0.1 && tilt_rms < 0.1);
+}
