@@ -116,3 +116,40 @@ fn rational8_matches_opencv() {
         0.0,
     );
 }
+
+/// Detector parity: on the same rendered 8-bit images (blur 1 px, noise 2.55 DN at
+/// 102 DN contrast), our corners must be at least as close to the true projections
+/// as `cv2.findChessboardCorners` + `cv2.cornerSubPix` (5×5 window), plus 0.005 px.
+#[test]
+fn detection_is_at_least_as_accurate_as_opencv() {
+    let f = load("chessboard_detection.json");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let (cols, rows) = (
+        f["cols"].as_u64().unwrap() as usize,
+        f["rows"].as_u64().unwrap() as usize,
+    );
+    for v in f["views"].as_array().unwrap() {
+        let img =
+            irfront_calib::intrinsics::load_image(&dir.join(v["image"].as_str().unwrap())).unwrap();
+        let det = irfront_calib::intrinsics::find_chessboard_corners(&img, cols, rows).unwrap();
+        let truth: Vec<[f64; 2]> = v["truth"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+            .collect();
+        let sum: f64 = det
+            .iter()
+            .map(|d| {
+                truth
+                    .iter()
+                    .map(|t| (t[0] - d[0]).powi(2) + (t[1] - d[1]).powi(2))
+                    .fold(f64::MAX, f64::min)
+            })
+            .sum();
+        let ours = (sum / det.len() as f64).sqrt();
+        let cv = v["cv2_rms_vs_truth"].as_f64().unwrap();
+        eprintln!("{}: ours {ours:.4} px, cv2 {cv:.4} px", v["image"]);
+        assert!(ours <= cv + 0.005, "ours {ours} vs cv2 {cv}");
+    }
+}

@@ -263,7 +263,10 @@ fn heavy_blur_and_steep_tilt() {
     let img = render_board(&cam, &p, &r);
     let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
     let blur_rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
-    let r2 = BoardRender { blur_sigma: 1.0, ..r };
+    let r2 = BoardRender {
+        blur_sigma: 1.0,
+        ..r
+    };
     let p = pose(&r2, -20.0, 50.0, 0.0, [0.0, 0.0, 330.0]);
     let img = render_board(&cam, &p, &r2);
     let det = find_chessboard_corners(&img, r2.cols, r2.rows).unwrap();
