@@ -62,6 +62,23 @@ pub struct IntrinsicsResult {
     pub warnings: Vec<String>,
 }
 
+impl IntrinsicsResult {
+    /// One line for the terminal, e.g.
+    /// `RMS reprojection error 0.0312 px over 12 views (worst view 3: 0.0450 px)`.
+    pub fn summary(&self) -> String {
+        let (worst, w_rms) = self
+            .per_view_rms_px
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, 0.0), |b, (i, e)| if e > b.1 { (i, e) } else { b });
+        format!(
+            "RMS reprojection error {:.4} px over {} views (worst view {worst}: {w_rms:.4} px)",
+            self.rms_px, self.n_views
+        )
+    }
+}
+
 /// Board coordinates (mm, Z = 0) of the inner corners in the order of
 /// [`super::find_chessboard_corners`]: `k = r·cols + c` → `(c·S, r·S)`.
 pub fn object_points(cols: usize, rows: usize, square_mm: f64) -> Vec<[f64; 2]> {
@@ -264,5 +281,29 @@ mod tests {
     fn default_model_by_view_count() {
         assert_eq!(DistortionModel::default_for(9), DistortionModel::Standard5);
         assert_eq!(DistortionModel::default_for(10), DistortionModel::Rational8);
+    }
+
+    #[test]
+    fn summary_names_rms_and_worst_view() {
+        let r = IntrinsicsResult {
+            camera: CameraSpec {
+                width: 1,
+                height: 1,
+                fx: 1.0,
+                fy: 1.0,
+                cx: 0.0,
+                cy: 0.0,
+                dist: [0.0; 8],
+            },
+            rms_px: 0.03125,
+            per_view_rms_px: vec![0.01, 0.05, 0.02],
+            n_views: 3,
+            poses: Vec::new(),
+            warnings: Vec::new(),
+        };
+        assert_eq!(
+            r.summary(),
+            "RMS reprojection error 0.0312 px over 3 views (worst view 1: 0.0500 px)"
+        );
     }
 }

@@ -10,6 +10,21 @@
 //! Pixel coordinates have pixel centres at integers (FORMAT.md §1); the corner
 //! order is documented on [`find_chessboard_corners`] and matches
 //! [`object_points`].
+//!
+//! The CLI command, end to end:
+//!
+//! ```no_run
+//! # fn main() -> Result<(), irfront_calib::intrinsics::IntrinsicsError> {
+//! use irfront_calib::intrinsics::{run, write_camera_toml};
+//! # let images: Vec<std::path::PathBuf> = Vec::new();
+//! let res = run(&images, 9, 6, 25.0)?; // --board 9x6 --square-mm 25
+//! for w in &res.warnings {
+//!     eprintln!("warning: {w}");
+//! }
+//! write_camera_toml(std::path::Path::new("camera.toml"), &res.camera)?;
+//! println!("{}", res.summary());
+//! # Ok(()) }
+//! ```
 
 mod calibrate;
 mod detect;
