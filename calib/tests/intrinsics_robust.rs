@@ -274,3 +274,33 @@ fn heavy_blur_and_steep_tilt() {
     eprintln!("blur 2.5 px: rms {blur_rms:.4} px; tilt 50°: rms {tilt_rms:.4} px");
     assert!(blur_rms < 0.1 && tilt_rms < 0.1);
 }
+
+#[test]
+fn small_squares_down_to_8_px() {
+    let cam = small_camera();
+    let r = BoardRender {
+        cols: 7,
+        rows: 5,
+        square_mm: 20.0,
+        blur_sigma: 1.0,
+        noise_sigma: 0.01,
+        supersample: 4,
+        ..BoardRender::default()
+    };
+    // Measured: 13.2 / 11.0 / 9.4 / 8.2 px squares → 0.030 / 0.030 / 0.036 / 0.039 px.
+    let mut out = Vec::new();
+    for z in [500.0, 600.0, 700.0, 800.0] {
+        let p = pose(&r, 25.0, 15.0, 10.0, [0.0, 0.0, z]);
+        let img = render_board(&cam, &p, &r);
+        let sq_px = 20.0 * cam.fx / z;
+        match find_chessboard_corners(&img, r.cols, r.rows) {
+            Ok(det) => {
+                let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+                out.push(format!("{sq_px:.1} px squares: rms {rms:.4}"));
+                assert!(rms < 0.06, "{sq_px} px squares: {rms}");
+            }
+            Err(e) => panic!("{sq_px:.1} px squares: {e}"),
+        }
+    }
+    eprintln!("{out:#?}");
+}

@@ -38,7 +38,8 @@ fn not_found(cols: usize, rows: usize, reason: String) -> IntrinsicsError {
 /// second is clockwise in the image, and corner 0 is, of the labellings allowed by
 /// that, the one nearest the image's top-left (smallest u + v). The intensity scale
 /// does not matter; either square colour may come first. Works at any in-plane
-/// rotation; needs squares of about 10 px or more.
+/// rotation; tested down to 8 px squares, and with uneven heating (a shading
+/// ramp), blur σ 2.5 px, tilts of 50° and SNR 10.
 ///
 /// Errors: [`IntrinsicsError::BoardNotFound`] (path `<image>`; see
 /// [`IntrinsicsError::with_path`]).
