@@ -117,3 +117,31 @@ pub fn find_chessboard_corners(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiny_constant_and_noise_images_are_not_found_without_panicking() {
+        for (w, h) in [(1, 1), (2, 3), (7, 7), (64, 48)] {
+            let img = Image::new(w, h, 0.5f32);
+            let e = find_chessboard_corners(&img, 4, 3).unwrap_err();
+            assert!(matches!(e, IntrinsicsError::BoardNotFound { .. }), "{e}");
+        }
+        // Pseudo-random texture: no lattice.
+        let mut s = 7u32;
+        let px = (0..128 * 96)
+            .map(|_| {
+                s = s.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (s >> 8) as f32 / (1 << 24) as f32
+            })
+            .collect();
+        let img = Image::from_vec(128, 96, px).unwrap();
+        assert!(find_chessboard_corners(&img, 7, 5).is_err());
+        assert!(matches!(
+            find_chessboard_corners(&img, 1, 5),
+            Err(IntrinsicsError::InvalidArgument(_))
+        ));
+    }
+}

@@ -175,6 +175,17 @@ pub fn run(
     rows: usize,
     square_mm: f64,
 ) -> Result<IntrinsicsResult, IntrinsicsError> {
+    run_with_model(paths, cols, rows, square_mm, None)
+}
+
+/// [`run`] with the distortion model forced (`None`: the default by view count).
+pub fn run_with_model(
+    paths: &[PathBuf],
+    cols: usize,
+    rows: usize,
+    square_mm: f64,
+    model: Option<DistortionModel>,
+) -> Result<IntrinsicsResult, IntrinsicsError> {
     let mut views = Vec::new();
     let mut warnings = Vec::new();
     let mut size: Option<(usize, usize)> = None;
@@ -209,7 +220,7 @@ pub fn run(
             got: views.len(),
         });
     }
-    let model = DistortionModel::default_for(views.len());
+    let model = model.unwrap_or(DistortionModel::default_for(views.len()));
     let mut res = calibrate(&views, cols, rows, square_mm, w, h, model)?;
     res.warnings = warnings;
     Ok(res)
