@@ -128,6 +128,22 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
                 let c10 = und[y * cw + x + 1];
                 let c01 = und[(y + 1) * cw + x];
                 let c11 = und[(y + 1) * cw + x + 1];
+                // A pixel whose four corners see the same level holds no edge
+                // (squares are much larger than a pixel, and a straight edge
+                // through a pixel separates its corners): no supersampling needed.
+                let at = |c: [f64; 2]| {
+                    let b = hinv * Vector3::new(c[0], c[1], 1.0);
+                    if c[0].is_finite() && b.z > 0.0 {
+                        level(b.x / b.z, b.y / b.z)
+                    } else {
+                        r.background
+                    }
+                };
+                let l00 = at(c00);
+                if [c10, c01, c11].iter().all(|&c| at(c) == l00) {
+                    *out = l00;
+                    continue;
+                }
                 let mut acc = 0.0f32;
                 for k in 0..n_sub {
                     let fx = (k as f64 + 0.5) / n_sub as f64;
