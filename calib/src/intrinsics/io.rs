@@ -131,6 +131,22 @@ pub fn load_image(path: &Path) -> Result<Image<f32>, IntrinsicsError> {
     Image::from_vec(w, h, px).map_err(|e| read_err(path, e))
 }
 
+/// Parses the CLI's `--board COLSxROWS` (inner corners, e.g. `9x6`; `X` accepted).
+pub fn parse_board_size(s: &str) -> Result<(usize, usize), IntrinsicsError> {
+    let bad = || {
+        IntrinsicsError::InvalidArgument(format!(
+            "--board must be COLSxROWS inner corners, each at least 2 (e.g. 9x6), got {s:?}"
+        ))
+    };
+    let (c, r) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let c: usize = c.trim().parse().map_err(|_| bad())?;
+    let r: usize = r.trim().parse().map_err(|_| bad())?;
+    if c < 2 || r < 2 {
+        return Err(bad());
+    }
+    Ok((c, r))
+}
+
 /// The `[camera]` table of FORMAT.md §2 for `cam` (keys width, height, fx, fy, cx,
 /// cy, dist in that order; floats in Rust's shortest round-trip form).
 pub fn camera_toml(cam: &CameraSpec) -> String {
@@ -248,6 +264,15 @@ mod tests {
              cy = 511.5\ndist = [-0.1, 0.0, 0.0001, 0.0, 0.0, 0.0, 0.0, 0.0]   \
              # k1 k2 p1 p2 k3 k4 k5 k6\n"
         );
+    }
+
+    #[test]
+    fn board_size_parses() {
+        assert_eq!(parse_board_size("9x6").unwrap(), (9, 6));
+        assert_eq!(parse_board_size("7X5").unwrap(), (7, 5));
+        for bad in ["9", "9x", "x6", "1x6", "9x6x2", "a x b", ""] {
+            assert!(parse_board_size(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

@@ -44,4 +44,4 @@ pub use calibrate::{
 };
 pub use detect::find_chessboard_corners;
 pub use error::IntrinsicsError;
-pub use io::{camera_toml, load_image, run, run_with_model, write_camera_toml};
+pub use io::{camera_toml, load_image, parse_board_size, run, run_with_model, write_camera_toml};
