@@ -1,5 +1,71 @@
-//! `irfront`: the on-aircraft processor.
+//! `irfront`: the on-aircraft processor. Parses the command line and calls the library.
+
+use clap::Parser;
+use irfront::app::{self, DemoOptions};
+use irfront::cli::{Cli, Command};
+use irfront::csv_out::CsvPaths;
+
 fn main() {
-    eprintln!("irfront: not yet implemented");
-    std::process::exit(2);
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Replay {
+            bundle,
+            output,
+            summary,
+            fronts,
+            poses,
+            pace,
+        } => app::replay(
+            &bundle,
+            &output,
+            &CsvPaths {
+                summary,
+                fronts,
+                poses,
+            },
+            pace,
+        )
+        .map(|r| {
+            let d = r.diagnostics;
+            eprintln!(
+                "irfront: {} frames, {} processed, {} with pose, {} skipped as corrupt, {} bursts, {:.1} s -> {}",
+                d.acquired + d.corrupt,
+                d.processed,
+                d.with_pose,
+                d.corrupt,
+                d.bursts,
+                r.wall_s,
+                output.display()
+            );
+        }),
+        Command::Demo {
+            serial,
+            baud,
+            output,
+            sensor_px,
+            bursts,
+            frames_per_burst,
+        } => app::demo(&DemoOptions {
+            serial,
+            baud,
+            output,
+            sensor_px,
+            bursts,
+            frames_per_burst,
+        })
+        .map(|(path, r)| {
+            println!(
+                "irfront demo: {} frames, {} bursts in {:.1} s; MCAP log {}",
+                r.diagnostics.processed,
+                r.diagnostics.bursts,
+                r.wall_s,
+                path.display()
+            );
+        }),
+        Command::Run { config } => app::run_flight(&config).map(|_| ()),
+    };
+    if let Err(e) = result {
+        eprintln!("irfront: {e}");
+        std::process::exit(1);
+    }
 }

@@ -1,0 +1,352 @@
+//! The three commands wired from the library's parts (`main.rs` only parses and calls).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicU64;
+use std::time::Duration;
+
+use irfront_bundle::Bundle;
+use irfront_core::pipeline::Pipeline;
+use irfront_core::radiometry::{BadPixel, RadiometricCalibration};
+use irfront_core::Rig;
+use irfront_tools::sim::SimOptions;
+
+use crate::RuntimeError;
+use crate::burst::{BurstMode, CaptureControl};
+use crate::config::{FlightConfig, SourceConfig};
+use crate::csv_out::{CsvPaths, CsvSink};
+use crate::diagnostics::Stats;
+use crate::mcap_log::{McapOptions, McapSink, McapTarget, RunInfo};
+use crate::rig_io;
+use crate::runtime::{self, Freestream, RunOptions, RunReport};
+use crate::sink::{PrintSink, RecordSink};
+use crate::source::FrameSource;
+use crate::source::pace::Pace;
+use crate::source::pattern::{PatternOptions, PatternSource};
+use crate::source::replay::ReplaySource;
+use crate::source::sim::SimSource;
+use crate::telemetry::{LinkSpec, Telemetry, TelemetryConfig, frames::COMP_ID_CAMERA};
+
+/// What the MCAP records about the rig and calibration.
+pub fn run_info(rig: &Rig, calib: &RadiometricCalibration, what: &str) -> RunInfo {
+    let mut c = BTreeMap::new();
+    c.insert("width".into(), calib.width.to_string());
+    c.insert("height".into(), calib.height.to_string());
+    let count = |k: BadPixel| calib.bad.iter().filter(|&&b| b == k).count().to_string();
+    c.insert("bad_dead".into(), count(BadPixel::Dead));
+    c.insert("bad_stuck".into(), count(BadPixel::Stuck));
+    c.insert("bad_flickering".into(), count(BadPixel::Flickering));
+    c.insert("bad_out_of_family".into(), count(BadPixel::OutOfFamily));
+    c.insert("curve_r".into(), calib.curve.r.to_string());
+    c.insert("curve_b_k".into(), calib.curve.b.to_string());
+    c.insert("curve_f".into(), calib.curve.f.to_string());
+    c.insert("curve_o".into(), calib.curve.o.to_string());
+    c.insert(
+        "plate_residual_k".into(),
+        format!("{:?}", calib.plate_residual_k),
+    );
+    let mut run = BTreeMap::new();
+    run.insert("source".into(), what.to_string());
+    run.insert("irfront_version".into(), env!("CARGO_PKG_VERSION").into());
+    RunInfo {
+        rig_toml: toml::to_string(rig).unwrap_or_default(),
+        calibration: c,
+        run,
+    }
+}
+
+fn pipeline(rig: &Rig, calib: &RadiometricCalibration, what: &Path) -> Result<Pipeline, RuntimeError> {
+    Pipeline::new(rig, calib).map_err(|source| RuntimeError::Pipeline {
+        what: what.display().to_string(),
+        source,
+    })
+}
+
+/// `irfront replay`: every frame of `bundle` through the aircraft path into `output`.
+pub fn replay(
+    bundle: &Path,
+    output: &Path,
+    csv: &CsvPaths,
+    pace: Pace,
+) -> Result<RunReport, RuntimeError> {
+    let b = Bundle::open(bundle)?;
+    let calib = rig_io::calibration_from_bundle(&b)?;
+    let pipe = pipeline(&b.rig, &calib, &b.root.join("rig.toml"))?;
+    let grid = pipe.grid();
+    let info = run_info(&b.rig, &calib, &format!("replay {}", bundle.display()));
+    let mcap = McapSink::create(McapOptions::file(output), grid, info)?;
+    let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap)];
+    if csv.summary.is_some() || csv.fronts.is_some() || csv.poses.is_some() {
+        sinks.push(Box::new(CsvSink::create(csv, grid)?));
+    }
+    let src = ReplaySource::new(&b, pace);
+    runtime::run(Box::new(src), pipe, sinks, RunOptions::default())
+}
+
+/// Settings of `irfront demo`.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Serial device for the MAVLink telemetry.
+    pub serial: Option<PathBuf>,
+    /// Baud rate.
+    pub baud: u32,
+    /// MCAP path (default: a temporary file).
+    pub output: Option<PathBuf>,
+    /// Simulated sensor size, px.
+    pub sensor_px: usize,
+    /// Bursts.
+    pub bursts: usize,
+    /// Frames per burst.
+    pub frames_per_burst: usize,
+}
+
+/// `irfront demo`: the simulated flight through the aircraft path; returns the MCAP path.
+pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
+    let opts = SimOptions {
+        seed: 1,
+        bursts: o.bursts,
+        frames_per_burst: o.frames_per_burst,
+        sensor_px: Some(o.sensor_px),
+    };
+    let mut src = SimSource::new("flight", opts, Pace::Fast)?;
+    let rig = src.rig().clone();
+    let calib = rig_io::calibration_from_sim(src.plates())?;
+    let pipe = pipeline(&rig, &calib, Path::new("simulated flight rig"))?;
+    let path = o.output.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("irfront-demo-{}.mcap", std::process::id()))
+    });
+    println!("irfront demo: MCAP log {}", path.display());
+    let mcap = McapSink::create(
+        McapOptions::file(&path),
+        pipe.grid(),
+        run_info(&rig, &calib, "demo (simulated flight)"),
+    )?;
+    let stats = Arc::new(Stats::default());
+    let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap), Box::new(PrintSink)];
+    let telemetry = match &o.serial {
+        None => None,
+        Some(dev) => {
+            let t = Telemetry::start(
+                TelemetryConfig {
+                    link: LinkSpec::Serial {
+                        path: dev.clone(),
+                        baud: o.baud,
+                    },
+                    system_id: 1,
+                    component_id: COMP_ID_CAMERA,
+                    signing_key: None,
+                    link_id: 0,
+                    command_mode: false,
+                    freestream_name: None,
+                    echo: false,
+                },
+                stats,
+                CaptureControl::new(),
+                Arc::new(AtomicU64::new(f64::NAN.to_bits())),
+            )?;
+            if !t.wait_connected(Duration::from_secs(3)) {
+                eprintln!("irfront demo: {} not open yet; telemetry will retry", dev.display());
+            }
+            sinks.push(Box::new(t.sink()));
+            Some(t)
+        }
+    };
+    let report = runtime::run(Box::new(src), pipe, sinks, RunOptions::default())?;
+    if let Some(mut t) = telemetry {
+        // One more heartbeat period so the ground sees the link alive after the last burst.
+        std::thread::sleep(Duration::from_millis(1100));
+        t.stop();
+    }
+    Ok((path, report))
+}
+
+/// `irfront run --config`: unattended mode.
+pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
+    let (cfg, v) = FlightConfig::load(config)?;
+    let cfg_err = |key: &str, reason: String| RuntimeError::Config {
+        path: config.into(),
+        key: key.into(),
+        reason,
+    };
+    let rig_override = cfg.rig.as_deref().map(rig_io::load_rig).transpose()?;
+    let capture = CaptureControl::new();
+    let freestream_cell = Arc::new(AtomicU64::new(f64::NAN.to_bits()));
+    // Source, its rig and its own calibration plates (if any).
+    let (source, rig, own_calib): (Box<dyn FrameSource>, Rig, Option<RadiometricCalibration>) =
+        match &cfg.source {
+            SourceConfig::Sim {
+                scenario,
+                bursts,
+                frames_per_burst,
+                sensor_px,
+                seed,
+                pace,
+            } => {
+                let mut s = SimSource::new(
+                    scenario,
+                    SimOptions {
+                        seed: *seed,
+                        bursts: *bursts,
+                        frames_per_burst: *frames_per_burst,
+                        sensor_px: *sensor_px,
+                    },
+                    *pace,
+                )?;
+                let rig = rig_override.clone().unwrap_or_else(|| s.rig().clone());
+                let calib = if cfg.calibration == Default::default() {
+                    Some(rig_io::calibration_from_sim(s.plates())?)
+                } else {
+                    None
+                };
+                (Box::new(s), rig, calib)
+            }
+            SourceConfig::Replay { bundle, pace } => {
+                let b = Bundle::open(bundle)?;
+                let calib = if cfg.calibration == Default::default() {
+                    Some(rig_io::calibration_from_bundle(&b)?)
+                } else {
+                    None
+                };
+                let rig = rig_override.clone().unwrap_or_else(|| b.rig.clone());
+                (Box::new(ReplaySource::new(&b, *pace)), rig, calib)
+            }
+            SourceConfig::Pattern {
+                width,
+                height,
+                fps,
+                frames,
+                frames_per_burst,
+            } => {
+                let rig = rig_override.clone().ok_or_else(|| cfg_err("rig", "required".into()))?;
+                let s = PatternSource::new(PatternOptions {
+                    width: *width,
+                    height: *height,
+                    frames: *frames,
+                    frames_per_burst: *frames_per_burst,
+                    fps: Some(*fps),
+                    freestream_c: -20.0,
+                })?;
+                (Box::new(s), rig, None)
+            }
+            SourceConfig::Aravis { .. } => {
+                let rig = rig_override.clone().ok_or_else(|| cfg_err("rig", "required".into()))?;
+                (camera_source(&cfg.source, &rig, config)?, rig, None)
+            }
+            SourceConfig::V4l { .. } => {
+                let rig = rig_override.clone().ok_or_else(|| cfg_err("rig", "required".into()))?;
+                (camera_source(&cfg.source, &rig, config)?, rig, None)
+            }
+        };
+    if source.size() != (rig.camera.width, rig.camera.height) {
+        return Err(cfg_err(
+            "source",
+            format!(
+                "delivers {:?} frames but the rig's camera is {}x{}",
+                source.size(),
+                rig.camera.width,
+                rig.camera.height
+            ),
+        ));
+    }
+    let c = &cfg.calibration;
+    let calib = if c.identity {
+        rig_io::identity_calibration(rig.camera.width, rig.camera.height)
+    } else if let Some(d) = &c.plates_dir {
+        rig_io::calibration_from_dir(d)?
+    } else if let Some(b) = &c.bundle {
+        rig_io::calibration_from_bundle(&Bundle::open(b)?)?
+    } else {
+        own_calib.ok_or_else(|| cfg_err("calibration", "no plates for this source".into()))?
+    };
+    let pipe = pipeline(&rig, &calib, config)?;
+    let grid = pipe.grid();
+    let mcap = McapSink::create(
+        McapOptions {
+            target: McapTarget::Rotating {
+                dir: cfg.mcap.dir.clone(),
+                max_bytes: v.rotate_bytes,
+                max_age: v.rotate_age,
+            },
+            chunk_bytes: v.chunk_bytes,
+            flush_interval: v.flush_interval,
+        },
+        grid,
+        run_info(&rig, &calib, &format!("run {}", config.display())),
+    )?;
+    let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap)];
+    let stats = Arc::new(Stats::default());
+    let telemetry = match (&v.link, &cfg.telemetry) {
+        (Some(link), Some(t)) => {
+            let tel = Telemetry::start(
+                TelemetryConfig {
+                    link: link.clone(),
+                    system_id: t.system_id,
+                    component_id: t.component_id,
+                    signing_key: v.signing_key,
+                    link_id: t.link_id,
+                    command_mode: v.bursts == BurstMode::Command,
+                    freestream_name: cfg.freestream.name.clone(),
+                    echo: t.echo,
+                },
+                stats,
+                capture.clone(),
+                freestream_cell.clone(),
+            )?;
+            sinks.push(Box::new(tel.sink()));
+            Some(tel)
+        }
+        _ => None,
+    };
+    let freestream = match cfg.freestream.kind.as_str() {
+        "fixed" => Freestream::Fixed(cfg.freestream.value_c.unwrap_or(f64::NAN)),
+        "mavlink" => Freestream::Shared(freestream_cell),
+        _ => Freestream::Source,
+    };
+    let opts = RunOptions {
+        ring_slots: cfg.runtime.ring_slots,
+        bursts: v.bursts,
+        capture,
+        freestream,
+        ..RunOptions::default()
+    };
+    let report = runtime::run(source, pipe, sinks, opts);
+    drop(telemetry);
+    report
+}
+
+#[allow(unused_variables)]
+fn camera_source(
+    src: &SourceConfig,
+    rig: &Rig,
+    config: &Path,
+) -> Result<Box<dyn FrameSource>, RuntimeError> {
+    let (w, h) = (rig.camera.width, rig.camera.height);
+    match src {
+        #[cfg(feature = "aravis")]
+        SourceConfig::Aravis {
+            device_id,
+            pixel_format,
+            trigger,
+            fps,
+            buffers,
+        } => Ok(Box::new(crate::source::aravis::AravisSource::open(
+            crate::source::aravis::AravisOptions {
+                device_id: device_id.clone(),
+                width: w,
+                height: h,
+                mono14: pixel_format == "mono14",
+                trigger: trigger.clone(),
+                fps: *fps,
+                buffers: *buffers,
+            },
+        )?)),
+        #[cfg(feature = "v4l")]
+        SourceConfig::V4l { device, shift } => Ok(Box::new(crate::source::v4l::open(device, w, h, *shift)?)),
+        _ => Err(RuntimeError::Config {
+            path: config.into(),
+            key: "source.kind".into(),
+            reason: "this build has no driver for it (rebuild with --features aravis / v4l)".into(),
+        }),
+    }
+}

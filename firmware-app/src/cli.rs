@@ -1,0 +1,93 @@
+//! The command line (FORMAT.md §3), parsed with clap.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+use crate::source::pace::Pace;
+
+/// `irfront`: the on-aircraft IR transition processor.
+#[derive(Debug, Parser)]
+#[command(name = "irfront", version, about)]
+pub struct Cli {
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Processes every frame of a bundle exactly as the aircraft would.
+    Replay {
+        /// The bundle directory.
+        bundle: PathBuf,
+        /// The MCAP log to write.
+        #[arg(long)]
+        output: PathBuf,
+        /// Per-burst summary CSV.
+        #[arg(long)]
+        summary: Option<PathBuf>,
+        /// Per-frame fronts CSV (long form).
+        #[arg(long)]
+        fronts: Option<PathBuf>,
+        /// Per-frame poses CSV.
+        #[arg(long)]
+        poses: Option<PathBuf>,
+        /// Deliver frames at their recorded times, or as fast as processed.
+        #[arg(long, value_enum, default_value_t = Pace::Fast)]
+        pace: Pace,
+    },
+    /// Flies the built-in simulated flight through the aircraft code path.
+    Demo {
+        /// Send the telemetry as MAVLink to this serial device.
+        #[arg(long)]
+        serial: Option<PathBuf>,
+        /// Baud rate of `--serial`.
+        #[arg(long, default_value_t = 57600, requires = "serial")]
+        baud: u32,
+        /// Write the MCAP here instead of a temporary file.
+        #[arg(long)]
+        output: Option<PathBuf>,
+        /// Sensor size of the simulated camera, px (square).
+        #[arg(long, default_value_t = 256)]
+        sensor_px: usize,
+        /// Bursts to fly.
+        #[arg(long, default_value_t = 3)]
+        bursts: usize,
+        /// Frames per burst.
+        #[arg(long, default_value_t = 10)]
+        frames_per_burst: usize,
+    },
+    /// Runs unattended from a flight configuration.
+    Run {
+        /// The flight configuration (TOML).
+        #[arg(long)]
+        config: PathBuf,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_shapes() {
+        Cli::command().debug_assert();
+        let c = Cli::try_parse_from([
+            "irfront", "replay", "b", "--output", "r.mcap", "--summary", "s.csv", "--pace",
+            "recorded",
+        ])
+        .unwrap();
+        match c.command {
+            Command::Replay { pace, summary, .. } => {
+                assert_eq!(pace, Pace::Recorded);
+                assert_eq!(summary, Some(PathBuf::from("s.csv")));
+            }
+            _ => unreachable!(),
+        }
+        assert!(Cli::try_parse_from(["irfront", "demo", "--baud", "9600"]).is_err());
+        assert!(Cli::try_parse_from(["irfront", "demo", "--serial", "/dev/x"]).is_ok());
+    }
+}

@@ -1,0 +1,189 @@
+//! Run counters shared by the threads (lock-free), their snapshot for the MCAP
+//! `/irfront/diagnostics` topic, and the CPU temperature from `/sys/class/thermal`.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use irfront_core::pipeline::StageTimings;
+use serde::Serialize;
+
+/// Counters updated by the acquisition, processing and writer threads.
+#[derive(Debug, Default)]
+pub struct Stats {
+    /// Frames the source delivered.
+    pub acquired: AtomicU64,
+    /// Frames dropped because the ring was full (the newest is dropped).
+    pub dropped: AtomicU64,
+    /// Frames the source could not read (skipped).
+    pub corrupt: AtomicU64,
+    /// Frames skipped by the burst delimiter (command mode, not capturing).
+    pub skipped: AtomicU64,
+    /// Frames the pipeline processed.
+    pub processed: AtomicU64,
+    /// Frames the pipeline rejected with an error.
+    pub pipeline_errors: AtomicU64,
+    /// Frames that produced a pose.
+    pub with_pose: AtomicU64,
+    /// Bursts closed.
+    pub bursts: AtomicU64,
+    /// Camera losses (each retried).
+    pub source_lost: AtomicU64,
+    /// Sink write errors.
+    pub sink_errors: AtomicU64,
+    /// MAVLink frames sent.
+    pub mav_sent: AtomicU64,
+    /// MAVLink frames received and accepted.
+    pub mav_received: AtomicU64,
+    /// MAVLink frames rejected (unsigned or badly signed while signing is on).
+    pub mav_rejected: AtomicU64,
+    /// Telemetry link failures (each retried with backoff).
+    pub link_errors: AtomicU64,
+    /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
+    /// resample, front.
+    pub stage_us: [AtomicU64; 5],
+}
+
+impl Stats {
+    /// Adds one to a counter.
+    #[inline]
+    pub fn inc(c: &AtomicU64) {
+        c.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Accumulates one frame's stage timings.
+    pub fn add_timings(&self, t: &StageTimings) {
+        let us = |d: Duration| d.as_micros().min(u64::MAX as u128) as u64;
+        let v = [t.radiometry, t.fiducials, t.pose, t.resample, t.front];
+        for (acc, d) in self.stage_us.iter().zip(v) {
+            acc.fetch_add(us(d), Ordering::Relaxed);
+        }
+    }
+
+    /// A consistent-enough copy of every counter.
+    pub fn snapshot(&self) -> Diagnostics {
+        let g = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        let processed = g(&self.processed);
+        let mean = |i: usize| {
+            if processed == 0 {
+                0.0
+            } else {
+                g(&self.stage_us[i]) as f64 / processed as f64 / 1000.0
+            }
+        };
+        Diagnostics {
+            acquired: g(&self.acquired),
+            dropped: g(&self.dropped),
+            corrupt: g(&self.corrupt),
+            skipped: g(&self.skipped),
+            processed,
+            pipeline_errors: g(&self.pipeline_errors),
+            with_pose: g(&self.with_pose),
+            bursts: g(&self.bursts),
+            source_lost: g(&self.source_lost),
+            sink_errors: g(&self.sink_errors),
+            mav_sent: g(&self.mav_sent),
+            mav_received: g(&self.mav_received),
+            mav_rejected: g(&self.mav_rejected),
+            link_errors: g(&self.link_errors),
+            mean_stage_ms: StageMs {
+                radiometry: mean(0),
+                fiducials: mean(1),
+                pose: mean(2),
+                resample: mean(3),
+                front: mean(4),
+            },
+            cpu_temp_c: None,
+        }
+    }
+}
+
+/// Mean time per stage, ms.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct StageMs {
+    /// Counts → % variation.
+    pub radiometry: f64,
+    /// Fiducial detection.
+    pub fiducials: f64,
+    /// Identification and PnP.
+    pub pose: f64,
+    /// Map build and resampling.
+    pub resample: f64,
+    /// Front detection.
+    pub front: f64,
+}
+
+/// A snapshot of the counters (the `/irfront/diagnostics` message body).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Diagnostics {
+    /// See [`Stats::acquired`].
+    pub acquired: u64,
+    /// See [`Stats::dropped`].
+    pub dropped: u64,
+    /// See [`Stats::corrupt`].
+    pub corrupt: u64,
+    /// See [`Stats::skipped`].
+    pub skipped: u64,
+    /// See [`Stats::processed`].
+    pub processed: u64,
+    /// See [`Stats::pipeline_errors`].
+    pub pipeline_errors: u64,
+    /// See [`Stats::with_pose`].
+    pub with_pose: u64,
+    /// See [`Stats::bursts`].
+    pub bursts: u64,
+    /// See [`Stats::source_lost`].
+    pub source_lost: u64,
+    /// See [`Stats::sink_errors`].
+    pub sink_errors: u64,
+    /// See [`Stats::mav_sent`].
+    pub mav_sent: u64,
+    /// See [`Stats::mav_received`].
+    pub mav_received: u64,
+    /// See [`Stats::mav_rejected`].
+    pub mav_rejected: u64,
+    /// See [`Stats::link_errors`].
+    pub link_errors: u64,
+    /// Mean time per stage over processed frames.
+    pub mean_stage_ms: StageMs,
+    /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.
+    pub cpu_temp_c: Option<f64>,
+}
+
+/// The hottest `/sys/class/thermal/thermal_zone*/temp`, °C (`None` if none is readable).
+pub fn cpu_temperature_c() -> Option<f64> {
+    let dir = std::fs::read_dir("/sys/class/thermal").ok()?;
+    dir.filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with("thermal_zone"))
+        .filter_map(|e| std::fs::read_to_string(e.path().join("temp")).ok())
+        .filter_map(|s| parse_millidegrees(&s))
+        .reduce(f64::max)
+}
+
+/// Parses a sysfs millidegree reading (`"48500\n"` → 48.5).
+pub fn parse_millidegrees(s: &str) -> Option<f64> {
+    s.trim().parse::<i64>().ok().map(|m| m as f64 / 1000.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn millidegrees() {
+        assert_eq!(parse_millidegrees("48500\n"), Some(48.5));
+        assert_eq!(parse_millidegrees("x"), None);
+        let _ = cpu_temperature_c();
+    }
+
+    #[test]
+    fn mean_stage_times() {
+        let s = Stats::default();
+        Stats::inc(&s.processed);
+        Stats::inc(&s.processed);
+        s.add_timings(&StageTimings {
+            pose: Duration::from_millis(4),
+            ..StageTimings::default()
+        });
+        assert_eq!(s.snapshot().mean_stage_ms.pose, 2.0);
+    }
+}

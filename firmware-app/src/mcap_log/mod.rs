@@ -1,0 +1,435 @@
+//! The MCAP log (FORMAT.md §5; topics and schemas in `docs/mcap.md`).
+//!
+//! Chunked, zstd-compressed. Chunks are closed by this sink, never by the library: after
+//! `chunk_bytes` of message data, after `flush_interval`, after every burst and before
+//! rotation; closing a chunk also flushes the file, so a `kill -9` loses at most the
+//! open chunk. Files rotate by size and age (`irfront run`); each file is
+//! self-contained (schemas, channels, rig metadata and attachment repeated).
+
+pub mod foxglove;
+pub mod png;
+pub mod schemas;
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use ::mcap::records::{MessageHeader, Metadata};
+use ::mcap::{Attachment, Compression, WriteOptions, Writer};
+use irfront_core::grid::Grid;
+use prost::Message as _;
+
+use crate::RuntimeError;
+use crate::diagnostics::Diagnostics;
+use crate::records::{BurstRecord, FrameRecord};
+use crate::sink::{LogLevel, RecordSink};
+
+/// Topic of the per-frame front.
+pub const TOPIC_FRONT: &str = "/irfront/front";
+/// Topic of the per-frame pose and fiducial corners.
+pub const TOPIC_POSE: &str = "/irfront/pose";
+/// Topic of the per-burst summary.
+pub const TOPIC_SUMMARY: &str = "/irfront/burst/summary";
+/// Topic of the burst-averaged % variation image (`foxglove.RawImage`, 32FC1).
+pub const TOPIC_AVERAGE: &str = "/irfront/burst/average";
+/// Topic of the human-readable burst image (`foxglove.CompressedImage`, PNG).
+pub const TOPIC_HUMAN: &str = "/irfront/burst/image";
+/// Topic of the run counters.
+pub const TOPIC_DIAGNOSTICS: &str = "/irfront/diagnostics";
+/// Topic of log lines (`foxglove.Log`).
+pub const TOPIC_LOG: &str = "/irfront/log";
+
+/// Where the log goes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum McapTarget {
+    /// One file (replay, demo).
+    File(PathBuf),
+    /// Rotating files `irfront-<unix s>-<seq>.mcap` in a directory.
+    Rotating {
+        /// The directory (created if missing).
+        dir: PathBuf,
+        /// Start a new file after this many bytes on disk.
+        max_bytes: u64,
+        /// Start a new file after this long.
+        max_age: Duration,
+    },
+}
+
+/// MCAP settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct McapOptions {
+    /// Target file or directory.
+    pub target: McapTarget,
+    /// Close the chunk after this many bytes of message data.
+    pub chunk_bytes: u64,
+    /// Close the chunk at least this often.
+    pub flush_interval: Duration,
+}
+
+impl McapOptions {
+    /// One file with the default chunking (1 MiB, 1 s).
+    pub fn file(path: impl Into<PathBuf>) -> Self {
+        Self {
+            target: McapTarget::File(path.into()),
+            chunk_bytes: 1 << 20,
+            flush_interval: Duration::from_secs(1),
+        }
+    }
+}
+
+/// What the log records about the run once per file.
+#[derive(Debug, Clone, Default)]
+pub struct RunInfo {
+    /// The rig, as TOML text.
+    pub rig_toml: String,
+    /// Calibration summary (metadata `irfront.calibration`).
+    pub calibration: BTreeMap<String, String>,
+    /// Free-form facts about the run (metadata `irfront.run`).
+    pub run: BTreeMap<String, String>,
+}
+
+struct Channels {
+    front: u16,
+    pose: u16,
+    summary: u16,
+    average: u16,
+    human: u16,
+    diagnostics: u16,
+    log: u16,
+}
+
+struct OpenFile {
+    path: PathBuf,
+    w: Writer<BufWriter<File>>,
+    ch: Channels,
+    opened: Instant,
+    unflushed: u64,
+    last_flush: Instant,
+}
+
+/// The MCAP sink.
+pub struct McapSink {
+    opts: McapOptions,
+    info: RunInfo,
+    z_mm: Vec<f32>,
+    grid: Grid,
+    file: Option<OpenFile>,
+    files: Vec<PathBuf>,
+    seq: u32,
+    rotation: u32,
+    clock_ns: u64,
+    buf: Vec<u8>,
+    png: Vec<u8>,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink")
+            .field("files", &self.files)
+            .finish_non_exhaustive()
+    }
+}
+
+fn mcap_err(path: &Path) -> impl Fn(::mcap::McapError) -> RuntimeError + '_ {
+    move |source| RuntimeError::Mcap {
+        path: path.into(),
+        source,
+    }
+}
+
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+impl McapSink {
+    /// Opens the first file and writes the schemas, channels and run metadata.
+    pub fn create(opts: McapOptions, grid: Grid, info: RunInfo) -> Result<Self, RuntimeError> {
+        let z_mm = (0..grid.height).map(|i| grid.z(i) as f32).collect();
+        let mut s = Self {
+            opts,
+            info,
+            z_mm,
+            grid,
+            file: None,
+            files: Vec::new(),
+            seq: 0,
+            rotation: 0,
+            clock_ns: 0,
+            buf: Vec::with_capacity(64 * 1024),
+            png: Vec::new(),
+        };
+        s.open_next()?;
+        Ok(s)
+    }
+
+    /// Every file written so far, in order.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    fn next_path(&mut self) -> Result<PathBuf, RuntimeError> {
+        match &self.opts.target {
+            McapTarget::File(p) => Ok(p.clone()),
+            McapTarget::Rotating { dir, .. } => {
+                std::fs::create_dir_all(dir).map_err(|e| RuntimeError::io(dir, e))?;
+                let secs = wall_ns() / 1_000_000_000;
+                let p = dir.join(format!("irfront-{secs}-{:04}.mcap", self.rotation));
+                self.rotation += 1;
+                Ok(p)
+            }
+        }
+    }
+
+    fn open_next(&mut self) -> Result<(), RuntimeError> {
+        let path = self.next_path()?;
+        let f = File::create(&path).map_err(|e| RuntimeError::io(&path, e))?;
+        let path_for_err = path.clone();
+        let e = mcap_err(&path_for_err);
+        let mut w = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .chunk_size(None)
+            .profile("")
+            .library(concat!("irfront ", env!("CARGO_PKG_VERSION")))
+            .create(BufWriter::with_capacity(256 * 1024, f))
+            .map_err(&e)?;
+        let none = BTreeMap::new();
+        let json = |w: &mut Writer<_>, name: &str, schema: String, topic: &str| {
+            let id = w.add_schema(name, "jsonschema", schema.as_bytes())?;
+            w.add_channel(id, topic, "json", &none)
+        };
+        let proto = |w: &mut Writer<_>, name: &str, fds: &[u8], topic: &str| {
+            let id = w.add_schema(name, "protobuf", fds)?;
+            w.add_channel(id, topic, "protobuf", &none)
+        };
+        let ch = Channels {
+            front: json(&mut w, schemas::FRONT_SCHEMA_NAME, schemas::front_schema(), TOPIC_FRONT)
+                .map_err(&e)?,
+            pose: json(&mut w, schemas::POSE_SCHEMA_NAME, schemas::pose_schema(), TOPIC_POSE)
+                .map_err(&e)?,
+            summary: json(
+                &mut w,
+                schemas::SUMMARY_SCHEMA_NAME,
+                schemas::summary_schema(),
+                TOPIC_SUMMARY,
+            )
+            .map_err(&e)?,
+            average: proto(&mut w, "foxglove.RawImage", foxglove::RAW_IMAGE_FDS, TOPIC_AVERAGE)
+                .map_err(&e)?,
+            human: proto(
+                &mut w,
+                "foxglove.CompressedImage",
+                foxglove::COMPRESSED_IMAGE_FDS,
+                TOPIC_HUMAN,
+            )
+            .map_err(&e)?,
+            diagnostics: json(
+                &mut w,
+                schemas::DIAGNOSTICS_SCHEMA_NAME,
+                schemas::diagnostics_schema(),
+                TOPIC_DIAGNOSTICS,
+            )
+            .map_err(&e)?,
+            log: proto(&mut w, "foxglove.Log", foxglove::LOG_FDS, TOPIC_LOG).map_err(&e)?,
+        };
+        let mut rig = BTreeMap::new();
+        rig.insert("rig.toml".to_string(), self.info.rig_toml.clone());
+        w.write_metadata(&Metadata {
+            name: "irfront.rig".into(),
+            metadata: rig,
+        })
+        .map_err(&e)?;
+        w.write_metadata(&Metadata {
+            name: "irfront.calibration".into(),
+            metadata: self.info.calibration.clone(),
+        })
+        .map_err(&e)?;
+        w.write_metadata(&Metadata {
+            name: "irfront.run".into(),
+            metadata: self.info.run.clone(),
+        })
+        .map_err(&e)?;
+        let now = wall_ns();
+        w.attach(&Attachment {
+            log_time: now,
+            create_time: now,
+            name: "rig.toml".into(),
+            media_type: "application/toml".into(),
+            data: std::borrow::Cow::Borrowed(self.info.rig_toml.as_bytes()),
+        })
+        .map_err(&e)?;
+        w.flush().map_err(&e)?;
+        self.files.push(path.clone());
+        self.file = Some(OpenFile {
+            path,
+            w,
+            ch,
+            opened: Instant::now(),
+            unflushed: 0,
+            last_flush: Instant::now(),
+        });
+        Ok(())
+    }
+
+    fn close(&mut self) -> Result<(), RuntimeError> {
+        if let Some(mut f) = self.file.take() {
+            f.w.finish().map_err(mcap_err(&f.path))?;
+        }
+        Ok(())
+    }
+
+    /// Closes the chunk (and flushes the file) when it is big or old enough; rotates.
+    fn maybe_flush(&mut self, force: bool) -> Result<(), RuntimeError> {
+        let Some(f) = &mut self.file else {
+            return Ok(());
+        };
+        if force
+            || f.unflushed >= self.opts.chunk_bytes
+            || f.last_flush.elapsed() >= self.opts.flush_interval
+        {
+            f.w.flush().map_err(mcap_err(&f.path))?;
+            f.unflushed = 0;
+            f.last_flush = Instant::now();
+            if let McapTarget::Rotating {
+                max_bytes, max_age, ..
+            } = self.opts.target
+            {
+                let size = std::fs::metadata(&f.path).map(|m| m.len()).unwrap_or(0);
+                if size >= max_bytes || f.opened.elapsed() >= max_age {
+                    self.close()?;
+                    self.open_next()?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn write(&mut self, channel: fn(&Channels) -> u16, ns: u64) -> Result<(), RuntimeError> {
+        let Some(f) = &mut self.file else {
+            return Ok(());
+        };
+        let header = MessageHeader {
+            channel_id: channel(&f.ch),
+            sequence: self.seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        f.w.write_to_known_channel(&header, &self.buf)
+            .map_err(mcap_err(&f.path))?;
+        f.unflushed += self.buf.len() as u64;
+        Ok(())
+    }
+
+    fn json<T: serde::Serialize>(&mut self, v: &T) -> Result<(), RuntimeError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, v).map_err(|e| RuntimeError::Mcap {
+            path: self.files.last().cloned().unwrap_or_default(),
+            source: ::mcap::McapError::Io(std::io::Error::other(e)),
+        })
+    }
+
+    fn stamp(&mut self, t_s: f64) -> u64 {
+        if t_s.is_finite() && t_s >= 0.0 {
+            self.clock_ns = self.clock_ns.max((t_s * 1e9) as u64);
+        }
+        self.clock_ns
+    }
+}
+
+impl RecordSink for McapSink {
+    fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
+        let ns = self.stamp(rec.meta.t_s);
+        let z = std::mem::take(&mut self.z_mm);
+        let r = self.json(&schemas::FrontMsg::new(rec, &z));
+        self.z_mm = z;
+        r?;
+        self.write(|c| c.front, ns)?;
+        self.json(&schemas::PoseMsg::new(rec))?;
+        self.write(|c| c.pose, ns)?;
+        self.maybe_flush(false)
+    }
+
+    fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
+        let ns = self.stamp(rec.summary.t_end_s);
+        self.json(&schemas::SummaryMsg::new(rec))?;
+        self.write(|c| c.summary, ns)?;
+        let (w, h) = rec.average.size();
+        let mut data = Vec::with_capacity(w * h * 4);
+        for v in rec.average.as_slice() {
+            data.extend_from_slice(&v.to_le_bytes());
+        }
+        let raw = foxglove::RawImage {
+            timestamp: Some(foxglove::Timestamp::from_ns(ns)),
+            frame_id: "model_grid".into(),
+            width: w as u32,
+            height: h as u32,
+            encoding: "32FC1".into(),
+            step: (w * 4) as u32,
+            data,
+        };
+        self.buf.clear();
+        raw.encode(&mut self.buf).map_err(|e| RuntimeError::Mcap {
+            path: self.files.last().cloned().unwrap_or_default(),
+            source: ::mcap::McapError::Io(std::io::Error::other(e)),
+        })?;
+        self.write(|c| c.average, ns)?;
+        let mut png = std::mem::take(&mut self.png);
+        let enc = png::encode_png16(&rec.human, &mut png);
+        let img = foxglove::CompressedImage {
+            timestamp: Some(foxglove::Timestamp::from_ns(ns)),
+            frame_id: "model_grid".into(),
+            data: png,
+            format: "png".into(),
+        };
+        let r = enc.map_err(|e| e.to_string()).and_then(|()| {
+            self.buf.clear();
+            img.encode(&mut self.buf).map_err(|e| e.to_string())
+        });
+        self.png = img.data;
+        r.map_err(|e| RuntimeError::Mcap {
+            path: self.files.last().cloned().unwrap_or_default(),
+            source: ::mcap::McapError::Io(std::io::Error::other(e)),
+        })?;
+        self.write(|c| c.human, ns)?;
+        self.maybe_flush(true)
+    }
+
+    fn tick(&mut self, diag: &Diagnostics) -> Result<(), RuntimeError> {
+        let ns = self.clock_ns;
+        self.json(diag)?;
+        self.write(|c| c.diagnostics, ns)?;
+        self.maybe_flush(false)
+    }
+
+    fn log(&mut self, level: LogLevel, text: &str) -> Result<(), RuntimeError> {
+        let ns = self.clock_ns;
+        let m = foxglove::Log {
+            timestamp: Some(foxglove::Timestamp::from_ns(ns)),
+            level: match level {
+                LogLevel::Info => 2,
+                LogLevel::Warning => 3,
+                LogLevel::Error => 4,
+            },
+            message: text.into(),
+            name: "irfront".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.buf.clear();
+        m.encode(&mut self.buf).map_err(|e| RuntimeError::Mcap {
+            path: self.files.last().cloned().unwrap_or_default(),
+            source: ::mcap::McapError::Io(std::io::Error::other(e)),
+        })?;
+        self.write(|c| c.log, ns)
+    }
+
+    fn finish(&mut self) -> Result<(), RuntimeError> {
+        let _ = self.grid;
+        self.close()
+    }
+}

@@ -1,0 +1,119 @@
+//! Fixed-size records passed from the processing thread to the writer thread. Each is
+//! allocated once (sized from the grid) and recycled; filling one copies the pipeline's
+//! borrowed outputs without allocating.
+
+use irfront_core::Image;
+use irfront_core::grid::Grid;
+use irfront_core::pipeline::{BurstProducts, FrameMeta, FrameOutput, MAX_FRAMES_PER_BURST, StageTimings};
+use irfront_core::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
+
+/// One processed frame.
+#[derive(Debug, Clone)]
+pub struct FrameRecord {
+    /// The frame's metadata.
+    pub meta: FrameMeta,
+    /// The pose, or why there is none.
+    pub pose: Result<PoseEstimate, NoPoseReason>,
+    /// The front per grid row (preallocated, grid height).
+    pub front: FrontLine,
+    /// The frame's dominant x/c.
+    pub dominant_xc: f64,
+    /// Time per stage.
+    pub timings: StageTimings,
+}
+
+impl FrameRecord {
+    /// An empty record for a grid of `rows` rows.
+    pub fn new(rows: usize) -> Self {
+        Self {
+            meta: FrameMeta {
+                index: 0,
+                t_s: f64::NAN,
+                burst: 0,
+                freestream_c: f64::NAN,
+            },
+            pose: Err(NoPoseReason::FiducialsNotFound),
+            front: FrontLine::new(rows),
+            dominant_xc: f64::NAN,
+            timings: StageTimings::default(),
+        }
+    }
+
+    /// Copies a pipeline output in (no allocation; rows beyond the record's are cut).
+    pub fn fill(&mut self, out: &FrameOutput<'_>) {
+        self.meta = out.meta;
+        self.pose = out.pose;
+        copy_rows(&mut self.front.x_mm, &out.front.x_mm);
+        copy_rows(&mut self.front.xc, &out.front.xc);
+        self.dominant_xc = out.dominant_xc;
+        self.timings = out.timings;
+    }
+}
+
+fn copy_rows(dst: &mut [f32], src: &[f32]) {
+    let n = dst.len().min(src.len());
+    dst[..n].copy_from_slice(&src[..n]);
+    dst[n..].fill(f32::NAN);
+}
+
+/// One finished burst.
+#[derive(Debug, Clone)]
+pub struct BurstRecord {
+    /// The summary (its per-frame list has fixed capacity).
+    pub summary: BurstSummary,
+    /// Burst-averaged % variation on the grid.
+    pub average: Image<f32>,
+    /// Human-readable 16-bit image.
+    pub human: Image<u16>,
+}
+
+impl BurstRecord {
+    /// An empty record for `grid`.
+    pub fn new(grid: &Grid) -> Self {
+        Self {
+            summary: BurstSummary {
+                burst: 0,
+                n_frames: 0,
+                n_used: 0,
+                dominant_xc: f64::NAN,
+                uncertainty_xc: f64::NAN,
+                sem_xc: f64::NAN,
+                mean_xc: f64::NAN,
+                median_xc: f64::NAN,
+                t_start_s: f64::NAN,
+                t_end_s: f64::NAN,
+                frame_dominants_xc: Vec::with_capacity(MAX_FRAMES_PER_BURST),
+            },
+            average: Image::new(grid.width, grid.height, f32::NAN),
+            human: Image::new(grid.width, grid.height, 0),
+        }
+    }
+
+    /// Copies a burst's products in (no allocation: the per-frame list is cut at its
+    /// capacity, images of another size are left as NaN/0).
+    pub fn fill(&mut self, p: &BurstProducts<'_>) {
+        let s = p.summary;
+        let d = &mut self.summary;
+        d.burst = s.burst;
+        d.n_frames = s.n_frames;
+        d.n_used = s.n_used;
+        d.dominant_xc = s.dominant_xc;
+        d.uncertainty_xc = s.uncertainty_xc;
+        d.sem_xc = s.sem_xc;
+        d.mean_xc = s.mean_xc;
+        d.median_xc = s.median_xc;
+        d.t_start_s = s.t_start_s;
+        d.t_end_s = s.t_end_s;
+        d.frame_dominants_xc.clear();
+        let cap = d.frame_dominants_xc.capacity();
+        let n = s.frame_dominants_xc.len().min(cap);
+        d.frame_dominants_xc
+            .extend_from_slice(&s.frame_dominants_xc[..n]);
+        if self.average.copy_from(p.average).is_err() {
+            self.average.fill(f32::NAN);
+        }
+        if self.human.copy_from(p.human).is_err() {
+            self.human.fill(0);
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! Loading the inputs of a run: the rig, and the radiometric calibration fitted from
+//! uniform-plate frames (a bundle's `calibration/`, a plates directory, or the
+//! simulator's plates).
+
+use std::path::Path;
+
+use irfront_bundle::Bundle;
+use irfront_calib::radiometric::{PlateStack, fit};
+use irfront_core::radiometry::{BadPixel, PlanckCurve, RadiometricCalibration};
+use irfront_core::{Image, Rig};
+
+use crate::RuntimeError;
+
+/// Reads and validates a `rig.toml` (FORMAT.md §2) for `irfront run`: the serde types
+/// of `irfront-core` (unknown keys rejected) plus [`Rig::validate`].
+// (Parsed here rather than through `irfront_bundle::read_rig` so `irfront run` works on
+// its own; both read the same serde types, so they accept the same files.)
+pub fn load_rig(path: &Path) -> Result<Rig, RuntimeError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RuntimeError::io(path, e))?;
+    let rig: Rig = toml::from_str(&text).map_err(|e| RuntimeError::Config {
+        path: path.into(),
+        key: "rig".into(),
+        reason: e.to_string().replace('\n', " "),
+    })?;
+    rig.validate().map_err(|source| RuntimeError::Pipeline {
+        what: path.display().to_string(),
+        source,
+    })?;
+    Ok(rig)
+}
+
+/// Groups plate frames by temperature into stacks (order of first appearance).
+pub fn group_plates(frames: Vec<(f64, Image<u16>)>) -> Vec<PlateStack> {
+    let mut stacks: Vec<PlateStack> = Vec::new();
+    for (t, im) in frames {
+        match stacks.iter_mut().find(|s| s.temp_c == t) {
+            Some(s) => s.frames.push(im),
+            None => stacks.push(PlateStack {
+                temp_c: t,
+                frames: vec![im],
+            }),
+        }
+    }
+    stacks
+}
+
+/// Fits the calibration from the plates of an opened bundle.
+pub fn calibration_from_bundle(b: &Bundle) -> Result<RadiometricCalibration, RuntimeError> {
+    let mut frames = Vec::with_capacity(b.plates.len());
+    for (i, p) in b.plates.iter().enumerate() {
+        frames.push((p.temp_c, irfront_bundle::read_frame(&b.plate_path(i))?));
+    }
+    fit(&group_plates(frames)).map_err(|source| RuntimeError::Calibration {
+        path: b.root.join("calibration/plates.csv"),
+        source,
+    })
+}
+
+/// Fits the calibration from a plates directory laid out like a bundle's
+/// `calibration/` (a `plates.csv` with `file,temp_c` and the frames beside it).
+pub fn calibration_from_dir(dir: &Path) -> Result<RadiometricCalibration, RuntimeError> {
+    let csv = dir.join("plates.csv");
+    let rows = irfront_bundle::read_plates_csv(&csv)?;
+    let mut frames = Vec::with_capacity(rows.len());
+    for r in &rows {
+        frames.push((r.temp_c, irfront_bundle::read_frame(&dir.join(&r.file))?));
+    }
+    fit(&group_plates(frames)).map_err(|source| RuntimeError::Calibration { path: csv, source })
+}
+
+/// Fits the calibration from the simulator's rendered plates.
+pub fn calibration_from_sim(
+    plates: Vec<(f64, Vec<Image<u16>>)>,
+) -> Result<RadiometricCalibration, RuntimeError> {
+    let stacks: Vec<PlateStack> = plates
+        .into_iter()
+        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
+        .collect();
+    fit(&stacks).map_err(|source| RuntimeError::Calibration {
+        path: "simulator plates".into(),
+        source,
+    })
+}
+
+/// A unit-gain, zero-offset calibration with a nominal curve: for bench tests of the
+/// plumbing only (`calibration = { identity = true }`), never for measurements.
+pub fn identity_calibration(width: usize, height: usize) -> RadiometricCalibration {
+    let n = width * height;
+    RadiometricCalibration {
+        width,
+        height,
+        gain: vec![1.0; n],
+        offset: vec![0.0; n],
+        bad: vec![BadPixel::Good; n],
+        curve: PlanckCurve {
+            r: 4.0e5,
+            b: 1430.0,
+            f: 1.0,
+            o: 1000.0,
+        },
+        plate_residual_k: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plates_group_by_temperature() {
+        let im = || Image::new(2, 2, 0u16);
+        let s = group_plates(vec![(10.0, im()), (20.0, im()), (10.0, im())]);
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].frames.len(), 2);
+        assert_eq!(identity_calibration(3, 2).gain.len(), 6);
+    }
+}

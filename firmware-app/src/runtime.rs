@@ -1,0 +1,457 @@
+//! The three threads and the fixed ring between them.
+//!
+//! * **acquisition** owns the [`FrameSource`]; it takes a free [`Slot`] from the ring,
+//!   fills it, runs the burst [`Delimiter`] and sends the slot on. When no slot is free
+//!   a live source's frame goes into a private drop slot and is counted as dropped (the
+//!   NEWEST frame is the one lost); a file source waits instead.
+//! * **processing** owns the [`Processor`] (the pipeline); it copies every output into a
+//!   recycled [`FrameRecord`] / [`BurstRecord`] and hands the slot back.
+//! * **writer** runs the [`RecordSink`]s and hands the records back.
+//!
+//! All channels are bounded `sync_channel`s of owned, preallocated slots and records
+//! (moving them moves three words; nothing is allocated per frame).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, sync_channel};
+use std::time::{Duration, Instant};
+
+use irfront_core::Image;
+use irfront_core::pipeline::{FrameMeta, Pipeline};
+
+use crate::RuntimeError;
+use crate::burst::{BurstMode, CaptureControl, Delimiter};
+use crate::diagnostics::{Diagnostics, Stats, cpu_temperature_c};
+use crate::processor::Processor;
+use crate::records::{BurstRecord, FrameRecord};
+use crate::sink::{LogLevel, RecordSink};
+use crate::source::{FrameSource, SourceError};
+
+/// One frame slot of the ring.
+#[derive(Debug)]
+pub struct Slot {
+    /// The raw frame.
+    pub image: Image<u16>,
+    /// Its metadata.
+    pub meta: FrameMeta,
+}
+
+/// Where the freestream temperature of each frame comes from.
+#[derive(Debug, Clone)]
+pub enum Freestream {
+    /// As the source reports it (bundle, simulator).
+    Source,
+    /// A fixed value, °C.
+    Fixed(f64),
+    /// The latest value received over MAVLink (f64 bits, °C; NaN until one arrives).
+    Shared(Arc<AtomicU64>),
+}
+
+impl Freestream {
+    fn apply(&self, meta: &mut FrameMeta) {
+        match self {
+            Self::Source => {}
+            Self::Fixed(v) => meta.freestream_c = *v,
+            Self::Shared(a) => meta.freestream_c = f64::from_bits(a.load(Ordering::Relaxed)),
+        }
+    }
+}
+
+/// Runtime settings.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Frame slots in the ring (≥ 2).
+    pub ring_slots: usize,
+    /// Frame records between processing and writer (≥ 2).
+    pub record_slots: usize,
+    /// Burst delimiting.
+    pub bursts: BurstMode,
+    /// Capture requests (read in [`BurstMode::Command`]).
+    pub capture: Arc<CaptureControl>,
+    /// Freestream temperature source.
+    pub freestream: Freestream,
+    /// Set to stop the run (the open burst is closed and written).
+    pub stop: Arc<AtomicBool>,
+    /// Print skipped frames and other events on stderr.
+    pub report_to_stderr: bool,
+    /// Interval of [`RecordSink::tick`].
+    pub tick: Duration,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        Self {
+            ring_slots: 6,
+            record_slots: 4,
+            bursts: BurstMode::Source,
+            capture: CaptureControl::new(),
+            freestream: Freestream::Source,
+            stop: Arc::new(AtomicBool::new(false)),
+            report_to_stderr: true,
+            tick: Duration::from_secs(1),
+        }
+    }
+}
+
+/// What a finished run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunReport {
+    /// The final counters.
+    pub diagnostics: Diagnostics,
+    /// Wall time, s.
+    pub wall_s: f64,
+}
+
+enum AcqMsg {
+    Frame(Slot),
+    EndBurst,
+    End,
+}
+
+enum WriterMsg {
+    Frame(FrameRecord),
+    Burst(BurstRecord),
+    Log(LogLevel, String),
+    End,
+}
+
+/// Runs `source` through `pipeline` into `sinks` until the source ends, a fatal error,
+/// or `opts.stop`. Returns the counters; the first sink or source error is returned as
+/// an error after the run has been wound down cleanly.
+pub fn run(
+    mut source: Box<dyn FrameSource>,
+    pipeline: Pipeline,
+    mut sinks: Vec<Box<dyn RecordSink>>,
+    opts: RunOptions,
+) -> Result<RunReport, RuntimeError> {
+    let t0 = Instant::now();
+    let stats = Arc::new(Stats::default());
+    let grid = pipeline.grid();
+    let (w, h) = source.size();
+    let nslots = opts.ring_slots.max(2);
+    let nrec = opts.record_slots.max(2);
+
+    let (free_tx, free_rx) = sync_channel::<Slot>(nslots);
+    let (full_tx, full_rx) = sync_channel::<AcqMsg>(nslots + 2);
+    for _ in 0..nslots {
+        let slot = Slot {
+            image: Image::new(w, h, 0),
+            meta: FrameMeta {
+                index: 0,
+                t_s: 0.0,
+                burst: 0,
+                freestream_c: 0.0,
+            },
+        };
+        free_tx
+            .send(slot)
+            .map_err(|_| RuntimeError::Thread("ring"))?;
+    }
+    let (rec_free_tx, rec_free_rx) = sync_channel::<FrameRecord>(nrec);
+    let (burst_free_tx, burst_free_rx) = sync_channel::<BurstRecord>(2);
+    for _ in 0..nrec {
+        rec_free_tx
+            .send(FrameRecord::new(grid.height))
+            .map_err(|_| RuntimeError::Thread("records"))?;
+    }
+    for _ in 0..2 {
+        burst_free_tx
+            .send(BurstRecord::new(&grid))
+            .map_err(|_| RuntimeError::Thread("records"))?;
+    }
+    let (out_tx, out_rx) = sync_channel::<WriterMsg>(nrec + 4);
+
+    let mut processor = Processor::new(pipeline, stats.clone());
+
+    std::thread::scope(|scope| -> Result<RunReport, RuntimeError> {
+        // ---------------- acquisition ----------------
+        let acq_stats = stats.clone();
+        let acq_out = out_tx.clone();
+        let acq_opts = opts.clone();
+        let acq = std::thread::Builder::new()
+            .name("irfront-acq".into())
+            .spawn_scoped(scope, move || {
+                acquisition(
+                    source.as_mut(),
+                    free_rx,
+                    full_tx,
+                    acq_out,
+                    &acq_stats,
+                    &acq_opts,
+                    (w, h),
+                )
+            })
+            .map_err(|_| RuntimeError::Thread("acquisition"))?;
+
+        // ---------------- processing ----------------
+        let proc_out = out_tx;
+        let report = opts.report_to_stderr;
+        let proc = std::thread::Builder::new()
+            .name("irfront-proc".into())
+            .spawn_scoped(scope, move || {
+                processing(
+                    &mut processor,
+                    full_rx,
+                    free_tx,
+                    rec_free_rx,
+                    burst_free_rx,
+                    proc_out,
+                    report,
+                )
+            })
+            .map_err(|_| RuntimeError::Thread("processing"))?;
+
+        // ---------------- writer (this thread) ----------------
+        let mut first_err: Option<RuntimeError> = None;
+        let mut note = |e: RuntimeError, stats: &Stats| {
+            Stats::inc(&stats.sink_errors);
+            if opts.report_to_stderr {
+                eprintln!("irfront: {e}");
+            }
+            if first_err.is_none() {
+                first_err = Some(e);
+            }
+        };
+        let mut last_tick = Instant::now();
+        loop {
+            match out_rx.recv_timeout(opts.tick.min(Duration::from_millis(250))) {
+                Ok(WriterMsg::Frame(rec)) => {
+                    for s in sinks.iter_mut() {
+                        if let Err(e) = s.frame(&rec) {
+                            note(e, &stats);
+                        }
+                    }
+                    let _ = rec_free_tx.send(rec);
+                }
+                Ok(WriterMsg::Burst(rec)) => {
+                    for s in sinks.iter_mut() {
+                        if let Err(e) = s.burst(&rec) {
+                            note(e, &stats);
+                        }
+                    }
+                    let _ = burst_free_tx.send(rec);
+                }
+                Ok(WriterMsg::Log(level, text)) => {
+                    for s in sinks.iter_mut() {
+                        if let Err(e) = s.log(level, &text) {
+                            note(e, &stats);
+                        }
+                    }
+                }
+                Ok(WriterMsg::End) | Err(RecvTimeoutError::Disconnected) => break,
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+            if last_tick.elapsed() >= opts.tick {
+                last_tick = Instant::now();
+                let mut d = stats.snapshot();
+                d.cpu_temp_c = cpu_temperature_c();
+                for s in sinks.iter_mut() {
+                    if let Err(e) = s.tick(&d) {
+                        note(e, &stats);
+                    }
+                }
+            }
+        }
+        let acq_result = acq.join().map_err(|_| RuntimeError::Thread("acquisition"))?;
+        proc.join().map_err(|_| RuntimeError::Thread("processing"))?;
+        let mut d = stats.snapshot();
+        d.cpu_temp_c = cpu_temperature_c();
+        for s in sinks.iter_mut() {
+            if let Err(e) = s.tick(&d) {
+                note(e, &stats);
+            }
+            if let Err(e) = s.finish() {
+                note(e, &stats);
+            }
+        }
+        acq_result?;
+        if let Some(e) = first_err {
+            return Err(e);
+        }
+        Ok(RunReport {
+            diagnostics: stats.snapshot(),
+            wall_s: t0.elapsed().as_secs_f64(),
+        })
+    })
+}
+
+/// A slot being filled: one of the ring's, or the private drop slot.
+enum Held {
+    Ring(Slot),
+    Drop,
+}
+
+fn acquisition(
+    source: &mut dyn FrameSource,
+    free_rx: Receiver<Slot>,
+    full_tx: SyncSender<AcqMsg>,
+    log_tx: SyncSender<WriterMsg>,
+    stats: &Stats,
+    opts: &RunOptions,
+    size: (usize, usize),
+) -> Result<(), RuntimeError> {
+    let live = source.is_live();
+    let mut drop_slot = Image::new(size.0, size.1, 0u16);
+    let mut delim = Delimiter::new(opts.bursts, opts.capture.clone());
+    let mut spare: Option<Slot> = None;
+    let mut backoff = Duration::from_millis(100);
+    let mut result = Ok(());
+    let log = |level, text: String| {
+        if opts.report_to_stderr {
+            eprintln!("irfront: {text}");
+        }
+        let _ = log_tx.try_send(WriterMsg::Log(level, text));
+    };
+    while !opts.stop.load(Ordering::Relaxed) {
+        let held = match spare.take() {
+            Some(s) => Held::Ring(s),
+            None if live => match free_rx.try_recv() {
+                Ok(s) => Held::Ring(s),
+                Err(TryRecvError::Empty) => Held::Drop,
+                Err(TryRecvError::Disconnected) => break,
+            },
+            None => match free_rx.recv() {
+                Ok(s) => Held::Ring(s),
+                Err(_) => break,
+            },
+        };
+        let (got, held) = match held {
+            Held::Ring(mut s) => (source.next_frame(&mut s.image), Held::Ring(s)),
+            Held::Drop => (source.next_frame(&mut drop_slot), Held::Drop),
+        };
+        match got {
+            Ok(Some(mut meta)) => {
+                Stats::inc(&stats.acquired);
+                backoff = Duration::from_millis(100);
+                opts.freestream.apply(&mut meta);
+                let d = delim.on_frame(&mut meta);
+                if d.close_before && full_tx.send(AcqMsg::EndBurst).is_err() {
+                    break;
+                }
+                match held {
+                    Held::Drop => Stats::inc(&stats.dropped),
+                    Held::Ring(s) if !d.keep => {
+                        Stats::inc(&stats.skipped);
+                        spare = Some(s);
+                    }
+                    Held::Ring(mut s) => {
+                        s.meta = meta;
+                        if full_tx.send(AcqMsg::Frame(s)).is_err() {
+                            break;
+                        }
+                    }
+                }
+                if d.close_after && full_tx.send(AcqMsg::EndBurst).is_err() {
+                    break;
+                }
+            }
+            Ok(None) => break,
+            Err(e) => {
+                if let Held::Ring(s) = held {
+                    spare = Some(s);
+                }
+                match e {
+                    SourceError::CorruptFrame { .. } => {
+                        Stats::inc(&stats.corrupt);
+                        log(LogLevel::Warning, format!("skipping {e}"));
+                    }
+                    SourceError::Lost { .. } => {
+                        Stats::inc(&stats.source_lost);
+                        log(
+                            LogLevel::Warning,
+                            format!("{e}; retrying in {} ms", backoff.as_millis()),
+                        );
+                        std::thread::sleep(backoff);
+                        backoff = (backoff * 2).min(Duration::from_secs(5));
+                        if let Err(e2) = source.reconnect() {
+                            log(LogLevel::Warning, format!("reconnect failed: {e2}"));
+                        }
+                    }
+                    SourceError::Fatal { .. } => {
+                        log(LogLevel::Error, e.to_string());
+                        result = Err(RuntimeError::Source(e));
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    let _ = full_tx.send(AcqMsg::End);
+    result
+}
+
+fn processing(
+    processor: &mut Processor,
+    full_rx: Receiver<AcqMsg>,
+    free_tx: SyncSender<Slot>,
+    rec_free_rx: Receiver<FrameRecord>,
+    burst_free_rx: Receiver<BurstRecord>,
+    out_tx: SyncSender<WriterMsg>,
+    report: bool,
+) {
+    let log_tx = out_tx.clone();
+    let mut spare_rec: Option<FrameRecord> = None;
+    let mut spare_burst: Option<BurstRecord> = None;
+    // Closes the open burst; an unused record stays in `spare_burst` so the pool never
+    // shrinks. False when the writer has gone.
+    let mut close = |p: &mut Processor| -> bool {
+        let mut b = match spare_burst.take() {
+            Some(b) => b,
+            None => match burst_free_rx.recv() {
+                Ok(b) => b,
+                Err(_) => return false,
+            },
+        };
+        if p.close_burst(&mut b) {
+            out_tx.send(WriterMsg::Burst(b)).is_ok()
+        } else {
+            spare_burst = Some(b);
+            true
+        }
+    };
+    while let Ok(msg) = full_rx.recv() {
+        match msg {
+            AcqMsg::Frame(slot) => {
+                if processor.starts_new_burst(&slot.meta) && !close(processor) {
+                    break;
+                }
+                let mut rec = match spare_rec.take() {
+                    Some(r) => r,
+                    None => match rec_free_rx.recv() {
+                        Ok(r) => r,
+                        Err(_) => break,
+                    },
+                };
+                match processor.frame(&slot.image, slot.meta, &mut rec) {
+                    Ok(()) => {
+                        if out_tx.send(WriterMsg::Frame(rec)).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => {
+                        let text = format!("frame {}: pipeline: {e}; skipped", slot.meta.index);
+                        if report {
+                            eprintln!("irfront: {text}");
+                        }
+                        let _ = log_tx.try_send(WriterMsg::Log(LogLevel::Warning, text));
+                        spare_rec = Some(rec);
+                    }
+                }
+                if free_tx.send(slot).is_err() {
+                    break;
+                }
+            }
+            AcqMsg::EndBurst => {
+                if !close(processor) {
+                    break;
+                }
+            }
+            AcqMsg::End => {
+                close(processor);
+                break;
+            }
+        }
+    }
+    drop(close);
+    let _ = log_tx.send(WriterMsg::End);
+}

@@ -1,0 +1,382 @@
+//! MAVLink telemetry (FORMAT.md §4): `HEARTBEAT` at 1 Hz, per burst `NAMED_VALUE_FLOAT`
+//! `XTR_XC` then `XTR_UNC`, `STATUSTEXT` for faults, the camera capture protocol
+//! (`MAV_CMD_IMAGE_START_CAPTURE` → `COMMAND_ACK`, `CAMERA_IMAGE_CAPTURED` per frame,
+//! `CAMERA_CAPTURE_STATUS`), answers to `MAV_CMD_REQUEST_MESSAGE`, optional MAVLink 2
+//! signing (unsigned or badly signed frames rejected and counted).
+//!
+//! One thread owns the link: it (re)opens it with exponential backoff (0.1 s … 5 s),
+//! reads and answers commands and sends the heartbeat. The writer thread sends through
+//! [`Telemetry::send`]; while the link is down messages are dropped and counted, and the
+//! run goes on.
+
+pub mod commands;
+pub mod frames;
+pub mod link;
+
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use mavlink::dialects::common::{MavMessage, MavSeverity};
+use mavlink::error::MessageReadError;
+use mavlink::{MAVLinkMessageRaw, MavlinkReader, MavlinkVersion, Message as _, SigningConfig, SigningData};
+
+use crate::RuntimeError;
+use crate::burst::CaptureControl;
+use crate::diagnostics::{Diagnostics, Stats};
+use crate::records::{BurstRecord, FrameRecord};
+use crate::sink::{LogLevel, RecordSink};
+use frames::{MAX_FRAME, MavFramer};
+pub use link::LinkSpec;
+
+/// Telemetry settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetryConfig {
+    /// The link.
+    pub link: LinkSpec,
+    /// Our MAVLink system id.
+    pub system_id: u8,
+    /// Our MAVLink component id (default `MAV_COMP_ID_CAMERA` = 100).
+    pub component_id: u8,
+    /// MAVLink 2 signing key; when set, outgoing frames are signed and unsigned incoming
+    /// ones rejected.
+    pub signing_key: Option<[u8; 32]>,
+    /// Signing link id.
+    pub link_id: u8,
+    /// Bursts are delimited by capture commands.
+    pub command_mode: bool,
+    /// `NAMED_VALUE_FLOAT` name carrying the freestream temperature, °C.
+    pub freestream_name: Option<String>,
+    /// Echo what is downlinked on stdout.
+    pub echo: bool,
+}
+
+struct Shared {
+    cfg: TelemetryConfig,
+    framer: Mutex<MavFramer>,
+    writer: Mutex<Option<Box<dyn Write + Send>>>,
+    stats: Arc<Stats>,
+    capture: Arc<CaptureControl>,
+    freestream: Arc<AtomicU64>,
+    stop: AtomicBool,
+    boot: Instant,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl Shared {
+    fn time_boot_ms(&self) -> u32 {
+        self.boot.elapsed().as_millis() as u32
+    }
+
+    fn send(&self, msg: &MavMessage) -> bool {
+        let mut buf = [0u8; MAX_FRAME];
+        let n = lock(&self.framer).encode(msg, &mut buf);
+        let mut w = lock(&self.writer);
+        let Some(port) = w.as_mut() else {
+            return false;
+        };
+        match port.write_all(&buf[..n]).and_then(|()| port.flush()) {
+            Ok(()) => {
+                Stats::inc(&self.stats.mav_sent);
+                true
+            }
+            Err(_) => {
+                Stats::inc(&self.stats.link_errors);
+                *w = None; // the link thread reopens it
+                false
+            }
+        }
+    }
+}
+
+/// The telemetry link and its thread.
+pub struct Telemetry {
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Telemetry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Telemetry")
+            .field("link", &self.shared.cfg.link)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Telemetry {
+    /// Starts the link thread. The link need not be up yet: it is retried with backoff.
+    pub fn start(
+        cfg: TelemetryConfig,
+        stats: Arc<Stats>,
+        capture: Arc<CaptureControl>,
+        freestream: Arc<AtomicU64>,
+    ) -> Result<Self, RuntimeError> {
+        let shared = Arc::new(Shared {
+            framer: Mutex::new(MavFramer::new(
+                cfg.system_id,
+                cfg.component_id,
+                cfg.signing_key,
+                cfg.link_id,
+            )),
+            cfg,
+            writer: Mutex::new(None),
+            stats,
+            capture,
+            freestream,
+            stop: AtomicBool::new(false),
+            boot: Instant::now(),
+        });
+        let s = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("irfront-mavlink".into())
+            .spawn(move || link_loop(&s))
+            .map_err(|e| RuntimeError::Telemetry(e.to_string()))?;
+        Ok(Self {
+            shared,
+            thread: Some(thread),
+        })
+    }
+
+    /// Sends one message now (dropped if the link is down); true if it went out.
+    pub fn send(&self, msg: &MavMessage) -> bool {
+        self.shared.send(msg)
+    }
+
+    /// ms since the telemetry started (the `time_boot_ms` of every message).
+    pub fn time_boot_ms(&self) -> u32 {
+        self.shared.time_boot_ms()
+    }
+
+    /// True while the link is open.
+    pub fn is_connected(&self) -> bool {
+        lock(&self.shared.writer).is_some()
+    }
+
+    /// Waits up to `timeout` for the link to open.
+    pub fn wait_connected(&self, timeout: Duration) -> bool {
+        let t = Instant::now();
+        while t.elapsed() < timeout {
+            if self.is_connected() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        self.is_connected()
+    }
+
+    /// Stops the link thread.
+    pub fn stop(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+
+    /// A sink that downlinks each burst's numbers (and, in command mode, a
+    /// `CAMERA_IMAGE_CAPTURED` per frame).
+    pub fn sink(&self) -> TelemetrySink {
+        TelemetrySink {
+            shared: self.shared.clone(),
+            last: Diagnostics::default(),
+            image_index: 0,
+            burst: None,
+        }
+    }
+}
+
+impl Drop for Telemetry {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+fn link_loop(s: &Shared) {
+    let mut backoff = Duration::from_millis(100);
+    let mut next_hb = Instant::now();
+    let mut reported_down = false;
+    let signing = s
+        .cfg
+        .signing_key
+        .map(|k| SigningData::from_config(SigningConfig::new(k, s.cfg.link_id, false, false)));
+    while !s.stop.load(Ordering::SeqCst) {
+        let (reader, writer) = match link::open(&s.cfg.link) {
+            Ok(h) => h,
+            Err(e) => {
+                Stats::inc(&s.stats.link_errors);
+                if !reported_down {
+                    eprintln!("irfront: telemetry link {} unavailable: {e}; retrying", s.cfg.link);
+                    reported_down = true;
+                }
+                sleep_unless_stopped(s, backoff);
+                backoff = (backoff * 2).min(Duration::from_secs(5));
+                continue;
+            }
+        };
+        if reported_down {
+            eprintln!("irfront: telemetry link {} up", s.cfg.link);
+        }
+        reported_down = false;
+        backoff = Duration::from_millis(100);
+        *lock(&s.writer) = Some(writer);
+        let mut rd = MavlinkReader::new(reader);
+        loop {
+            if s.stop.load(Ordering::SeqCst) {
+                return;
+            }
+            if Instant::now() >= next_hb {
+                s.send(&frames::heartbeat());
+                next_hb += Duration::from_secs(1);
+                if next_hb < Instant::now() {
+                    next_hb = Instant::now() + Duration::from_secs(1);
+                }
+            }
+            if lock(&s.writer).is_none() {
+                break; // a write failed: reopen
+            }
+            match rd.read_any_raw_message::<MavMessage>() {
+                Ok(raw) => on_raw(s, &raw, signing.as_ref()),
+                Err(MessageReadError::Io(e)) if link::is_timeout(&e) => {}
+                Err(MessageReadError::Io(_)) => {
+                    Stats::inc(&s.stats.link_errors);
+                    *lock(&s.writer) = None;
+                    break;
+                }
+                Err(MessageReadError::Parse(_)) => {}
+            }
+        }
+        sleep_unless_stopped(s, backoff);
+    }
+}
+
+fn sleep_unless_stopped(s: &Shared, d: Duration) {
+    let t = Instant::now();
+    while t.elapsed() < d && !s.stop.load(Ordering::SeqCst) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn on_raw(s: &Shared, raw: &MAVLinkMessageRaw, signing: Option<&SigningData>) {
+    let (version, id, payload) = match raw {
+        MAVLinkMessageRaw::V1(m) => (MavlinkVersion::V1, u32::from(m.message_id()), m.payload()),
+        MAVLinkMessageRaw::V2(m) => (MavlinkVersion::V2, m.message_id(), m.payload()),
+    };
+    if let Some(sd) = signing {
+        let ok = match raw {
+            MAVLinkMessageRaw::V1(_) => false,
+            MAVLinkMessageRaw::V2(m) => sd.verify_signature(m),
+        };
+        if !ok {
+            Stats::inc(&s.stats.mav_rejected);
+            return;
+        }
+    }
+    let Ok(msg) = MavMessage::parse(version, id, payload) else {
+        return;
+    };
+    Stats::inc(&s.stats.mav_received);
+    let name = s.cfg.freestream_name.as_deref();
+    let ctx = commands::CommandContext {
+        system_id: s.cfg.system_id,
+        component_id: s.cfg.component_id,
+        command_mode: s.cfg.command_mode,
+        capture: &s.capture,
+        time_boot_ms: s.time_boot_ms(),
+        freestream_name: name,
+    };
+    let (replies, effect) = commands::handle(&ctx, &msg);
+    for r in &replies {
+        s.send(r);
+    }
+    if let commands::Effect::Freestream(v) = effect {
+        s.freestream.store(v.to_bits(), Ordering::Relaxed);
+    }
+}
+
+/// The writer-thread side of the telemetry.
+pub struct TelemetrySink {
+    shared: Arc<Shared>,
+    last: Diagnostics,
+    image_index: i32,
+    burst: Option<i64>,
+}
+
+impl std::fmt::Debug for TelemetrySink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TelemetrySink").finish_non_exhaustive()
+    }
+}
+
+impl RecordSink for TelemetrySink {
+    fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
+        if !self.shared.cfg.command_mode {
+            return Ok(());
+        }
+        if self.burst != Some(rec.meta.burst) {
+            self.burst = Some(rec.meta.burst);
+            self.image_index = 0;
+        }
+        let utc_us = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_micros() as u64)
+            .unwrap_or(0);
+        self.shared.send(&frames::camera_image_captured(
+            self.shared.time_boot_ms(),
+            utc_us,
+            self.image_index,
+        ));
+        self.image_index += 1;
+        Ok(())
+    }
+
+    fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
+        let s = &rec.summary;
+        let t = self.shared.time_boot_ms();
+        self.shared
+            .send(&frames::named_value_float("XTR_XC", s.dominant_xc as f32, t));
+        self.shared
+            .send(&frames::named_value_float("XTR_UNC", s.uncertainty_xc as f32, t));
+        if self.shared.cfg.command_mode {
+            self.shared
+                .send(&frames::camera_capture_status(t, self.shared.capture.is_active()));
+        }
+        if self.shared.cfg.echo {
+            println!(
+                "mavlink: NAMED_VALUE_FLOAT XTR_XC={:.4} XTR_UNC={:.4} time_boot_ms={t}",
+                s.dominant_xc as f32, s.uncertainty_xc as f32
+            );
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, d: &Diagnostics) -> Result<(), RuntimeError> {
+        let new = |a: u64, b: u64| a.saturating_sub(b);
+        let (dr, co, pe, lo) = (
+            new(d.dropped, self.last.dropped),
+            new(d.corrupt, self.last.corrupt),
+            new(d.pipeline_errors, self.last.pipeline_errors),
+            new(d.source_lost, self.last.source_lost),
+        );
+        if dr + co + pe + lo > 0 {
+            let text = format!("irfront: +{dr} dropped +{co} corrupt +{pe} failed +{lo} lost");
+            self.shared.send(&frames::statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                &text,
+            ));
+        }
+        self.last = *d;
+        Ok(())
+    }
+
+    fn log(&mut self, level: LogLevel, text: &str) -> Result<(), RuntimeError> {
+        if level == LogLevel::Error {
+            self.shared
+                .send(&frames::statustext(MavSeverity::MAV_SEVERITY_ERROR, text));
+        }
+        Ok(())
+    }
+}
