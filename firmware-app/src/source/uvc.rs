@@ -188,6 +188,7 @@ mod tests {
     use super::*;
 
     /// A fake driver with `n` buffers; frames are `frame_no + x + y` in 16 bits.
+    #[derive(Debug)]
     struct Fake {
         offers: Vec<FourCc>,
         bufs: Vec<Vec<u8>>,
