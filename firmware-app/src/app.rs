@@ -108,6 +108,7 @@ pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
         bursts: o.bursts,
         frames_per_burst: o.frames_per_burst,
         sensor_px: Some(o.sensor_px),
+        ..SimOptions::default()
     };
     let mut src = SimSource::new("flight", opts, Pace::Fast)?;
     let rig = src.rig().clone();
@@ -190,6 +191,7 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
                         bursts: *bursts,
                         frames_per_burst: *frames_per_burst,
                         sensor_px: *sensor_px,
+                        ..SimOptions::default()
                     },
                     *pace,
                 )?;
