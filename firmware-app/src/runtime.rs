@@ -437,9 +437,9 @@ fn processing(
                         spare_rec = Some(rec);
                     }
                 }
-                if free_tx.send(slot).is_err() {
-                    break;
-                }
+                // The acquisition thread may have finished already: the slot is then
+                // simply dropped, and the queued messages are still processed.
+                let _ = free_tx.send(slot);
             }
             AcqMsg::EndBurst => {
                 if !close(processor) {

@@ -1,0 +1,135 @@
+//! The threaded runtime with the test-pattern source: counts, bursts, drops, sinks.
+
+mod common;
+
+use std::sync::{Arc, Mutex};
+
+use irfront::RuntimeError;
+use irfront::burst::BurstMode;
+use irfront::records::{BurstRecord, FrameRecord};
+use irfront::rig_io::identity_calibration;
+use irfront::runtime::{RunOptions, run};
+use irfront::sink::RecordSink;
+use irfront::source::pattern::{PatternOptions, PatternSource};
+use irfront_core::pipeline::Pipeline;
+
+#[derive(Default)]
+struct Seen {
+    frames: Vec<(u64, i64)>,
+    bursts: Vec<(i64, usize)>,
+    finished: bool,
+}
+
+struct Recorder(Arc<Mutex<Seen>>);
+
+impl RecordSink for Recorder {
+    fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
+        self.0.lock().unwrap().frames.push((rec.meta.index, rec.meta.burst));
+        Ok(())
+    }
+    fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
+        self.0
+            .lock()
+            .unwrap()
+            .bursts
+            .push((rec.summary.burst, rec.summary.n_frames));
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<(), RuntimeError> {
+        self.0.lock().unwrap().finished = true;
+        Ok(())
+    }
+}
+
+fn pipeline(w: usize, h: usize) -> Pipeline {
+    Pipeline::new(&common::small_rig(w, h), &identity_calibration(w, h)).unwrap()
+}
+
+fn pattern(frames: u64, fpb: u64, fps: Option<f64>) -> Box<PatternSource> {
+    Box::new(
+        PatternSource::new(PatternOptions {
+            width: 64,
+            height: 48,
+            frames: Some(frames),
+            frames_per_burst: fpb,
+            fps,
+            freestream_c: -20.0,
+        })
+        .unwrap(),
+    )
+}
+
+#[test]
+fn every_frame_and_every_burst_arrive_in_order() {
+    let seen = Arc::new(Mutex::new(Seen::default()));
+    let r = run(
+        pattern(25, 10, None),
+        pipeline(64, 48),
+        vec![Box::new(Recorder(seen.clone()))],
+        RunOptions::default(),
+    )
+    .unwrap();
+    let s = seen.lock().unwrap();
+    assert_eq!(s.frames.len(), 25);
+    assert!(s.frames.windows(2).all(|w| w[1].0 == w[0].0 + 1));
+    assert_eq!(s.bursts, vec![(0, 10), (1, 10), (2, 5)]);
+    assert!(s.finished);
+    assert_eq!(r.diagnostics.processed, 25);
+    assert_eq!(r.diagnostics.dropped, 0);
+    assert_eq!(r.diagnostics.bursts, 3);
+}
+
+#[test]
+fn frames_per_burst_from_the_config_overrides_the_source() {
+    let seen = Arc::new(Mutex::new(Seen::default()));
+    let opts = RunOptions {
+        bursts: BurstMode::FramesPerBurst(4),
+        ..RunOptions::default()
+    };
+    run(
+        pattern(10, 1000, None),
+        pipeline(64, 48),
+        vec![Box::new(Recorder(seen.clone()))],
+        opts,
+    )
+    .unwrap();
+    let s = seen.lock().unwrap();
+    assert_eq!(s.bursts, vec![(0, 4), (1, 4), (2, 2)]);
+}
+
+/// A sink slower than the camera: the ring fills and the newest frames are dropped,
+/// counted, and the frames that do arrive are still in order.
+#[test]
+fn a_full_ring_drops_the_newest_frames_and_counts_them() {
+    struct Slow(Arc<Mutex<Seen>>);
+    impl RecordSink for Slow {
+        fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
+            std::thread::sleep(std::time::Duration::from_millis(15));
+            self.0.lock().unwrap().frames.push((rec.meta.index, rec.meta.burst));
+            Ok(())
+        }
+        fn burst(&mut self, _rec: &BurstRecord) -> Result<(), RuntimeError> {
+            Ok(())
+        }
+    }
+    let seen = Arc::new(Mutex::new(Seen::default()));
+    let opts = RunOptions {
+        ring_slots: 2,
+        record_slots: 2,
+        ..RunOptions::default()
+    };
+    let r = run(
+        pattern(60, 10, Some(500.0)),
+        pipeline(64, 48),
+        vec![Box::new(Slow(seen.clone()))],
+        opts,
+    )
+    .unwrap();
+    let d = r.diagnostics;
+    let s = seen.lock().unwrap();
+    assert!(d.dropped > 0, "{d:?}");
+    assert_eq!(d.acquired, 60);
+    assert_eq!(d.processed + d.dropped, 60, "{d:?}");
+    assert_eq!(s.frames.len() as u64, d.processed);
+    assert!(s.frames.windows(2).all(|w| w[1].0 > w[0].0));
+}
