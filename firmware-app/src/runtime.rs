@@ -164,42 +164,53 @@ pub fn run(
     let mut processor = Processor::new(pipeline, stats.clone());
 
     std::thread::scope(|scope| -> Result<RunReport, RuntimeError> {
-        // ---------------- acquisition ----------------
+        // Acquisition and processing run as jobs of a dedicated rayon pool, so the
+        // stages' (and the simulator's) parallel loops start from a worker's own deque
+        // (capacity kept after warm-up) instead of rayon's global injector, which
+        // allocates a block every 63 jobs pushed from outside a pool.
         let acq_stats = stats.clone();
         let acq_out = out_tx.clone();
         let acq_opts = opts.clone();
-        let acq = std::thread::Builder::new()
-            .name("irfront-acq".into())
-            .spawn_scoped(scope, move || {
-                acquisition(
-                    source.as_mut(),
-                    free_rx,
-                    full_tx,
-                    acq_out,
-                    &acq_stats,
-                    &acq_opts,
-                    (w, h),
-                )
-            })
-            .map_err(|_| RuntimeError::Thread("acquisition"))?;
-
-        // ---------------- processing ----------------
         let proc_out = out_tx;
         let report = opts.report_to_stderr;
-        let proc = std::thread::Builder::new()
-            .name("irfront-proc".into())
+        let workers = std::thread::available_parallelism().map_or(2, |n| n.get()) + 2;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .thread_name(|i| format!("irfront-w{i}"))
+            .build()
+            .map_err(|_| RuntimeError::Thread("worker pool"))?;
+        let frame_loop = std::thread::Builder::new()
+            .name("irfront-loop".into())
             .spawn_scoped(scope, move || {
-                processing(
-                    &mut processor,
-                    full_rx,
-                    free_tx,
-                    rec_free_rx,
-                    burst_free_rx,
-                    proc_out,
-                    report,
-                )
+                let mut acq_result = Ok(());
+                let r = &mut acq_result;
+                pool.scope(|s| {
+                    s.spawn(move |_| {
+                        *r = acquisition(
+                            source.as_mut(),
+                            free_rx,
+                            full_tx,
+                            acq_out,
+                            &acq_stats,
+                            &acq_opts,
+                            (w, h),
+                        );
+                    });
+                    s.spawn(move |_| {
+                        processing(
+                            &mut processor,
+                            full_rx,
+                            free_tx,
+                            rec_free_rx,
+                            burst_free_rx,
+                            proc_out,
+                            report,
+                        );
+                    });
+                });
+                acq_result
             })
-            .map_err(|_| RuntimeError::Thread("processing"))?;
+            .map_err(|_| RuntimeError::Thread("frame loop"))?;
 
         // ---------------- writer (this thread) ----------------
         let mut first_err: Option<RuntimeError> = None;
@@ -252,8 +263,9 @@ pub fn run(
                 }
             }
         }
-        let acq_result = acq.join().map_err(|_| RuntimeError::Thread("acquisition"))?;
-        proc.join().map_err(|_| RuntimeError::Thread("processing"))?;
+        let acq_result = frame_loop
+            .join()
+            .map_err(|_| RuntimeError::Thread("frame loop"))?;
         let mut d = stats.snapshot();
         d.cpu_temp_c = cpu_temperature_c();
         for s in sinks.iter_mut() {
