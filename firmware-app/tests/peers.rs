@@ -1,0 +1,208 @@
+//! Tests against real peers: a pymavlink ground station on the other end of a `socat`
+//! pty pair, and the Python `mcap` reader. They FAIL when python3 / socat / the pip
+//! packages are missing (CI installs them), unless `IRFRONT_SKIP_PEERS=1`.
+
+mod common;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `socat` with two linked ptys `dir/air` and `dir/ground`.
+fn pty_pair(dir: &Path) -> (Killed, PathBuf, PathBuf) {
+    let air = dir.join("air");
+    let ground = dir.join("ground");
+    let child = Command::new("socat")
+        .arg(format!("pty,raw,echo=0,link={}", air.display()))
+        .arg(format!("pty,raw,echo=0,link={}", ground.display()))
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("socat starts");
+    let t = Instant::now();
+    while !(air.exists() && ground.exists()) {
+        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    (Killed(child), air, ground)
+}
+
+/// Starts the ground script and waits until it listens.
+fn ground(dev: &Path, args: &[&str]) -> Child {
+    let ready = dev.with_extension("ready");
+    let _ = std::fs::remove_file(&ready);
+    let child = Command::new("python3")
+        .arg(common::python_dir().join("ground_mavlink.py"))
+        .arg(dev)
+        .args(args)
+        .arg("--ready")
+        .arg(&ready)
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let t = Instant::now();
+    while !ready.exists() {
+        assert!(t.elapsed() < Duration::from_secs(20), "ground script never got ready");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+fn read_mcap(path: &Path, truncated: bool) -> serde_json::Value {
+    let mut c = Command::new("python3");
+    c.arg(common::python_dir().join("read_mcap.py")).arg(path);
+    if truncated {
+        c.arg("--truncated");
+    }
+    let out = c.output().expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "read_mcap.py failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    json_of(&out)
+}
+
+#[test]
+fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
+    if !common::peers_or_skip(&["socat", "python3"]) {
+        return;
+    }
+    let dir = common::scratch("demo-serial");
+    let (_socat, air, gnd) = pty_pair(&dir);
+    let g = ground(&gnd, &["--bursts", "3", "--timeout", "60"]);
+    let mcap = dir.join("demo.mcap");
+    let demo = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .args(["demo", "--serial"])
+        .arg(&air)
+        .arg("--output")
+        .arg(&mcap)
+        .args(["--sensor-px", "128"])
+        .output()
+        .expect("irfront demo runs");
+    let stdout = String::from_utf8_lossy(&demo.stdout);
+    assert!(
+        demo.status.success(),
+        "demo failed: {stdout}\n{}",
+        String::from_utf8_lossy(&demo.stderr)
+    );
+    assert!(stdout.contains(&mcap.display().to_string()), "{stdout}");
+    assert_eq!(stdout.matches("XTR_XC=").count(), 3, "{stdout}");
+    let out = g.wait_with_output().expect("ground script ends");
+    let seen = json_of(&out);
+    assert!(out.status.success(), "ground saw too little: {seen}");
+    assert!(seen["heartbeats"].as_u64().unwrap() >= 1, "{seen}");
+    assert_eq!(seen["heartbeat_src"][0], 1);
+    assert_eq!(seen["heartbeat_src"][1], 100);
+    assert_eq!(seen["heartbeat_src"][2], 30, "MAV_TYPE_CAMERA");
+    let names: Vec<&str> = seen["named"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n[0].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC"]);
+    for pair in seen["named"].as_array().unwrap().chunks(2) {
+        assert_eq!(pair[0][2], pair[1][2], "one time_boot_ms per burst");
+    }
+
+    let m = read_mcap(&mcap, false);
+    assert_eq!(m["topics"]["/irfront/front"], 30, "{m}");
+    assert_eq!(m["topics"]["/irfront/pose"], 30, "{m}");
+    assert_eq!(m["topics"]["/irfront/burst/summary"], 3, "{m}");
+    assert_eq!(m["schemas"]["foxglove.RawImage"], "protobuf");
+    assert_eq!(m["schemas"]["irfront.FrontLine"], "jsonschema");
+    assert_eq!(m["png"].as_array().unwrap().len(), 3, "{m}");
+    assert_eq!(m["raw"].as_array().unwrap().len(), 3, "{m}");
+    assert_eq!(m["png"][0][2], 16, "16-bit PNG");
+    assert_eq!(m["raw"][0][2], "32FC1");
+    assert_eq!(m["png"][0][0], m["raw"][0][0], "both images on the grid");
+    assert!(m["metadata"].as_array().unwrap().iter().any(|n| n == "irfront.rig"));
+    assert_eq!(m["attachments"][0][0], "rig.toml");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `irfront run` with bursts by MAVLink command: the ground requests 5 images, gets the
+/// ACK, 5 CAMERA_IMAGE_CAPTURED and the burst's numbers; then irfront is killed with
+/// SIGKILL and its MCAP still reads back up to the last complete chunk.
+#[test]
+fn run_captures_on_command_and_survives_kill_9() {
+    if !common::peers_or_skip(&["socat", "python3"]) {
+        return;
+    }
+    let dir = common::scratch("run-command");
+    let (_socat, air, gnd) = pty_pair(&dir);
+    let rig = common::write_rig(&dir, &common::small_rig(64, 48));
+    let cfg = dir.join("flight.toml");
+    let mut f = std::fs::File::create(&cfg).unwrap();
+    write!(
+        f,
+        r#"
+rig = "{rig}"
+[source]
+kind = "pattern"
+width = 64
+height = 48
+fps = 50
+[calibration]
+identity = true
+[mcap]
+dir = "{mcap}"
+flush_s = 0.2
+[telemetry]
+serial = "{air}"
+[bursts]
+mode = "command"
+"#,
+        rig = rig.display(),
+        mcap = dir.join("mcap").display(),
+        air = air.display()
+    )
+    .unwrap();
+    drop(f);
+    let irfront = Killed(
+        Command::new(env!("CARGO_BIN_EXE_irfront"))
+            .arg("run")
+            .arg("--config")
+            .arg(&cfg)
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("irfront run starts"),
+    );
+    let g = ground(&gnd, &["--bursts", "1", "--capture", "5", "--timeout", "20"]);
+    let out = g.wait_with_output().expect("ground ends");
+    let seen = json_of(&out);
+    assert!(out.status.success(), "ground saw too little: {seen}");
+    assert_eq!(seen["captured"], 5, "{seen}");
+    assert!(seen["capture_status"].as_u64().unwrap() >= 1, "{seen}");
+    // Let a diagnostics tick and a chunk flush happen, then SIGKILL.
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut child = irfront;
+    child.0.kill().expect("kill -9");
+    let _ = child.0.wait();
+    let files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let m = read_mcap(&files[0], true);
+    assert_eq!(m["topics"]["/irfront/front"], 5, "{m}");
+    assert_eq!(m["topics"]["/irfront/burst/summary"], 1, "{m}");
+    assert_eq!(m["summary_burst"][0][1], 5, "{m}");
+    assert!(m["topics"]["/irfront/diagnostics"].as_u64().unwrap() >= 1, "{m}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
