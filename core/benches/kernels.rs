@@ -72,13 +72,19 @@ fn image() -> Image<f32> {
             s ^= s >> 7;
             s ^= s << 17;
             let (x, y) = ((i % N) as f32, (i / N) as f32);
-            20.0 + 5.0 * (x * 0.01).sin() * (y * 0.013).cos() + (s >> 40) as f32 / (1u64 << 24) as f32
+            20.0 + 5.0 * (x * 0.01).sin() * (y * 0.013).cos()
+                + (s >> 40) as f32 / (1u64 << 24) as f32
         })
         .collect();
     Image::from_vec(N, N, data).unwrap_or_else(|_| Image::new(N, N, 0.0))
 }
 
-fn row(name: &str, fast: impl FnMut() + Send, reference: Option<&mut (dyn FnMut() + Send)>, pools: &[rayon::ThreadPool]) {
+fn row(
+    name: &str,
+    fast: impl FnMut() + Send,
+    reference: Option<&mut (dyn FnMut() + Send)>,
+    pools: &[rayon::ThreadPool],
+) {
     let mut fast = fast;
     let (t1, a1) = pools[0].install(|| time(&mut fast));
     let (t2, a2) = pools[1].install(|| time(&mut fast));
@@ -90,17 +96,26 @@ fn row(name: &str, fast: impl FnMut() + Send, reference: Option<&mut (dyn FnMut(
 fn main() {
     let pools: Vec<rayon::ThreadPool> = [1, 2]
         .iter()
-        .map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool"))
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("pool")
+        })
         .collect();
     let src = image();
     let mut dst = Image::new(N, N, 0.0f32);
     let mut dst2 = Image::new(N, N, 0.0f32);
     println!("1024x1024 f32, ms per call (best of runs); reference timed once");
-    println!("{:<28} {:>9} {:>9} {:>9}   allocs/call (1T/2T)", "kernel", "fast 1T", "fast 2T", "ref 1T");
+    println!(
+        "{:<28} {:>9} {:>9} {:>9}   allocs/call (1T/2T)",
+        "kernel", "fast 1T", "fast 2T", "ref 1T"
+    );
     if std::env::var("PASSES").is_ok() {
         let rg = irfront_core::kernels::recursive::RecursiveGaussian::new(24.0);
         let mut tmp = vec![0.0f32; N * N];
-        let (tv, _) = pools[0].install(|| time(|| rg.vertical_to_blocks(src.as_slice(), N, N, &mut tmp)));
+        let (tv, _) =
+            pools[0].install(|| time(|| rg.vertical_to_blocks(src.as_slice(), N, N, &mut tmp)));
         let d = dst.as_mut_slice();
         let (th, _) = pools[0].install(|| time(|| rg.horizontal_from_blocks(&tmp, N, N, d)));
         println!("passes: vertical {tv:.3} horizontal {th:.3}");
@@ -127,36 +142,76 @@ fn main() {
         }
         let mut g = GaussianBlur::new(N, N, 24.0).expect("blur");
         let d = &mut dst;
-        row("gaussian masked sigma 24", || g.process_masked(&holes, d).expect("m"), None, &pools);
+        row(
+            "gaussian masked sigma 24",
+            || g.process_masked(&holes, d).expect("m"),
+            None,
+            &pools,
+        );
     }
     {
         let d = &mut dst;
         let mut d2 = Image::new(N, N, 0.0);
-        row("median 3x3", || median3(&src, d).expect("m"), Some(&mut || median3_reference(&src, &mut d2).expect("m")), &pools);
+        row(
+            "median 3x3",
+            || median3(&src, d).expect("m"),
+            Some(&mut || median3_reference(&src, &mut d2).expect("m")),
+            &pools,
+        );
     }
     {
         let d = &mut dst;
         let mut d2 = Image::new(N, N, 0.0);
-        row("median 5x5", || median5(&src, d).expect("m"), Some(&mut || median5_reference(&src, &mut d2).expect("m")), &pools);
+        row(
+            "median 5x5",
+            || median5(&src, d).expect("m"),
+            Some(&mut || median5_reference(&src, &mut d2).expect("m")),
+            &pools,
+        );
     }
     {
         let (gx, gy) = (&mut dst, &mut dst2);
         let (mut rx, mut ry) = (Image::new(N, N, 0.0), Image::new(N, N, 0.0));
-        row("sobel", || sobel(&src, gx, gy).expect("s"), Some(&mut || sobel_reference(&src, &mut rx, &mut ry).expect("s")), &pools);
+        row(
+            "sobel",
+            || sobel(&src, gx, gy).expect("s"),
+            Some(&mut || sobel_reference(&src, &mut rx, &mut ry).expect("s")),
+            &pools,
+        );
     }
     {
         let mut he = HistEq::new(N, N);
         let mut hr = HistEq::new(N, N);
         let d = &mut dst;
         let mut d2 = Image::new(N, N, 0.0);
-        row("histeq f32", || he.process(&src, d).expect("h"), Some(&mut || hr.process_reference(&src, &mut d2).expect("h")), &pools);
-        let raw = Image::from_vec(N, N, src.as_slice().iter().map(|v| (v * 1000.0) as u16).collect()).expect("raw");
+        row(
+            "histeq f32",
+            || he.process(&src, d).expect("h"),
+            Some(&mut || hr.process_reference(&src, &mut d2).expect("h")),
+            &pools,
+        );
+        let raw = Image::from_vec(
+            N,
+            N,
+            src.as_slice().iter().map(|v| (v * 1000.0) as u16).collect(),
+        )
+        .expect("raw");
         let mut out = Image::new(N, N, 0u16);
         let mut he = HistEq::new(N, N);
-        row("histeq u16", || he.equalize_u16(&raw, &mut out).expect("h"), None, &pools);
+        row(
+            "histeq u16",
+            || he.equalize_u16(&raw, &mut out).expect("h"),
+            None,
+            &pools,
+        );
     }
     // LUT vs the exact Planck inverse.
-    let curve = PlanckCurve { r: 1.46e6, b: 1500.0, f: 1.0, o: -1336.0 };
+    let curve = PlanckCurve {
+        r: 1.46e6,
+        b: 1500.0,
+        f: 1.0,
+        o: -1336.0,
+    };
     {
         let lut = PlanckLut::new(curve, 0.0, 16383.0);
         let counts: Vec<f32> = (0..N * N).map(|i| 2000.0 + (i % 12000) as f32).collect();
@@ -180,14 +235,41 @@ fn main() {
     let calib = RadiometricCalibration {
         width: N,
         height: N,
-        gain: (0..n).map(|i| 1.0 + 0.02 * ((i % 13) as f32 / 13.0 - 0.5)).collect(),
-        offset: (0..n).map(|i| 10.0 * ((i % 7) as f32 / 7.0 - 0.5)).collect(),
-        bad: (0..n).map(|i| if i % 997 == 0 { BadPixel::Dead } else { BadPixel::Good }).collect(),
+        gain: (0..n)
+            .map(|i| 1.0 + 0.02 * ((i % 13) as f32 / 13.0 - 0.5))
+            .collect(),
+        offset: (0..n)
+            .map(|i| 10.0 * ((i % 7) as f32 / 7.0 - 0.5))
+            .collect(),
+        bad: (0..n)
+            .map(|i| {
+                if i % 997 == 0 {
+                    BadPixel::Dead
+                } else {
+                    BadPixel::Good
+                }
+            })
+            .collect(),
         curve,
         plate_residual_k: vec![],
     };
     let mut st = Radiometry::new(&calib, &ProcessingSpec::default()).expect("stage");
-    let raw = Image::from_vec(N, N, src.as_slice().iter().map(|&t| curve.counts(t as f64 + 273.15) as u16).collect()).expect("raw");
+    let raw = Image::from_vec(
+        N,
+        N,
+        src.as_slice()
+            .iter()
+            .map(|&t| curve.counts(t as f64 + 273.15) as u16)
+            .collect(),
+    )
+    .expect("raw");
     let (t, v) = (&mut dst, &mut dst2);
-    row("front-end (sigma 24)", || { st.process(&raw, 10.0, t, v).expect("front"); }, None, &pools);
+    row(
+        "front-end (sigma 24)",
+        || {
+            st.process(&raw, 10.0, t, v).expect("front");
+        },
+        None,
+        &pools,
+    );
 }

@@ -7,9 +7,9 @@ use std::sync::atomic::AtomicU64;
 use std::time::Duration;
 
 use irfront_bundle::Bundle;
+use irfront_core::Rig;
 use irfront_core::pipeline::Pipeline;
 use irfront_core::radiometry::{BadPixel, RadiometricCalibration};
-use irfront_core::Rig;
 use irfront_tools::sim::SimOptions;
 
 use crate::RuntimeError;
@@ -56,7 +56,11 @@ pub fn run_info(rig: &Rig, calib: &RadiometricCalibration, what: &str) -> RunInf
     }
 }
 
-fn pipeline(rig: &Rig, calib: &RadiometricCalibration, what: &Path) -> Result<Pipeline, RuntimeError> {
+fn pipeline(
+    rig: &Rig,
+    calib: &RadiometricCalibration,
+    what: &Path,
+) -> Result<Pipeline, RuntimeError> {
     Pipeline::new(rig, calib).map_err(|source| RuntimeError::Pipeline {
         what: what.display().to_string(),
         source,
@@ -147,7 +151,10 @@ pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
                 Arc::new(AtomicU64::new(f64::NAN.to_bits())),
             )?;
             if !t.wait_connected(Duration::from_secs(3)) {
-                eprintln!("irfront demo: {} not open yet; telemetry will retry", dev.display());
+                eprintln!(
+                    "irfront demo: {} not open yet; telemetry will retry",
+                    dev.display()
+                );
             }
             sinks.push(Box::new(t.sink()));
             Some(t)
@@ -220,7 +227,9 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
                 frames,
                 frames_per_burst,
             } => {
-                let rig = rig_override.clone().ok_or_else(|| cfg_err("rig", "required".into()))?;
+                let rig = rig_override
+                    .clone()
+                    .ok_or_else(|| cfg_err("rig", "required".into()))?;
                 let s = PatternSource::new(PatternOptions {
                     width: *width,
                     height: *height,
@@ -232,11 +241,15 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
                 (Box::new(s), rig, None)
             }
             SourceConfig::Aravis { .. } => {
-                let rig = rig_override.clone().ok_or_else(|| cfg_err("rig", "required".into()))?;
+                let rig = rig_override
+                    .clone()
+                    .ok_or_else(|| cfg_err("rig", "required".into()))?;
                 (camera_source(&cfg.source, &rig, config)?, rig, None)
             }
             SourceConfig::V4l { .. } => {
-                let rig = rig_override.clone().ok_or_else(|| cfg_err("rig", "required".into()))?;
+                let rig = rig_override
+                    .clone()
+                    .ok_or_else(|| cfg_err("rig", "required".into()))?;
                 (camera_source(&cfg.source, &rig, config)?, rig, None)
             }
         };
@@ -344,7 +357,9 @@ fn camera_source(
             },
         )?)),
         #[cfg(feature = "v4l")]
-        SourceConfig::V4l { device, shift } => Ok(Box::new(crate::source::v4l::open(device, w, h, *shift)?)),
+        SourceConfig::V4l { device, shift } => {
+            Ok(Box::new(crate::source::v4l::open(device, w, h, *shift)?))
+        }
         _ => Err(RuntimeError::Config {
             path: config.into(),
             key: "source.kind".into(),

@@ -76,7 +76,14 @@ mod tests {
     fn cli_shapes() {
         Cli::command().debug_assert();
         let c = Cli::try_parse_from([
-            "irfront", "replay", "b", "--output", "r.mcap", "--summary", "s.csv", "--pace",
+            "irfront",
+            "replay",
+            "b",
+            "--output",
+            "r.mcap",
+            "--summary",
+            "s.csv",
+            "--pace",
             "recorded",
         ])
         .unwrap();

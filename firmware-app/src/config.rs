@@ -459,10 +459,7 @@ impl FlightConfig {
                     ));
                 }
             }),
-            "gap" => BurstMode::Gap(pos(
-                "bursts.gap_s",
-                self.bursts.gap_s.unwrap_or(f64::NAN),
-            )?),
+            "gap" => BurstMode::Gap(pos("bursts.gap_s", self.bursts.gap_s.unwrap_or(f64::NAN))?),
             "command" => BurstMode::Command,
             m => {
                 return Err(bad(
@@ -474,16 +471,34 @@ impl FlightConfig {
         match self.freestream.kind.as_str() {
             "source" => {}
             "fixed" if self.freestream.value_c.is_some_and(f64::is_finite) => {}
-            "fixed" => return Err(bad("freestream.value_c", "kind \"fixed\" needs a finite value".into())),
+            "fixed" => {
+                return Err(bad(
+                    "freestream.value_c",
+                    "kind \"fixed\" needs a finite value".into(),
+                ));
+            }
             "mavlink" => match &self.freestream.name {
                 Some(n) if !n.is_empty() && n.len() <= 10 => {
                     if self.telemetry.is_none() {
-                        return Err(bad("freestream.kind", "\"mavlink\" needs [telemetry]".into()));
+                        return Err(bad(
+                            "freestream.kind",
+                            "\"mavlink\" needs [telemetry]".into(),
+                        ));
                     }
                 }
-                _ => return Err(bad("freestream.name", "kind \"mavlink\" needs a name of 1..=10 characters".into())),
+                _ => {
+                    return Err(bad(
+                        "freestream.name",
+                        "kind \"mavlink\" needs a name of 1..=10 characters".into(),
+                    ));
+                }
             },
-            k => return Err(bad("freestream.kind", format!("must be source, fixed or mavlink, got {k:?}"))),
+            k => {
+                return Err(bad(
+                    "freestream.kind",
+                    format!("must be source, fixed or mavlink, got {k:?}"),
+                ));
+            }
         }
         if bursts == BurstMode::Command && self.telemetry.is_none() {
             return Err(bad("bursts.mode", "\"command\" needs [telemetry]".into()));
@@ -503,10 +518,16 @@ impl FlightConfig {
                     }
                     (None, Some(r)) => {
                         let remote: SocketAddr = r.parse().map_err(|e| {
-                            bad("telemetry.udp_remote", format!("{r:?} is not host:port: {e}"))
+                            bad(
+                                "telemetry.udp_remote",
+                                format!("{r:?} is not host:port: {e}"),
+                            )
                         })?;
                         let bind: SocketAddr = t.udp_bind.parse().map_err(|e| {
-                            bad("telemetry.udp_bind", format!("{:?} is not host:port: {e}", t.udp_bind))
+                            bad(
+                                "telemetry.udp_bind",
+                                format!("{:?} is not host:port: {e}", t.udp_bind),
+                            )
                         })?;
                         LinkSpec::Udp { bind, remote }
                     }
@@ -591,9 +612,11 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("bursts.frames_per_burst"), "{e}");
-        let e = parse(&format!("{base}[telemetry]\nserial = \"/dev/x\"\nsigning_key = \"abc\"\n"))
-            .unwrap_err()
-            .to_string();
+        let e = parse(&format!(
+            "{base}[telemetry]\nserial = \"/dev/x\"\nsigning_key = \"abc\"\n"
+        ))
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("telemetry.signing_key"), "{e}");
         let e = parse(&format!("{base}[bursts]\nmode = \"command\"\n"))
             .unwrap_err()

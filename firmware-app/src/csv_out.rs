@@ -14,7 +14,8 @@ use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::RecordSink;
 
 /// Header of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s";
+pub const SUMMARY_HEADER: &str =
+    "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s";
 /// Header of `fronts.csv`.
 pub const FRONTS_HEADER: &str = "frame,burst,z_mm,x_mm,xc";
 /// Header of `poses.csv`.
@@ -85,8 +86,16 @@ impl RecordSink for CsvSink {
         if let Some(f) = &mut self.fronts {
             for (i, (&x, &xc)) in rec.front.x_mm.iter().zip(&rec.front.xc).enumerate() {
                 if x.is_finite() && xc.is_finite() {
-                    writeln!(f.w, "{},{},{},{},{}", m.index, m.burst, self.grid.z(i), x, xc)
-                        .map_err(|e| f.err(e))?;
+                    writeln!(
+                        f.w,
+                        "{},{},{},{},{}",
+                        m.index,
+                        m.burst,
+                        self.grid.z(i),
+                        x,
+                        xc
+                    )
+                    .map_err(|e| f.err(e))?;
                 }
             }
         }

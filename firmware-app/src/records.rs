@@ -4,7 +4,9 @@
 
 use irfront_core::Image;
 use irfront_core::grid::Grid;
-use irfront_core::pipeline::{BurstProducts, FrameMeta, FrameOutput, MAX_FRAMES_PER_BURST, StageTimings};
+use irfront_core::pipeline::{
+    BurstProducts, FrameMeta, FrameOutput, MAX_FRAMES_PER_BURST, StageTimings,
+};
 use irfront_core::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
 
 /// One processed frame.

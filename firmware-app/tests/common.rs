@@ -73,7 +73,10 @@ pub fn peers_or_skip(tools: &[&str]) -> bool {
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false);
-        assert!(ok, "{t} is required for this test (set IRFRONT_SKIP_PEERS=1 to skip)");
+        assert!(
+            ok,
+            "{t} is required for this test (set IRFRONT_SKIP_PEERS=1 to skip)"
+        );
     }
     let py = std::process::Command::new("python3")
         .args(["-c", "import pymavlink, mcap, serial"])

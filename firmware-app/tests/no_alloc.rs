@@ -49,7 +49,19 @@ unsafe impl GlobalAlloc for Counting {
             if i < SIZES.len() {
                 SIZES[i].store(l.size() as u64, Ordering::Relaxed);
             }
-            if BT.load(Ordering::Relaxed) { GUARD.with(|g| if !g.get() { g.set(true); let was = COUNTING.swap(false, Ordering::SeqCst); let bt = std::backtrace::Backtrace::force_capture(); let name = std::thread::current().name().map(|s| s.to_string()); eprintln!("ALLOC {} in {:?}\n{bt}", l.size(), name); COUNTING.store(was, Ordering::SeqCst); g.set(false); }); }
+            if BT.load(Ordering::Relaxed) {
+                GUARD.with(|g| {
+                    if !g.get() {
+                        g.set(true);
+                        let was = COUNTING.swap(false, Ordering::SeqCst);
+                        let bt = std::backtrace::Backtrace::force_capture();
+                        let name = std::thread::current().name().map(|s| s.to_string());
+                        eprintln!("ALLOC {} in {:?}\n{bt}", l.size(), name);
+                        COUNTING.store(was, Ordering::SeqCst);
+                        g.set(false);
+                    }
+                });
+            }
         }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }

@@ -51,7 +51,10 @@ fn ground(dev: &Path, args: &[&str]) -> Child {
         .expect("python3 starts");
     let t = Instant::now();
     while !ready.exists() {
-        assert!(t.elapsed() < Duration::from_secs(20), "ground script never got ready");
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "ground script never got ready"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     child
@@ -115,7 +118,12 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
         .iter()
         .map(|n| n[0].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC"]);
+    assert_eq!(
+        names,
+        [
+            "XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC"
+        ]
+    );
     for pair in seen["named"].as_array().unwrap().chunks(2) {
         assert_eq!(pair[0][2], pair[1][2], "one time_boot_ms per burst");
     }
@@ -131,7 +139,13 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
     assert_eq!(m["png"][0][2], 16, "16-bit PNG");
     assert_eq!(m["raw"][0][2], "32FC1");
     assert_eq!(m["png"][0][0], m["raw"][0][0], "both images on the grid");
-    assert!(m["metadata"].as_array().unwrap().iter().any(|n| n == "irfront.rig"));
+    assert!(
+        m["metadata"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n == "irfront.rig")
+    );
     assert_eq!(m["attachments"][0][0], "rig.toml");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -183,7 +197,10 @@ mode = "command"
             .spawn()
             .expect("irfront run starts"),
     );
-    let g = ground(&gnd, &["--bursts", "1", "--capture", "5", "--timeout", "20"]);
+    let g = ground(
+        &gnd,
+        &["--bursts", "1", "--capture", "5", "--timeout", "20"],
+    );
     let out = g.wait_with_output().expect("ground ends");
     let seen = json_of(&out);
     assert!(out.status.success(), "ground saw too little: {seen}");
@@ -203,6 +220,9 @@ mode = "command"
     assert_eq!(m["topics"]["/irfront/front"], 5, "{m}");
     assert_eq!(m["topics"]["/irfront/burst/summary"], 1, "{m}");
     assert_eq!(m["summary_burst"][0][1], 5, "{m}");
-    assert!(m["topics"]["/irfront/diagnostics"].as_u64().unwrap() >= 1, "{m}");
+    assert!(
+        m["topics"]["/irfront/diagnostics"].as_u64().unwrap() >= 1,
+        "{m}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -24,7 +24,11 @@ struct Recorder(Arc<Mutex<Seen>>);
 
 impl RecordSink for Recorder {
     fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
-        self.0.lock().unwrap().frames.push((rec.meta.index, rec.meta.burst));
+        self.0
+            .lock()
+            .unwrap()
+            .frames
+            .push((rec.meta.index, rec.meta.burst));
         Ok(())
     }
     fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
@@ -105,7 +109,11 @@ fn a_full_ring_drops_the_newest_frames_and_counts_them() {
     impl RecordSink for Slow {
         fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
             std::thread::sleep(std::time::Duration::from_millis(15));
-            self.0.lock().unwrap().frames.push((rec.meta.index, rec.meta.burst));
+            self.0
+                .lock()
+                .unwrap()
+                .frames
+                .push((rec.meta.index, rec.meta.burst));
             Ok(())
         }
         fn burst(&mut self, _rec: &BurstRecord) -> Result<(), RuntimeError> {

@@ -88,7 +88,8 @@ impl GaussianBlur {
         let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
         self.rec.vertical_to_blocks(src.as_slice(), w, h, tmp);
-        self.rec.horizontal_from_blocks(tmp, w, h, dst.as_mut_slice());
+        self.rec
+            .horizontal_from_blocks(tmp, w, h, dst.as_mut_slice());
         Ok(())
     }
 
@@ -98,7 +99,8 @@ impl GaussianBlur {
         let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
         self.rec.vertical_to_blocks(buf.as_slice(), w, h, tmp);
-        self.rec.horizontal_from_blocks(tmp, w, h, buf.as_mut_slice());
+        self.rec
+            .horizontal_from_blocks(tmp, w, h, buf.as_mut_slice());
         Ok(())
     }
 
@@ -137,7 +139,8 @@ impl GaussianBlur {
         let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
         self.rec.vertical_to_blocks(dst.as_slice(), w, h, tmp);
-        self.rec.horizontal_from_blocks(tmp, w, h, dst.as_mut_slice());
+        self.rec
+            .horizontal_from_blocks(tmp, w, h, dst.as_mut_slice());
         self.rec.vertical_to_blocks(self.mask.as_slice(), w, h, tmp);
         self.rec
             .horizontal_from_blocks(tmp, w, h, self.mask.as_mut_slice());

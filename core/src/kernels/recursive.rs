@@ -155,7 +155,13 @@ impl RecursiveGaussian {
         }
         // Anticausal start from the replicated last row (Triggs–Sdika).
         let last = &src[(h - 1) * w + x0..(h - 1) * w + x0 + bw];
-        let at = |k: usize, l: usize| if k < h { out[(h - 1 - k) * bw + l] } else { first[l] };
+        let at = |k: usize, l: usize| {
+            if k < h {
+                out[(h - 1 - k) * bw + l]
+            } else {
+                first[l]
+            }
+        };
         let (mut t1, mut t2, mut t3) = ([0.0f32; BLOCK_W], [0.0f32; BLOCK_W], [0.0f32; BLOCK_W]);
         for l in 0..bw {
             [t1[l], t2[l], t3[l]] = self.tail(last[l], at(0, l), at(1, l), at(2, l));
@@ -198,7 +204,8 @@ impl RecursiveGaussian {
             let bw = BLOCK_W.min(w - blk * BLOCK_W);
             (bw, &tmp[blk * BLOCK_W * h..blk * BLOCK_W * h + bw * h])
         };
-        let first: [f32; ROWS] = core::array::from_fn(|l| tile_of(0).1[(y0 + l.min(nr - 1)) * tile_of(0).0]);
+        let first: [f32; ROWS] =
+            core::array::from_fn(|l| tile_of(0).1[(y0 + l.min(nr - 1)) * tile_of(0).0]);
         let (mut s1, mut s2, mut s3) = (first, first, first);
         for blk in 0..nblk {
             let (bw, src) = tile_of(blk);
@@ -228,7 +235,13 @@ impl RecursiveGaussian {
         let mut t = [[0.0f32; ROWS]; 3];
         for l in 0..ROWS {
             let r = l.min(nr - 1);
-            let at = |k: usize| if k < w { out[r * w + w - 1 - k] } else { first[l] };
+            let at = |k: usize| {
+                if k < w {
+                    out[r * w + w - 1 - k]
+                } else {
+                    first[l]
+                }
+            };
             let u = src_last[(y0 + r) * bw_last + bw_last - 1];
             let tl = self.tail(u, at(0), at(1), at(2));
             for j in 0..3 {

@@ -207,10 +207,20 @@ impl McapSink {
             w.add_channel(id, topic, "protobuf", &none)
         };
         let ch = Channels {
-            front: json(&mut w, schemas::FRONT_SCHEMA_NAME, schemas::front_schema(), TOPIC_FRONT)
-                .map_err(&e)?,
-            pose: json(&mut w, schemas::POSE_SCHEMA_NAME, schemas::pose_schema(), TOPIC_POSE)
-                .map_err(&e)?,
+            front: json(
+                &mut w,
+                schemas::FRONT_SCHEMA_NAME,
+                schemas::front_schema(),
+                TOPIC_FRONT,
+            )
+            .map_err(&e)?,
+            pose: json(
+                &mut w,
+                schemas::POSE_SCHEMA_NAME,
+                schemas::pose_schema(),
+                TOPIC_POSE,
+            )
+            .map_err(&e)?,
             summary: json(
                 &mut w,
                 schemas::SUMMARY_SCHEMA_NAME,
@@ -218,8 +228,13 @@ impl McapSink {
                 TOPIC_SUMMARY,
             )
             .map_err(&e)?,
-            average: proto(&mut w, "foxglove.RawImage", foxglove::RAW_IMAGE_FDS, TOPIC_AVERAGE)
-                .map_err(&e)?,
+            average: proto(
+                &mut w,
+                "foxglove.RawImage",
+                foxglove::RAW_IMAGE_FDS,
+                TOPIC_AVERAGE,
+            )
+            .map_err(&e)?,
             human: proto(
                 &mut w,
                 "foxglove.CompressedImage",

@@ -24,7 +24,8 @@ impl SimSource {
     /// come at their simulated times and the source behaves like a live camera (a full
     /// ring drops the newest frame).
     pub fn new(scenario: &str, opts: SimOptions, pace: Pace) -> Result<Self, RuntimeError> {
-        let cam = SimCamera::new(scenario, opts).map_err(|e| RuntimeError::Simulator(e.to_string()))?;
+        let cam =
+            SimCamera::new(scenario, opts).map_err(|e| RuntimeError::Simulator(e.to_string()))?;
         let c = &cam.rig().camera;
         let size = (c.width, c.height);
         let n = cam.n_frames();

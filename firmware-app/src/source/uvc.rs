@@ -83,8 +83,7 @@ pub fn negotiate<D: UvcDevice>(
         });
     }
     let n = dev.set_format(FourCc::Y16, width, height)?;
-    if n.fourcc != FourCc::Y16 || n.width != width || n.height != height || n.stride < 2 * width
-    {
+    if n.fourcc != FourCc::Y16 || n.width != width || n.height != height || n.stride < 2 * width {
         return Err(SourceError::Fatal {
             what: "v4l format".into(),
             reason: format!(

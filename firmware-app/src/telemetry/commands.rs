@@ -49,7 +49,9 @@ pub fn handle(ctx: &CommandContext<'_>, msg: &MavMessage) -> (Replies, Effect) {
     let mut out = Replies::new();
     let mut effect = Effect::None;
     match msg {
-        MavMessage::COMMAND_LONG(c) if addressed_to_us(ctx, c.target_system, c.target_component) => {
+        MavMessage::COMMAND_LONG(c)
+            if addressed_to_us(ctx, c.target_system, c.target_component) =>
+        {
             let ack = |r| frames::command_ack(c.command, r);
             match c.command {
                 MavCmd::MAV_CMD_IMAGE_START_CAPTURE => {
@@ -135,22 +137,43 @@ mod tests {
     #[test]
     fn start_capture_is_acked_and_arms_the_capture() {
         let c = CaptureControl::default();
-        let (r, _) = handle(&ctx(&c, true), &cmd(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 5.0, 100));
-        assert!(matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED));
+        let (r, _) = handle(
+            &ctx(&c, true),
+            &cmd(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 5.0, 100),
+        );
+        assert!(
+            matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_ACCEPTED)
+        );
         assert!(c.is_active());
-        let (r, _) = handle(&ctx(&c, false), &cmd(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 5.0, 0));
-        assert!(matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_DENIED));
+        let (r, _) = handle(
+            &ctx(&c, false),
+            &cmd(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 5.0, 0),
+        );
+        assert!(
+            matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_DENIED)
+        );
     }
 
     #[test]
     fn other_components_and_unknown_commands() {
         let c = CaptureControl::default();
-        let (r, _) = handle(&ctx(&c, true), &cmd(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 5.0, 1));
+        let (r, _) = handle(
+            &ctx(&c, true),
+            &cmd(MavCmd::MAV_CMD_IMAGE_START_CAPTURE, 0.0, 5.0, 1),
+        );
         assert!(r.is_empty());
-        let (r, _) = handle(&ctx(&c, true), &cmd(MavCmd::MAV_CMD_REQUEST_MESSAGE, 262.0, 0.0, 100));
+        let (r, _) = handle(
+            &ctx(&c, true),
+            &cmd(MavCmd::MAV_CMD_REQUEST_MESSAGE, 262.0, 0.0, 100),
+        );
         assert!(matches!(&r[1], MavMessage::CAMERA_CAPTURE_STATUS(_)));
-        let (r, _) = handle(&ctx(&c, true), &cmd(MavCmd::MAV_CMD_REQUEST_MESSAGE, 9999.0, 0.0, 100));
-        assert!(matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_UNSUPPORTED));
+        let (r, _) = handle(
+            &ctx(&c, true),
+            &cmd(MavCmd::MAV_CMD_REQUEST_MESSAGE, 9999.0, 0.0, 100),
+        );
+        assert!(
+            matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_UNSUPPORTED)
+        );
     }
 
     #[test]

@@ -21,7 +21,9 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use mavlink::dialects::common::{MavMessage, MavSeverity};
 use mavlink::error::MessageReadError;
-use mavlink::{MAVLinkMessageRaw, MavlinkReader, MavlinkVersion, Message as _, SigningConfig, SigningData};
+use mavlink::{
+    MAVLinkMessageRaw, MavlinkReader, MavlinkVersion, Message as _, SigningConfig, SigningData,
+};
 
 use crate::RuntimeError;
 use crate::burst::CaptureControl;
@@ -209,7 +211,10 @@ fn link_loop(s: &Shared) {
             Err(e) => {
                 Stats::inc(&s.stats.link_errors);
                 if !reported_down {
-                    eprintln!("irfront: telemetry link {} unavailable: {e}; retrying", s.cfg.link);
+                    eprintln!(
+                        "irfront: telemetry link {} unavailable: {e}; retrying",
+                        s.cfg.link
+                    );
                     reported_down = true;
                 }
                 sleep_unless_stopped(s, backoff);
@@ -336,13 +341,21 @@ impl RecordSink for TelemetrySink {
     fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
         let s = &rec.summary;
         let t = self.shared.time_boot_ms();
-        self.shared
-            .send(&frames::named_value_float("XTR_XC", s.dominant_xc as f32, t));
-        self.shared
-            .send(&frames::named_value_float("XTR_UNC", s.uncertainty_xc as f32, t));
+        self.shared.send(&frames::named_value_float(
+            "XTR_XC",
+            s.dominant_xc as f32,
+            t,
+        ));
+        self.shared.send(&frames::named_value_float(
+            "XTR_UNC",
+            s.uncertainty_xc as f32,
+            t,
+        ));
         if self.shared.cfg.command_mode {
-            self.shared
-                .send(&frames::camera_capture_status(t, self.shared.capture.is_active()));
+            self.shared.send(&frames::camera_capture_status(
+                t,
+                self.shared.capture.is_active(),
+            ));
         }
         if self.shared.cfg.echo {
             println!(

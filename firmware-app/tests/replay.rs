@@ -1,0 +1,78 @@
+//! `irfront replay` end to end on a simulated bundle: CSVs per FORMAT.md §3, a corrupt
+//! frame reported and skipped, an unprocessable bundle → one-line error, non-zero exit.
+
+mod common;
+
+use std::process::Command;
+
+use irfront_tools::sim::SimOptions;
+
+fn bundle(dir: &std::path::Path) -> std::path::PathBuf {
+    let b = dir.join("bundle");
+    let opts = SimOptions {
+        bursts: 2,
+        frames_per_burst: 3,
+        sensor_px: Some(96),
+        ..SimOptions::default()
+    };
+    irfront_tools::sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
+    b
+}
+
+#[test]
+fn replay_writes_csvs_and_skips_a_corrupt_frame() {
+    let dir = common::scratch("replay");
+    let b = bundle(&dir);
+    // Corrupt the third frame (row 2 of frames.csv).
+    let rows = irfront_bundle::read_frames_csv(&b.join("frames.csv")).unwrap();
+    std::fs::write(b.join(&rows[2].file), b"P5\n96 96\n65535\nshort").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("replay")
+        .arg(&b)
+        .arg("--output")
+        .arg(dir.join("run.mcap"))
+        .arg("--summary")
+        .arg(dir.join("s.csv"))
+        .arg("--fronts")
+        .arg(dir.join("f.csv"))
+        .arg("--poses")
+        .arg(dir.join("p.csv"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("skipping frame 2"), "{stderr}");
+    let s = std::fs::read_to_string(dir.join("s.csv")).unwrap();
+    let lines: Vec<&str> = s.lines().collect();
+    assert_eq!(
+        lines[0],
+        "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s"
+    );
+    assert_eq!(lines.len(), 3, "{s}");
+    assert!(lines[1].starts_with("0,2,"), "{s}");
+    assert!(lines[2].starts_with("1,3,"), "{s}");
+    let f = std::fs::read_to_string(dir.join("f.csv")).unwrap();
+    assert!(f.starts_with("frame,burst,z_mm,x_mm,xc\n"), "{f}");
+    let p = std::fs::read_to_string(dir.join("p.csv")).unwrap();
+    assert!(p.starts_with("frame,rx,ry,rz,tx,ty,tz,reproj_rms_px\n"), "{p}");
+    assert!(!p.lines().any(|l| l.starts_with("2,")), "no pose for the corrupt frame");
+    assert!(dir.join("run.mcap").metadata().unwrap().len() > 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_unprocessable_bundle_is_a_one_line_error() {
+    let dir = common::scratch("replay-bad");
+    let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("replay")
+        .arg(dir.join("missing"))
+        .arg("--output")
+        .arg(dir.join("run.mcap"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("missing"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
