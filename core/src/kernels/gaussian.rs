@@ -162,6 +162,7 @@ impl GaussianBlur {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 pub(crate) mod tests {
     use super::*;
 

@@ -254,8 +254,8 @@ impl RecursiveGaussian {
             let bw = BLOCK_W.min(w - x0);
             for l in 0..ROWS {
                 let r = l.min(nr - 1);
-                for (xi, &v) in out[r * w + x0..r * w + x0 + bw].iter().enumerate() {
-                    tile[xi][l] = v;
+                for (t, &v) in tile.iter_mut().zip(&out[r * w + x0..r * w + x0 + bw]) {
+                    t[l] = v;
                 }
             }
             for t in tile.iter_mut().take(bw).rev() {
@@ -276,6 +276,7 @@ impl RecursiveGaussian {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

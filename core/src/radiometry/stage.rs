@@ -27,22 +27,100 @@ pub const ZERO_C_K: f32 = 273.15;
 /// Rows per rayon task in the element-wise passes (4 rows = 16 KiB of f32 at 1024 wide).
 const ROWS_PER_TASK: usize = 4;
 
+/// Lanes of the vectorised element-wise loops.
+const LANES: usize = 8;
+
+/// `x · 0 == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
+#[inline(always)]
+fn finite(x: f32) -> bool {
+    x * 0.0 == 0.0
+}
+
+/// ΔT into `d`; returns how many of `t` are not finite.
+fn delta_and_count(t: &[f32], d: &mut [f32], fs: f32) -> usize {
+    let mut nf = [0u32; LANES];
+    for (tc, dc) in t.chunks_exact(LANES).zip(d.chunks_exact_mut(LANES)) {
+        for l in 0..LANES {
+            dc[l] = tc[l] - fs;
+            nf[l] += u32::from(!finite(tc[l]));
+        }
+    }
+    let n = t.len() / LANES * LANES;
+    let mut out: usize = nf.iter().map(|&c| c as usize).sum();
+    for i in n..t.len() {
+        d[i] = t[i] - fs;
+        out += usize::from(!finite(t[i]));
+    }
+    out
+}
+
+/// Per-chunk results of the last pass: flagged, finite count, ΣΔT, min ΔT, max ΔT.
+type VarStats = (usize, usize, f64, f32, f32);
+
+/// `v = d / l − 1` where `|l| ≥ guard`, else NaN; with the ΔT statistics.
+fn variation(v: &mut [f32], d: &[f32], l: &[f32], guard: f32) -> VarStats {
+    let mut fl = [0u32; LANES];
+    let mut nok = [0u32; LANES];
+    let mut sum = [0.0f32; LANES];
+    let mut lo = [f32::INFINITY; LANES];
+    let mut hi = [f32::NEG_INFINITY; LANES];
+    let n = v.len() / LANES * LANES;
+    for k in (0..n).step_by(LANES) {
+        for j in 0..LANES {
+            let (dv, lv) = (d[k + j], l[k + j]);
+            let ok = lv.abs() >= guard; // false for NaN
+            v[k + j] = if ok { dv / lv - 1.0 } else { f32::NAN };
+            fl[j] += u32::from(!ok);
+            let f = finite(dv);
+            nok[j] += u32::from(f);
+            sum[j] += if f { dv } else { 0.0 };
+            lo[j] = if f && dv < lo[j] { dv } else { lo[j] };
+            hi[j] = if f && dv > hi[j] { dv } else { hi[j] };
+        }
+    }
+    let mut out: VarStats = (0, 0, 0.0, f32::INFINITY, f32::NEG_INFINITY);
+    for j in 0..LANES {
+        out = (
+            out.0 + fl[j] as usize,
+            out.1 + nok[j] as usize,
+            out.2 + sum[j] as f64,
+            out.3.min(lo[j]),
+            out.4.max(hi[j]),
+        );
+    }
+    for i in n..v.len() {
+        let ok = l[i].abs() >= guard;
+        v[i] = if ok { d[i] / l[i] - 1.0 } else { f32::NAN };
+        out.0 += usize::from(!ok);
+        if finite(d[i]) {
+            out = (
+                out.0,
+                out.1 + 1,
+                out.2 + d[i] as f64,
+                out.3.min(d[i]),
+                out.4.max(d[i]),
+            );
+        }
+    }
+    out
+}
+
 /// What one frame's radiometry did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RadiometryStats {
     /// Pixels of `var_out` set NaN by the heating guard (|L| < min_heating_k or L NaN).
     pub flagged_pixels: usize,
-    /// Pixels whose corrected counts fell outside the Planck curve's domain (NaN T).
+    /// Good pixels whose corrected counts fell outside the Planck curve's domain (NaN T).
     pub nonfinite_temperature: usize,
     /// Bad pixels rebuilt this frame.
     pub rebuilt_pixels: usize,
     /// Bad pixels with no good neighbour in reach (left NaN).
     pub unrepaired_pixels: usize,
-    /// Mean ΔT = T − T_freestream over finite pixels, kelvin.
+    /// Mean ΔT = T − T_freestream over finite pixels (bad ones at their rebuilt value), K.
     pub mean_delta_t_k: f64,
-    /// Coldest finite temperature, °C.
+    /// Coldest finite temperature (bad pixels at their rebuilt value), °C.
     pub min_temp_c: f32,
-    /// Warmest finite temperature, °C.
+    /// Warmest finite temperature (bad pixels at their rebuilt value), °C.
     pub max_temp_c: f32,
 }
 
@@ -170,7 +248,7 @@ impl Radiometry {
         let chunk = self.width * ROWS_PER_TASK;
         let lut = &self.lut;
         // 1 + 3: counts → °C and ΔT.
-        let nonfinite: usize = temp_out
+        let nonfinite_all: usize = temp_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.delta.as_mut_slice().par_chunks_mut(chunk))
@@ -181,15 +259,14 @@ impl Radiometry {
                     .zip(self.offset.par_chunks(chunk)),
             )
             .map(|(((t, d), r), (g, o))| {
-                let mut bad = 0;
+                // Corrected counts (vectorised), then the table (a gather).
                 for i in 0..t.len() {
-                    let s = g[i] * r[i] as f32 + o[i];
-                    let tc = lut.kelvin(s) - ZERO_C_K;
-                    bad += usize::from(!tc.is_finite());
-                    t[i] = tc;
-                    d[i] = tc - fs;
+                    t[i] = g[i] * r[i] as f32 + o[i];
                 }
-                bad
+                for v in t.iter_mut() {
+                    *v = lut.kelvin(*v) - ZERO_C_K;
+                }
+                delta_and_count(t, d, fs)
             })
             .sum();
         // 2: bad pixels from good neighbours only.
@@ -203,7 +280,7 @@ impl Radiometry {
             delta[f.idx as usize] = v - fs;
         }
         // Bad pixels' own (overwritten) values do not count.
-        let nonfinite = nonfinite - bad_nonfinite;
+        let nonfinite = nonfinite_all - bad_nonfinite;
         let any_nan = nonfinite > 0 || unrepaired > 0;
         // 4: low-pass.
         if any_nan {
@@ -211,34 +288,16 @@ impl Radiometry {
         } else {
             self.blur.process(&self.delta, &mut self.low)?;
         }
-        // 5: fractional variation with the heating guard; statistics.
+        // 5: fractional variation with the heating guard.
         let guard = self.min_heating_k;
-        let init = (0usize, 0usize, 0.0f64, f32::INFINITY, f32::NEG_INFINITY);
-        let (flagged, finite, sum, tmin, tmax) = var_out
+        let (flagged, finite, sum, dmin, dmax) = var_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.delta.as_slice().par_chunks(chunk))
             .zip(self.low.as_slice().par_chunks(chunk))
-            .zip(temp_out.as_slice().par_chunks(chunk))
-            .map(|(((v, d), l), t)| {
-                let (mut fl, mut nf, mut s, mut lo, mut hi) = init;
-                let mut row_sum = 0.0f32;
-                for i in 0..v.len() {
-                    let ok = l[i].abs() >= guard; // false for NaN
-                    v[i] = if ok { d[i] / l[i] - 1.0 } else { f32::NAN };
-                    fl += usize::from(!ok);
-                    if d[i].is_finite() {
-                        nf += 1;
-                        row_sum += d[i];
-                        lo = lo.min(t[i]);
-                        hi = hi.max(t[i]);
-                    }
-                }
-                s += row_sum as f64;
-                (fl, nf, s, lo, hi)
-            })
+            .map(|((v, d), l)| variation(v, d, l, guard))
             .reduce(
-                || init,
+                || (0, 0, 0.0, f32::INFINITY, f32::NEG_INFINITY),
                 |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
             );
         Ok(RadiometryStats {
@@ -251,8 +310,8 @@ impl Radiometry {
             } else {
                 f64::NAN
             },
-            min_temp_c: tmin,
-            max_temp_c: tmax,
+            min_temp_c: dmin + fs,
+            max_temp_c: dmax + fs,
         })
     }
 }
