@@ -16,6 +16,7 @@
 //! Every slot and record is allocated once at start; the channels are bounded; the
 //! steady-state frame loop does not allocate (checked by `tests/no_alloc.rs`).
 #![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod app;
 pub mod burst;

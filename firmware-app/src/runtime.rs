@@ -108,6 +108,9 @@ enum AcqMsg {
     End,
 }
 
+// Records move by value through the bounded channel: boxing the big variant would
+// allocate per frame.
+#[allow(clippy::large_enum_variant)]
 enum WriterMsg {
     Frame(FrameRecord),
     Burst(BurstRecord),
@@ -464,6 +467,5 @@ fn processing(
             }
         }
     }
-    drop(close);
     let _ = log_tx.send(WriterMsg::End);
 }

@@ -11,6 +11,7 @@
 //!
 //! Sources: the test pattern (always), and the simulator `flight` scenario at a small
 //! sensor (its renderer draws into the caller's slot).
+#![allow(clippy::unwrap_used)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

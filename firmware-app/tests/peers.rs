@@ -1,6 +1,7 @@
 //! Tests against real peers: a pymavlink ground station on the other end of a `socat`
 //! pty pair, and the Python `mcap` reader. They FAIL when python3 / socat / the pip
 //! packages are missing (CI installs them), unless `IRFRONT_SKIP_PEERS=1`.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! `irfront replay` end to end on a simulated bundle: CSVs per FORMAT.md §3, a corrupt
 //! frame reported and skipped, an unprocessable bundle → one-line error, non-zero exit.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 
@@ -54,8 +55,14 @@ fn replay_writes_csvs_and_skips_a_corrupt_frame() {
     let f = std::fs::read_to_string(dir.join("f.csv")).unwrap();
     assert!(f.starts_with("frame,burst,z_mm,x_mm,xc\n"), "{f}");
     let p = std::fs::read_to_string(dir.join("p.csv")).unwrap();
-    assert!(p.starts_with("frame,rx,ry,rz,tx,ty,tz,reproj_rms_px\n"), "{p}");
-    assert!(!p.lines().any(|l| l.starts_with("2,")), "no pose for the corrupt frame");
+    assert!(
+        p.starts_with("frame,rx,ry,rz,tx,ty,tz,reproj_rms_px\n"),
+        "{p}"
+    );
+    assert!(
+        !p.lines().any(|l| l.starts_with("2,")),
+        "no pose for the corrupt frame"
+    );
     assert!(dir.join("run.mcap").metadata().unwrap().len() > 0);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,4 +1,5 @@
 //! The threaded runtime with the test-pattern source: counts, bursts, drops, sinks.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

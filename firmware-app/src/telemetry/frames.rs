@@ -110,17 +110,12 @@ pub fn statustext(severity: MavSeverity, text: &str) -> MavMessage {
     MavMessage::STATUSTEXT(STATUSTEXT_DATA {
         severity,
         text: text[..end].into(),
-        ..Default::default()
     })
 }
 
 /// `COMMAND_ACK`.
 pub fn command_ack(command: MavCmd, result: MavResult) -> MavMessage {
-    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-        command,
-        result,
-        ..Default::default()
-    })
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command, result })
 }
 
 /// `CAMERA_IMAGE_CAPTURED` for image `image_index` of the running capture.
