@@ -13,7 +13,9 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, sync_channel};
+use std::sync::mpsc::{
+    Receiver, RecvError, RecvTimeoutError, SyncSender, TryRecvError, TrySendError, sync_channel,
+};
 use std::time::{Duration, Instant};
 
 use irfront_core::Image;
@@ -290,6 +292,51 @@ pub fn run(
     })
 }
 
+/// Blocking receive by polling: `try_recv`, then short sleeps (≤ 50 µs latency).
+///
+/// `std::sync::mpmc` allocates its waiter context and waker entry lazily, the first time
+/// a thread blocks on a channel; in the frame loop that first block can come at any
+/// time (a pool that only runs dry under load), so the frame-loop threads never block
+/// inside the channel. Measured by `tests/no_alloc.rs`.
+fn recv_poll<T>(rx: &Receiver<T>) -> Result<T, RecvError> {
+    let mut spins = 0u32;
+    loop {
+        match rx.try_recv() {
+            Ok(v) => return Ok(v),
+            Err(TryRecvError::Disconnected) => return Err(RecvError),
+            Err(TryRecvError::Empty) => {
+                if spins < 64 {
+                    spins += 1;
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::sleep(Duration::from_micros(50));
+                }
+            }
+        }
+    }
+}
+
+/// Blocking send by polling (see [`recv_poll`]); hands the value back if the receiver
+/// has gone.
+fn send_poll<T>(tx: &SyncSender<T>, mut v: T) -> Result<(), T> {
+    let mut spins = 0u32;
+    loop {
+        match tx.try_send(v) {
+            Ok(()) => return Ok(()),
+            Err(TrySendError::Disconnected(back)) => return Err(back),
+            Err(TrySendError::Full(back)) => {
+                v = back;
+                if spins < 64 {
+                    spins += 1;
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::sleep(Duration::from_micros(50));
+                }
+            }
+        }
+    }
+}
+
 /// A slot being filled: one of the ring's, or the private drop slot.
 enum Held {
     Ring(Slot),
@@ -325,7 +372,7 @@ fn acquisition(
                 Err(TryRecvError::Empty) => Held::Drop,
                 Err(TryRecvError::Disconnected) => break,
             },
-            None => match free_rx.recv() {
+            None => match recv_poll(&free_rx) {
                 Ok(s) => Held::Ring(s),
                 Err(_) => break,
             },
@@ -340,7 +387,7 @@ fn acquisition(
                 backoff = Duration::from_millis(100);
                 opts.freestream.apply(&mut meta);
                 let d = delim.on_frame(&mut meta);
-                if d.close_before && full_tx.send(AcqMsg::EndBurst).is_err() {
+                if d.close_before && send_poll(&full_tx, AcqMsg::EndBurst).is_err() {
                     break;
                 }
                 match held {
@@ -351,12 +398,12 @@ fn acquisition(
                     }
                     Held::Ring(mut s) => {
                         s.meta = meta;
-                        if full_tx.send(AcqMsg::Frame(s)).is_err() {
+                        if send_poll(&full_tx, AcqMsg::Frame(s)).is_err() {
                             break;
                         }
                     }
                 }
-                if d.close_after && full_tx.send(AcqMsg::EndBurst).is_err() {
+                if d.close_after && send_poll(&full_tx, AcqMsg::EndBurst).is_err() {
                     break;
                 }
             }
@@ -391,7 +438,7 @@ fn acquisition(
             }
         }
     }
-    let _ = full_tx.send(AcqMsg::End);
+    let _ = send_poll(&full_tx, AcqMsg::End);
     result
 }
 
@@ -412,19 +459,19 @@ fn processing(
     let mut close = |p: &mut Processor| -> bool {
         let mut b = match spare_burst.take() {
             Some(b) => b,
-            None => match burst_free_rx.recv() {
+            None => match recv_poll(&burst_free_rx) {
                 Ok(b) => b,
                 Err(_) => return false,
             },
         };
         if p.close_burst(&mut b) {
-            out_tx.send(WriterMsg::Burst(b)).is_ok()
+            send_poll(&out_tx, WriterMsg::Burst(b)).is_ok()
         } else {
             spare_burst = Some(b);
             true
         }
     };
-    while let Ok(msg) = full_rx.recv() {
+    while let Ok(msg) = recv_poll(&full_rx) {
         match msg {
             AcqMsg::Frame(slot) => {
                 if processor.starts_new_burst(&slot.meta) && !close(processor) {
@@ -432,14 +479,14 @@ fn processing(
                 }
                 let mut rec = match spare_rec.take() {
                     Some(r) => r,
-                    None => match rec_free_rx.recv() {
+                    None => match recv_poll(&rec_free_rx) {
                         Ok(r) => r,
                         Err(_) => break,
                     },
                 };
                 match processor.frame(&slot.image, slot.meta, &mut rec) {
                     Ok(()) => {
-                        if out_tx.send(WriterMsg::Frame(rec)).is_err() {
+                        if send_poll(&out_tx, WriterMsg::Frame(rec)).is_err() {
                             break;
                         }
                     }
@@ -454,7 +501,7 @@ fn processing(
                 }
                 // The acquisition thread may have finished already: the slot is then
                 // simply dropped, and the queued messages are still processed.
-                let _ = free_tx.send(slot);
+                let _ = send_poll(&free_tx, slot);
             }
             AcqMsg::EndBurst => {
                 if !close(processor) {
@@ -467,5 +514,5 @@ fn processing(
             }
         }
     }
-    let _ = log_tx.send(WriterMsg::End);
+    let _ = send_poll(&log_tx, WriterMsg::End);
 }
