@@ -367,3 +367,18 @@ fn camera_source(
         }),
     }
 }
+
+/// `irfront calib intrinsics`: finds the chessboard in every image, calibrates OpenCV's
+/// model (rational terms from 10 views up) and writes the `[camera]` table to `output`.
+pub fn calib_intrinsics(
+    board: &str,
+    square_mm: f64,
+    output: &Path,
+    images: &[PathBuf],
+) -> Result<irfront_calib::intrinsics::IntrinsicsResult, RuntimeError> {
+    use irfront_calib::intrinsics;
+    let (cols, rows) = intrinsics::parse_board_size(board)?;
+    let result = intrinsics::run(images, cols, rows, square_mm)?;
+    intrinsics::write_camera_toml(output, &result.camera)?;
+    Ok(result)
+}

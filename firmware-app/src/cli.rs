@@ -65,6 +65,33 @@ pub enum Command {
         #[arg(long)]
         config: PathBuf,
     },
+    /// Ground calibrations.
+    Calib {
+        /// Which calibration.
+        #[command(subcommand)]
+        what: CalibCommand,
+    },
+}
+
+/// `irfront calib …` (FORMAT.md §3).
+#[derive(Debug, Subcommand)]
+pub enum CalibCommand {
+    /// Camera intrinsics from images of a planar chessboard; writes a `[camera]` table
+    /// and prints the RMS reprojection error in pixels.
+    Intrinsics {
+        /// Inner corners, `COLSxROWS` (e.g. `9x6`).
+        #[arg(long)]
+        board: String,
+        /// Square size, mm.
+        #[arg(long = "square-mm")]
+        square_mm: f64,
+        /// The `[camera]` TOML to write.
+        #[arg(long)]
+        output: PathBuf,
+        /// The images (16-bit PGM/TIFF, 8-bit PGM, PNG).
+        #[arg(required = true)]
+        images: Vec<PathBuf>,
+    },
 }
 
 #[cfg(test)]

@@ -28,6 +28,9 @@ pub enum RuntimeError {
         /// Why.
         source: irfront_core::CoreError,
     },
+    /// Camera intrinsics calibration failed.
+    #[error("calib intrinsics: {0}")]
+    Intrinsics(#[from] irfront_calib::intrinsics::IntrinsicsError),
     /// A configuration key is invalid.
     #[error("{path}: {key}: {reason}")]
     Config {
