@@ -16,7 +16,7 @@ cargo test --workspace
 
 if [ "${IRFRONT_ARAVIS:-0}" = 1 ]; then
   echo "== aravis back-end against the fake GigE Vision camera (private network namespace)"
-  bash tests/python/run_aravis_test.sh
+  cargo test -p irfront --features aravis --test aravis_fake
 fi
 
 if [ "${IRFRONT_AARCH64:-0}" = 1 ]; then
