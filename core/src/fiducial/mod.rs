@@ -103,6 +103,16 @@ pub struct DetectStats {
 }
 
 impl DetectStats {
+    /// Adds the contour and shape-rejection counts of one traced level.
+    fn add_shape_counts(&mut self, o: &DetectStats) {
+        self.contours += o.contours;
+        self.rejected_not_quad += o.rejected_not_quad;
+        self.rejected_concave += o.rejected_concave;
+        self.rejected_size += o.rejected_size;
+        self.rejected_skew += o.rejected_skew;
+        self.rejected_fit += o.rejected_fit;
+    }
+
     fn count(&mut self, r: Reject) {
         match r {
             Reject::NotQuad => self.rejected_not_quad += 1,

@@ -3,6 +3,7 @@
 //! merging of the duplicates the threshold levels produce.
 
 use heapless::Vec as HVec;
+use rayon::prelude::*;
 
 use crate::CoreError;
 use crate::image::Image;
@@ -24,12 +25,31 @@ const MERGE_FRAC: f64 = 0.3;
 /// another level (typical clean edges: 0.005–0.02 px).
 const CLEAN_EDGE_RMS_PX: f32 = 0.1;
 
+/// Most coarse quads kept per threshold level (a frame holds three fiducials and a
+/// few distractors; further ones at the same level are dropped and counted as
+/// `rejected_not_quad`).
+pub const MAX_COARSE_PER_LEVEL: usize = 48;
+
+/// Full-frame searches trace the threshold levels on this many border tracers at once
+/// (one per core of the target; each holds a `width × height` mark buffer). The coarse
+/// quads are then refined and merged serially in level order, so the result does not
+/// depend on the thread count.
+const FULL_TRACERS: usize = 2;
+
+/// What tracing one threshold level produced.
+#[derive(Debug, Clone, Default)]
+struct LevelOut {
+    quads: HVec<[[f64; 2]; 4], MAX_COARSE_PER_LEVEL>,
+    stats: DetectStats,
+}
+
 /// Filters and buffers for searching images of one size.
 #[derive(Debug, Clone)]
 pub struct Searcher {
     n_levels: usize,
     pre: Prefilter,
-    tracer: BorderTracer,
+    tracers: Vec<BorderTracer>,
+    levels: Vec<LevelOut>,
     refiner: EdgeRefiner,
 }
 
@@ -45,13 +65,18 @@ impl Searcher {
     ) -> Result<Self, CoreError> {
         // A border of a quad of the largest accepted side, with slack for noise.
         let max_points = (8.0 * cfg.max_side_px).ceil() as usize + 64;
+        let (n_levels, n_tracers) = match highpass {
+            HighPass::Blur => (cfg.n_levels, FULL_TRACERS.min(cfg.n_levels)),
+            // A window is small: one tracer, no task overhead.
+            HighPass::Mean => (cfg.track_levels, 1),
+        };
         Ok(Self {
-            n_levels: match highpass {
-                HighPass::Blur => cfg.n_levels,
-                HighPass::Mean => cfg.track_levels,
-            },
+            n_levels,
             pre: Prefilter::new(cfg, highpass, width, height)?,
-            tracer: BorderTracer::new(width, height, max_points),
+            tracers: (0..n_tracers)
+                .map(|_| BorderTracer::new(width, height, max_points))
+                .collect(),
+            levels: vec![LevelOut::default(); n_levels],
             refiner: EdgeRefiner::new(cfg.max_side_px),
         })
     }
@@ -63,7 +88,14 @@ impl Searcher {
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        self.pre.scratch_bytes() + self.tracer.scratch_bytes() + self.refiner.scratch_bytes()
+        self.pre.scratch_bytes()
+            + self
+                .tracers
+                .iter()
+                .map(|t| t.scratch_bytes())
+                .sum::<usize>()
+            + self.levels.capacity() * core::mem::size_of::<LevelOut>()
+            + self.refiner.scratch_bytes()
     }
 
     /// Searches `src` (°C, this searcher's size) and merges the quads found, shifted by
@@ -88,56 +120,90 @@ impl Searcher {
         if !(peak.is_finite() && peak > 0.0) {
             return Ok(());
         }
-        let min_len = (3.0 * cfg.min_side_px) as usize;
-        let max_len = (6.0 * cfg.max_side_px) as usize;
         let (lo, hi) = cfg.level_range;
         let n = self.n_levels;
-        for li in 0..n {
-            let f = if n == 1 {
-                0.5 * (lo + hi)
-            } else {
-                lo + (hi - lo) * li as f32 / (n - 1) as f32
-            };
-            self.tracer.begin(f * peak);
-            while let Some(c) = self.tracer.next(&self.pre.filtered) {
-                if c.area2 >= 0 || c.overflow || c.len < min_len || c.len > max_len {
+        let filtered = &self.pre.filtered;
+        // Tracing: contiguous groups of levels, one group per tracer, in parallel.
+        let per = n.div_ceil(self.tracers.len());
+        self.levels
+            .par_chunks_mut(per)
+            .zip(self.tracers.par_iter_mut())
+            .enumerate()
+            .for_each(|(gi, (group, tracer))| {
+                for (k, lv) in group.iter_mut().enumerate() {
+                    let li = gi * per + k;
+                    let f = if n == 1 {
+                        0.5 * (lo + hi)
+                    } else {
+                        lo + (hi - lo) * li as f32 / (n - 1) as f32
+                    };
+                    trace_level(tracer, filtered, f * peak, cfg, lv);
+                }
+            });
+        // Refinement and merging, serially in level order.
+        for lv in &self.levels {
+            stats.add_shape_counts(&lv.stats);
+            for q in &lv.quads {
+                if has_clean_duplicate(out, q, offset) {
+                    stats.duplicates += 1;
                     continue;
                 }
-                if c.bbox[0] <= 0
-                    || c.bbox[1] <= 0
-                    || c.bbox[2] >= w as i32 - 1
-                    || c.bbox[3] >= h as i32 - 1
-                {
+                let Some(r) = self
+                    .refiner
+                    .refine(&self.pre.gx, &self.pre.gy, q, cfg, offset)
+                else {
+                    stats.rejected_refine += 1;
                     continue;
+                };
+                let mut corners = r.corners;
+                for p in &mut corners {
+                    p[0] += offset[0];
+                    p[1] += offset[1];
                 }
-                stats.contours += 1;
-                match coarse_quad(self.tracer.points(), c.len, cfg) {
-                    Err(r) => stats.count(r),
-                    Ok(q) => {
-                        if has_clean_duplicate(out, &q, offset) {
-                            stats.duplicates += 1;
-                            continue;
-                        }
-                        let Some(r) =
-                            self.refiner
-                                .refine(&self.pre.gx, &self.pre.gy, &q, cfg, offset)
-                        else {
-                            stats.rejected_refine += 1;
-                            continue;
-                        };
-                        let mut corners = r.corners;
-                        for p in &mut corners {
-                            p[0] += offset[0];
-                            p[1] += offset[1];
-                        }
-                        let quad =
-                            Quad::from_corners(corners, r.score as f32, r.edge_rms_px as f32);
-                        merge(out, quad);
-                    }
-                }
+                merge(
+                    out,
+                    Quad::from_corners(corners, r.score as f32, r.edge_rms_px as f32),
+                );
             }
         }
         Ok(())
+    }
+}
+
+/// Traces every border of `img` above `level` and keeps the coarse quads in `out`.
+fn trace_level(
+    tracer: &mut BorderTracer,
+    img: &Image<f32>,
+    level: f32,
+    cfg: &FiducialConfig,
+    out: &mut LevelOut,
+) {
+    let (w, h) = img.size();
+    let min_len = (3.0 * cfg.min_side_px) as usize;
+    let max_len = (6.0 * cfg.max_side_px) as usize;
+    out.quads.clear();
+    out.stats = DetectStats::default();
+    tracer.begin(level);
+    while let Some(c) = tracer.next(img) {
+        if c.area2 >= 0 || c.overflow || c.len < min_len || c.len > max_len {
+            continue;
+        }
+        if c.bbox[0] <= 0
+            || c.bbox[1] <= 0
+            || c.bbox[2] >= w as i32 - 1
+            || c.bbox[3] >= h as i32 - 1
+        {
+            continue;
+        }
+        out.stats.contours += 1;
+        match coarse_quad(tracer.points(), c.len, cfg) {
+            Err(r) => out.stats.count(r),
+            Ok(q) => {
+                if out.quads.push(q).is_err() {
+                    out.stats.rejected_not_quad += 1;
+                }
+            }
+        }
     }
 }
 

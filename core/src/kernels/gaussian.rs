@@ -126,6 +126,55 @@ impl GaussianBlur {
         Ok(())
     }
 
+    /// Blurs `src` into `dst`, then runs `finish(y0, dst_rows, aux_rows)` on each group
+    /// of rows as soon as it is final (still in cache), combining the results with
+    /// `reduce`. Fuses a per-pixel pass that reads the blur (e.g. a division by it) into
+    /// the blur's last pass instead of streaming the whole image again. Row groups are
+    /// [`super::recursive::ROWS`] rows (the last may be shorter).
+    pub fn process_then<R, F, I, Red>(
+        &mut self,
+        src: &Image<f32>,
+        dst: &mut Image<f32>,
+        aux: &mut Image<f32>,
+        finish: F,
+        identity: I,
+        reduce: Red,
+    ) -> Result<R, CoreError>
+    where
+        R: Send,
+        F: Fn(usize, &[f32], &mut [f32]) -> R + Sync + Send,
+        I: Fn() -> R + Sync + Send,
+        Red: Fn(R, R) -> R + Sync + Send,
+    {
+        self.check("GaussianBlur::process_then src", src)?;
+        self.check("GaussianBlur::process_then dst", dst)?;
+        self.check("GaussianBlur::process_then aux", aux)?;
+        let (w, h) = (self.width, self.height);
+        if self.sigma <= FIR_MAX_SIGMA {
+            self.run(src.as_slice(), dst.as_mut_slice());
+            let chunk = (w * super::recursive::ROWS).max(1);
+            return Ok(dst
+                .as_mut_slice()
+                .par_chunks_mut(chunk)
+                .zip(aux.as_mut_slice().par_chunks_mut(chunk))
+                .enumerate()
+                .map(|(g, (d, a))| finish(g * super::recursive::ROWS, d, a))
+                .reduce(identity, reduce));
+        }
+        let tmp = self.tmp.as_mut_slice();
+        self.rec.vertical_to_blocks(src.as_slice(), w, h, tmp);
+        Ok(self.rec.horizontal_from_blocks_then(
+            tmp,
+            w,
+            h,
+            dst.as_mut_slice(),
+            aux.as_mut_slice(),
+            finish,
+            identity,
+            reduce,
+        ))
+    }
+
     /// Blurs `buf` in place (the first pass reads all of it before the second writes).
     pub fn process_in_place(&mut self, buf: &mut Image<f32>) -> Result<(), CoreError> {
         self.check("GaussianBlur buf", buf)?;

@@ -193,6 +193,44 @@ impl RecursiveGaussian {
             .for_each(|(g, out)| self.horizontal_group(tmp, w, h, g * ROWS, out));
     }
 
+    /// [`Self::horizontal_from_blocks`], then `finish(y0, rows, aux_rows)` on each row
+    /// group while it is still in cache (`rows` the group's filtered rows of `dst`,
+    /// `aux_rows` the same rows of `aux`, e.g. an output computed from the low-pass);
+    /// the per-group results are combined with `reduce` (identity `identity`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn horizontal_from_blocks_then<R, F, I, Red>(
+        &self,
+        tmp: &[f32],
+        w: usize,
+        h: usize,
+        dst: &mut [f32],
+        aux: &mut [f32],
+        finish: F,
+        identity: I,
+        reduce: Red,
+    ) -> R
+    where
+        R: Send,
+        F: Fn(usize, &[f32], &mut [f32]) -> R + Sync + Send,
+        I: Fn() -> R + Sync + Send,
+        Red: Fn(R, R) -> R + Sync + Send,
+    {
+        debug_assert_eq!(tmp.len(), w * h);
+        debug_assert_eq!(dst.len(), w * h);
+        debug_assert_eq!(aux.len(), w * h);
+        if w == 0 || h == 0 {
+            return identity();
+        }
+        dst.par_chunks_mut(ROWS * w)
+            .zip(aux.par_chunks_mut(ROWS * w))
+            .enumerate()
+            .map(|(g, (out, a))| {
+                self.horizontal_group(tmp, w, h, g * ROWS, out);
+                finish(g * ROWS, out, a)
+            })
+            .reduce(identity, reduce)
+    }
+
     fn horizontal_group(&self, tmp: &[f32], w: usize, h: usize, y0: usize, out: &mut [f32]) {
         let nr = out.len() / w;
         let (b, [a0, a1, a2]) = (self.b, self.a);

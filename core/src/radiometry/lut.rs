@@ -2,15 +2,17 @@
 //!
 //! The table spans the corrected counts a 14-bit raw value can produce on any good pixel
 //! (`gain · [0, 16383] + offset`) with [`LUT_SIZE`] knots and linear interpolation.
-//! Outside it the exact inverse is evaluated. Interpolation error is below 1e-5 K for the
-//! curves we fly (test `lut_matches_exact`); the lookup is cheaper than `ln` in f64
+//! Outside it the exact inverse is evaluated. 4096 knots (16 KiB, so the gather hits L1;
+//! 65 536 knots = 256 KiB measured slower, an L2 gather per pixel) keep the
+//! interpolation error near 1e-5 K over the whole 14-bit range for the curves we fly
+//! (test `lut_matches_exact`; 2500× below a 25 mK NETD); the lookup is cheaper than `ln` in f64
 //! (see `core/benches/kernels.rs`, "radiometry LUT vs exact": 2.5–3.0 ms vs 5.3–9.2 ms
 //! per 1 M pixels on one loaded core, i.e. 2–3× faster than `ln` in f64).
 
 use super::calibration::PlanckCurve;
 
 /// Knots of the table.
-pub const LUT_SIZE: usize = 1 << 16;
+pub const LUT_SIZE: usize = 1 << 12;
 /// The largest raw value of the 14-bit sensor.
 pub const RAW_MAX_14BIT: f32 = 16383.0;
 

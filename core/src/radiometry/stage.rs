@@ -54,6 +54,15 @@ fn delta_and_count(t: &[f32], d: &mut [f32], fs: f32) -> usize {
     out
 }
 
+/// Corrected counts in `t` → °C in place, ΔT into `d`; returns how many are not finite.
+#[inline]
+fn to_celsius_and_delta(lut: &PlanckLut, t: &mut [f32], d: &mut [f32], fs: f32) -> usize {
+    for v in t.iter_mut() {
+        *v = lut.kelvin(*v) - ZERO_C_K;
+    }
+    delta_and_count(t, d, fs)
+}
+
 /// Per-chunk results of the last pass: flagged, finite count, ΣΔT, min ΔT, max ΔT.
 type VarStats = (usize, usize, f64, f32, f32);
 
@@ -234,6 +243,35 @@ impl Radiometry {
         temp_out: &mut Image<f32>,
         var_out: &mut Image<f32>,
     ) -> Result<RadiometryStats, CoreError> {
+        self.run(raw, freestream_c, temp_out, var_out, None)
+    }
+
+    /// [`Radiometry::process`], also writing `counts_out`: the gain/offset-corrected
+    /// counts (radiance-linear, rising with temperature) with bad pixels rebuilt from
+    /// the same good neighbours. Fiducial edges are symmetric in this image (the sensor
+    /// averages radiance over a pixel), unlike in °C, where the Planck curve skews
+    /// the edges of cold (reflecting) fiducials; detect fiducials on it. No extra
+    /// allocation; costs one more image write.
+    pub fn process_with_counts(
+        &mut self,
+        raw: &Image<u16>,
+        freestream_c: f64,
+        temp_out: &mut Image<f32>,
+        var_out: &mut Image<f32>,
+        counts_out: &mut Image<f32>,
+    ) -> Result<RadiometryStats, CoreError> {
+        check_same_size("Radiometry counts_out", &self.delta, counts_out)?;
+        self.run(raw, freestream_c, temp_out, var_out, Some(counts_out))
+    }
+
+    fn run(
+        &mut self,
+        raw: &Image<u16>,
+        freestream_c: f64,
+        temp_out: &mut Image<f32>,
+        var_out: &mut Image<f32>,
+        mut counts_out: Option<&mut Image<f32>>,
+    ) -> Result<RadiometryStats, CoreError> {
         check_same_size("Radiometry raw/delta", &self.delta, raw)?;
         check_same_size("Radiometry temp_out", &self.delta, temp_out)?;
         check_same_size("Radiometry var_out", &self.delta, var_out)?;
@@ -245,31 +283,44 @@ impl Radiometry {
             });
         }
         let fs = freestream_c as f32;
-        let chunk = self.width * ROWS_PER_TASK;
+        let w = self.width;
+        let chunk = w * ROWS_PER_TASK;
         let lut = &self.lut;
-        // 1 + 3: counts → °C and ΔT.
-        let nonfinite_all: usize = temp_out
+        // 1 + 3, one pass over row chunks: corrected counts → °C → ΔT.
+        let gain_offset = self
+            .gain
+            .par_chunks(chunk)
+            .zip(self.offset.par_chunks(chunk));
+        let temp_delta = temp_out
             .as_mut_slice()
             .par_chunks_mut(chunk)
-            .zip(self.delta.as_mut_slice().par_chunks_mut(chunk))
-            .zip(raw.as_slice().par_chunks(chunk))
-            .zip(
-                self.gain
-                    .par_chunks(chunk)
-                    .zip(self.offset.par_chunks(chunk)),
-            )
-            .map(|(((t, d), r), (g, o))| {
-                // Corrected counts (vectorised), then the table (a gather).
-                for i in 0..t.len() {
-                    t[i] = g[i] * r[i] as f32 + o[i];
-                }
-                for v in t.iter_mut() {
-                    *v = lut.kelvin(*v) - ZERO_C_K;
-                }
-                delta_and_count(t, d, fs)
-            })
-            .sum();
-        // 2: bad pixels from good neighbours only.
+            .zip(self.delta.as_mut_slice().par_chunks_mut(chunk));
+        let nonfinite_all: usize = match counts_out.as_deref_mut() {
+            Some(c) => temp_delta
+                .zip(c.as_mut_slice().par_chunks_mut(chunk))
+                .zip(raw.as_slice().par_chunks(chunk))
+                .zip(gain_offset)
+                .map(|((((t, d), c), r), (g, o))| {
+                    for i in 0..t.len() {
+                        let s = g[i] * r[i] as f32 + o[i];
+                        c[i] = s;
+                        t[i] = s;
+                    }
+                    to_celsius_and_delta(lut, t, d, fs)
+                })
+                .sum(),
+            None => temp_delta
+                .zip(raw.as_slice().par_chunks(chunk))
+                .zip(gain_offset)
+                .map(|(((t, d), r), (g, o))| {
+                    for i in 0..t.len() {
+                        t[i] = g[i] * r[i] as f32 + o[i];
+                    }
+                    to_celsius_and_delta(lut, t, d, fs)
+                })
+                .sum(),
+        };
+        // 2: bad pixels from good neighbours only (only the listed pixels are touched).
         let (temp, delta) = (temp_out.as_mut_slice(), self.delta.as_mut_slice());
         let (mut unrepaired, mut bad_nonfinite) = (0, 0);
         for f in &self.fixes {
@@ -279,27 +330,42 @@ impl Radiometry {
             temp[f.idx as usize] = v;
             delta[f.idx as usize] = v - fs;
         }
+        if let Some(c) = counts_out {
+            let c = c.as_mut_slice();
+            for f in &self.fixes {
+                c[f.idx as usize] = f.value(c);
+            }
+        }
         // Bad pixels' own (overwritten) values do not count.
         let nonfinite = nonfinite_all - bad_nonfinite;
         let any_nan = nonfinite > 0 || unrepaired > 0;
-        // 4: low-pass.
-        if any_nan {
-            self.blur.process_masked(&self.delta, &mut self.low)?;
-        } else {
-            self.blur.process(&self.delta, &mut self.low)?;
-        }
-        // 5: fractional variation with the heating guard.
+        // 4 + 5: low-pass, and the fractional variation with the heating guard.
         let guard = self.min_heating_k;
-        let (flagged, finite, sum, dmin, dmax) = var_out
-            .as_mut_slice()
-            .par_chunks_mut(chunk)
-            .zip(self.delta.as_slice().par_chunks(chunk))
-            .zip(self.low.as_slice().par_chunks(chunk))
-            .map(|((v, d), l)| variation(v, d, l, guard))
-            .reduce(
-                || (0, 0, 0.0, f32::INFINITY, f32::NEG_INFINITY),
-                |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4)),
-            );
+        let identity = || (0, 0, 0.0, f32::INFINITY, f32::NEG_INFINITY);
+        let reduce = |a: VarStats, b: VarStats| {
+            (a.0 + b.0, a.1 + b.1, a.2 + b.2, a.3.min(b.3), a.4.max(b.4))
+        };
+        let (flagged, finite, sum, dmin, dmax) = if any_nan {
+            self.blur.process_masked(&self.delta, &mut self.low)?;
+            var_out
+                .as_mut_slice()
+                .par_chunks_mut(chunk)
+                .zip(self.delta.as_slice().par_chunks(chunk))
+                .zip(self.low.as_slice().par_chunks(chunk))
+                .map(|((v, d), l)| variation(v, d, l, guard))
+                .reduce(identity, reduce)
+        } else {
+            // Fused: each row group is divided while the low-pass rows are in cache.
+            let delta = self.delta.as_slice();
+            self.blur.process_then(
+                &self.delta,
+                &mut self.low,
+                var_out,
+                |y0, l, v| variation(v, &delta[y0 * w..y0 * w + l.len()], l, guard),
+                identity,
+                reduce,
+            )?
+        };
         Ok(RadiometryStats {
             flagged_pixels: flagged,
             nonfinite_temperature: nonfinite,
