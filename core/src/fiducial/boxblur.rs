@@ -4,6 +4,8 @@
 //! `kernels::GaussianBlur` costs O(σ) per pixel there (600 taps), this costs O(1).
 //! (Kept here rather than in `kernels/` because only the fiducial high-pass needs it.)
 
+use rayon::prelude::*;
+
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 
@@ -36,7 +38,7 @@ impl BoxBlur3 {
         Ok(Self {
             radius: r,
             tmp: Image::new(width, height, 0.0),
-            colsum: vec![0.0; width],
+            colsum: vec![0.0; width * height.div_ceil(BAND_ROWS).max(1)],
         })
     }
 
@@ -66,51 +68,96 @@ impl BoxBlur3 {
     }
 }
 
+/// Rows per rayon task of the horizontal pass.
+const ROWS_PER_TASK: usize = 8;
+/// Rows per band of the vertical pass. Each band starts its own running column sums
+/// (2r+1 rows summed), so bands run in parallel; the banding is fixed, not per thread,
+/// so the output does not depend on the thread count.
+const BAND_ROWS: usize = 256;
+
+/// Running-sum box along each row; rows in parallel.
 fn horizontal(src: &Image<f32>, dst: &mut Image<f32>, r: usize) {
-    let (w, h) = src.size();
+    let (w, _) = src.size();
     let inv = 1.0 / (2 * r + 1) as f64;
     let last = w as isize - 1;
     let at = |x: isize| x.clamp(0, last) as usize;
-    for y in 0..h {
-        let s = src.row(y);
-        let d = dst.row_mut(y);
-        let mut acc: f64 = (-(r as isize)..=r as isize).map(|k| s[at(k)] as f64).sum();
-        for (x, o) in d.iter_mut().enumerate() {
-            *o = (acc * inv) as f32;
-            let x = x as isize;
-            acc += s[at(x + r as isize + 1)] as f64 - s[at(x - r as isize)] as f64;
-        }
-    }
+    dst.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .zip(src.as_slice().par_chunks(w * ROWS_PER_TASK))
+        .for_each(|(dc, sc)| {
+            for (d, s) in dc.chunks_mut(w).zip(sc.chunks(w)) {
+                let mut acc: f64 = (-(r as isize)..=r as isize).map(|k| s[at(k)] as f64).sum();
+                for (x, o) in d.iter_mut().enumerate() {
+                    *o = (acc * inv) as f32;
+                    let x = x as isize;
+                    acc += s[at(x + r as isize + 1)] as f64 - s[at(x - r as isize)] as f64;
+                }
+            }
+        });
 }
 
+/// Running-sum box down the columns, bands of [`BAND_ROWS`] rows in parallel, each
+/// with its own row of `colsum` (`width × bands`).
 fn vertical(src: &Image<f32>, dst: &mut Image<f32>, colsum: &mut [f64], r: usize) {
-    let (_, h) = src.size();
+    let (w, h) = src.size();
     let inv = 1.0 / (2 * r + 1) as f64;
     let last = h as isize - 1;
     let at = |y: isize| y.clamp(0, last) as usize;
-    colsum.fill(0.0);
-    for k in -(r as isize)..=r as isize {
-        for (c, &v) in colsum.iter_mut().zip(src.row(at(k))) {
-            *c += v as f64;
-        }
-    }
-    for y in 0..h {
-        for (o, &c) in dst.row_mut(y).iter_mut().zip(colsum.iter()) {
-            *o = (c * inv) as f32;
-        }
-        let y = y as isize;
-        let add = src.row(at(y + r as isize + 1));
-        let sub = src.row(at(y - r as isize));
-        for ((c, &a), &s) in colsum.iter_mut().zip(add).zip(sub) {
-            *c += a as f64 - s as f64;
-        }
-    }
+    dst.as_mut_slice()
+        .par_chunks_mut(w * BAND_ROWS)
+        .zip(colsum.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(b, (band, cs))| {
+            let y0 = (b * BAND_ROWS) as isize;
+            cs.fill(0.0);
+            for k in -(r as isize)..=r as isize {
+                for (c, &v) in cs.iter_mut().zip(src.row(at(y0 + k))) {
+                    *c += v as f64;
+                }
+            }
+            for (i, drow) in band.chunks_mut(w).enumerate() {
+                for (o, &c) in drow.iter_mut().zip(cs.iter()) {
+                    *o = (c * inv) as f32;
+                }
+                let y = y0 + i as isize;
+                let add = src.row(at(y + r as isize + 1));
+                let sub = src.row(at(y - r as isize));
+                for ((c, &a), &s) in cs.iter_mut().zip(add).zip(sub) {
+                    *c += a as f64 - s as f64;
+                }
+            }
+        });
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn parallel_equals_serial_across_bands() {
+        let (w, h) = (90, 600); // three vertical bands
+        let mut src = Image::new(w, h, 0.0f32);
+        for y in 0..h {
+            for x in 0..w {
+                src.set(x, y, ((x * 7 + y * 13) % 17) as f32 + 0.01 * y as f32);
+            }
+        }
+        let mut b = BoxBlur3::new(w, h, 20.0).unwrap();
+        let mut a = Image::new(w, h, 0.0f32);
+        b.process(&src, &mut a).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut c = Image::new(w, h, 0.0f32);
+        pool.install(|| b.process(&src, &mut c)).unwrap();
+        assert_eq!(a, c);
+        // A constant survives the band seams.
+        let k = Image::new(w, h, 4.5f32);
+        b.process(&k, &mut a).unwrap();
+        assert!(a.as_slice().iter().all(|v| (v - 4.5).abs() < 1e-5));
+    }
 
     #[test]
     fn preserves_constant_and_ramp() {

@@ -7,13 +7,21 @@ use crate::image::{Image, check_same_size};
 use crate::kernels::{GaussianBlur, median3, median5, sobel};
 use crate::rig::Polarity;
 
+use rayon::prelude::*;
+
 use super::boxblur::BoxBlur3;
 use super::config::{FiducialConfig, MedianSize};
+
+/// Rows per rayon task of the element-wise high-pass.
+const ROWS_PER_TASK: usize = 8;
 
 /// How the high-pass removes the background.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HighPass {
     /// Image minus its [`BoxBlur3`] low-pass at the configured σ (full-frame search).
+    /// (The recursive Gaussian of `kernels::GaussianBlur` was tried here: at σ ≈ 100 px
+    /// its poles sit so close to 1 that f32 loses the background's shape, and the
+    /// corner error of the unit tests rose from 0.02 to 0.12 px.)
     Blur,
     /// Image minus its mean (tracking windows: a window is only a few fiducial sides
     /// wide, smaller than the high-pass σ, so the low-pass over it is nearly its mean
@@ -93,9 +101,16 @@ impl Prefilter {
         match self.highpass {
             HighPass::Blur => {
                 self.lowpass.process(src, &mut self.a)?;
-                for (d, &s) in self.a.as_mut_slice().iter_mut().zip(src.as_slice()) {
-                    *d = sign * (s - *d);
-                }
+                let chunk = (src.width() * ROWS_PER_TASK).max(1);
+                self.a
+                    .as_mut_slice()
+                    .par_chunks_mut(chunk)
+                    .zip(src.as_slice().par_chunks(chunk))
+                    .for_each(|(d, s)| {
+                        for (d, &s) in d.iter_mut().zip(s) {
+                            *d = sign * (s - *d);
+                        }
+                    });
             }
             HighPass::Mean => {
                 let px = src.as_slice();

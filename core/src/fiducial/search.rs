@@ -36,6 +36,9 @@ pub const MAX_COARSE_PER_LEVEL: usize = 48;
 /// depend on the thread count.
 const FULL_TRACERS: usize = 2;
 
+/// Pixels per rayon task of the peak search.
+const PEAK_CHUNK: usize = 1 << 15;
+
 /// What tracing one threshold level produced.
 #[derive(Debug, Clone, Default)]
 struct LevelOut {
@@ -115,8 +118,9 @@ impl Searcher {
             .pre
             .filtered
             .as_slice()
-            .iter()
-            .fold(f32::NEG_INFINITY, |a, &b| a.max(b));
+            .par_chunks(PEAK_CHUNK)
+            .map(|c| c.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)))
+            .reduce(|| f32::NEG_INFINITY, f32::max);
         if !(peak.is_finite() && peak > 0.0) {
             return Ok(());
         }

@@ -346,6 +346,65 @@ pub(crate) mod tests {
         }
     }
 
+    /// The direct path (σ ≤ FIR_MAX_SIGMA) is the exact kernel: it matches the scalar
+    /// reference to float rounding, edges included.
+    #[test]
+    fn fir_path_equals_reference() {
+        for sigma in [0.8f32, 1.0, 2.0, 3.0] {
+            let (w, h) = (70, 41);
+            let src = test_image(w, h, 11);
+            let mut g = GaussianBlur::new(w, h, sigma).unwrap();
+            let (mut fast, mut exact) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            g.process(&src, &mut fast).unwrap();
+            g.process_reference(&src, &mut exact).unwrap();
+            let e = max_err(&fast, &exact);
+            assert!(e < 2e-4, "sigma {sigma}: {e}");
+        }
+        // Narrower than the kernel: every pixel is an edge pixel.
+        let src = test_image(5, 4, 2);
+        let mut g = GaussianBlur::new(5, 4, 2.0).unwrap();
+        let (mut fast, mut exact) = (Image::new(5, 4, 0.0), Image::new(5, 4, 0.0));
+        g.process(&src, &mut fast).unwrap();
+        g.process_reference(&src, &mut exact).unwrap();
+        assert!(max_err(&fast, &exact) < 2e-4);
+    }
+
+    /// `process_then` sees exactly the rows `process` writes, on both paths.
+    #[test]
+    fn process_then_matches_process() {
+        for sigma in [2.0f32, 9.0] {
+            let (w, h) = (90, 37);
+            let src = test_image(w, h, 4);
+            let mut g = GaussianBlur::new(w, h, sigma).unwrap();
+            let mut a = Image::new(w, h, 0.0);
+            g.process(&src, &mut a).unwrap();
+            let (mut b, mut aux) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            let n = g
+                .process_then(
+                    &src,
+                    &mut b,
+                    &mut aux,
+                    |y0, rows, out| {
+                        for (o, &v) in out.iter_mut().zip(rows) {
+                            *o = 2.0 * v + y0 as f32;
+                        }
+                        rows.len()
+                    },
+                    || 0,
+                    |x, y| x + y,
+                )
+                .unwrap();
+            assert_eq!(n, w * h);
+            assert_eq!(a, b);
+            for y in 0..h {
+                let y0 = (y / crate::kernels::recursive::ROWS) * crate::kernels::recursive::ROWS;
+                for x in 0..w {
+                    assert_eq!(aux.get(x, y), 2.0 * a.get(x, y) + y0 as f32);
+                }
+            }
+        }
+    }
+
     #[test]
     fn in_place_equals_out_of_place() {
         let src = test_image(50, 33, 3);
