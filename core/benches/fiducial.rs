@@ -188,16 +188,37 @@ fn main() {
         println!("wrote {dump}.f32 / .json");
     }
 
+    // Timed inside dedicated rayon pools, as the runtime's processing thread runs (a
+    // caller outside the pool goes through rayon's injector queue, which allocates a
+    // block every few dozen injected jobs).
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        println!("--- {threads} thread(s)");
+        pool.install(|| timed(&mut det, &img, &truth, &mut out, n_full, n_tracked));
+    }
+}
+
+fn timed(
+    det: &mut FiducialDetector,
+    img: &Image<f32>,
+    truth: &[[[f64; 2]; 4]],
+    out: &mut HVec<Quad, MAX_CANDIDATES>,
+    n_full: usize,
+    n_tracked: usize,
+) {
     // Warm up (first touch of every buffer).
-    det.detect_full(&img, &mut out).expect("detect");
+    det.detect_full(img, out).expect("detect");
     let prev: Vec<Quad> = out.iter().copied().collect();
-    det.detect_tracked(&img, &prev, &mut out).expect("detect");
+    det.detect_tracked(img, &prev, out).expect("detect");
     let scratch = det.scratch_bytes();
 
     let c0 = ALLOCS.load(Ordering::Relaxed);
-    det.detect_full(&img, &mut out).expect("detect");
+    det.detect_full(img, out).expect("detect");
     let c1 = ALLOCS.load(Ordering::Relaxed);
-    det.detect_tracked(&img, &prev, &mut out).expect("detect");
+    det.detect_tracked(img, &prev, out).expect("detect");
     let c2 = ALLOCS.load(Ordering::Relaxed);
     println!("allocations: full {}, tracked {}", c1 - c0, c2 - c1);
     let mut full = Vec::with_capacity(n_full);
@@ -205,21 +226,21 @@ fn main() {
     let a0 = ALLOCS.load(Ordering::Relaxed);
     for _ in 0..n_full {
         let t = Instant::now();
-        det.detect_full(&img, &mut out).expect("detect");
+        det.detect_full(img, out).expect("detect");
         full.push(t.elapsed());
     }
-    let (n_full_found, rms_full) = corner_rms(&out, &truth);
+    let (n_full_found, rms_full) = corner_rms(out, truth);
     let mut mode = SearchMode::Full;
     let mut px_tracked = 0;
     for _ in 0..n_tracked {
         let t = Instant::now();
-        let st = det.detect_tracked(&img, &prev, &mut out).expect("detect");
+        let st = det.detect_tracked(img, &prev, out).expect("detect");
         mode = st.mode;
         px_tracked = st.pixels_searched;
         tracked.push(t.elapsed());
     }
     let allocs = ALLOCS.load(Ordering::Relaxed) - a0;
-    let (n_tr_found, rms_tr) = corner_rms(&out, &truth);
+    let (n_tr_found, rms_tr) = corner_rms(out, truth);
     let (fmin, fmed) = stats(full);
     let (tmin, tmed) = stats(tracked);
     println!(
@@ -237,7 +258,7 @@ fn main() {
         truth[0].iter().map(|p| p[0]).sum::<f64>() / 4.0,
         truth[0].iter().map(|p| p[1]).sum::<f64>() / 4.0,
     ];
-    breakdown(&img, det.config(), c0);
+    breakdown(img, det.config(), c0);
     assert_eq!(allocs, 0, "detection allocated");
     assert_eq!(det.scratch_bytes(), scratch, "scratch grew");
 }
