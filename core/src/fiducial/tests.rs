@@ -390,3 +390,29 @@ fn defaults_from_the_format_example_rig() {
             .is_err()
     );
 }
+
+/// Nothing in the detector is absolute in image units: an affine map of the input
+/// (°C → corrected counts is locally ~ 50–100 counts/K plus an offset of thousands)
+/// finds the same fiducials at the same corners.
+#[test]
+fn affine_rescaled_input_gives_the_same_corners() {
+    let scene = Scene::standard(384, Polarity::Dark, 15.0);
+    let img = scene.render();
+    let rig = scene.rig();
+    let (w, h) = img.size();
+    let mut det = FiducialDetector::new(&rig, w, h).unwrap();
+    let (mut a, mut b) = (HVec::new(), HVec::new());
+    det.detect_full(&img, &mut a).unwrap();
+    let mut counts = img.clone();
+    counts
+        .as_mut_slice()
+        .iter_mut()
+        .for_each(|v| *v = 70.0 * *v + 5000.0);
+    det.detect_full(&counts, &mut b).unwrap();
+    let ea = match_truth(&a, &scene.true_corners());
+    let eb = match_truth(&b, &scene.true_corners());
+    assert!(eb.iter().all(|e| e.is_some()), "{eb:?}");
+    let (ra, rb) = (pooled_rms(&ea), pooled_rms(&eb));
+    eprintln!("corner rms: °C {ra:.4} px, rescaled {rb:.4} px");
+    assert!((ra - rb).abs() < 0.01, "{ra} vs {rb}");
+}

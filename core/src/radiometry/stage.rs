@@ -11,6 +11,12 @@
 //!    pixel is NaN and counted as flagged.
 //!
 //! Dividing by the low-pass makes it agnostic of heating (ΔT > 0) or cooling (ΔT < 0).
+//!
+//! Passes: 1 and 3 are one rayon pass over row chunks (counts, table, ΔT, finite count);
+//! 2 touches only the listed bad pixels; 4's last (horizontal) pass runs 5 on each row
+//! group while it is in cache ([`GaussianBlur::process_then`]). With
+//! [`Radiometry::process_with_counts`] pass 1 also stores the corrected counts, the
+//! radiance-linear image for fiducial detection.
 
 use rayon::prelude::*;
 

@@ -217,3 +217,54 @@ fn out_of_domain_pixel_is_counted_and_masked() {
     assert!(v.get(21, 15).is_finite() && v.get(19, 14).is_finite());
     assert_eq!(s.flagged_pixels, 1);
 }
+
+/// `process_with_counts` gives the same °C and variation as `process`, and the counts
+/// are `gain · raw + offset` on good pixels and rebuilt (finite, near the neighbours')
+/// on bad ones, whatever the bad pixel's raw value.
+#[test]
+fn counts_output_is_corrected_and_rebuilt() {
+    let (w, h, fs) = (64, 48, 2.0f32);
+    let bad = [(10, 10, BadPixel::Dead), (11, 10, BadPixel::Stuck)];
+    let c = calib(w, h, &bad);
+    let spec = ProcessingSpec {
+        lowpass_sigma_px: 6.0,
+        ..ProcessingSpec::default()
+    };
+    let mut raw = raw_for(&c, &truth(w, h, fs, 4.0));
+    raw.set(10, 10, 0);
+    raw.set(11, 10, 16383);
+    let mut st = Radiometry::new(&c, &spec).unwrap();
+    let img = || Image::new(w, h, 0.0f32);
+    let (mut t1, mut v1, mut t2, mut v2, mut counts) = (img(), img(), img(), img(), img());
+    let s1 = st.process(&raw, fs as f64, &mut t1, &mut v1).unwrap();
+    let s2 = st
+        .process_with_counts(&raw, fs as f64, &mut t2, &mut v2, &mut counts)
+        .unwrap();
+    assert_eq!(t1, t2);
+    assert_eq!(v1.as_slice().len(), v2.as_slice().len());
+    assert!(
+        v1.as_slice()
+            .iter()
+            .zip(v2.as_slice())
+            .all(|(a, b)| a == b || (a.is_nan() && b.is_nan()))
+    );
+    assert_eq!(s1.rebuilt_pixels, s2.rebuilt_pixels);
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let got = counts.get(x, y);
+            if bad.iter().any(|&(bx, by, _)| (bx, by) == (x, y)) {
+                let nb = counts.get(x, y + 1);
+                assert!(got.is_finite() && (got - nb).abs() < 0.02 * nb.abs() + 5.0);
+            } else {
+                assert_eq!(got, c.gain[i] * raw.get(x, y) as f32 + c.offset[i]);
+            }
+        }
+    }
+    // Wrong size is an error, not a panic.
+    let mut small = Image::new(w - 1, h, 0.0f32);
+    assert!(
+        st.process_with_counts(&raw, fs as f64, &mut t2, &mut v2, &mut small)
+            .is_err()
+    );
+}
