@@ -126,6 +126,55 @@ impl GaussianBlur {
         Ok(())
     }
 
+    /// Blurs `src` into `dst`, then runs `finish(y0, dst_rows, aux_rows)` on each group
+    /// of rows as soon as it is final (still in cache), combining the results with
+    /// `reduce`. Fuses a per-pixel pass that reads the blur (e.g. a division by it) into
+    /// the blur's last pass instead of streaming the whole image again. Row groups are
+    /// [`super::recursive::ROWS`] rows (the last may be shorter).
+    pub fn process_then<R, F, I, Red>(
+        &mut self,
+        src: &Image<f32>,
+        dst: &mut Image<f32>,
+        aux: &mut Image<f32>,
+        finish: F,
+        identity: I,
+        reduce: Red,
+    ) -> Result<R, CoreError>
+    where
+        R: Send,
+        F: Fn(usize, &[f32], &mut [f32]) -> R + Sync + Send,
+        I: Fn() -> R + Sync + Send,
+        Red: Fn(R, R) -> R + Sync + Send,
+    {
+        self.check("GaussianBlur::process_then src", src)?;
+        self.check("GaussianBlur::process_then dst", dst)?;
+        self.check("GaussianBlur::process_then aux", aux)?;
+        let (w, h) = (self.width, self.height);
+        if self.sigma <= FIR_MAX_SIGMA {
+            self.run(src.as_slice(), dst.as_mut_slice());
+            let chunk = (w * super::recursive::ROWS).max(1);
+            return Ok(dst
+                .as_mut_slice()
+                .par_chunks_mut(chunk)
+                .zip(aux.as_mut_slice().par_chunks_mut(chunk))
+                .enumerate()
+                .map(|(g, (d, a))| finish(g * super::recursive::ROWS, d, a))
+                .reduce(identity, reduce));
+        }
+        let tmp = self.tmp.as_mut_slice();
+        self.rec.vertical_to_blocks(src.as_slice(), w, h, tmp);
+        Ok(self.rec.horizontal_from_blocks_then(
+            tmp,
+            w,
+            h,
+            dst.as_mut_slice(),
+            aux.as_mut_slice(),
+            finish,
+            identity,
+            reduce,
+        ))
+    }
+
     /// Blurs `buf` in place (the first pass reads all of it before the second writes).
     pub fn process_in_place(&mut self, buf: &mut Image<f32>) -> Result<(), CoreError> {
         self.check("GaussianBlur buf", buf)?;
@@ -294,6 +343,65 @@ pub(crate) mod tests {
             let es = max_err(&fast, &exact) / 100.0;
             eprintln!("sigma {sigma}: max rel error {e:.5}, smooth+step {es:.5}");
             assert!(e < tol && es < tol, "sigma {sigma}: {e} {es}");
+        }
+    }
+
+    /// The direct path (σ ≤ FIR_MAX_SIGMA) is the exact kernel: it matches the scalar
+    /// reference to float rounding, edges included.
+    #[test]
+    fn fir_path_equals_reference() {
+        for sigma in [0.8f32, 1.0, 2.0, 3.0] {
+            let (w, h) = (70, 41);
+            let src = test_image(w, h, 11);
+            let mut g = GaussianBlur::new(w, h, sigma).unwrap();
+            let (mut fast, mut exact) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            g.process(&src, &mut fast).unwrap();
+            g.process_reference(&src, &mut exact).unwrap();
+            let e = max_err(&fast, &exact);
+            assert!(e < 2e-4, "sigma {sigma}: {e}");
+        }
+        // Narrower than the kernel: every pixel is an edge pixel.
+        let src = test_image(5, 4, 2);
+        let mut g = GaussianBlur::new(5, 4, 2.0).unwrap();
+        let (mut fast, mut exact) = (Image::new(5, 4, 0.0), Image::new(5, 4, 0.0));
+        g.process(&src, &mut fast).unwrap();
+        g.process_reference(&src, &mut exact).unwrap();
+        assert!(max_err(&fast, &exact) < 2e-4);
+    }
+
+    /// `process_then` sees exactly the rows `process` writes, on both paths.
+    #[test]
+    fn process_then_matches_process() {
+        for sigma in [2.0f32, 9.0] {
+            let (w, h) = (90, 37);
+            let src = test_image(w, h, 4);
+            let mut g = GaussianBlur::new(w, h, sigma).unwrap();
+            let mut a = Image::new(w, h, 0.0);
+            g.process(&src, &mut a).unwrap();
+            let (mut b, mut aux) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            let n = g
+                .process_then(
+                    &src,
+                    &mut b,
+                    &mut aux,
+                    |y0, rows, out| {
+                        for (o, &v) in out.iter_mut().zip(rows) {
+                            *o = 2.0 * v + y0 as f32;
+                        }
+                        rows.len()
+                    },
+                    || 0,
+                    |x, y| x + y,
+                )
+                .unwrap();
+            assert_eq!(n, w * h);
+            assert_eq!(a, b);
+            for y in 0..h {
+                let y0 = (y / crate::kernels::recursive::ROWS) * crate::kernels::recursive::ROWS;
+                for x in 0..w {
+                    assert_eq!(aux.get(x, y), 2.0 * a.get(x, y) + y0 as f32);
+                }
+            }
         }
     }
 
