@@ -1,0 +1,185 @@
+//! (b) Each kernel and stage on its own, on the data of every frame: the frame's
+//! radiometry output (°C image) feeds the filters and the fiducial detector, the raw
+//! frame feeds `equalize_u16`, the variation image and the frame's own grid map feed
+//! the Lanczos remap, the frame's detected quads feed the pose solver.
+
+use std::time::{Duration, Instant};
+
+use heapless::Vec as HVec;
+use irfront_core::camera::CameraModel;
+use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
+use irfront_core::kernels::histeq::HistEq;
+use irfront_core::kernels::{GaussianBlur, median3, median5, sobel};
+use irfront_core::pose::PoseSolver;
+use irfront_core::quad::Quad;
+use irfront_core::radiometry::Radiometry;
+use irfront_core::resample::{GridMap, Lanczos};
+use irfront_core::surface::Surface;
+use irfront_core::Image;
+use serde::Serialize;
+
+use super::data::BenchData;
+use super::error::BenchError;
+use super::stats::Timing;
+
+/// The kernels measured, in table order: `(id, description)`.
+pub const KERNELS: [(&str, &str); 14] = [
+    ("gauss_s2", "GaussianBlur σ2 (f32)"),
+    ("gauss_s8", "GaussianBlur σ8 (f32)"),
+    ("gauss_s24", "GaussianBlur σ24 (f32)"),
+    ("median3", "median 3×3 (f32)"),
+    ("median5", "median 5×5 (f32)"),
+    ("sobel", "Sobel gx+gy (f32)"),
+    ("histeq_f32", "HistEq f32 | cv 8-bit"),
+    ("equalize_u16", "equalize_u16 | cv 8-bit"),
+    ("map_build", "grid map build"),
+    ("remap", "Lanczos remap → grid"),
+    ("fiducial_full", "fiducials full frame"),
+    ("fiducial_tracked", "fiducials tracked"),
+    ("pose", "pose (ident+PnP) | solvePnP"),
+    ("radiometry", "radiometry stage"),
+];
+
+/// One kernel's timing at one thread count.
+#[derive(Debug, Clone, Serialize)]
+pub struct KernelTiming {
+    /// Kernel id (see [`KERNELS`]).
+    pub id: &'static str,
+    /// Rayon threads.
+    pub threads: usize,
+    /// Wall time per call.
+    pub timing: Timing,
+}
+
+/// What the OpenCV side needs of one frame (the same data our kernels ran on).
+#[derive(Debug, Clone)]
+pub struct ExportFrame {
+    /// Index into [`BenchData::frames`].
+    pub index: usize,
+    /// Radiometry output, °C.
+    pub temp: Image<f32>,
+    /// Variation image (remap input).
+    pub var: Image<f32>,
+    /// The frame's grid map, `[u, v]` per grid cell (NaN = invalid).
+    pub map: Vec<[f32; 2]>,
+    /// Grid width and height of the map.
+    pub map_size: (usize, usize),
+    /// The 12 corners the pose used (rig order), if the frame had a pose.
+    pub pnp_corners: Option<[[f64; 2]; 12]>,
+}
+
+/// Times every kernel once per frame (after one untimed call on frame 0) in the
+/// current rayon pool; returns the timings and, if `export` > 0, the data of the
+/// first `export` frames for the OpenCV side.
+pub fn run_kernels(
+    data: &BenchData,
+    threads: usize,
+    export: usize,
+) -> Result<(Vec<KernelTiming>, Vec<ExportFrame>), BenchError> {
+    let rig = &data.rig;
+    let (w, h) = (rig.camera.width, rig.camera.height);
+    let mut radiometry = Radiometry::new(&data.calib, &rig.processing)?;
+    let mut blurs = [
+        GaussianBlur::new(w, h, 2.0)?,
+        GaussianBlur::new(w, h, 8.0)?,
+        GaussianBlur::new(w, h, 24.0)?,
+    ];
+    let mut histeq = HistEq::new(w, h);
+    let mut fid = FiducialDetector::new(rig, w, h)?;
+    let mut solver = PoseSolver::new(rig)?;
+    let camera = CameraModel::from(&rig.camera);
+    let surface = Surface::from_spec(rig.model.surface.as_ref());
+    let mut map = GridMap::new(rig);
+    let lanczos = Lanczos::new(rig.processing.lanczos_a)?;
+    let g = map.grid();
+
+    let (mut temp, mut var) = (Image::new(w, h, 0f32), Image::new(w, h, 0f32));
+    let (mut out, mut gy) = (Image::new(w, h, 0f32), Image::new(w, h, 0f32));
+    let mut out16 = Image::new(w, h, 0u16);
+    let mut grid_img = Image::new(g.width, g.height, f32::NAN);
+    let mut quads: HVec<Quad, MAX_CANDIDATES> = HVec::new();
+    let mut tracked: HVec<Quad, MAX_CANDIDATES> = HVec::new();
+    let mut prev: HVec<Quad, MAX_CANDIDATES> = HVec::new();
+    let mut samples: Vec<Vec<Duration>> = vec![Vec::new(); KERNELS.len()];
+    let mut exports = Vec::new();
+
+    // Frame 0 twice: the first pass is the warm-up and is discarded.
+    let order = std::iter::once(0).chain(0..data.frames.len());
+    for (pass, i) in order.enumerate() {
+        let raw = &data.frames[i];
+        let fs = data.infos[i].freestream_c;
+        let mut times = [Duration::ZERO; KERNELS.len()];
+        let mut time = |k: usize, f: &mut dyn FnMut() -> Result<(), BenchError>| {
+            let t = Instant::now();
+            let r = f();
+            times[k] = t.elapsed();
+            r
+        };
+        time(13, &mut || {
+            radiometry.process(raw, fs, &mut temp, &mut var)?;
+            Ok(())
+        })?;
+        for (k, b) in blurs.iter_mut().enumerate() {
+            time(k, &mut || Ok(b.process(&temp, &mut out)?))?;
+        }
+        time(3, &mut || Ok(median3(&temp, &mut out)?))?;
+        time(4, &mut || Ok(median5(&temp, &mut out)?))?;
+        time(5, &mut || Ok(sobel(&temp, &mut out, &mut gy)?))?;
+        time(6, &mut || Ok(histeq.process(&temp, &mut out)?))?;
+        time(7, &mut || Ok(histeq.equalize_u16(raw, &mut out16)?))?;
+        time(10, &mut || {
+            fid.detect_full(&temp, &mut quads)?;
+            Ok(())
+        })?;
+        // Track from the previous frame's quads (this frame's on the first frame).
+        if prev.is_empty() {
+            prev.clone_from(&quads);
+        }
+        time(11, &mut || {
+            fid.detect_tracked(&temp, &prev, &mut tracked)?;
+            Ok(())
+        })?;
+        prev.clone_from(&quads);
+        let mut est = None;
+        time(12, &mut || {
+            est = solver.solve(&quads).ok();
+            Ok(())
+        })?;
+        if let Some(e) = &est {
+            time(8, &mut || {
+                map.build(&camera, &e.pose, &surface);
+                Ok(())
+            })?;
+            time(9, &mut || Ok(lanczos.remap(&var, &map, &mut grid_img)?))?;
+        }
+        if pass == 0 {
+            continue;
+        }
+        for (k, s) in samples.iter_mut().enumerate() {
+            // Without a pose there is no map: those two are not sampled.
+            if est.is_some() || !(k == 8 || k == 9) {
+                s.push(times[k]);
+            }
+        }
+        if exports.len() < export && est.is_some() {
+            exports.push(ExportFrame {
+                index: i,
+                temp: temp.clone(),
+                var: var.clone(),
+                map: map.positions().to_vec(),
+                map_size: (g.width, g.height),
+                pnp_corners: est.map(|e| e.corners_px),
+            });
+        }
+    }
+    let timings = KERNELS
+        .iter()
+        .zip(&samples)
+        .map(|((id, _), s)| KernelTiming {
+            id,
+            threads,
+            timing: Timing::from_durations(s),
+        })
+        .collect();
+    Ok((timings, exports))
+}

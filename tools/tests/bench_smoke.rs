@@ -1,0 +1,54 @@
+//! Smoke test of the benchmark harness: a tiny run (sensor 256, 2 frames, both thread
+//! counts, no OpenCV) must produce every timing and sane accuracy figures.
+#![allow(clippy::unwrap_used)]
+
+use irfront_tools::bench::table::{format_accuracy, format_table};
+use irfront_tools::bench::{BenchConfig, kernels::KERNELS, run};
+
+#[test]
+fn tiny_run_produces_every_number() {
+    let cfg = BenchConfig {
+        sensor_px: 256,
+        frames: 2,
+        threads: vec![1, 2],
+        opencv: false,
+        ..BenchConfig::default()
+    };
+    let r = run(&cfg).unwrap();
+    assert_eq!(r.pipeline.len(), 2);
+    for p in &r.pipeline {
+        assert_eq!(p.frame_total.n, 2);
+        assert!(p.frame_total.median_ms > 0.0);
+        assert!(p.radiometry.median_ms > 0.0);
+        assert_eq!(p.finish_burst.n, 1);
+    }
+    assert_eq!(r.kernels.len(), 2 * KERNELS.len());
+    for k in &r.kernels {
+        assert!(k.timing.n > 0, "{} at {}T has no samples", k.id, k.threads);
+    }
+    let a = &r.accuracy;
+    assert_eq!(a.frames_posed, 2, "{a:?}");
+    assert!(a.corner_rms_px < 0.5, "{a:?}");
+    assert!(a.pose_mapping_median_px < 2.0, "{a:?}");
+    assert!(a.dominant_xc_err.abs() < 0.05, "{a:?}");
+    assert!(r.opencv.is_none() && r.opencv_error.is_none());
+    let table = format_table(&r);
+    assert!(table.contains("GaussianBlur σ24") && table.contains("end-to-end"));
+    assert!(format_accuracy(&r).contains("corner RMS"));
+    let json = serde_json::to_string(&r).unwrap();
+    assert!(json.contains("\"frame_total\""));
+}
+
+#[test]
+fn rejects_bad_options() {
+    let cfg = BenchConfig {
+        frames: 0,
+        ..BenchConfig::default()
+    };
+    assert!(run(&cfg).is_err());
+    let cfg = BenchConfig {
+        threads: vec![0],
+        ..BenchConfig::default()
+    };
+    assert!(run(&cfg).is_err());
+}
