@@ -27,11 +27,17 @@ def load(d, name):
 def fiducials_cv(temp, area_range):
     """threshold + findContours + approxPolyDP + cornerSubPix on an 8-bit image.
 
-    The °C image is scaled to 8 bits (min..max) inside the timed call; Otsu
-    thresholds it, both polarities are searched (fiducials may be darker or brighter
-    than the wall)."""
+    The °C image is scaled to 8 bits (min..max) inside the timed call. One Otsu
+    level separates the sky from the wall; a second Otsu level over the pixels above
+    it separates the fiducials from the wall. Both polarities of that mask are
+    searched (fiducials may be brighter or darker than the wall)."""
     t8 = cv2.normalize(temp, None, 0, 255, cv2.NORM_MINMAX, cv2.CV_8U)
-    _, bw = cv2.threshold(t8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    o1, _ = cv2.threshold(t8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    upper = t8[t8 > o1].reshape(-1, 1)
+    level = o1
+    if upper.size > 0:
+        level, _ = cv2.threshold(upper, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    _, bw = cv2.threshold(t8, level, 255, cv2.THRESH_BINARY)
     quads = []
     for img in (bw, cv2.bitwise_not(bw)):
         contours, _ = cv2.findContours(img, cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
@@ -147,7 +153,7 @@ def main():
     }
     notes = {
         "equalize_hist_8u": "cv2.equalizeHist on the raw frame >> 6 (8-bit); ours runs on f32 / u16",
-        "fiducial_contours": "includes the f32→8-bit normalize; area gate from the true corners; one Otsu level, both polarities",
+        "fiducial_contours": "includes the f32→8-bit normalize; area gate from the true corners; two nested Otsu levels, both polarities of the mask",
         "solvepnp_iterative": "on our 12 identified corners, no initial guess; ours also identifies the fiducials",
         "remap_lanczos4": "NaN map cells → -1e4 before timing; a=4 (ours: rig lanczos_a)",
     }

@@ -1,5 +1,7 @@
-//! Smoke test of the benchmark harness: a tiny run (sensor 256, 2 frames, both thread
-//! counts, no OpenCV) must produce every timing and sane accuracy figures.
+//! Smoke test of the benchmark harness: a tiny run (sensor 256, 2 frames, one warm-up
+//! frame, a 2-thread pool, no OpenCV) must produce every timing and sane accuracy
+//! figures. (One thread count only: the grid is full-size whatever the sensor, so each
+//! pass costs ~1 s in the dev profile; the 1-thread pool runs the same code.)
 #![allow(clippy::unwrap_used)]
 
 use irfront_tools::bench::table::{format_accuracy, format_table};
@@ -10,19 +12,20 @@ fn tiny_run_produces_every_number() {
     let cfg = BenchConfig {
         sensor_px: 256,
         frames: 2,
-        threads: vec![1, 2],
+        warmup_frames: 1,
+        threads: vec![2],
         opencv: false,
         ..BenchConfig::default()
     };
     let r = run(&cfg).unwrap();
-    assert_eq!(r.pipeline.len(), 2);
+    assert_eq!(r.pipeline.len(), 1);
     for p in &r.pipeline {
         assert_eq!(p.frame_total.n, 2);
         assert!(p.frame_total.median_ms > 0.0);
         assert!(p.radiometry.median_ms > 0.0);
         assert_eq!(p.finish_burst.n, 1);
     }
-    assert_eq!(r.kernels.len(), 2 * KERNELS.len());
+    assert_eq!(r.kernels.len(), KERNELS.len());
     for k in &r.kernels {
         assert!(k.timing.n > 0, "{} at {}T has no samples", k.id, k.threads);
     }

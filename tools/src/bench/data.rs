@@ -12,7 +12,7 @@ use super::BenchConfig;
 use super::error::BenchError;
 use crate::sim::{SimCamera, SimFrameInfo, SimOptions};
 
-/// Frames processed (untimed) before the timed pass so that the pipeline's one-time
+/// Default number of frames processed (untimed) before the timed pass so that the pipeline's one-time
 /// builds (front low-pass, human-image stage) and the fiducial lock are done.
 pub const WARMUP_FRAMES: usize = 3;
 
@@ -79,7 +79,9 @@ impl BenchData {
             true_poses.push(cam.true_pose(i));
         }
         let render_ms = t.elapsed().as_secs_f64() * 1e3;
-        let bt = infos.first().and_then(|f| cam.burst_truth(f.burst as usize));
+        let bt = infos
+            .first()
+            .and_then(|f| cam.burst_truth(f.burst as usize));
         Ok(Self {
             true_front_x_mm: bt.map(|b| b.front_x_mm.clone()).unwrap_or_default(),
             true_dominant_xc: bt.and_then(|b| b.dominant_xc),

@@ -6,6 +6,7 @@
 use std::time::{Duration, Instant};
 
 use heapless::Vec as HVec;
+use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use irfront_core::kernels::histeq::HistEq;
@@ -15,7 +16,6 @@ use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
 use irfront_core::resample::{GridMap, Lanczos};
 use irfront_core::surface::Surface;
-use irfront_core::Image;
 use serde::Serialize;
 
 use super::data::BenchData;

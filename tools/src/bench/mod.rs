@@ -39,6 +39,9 @@ pub struct BenchConfig {
     pub sensor_px: usize,
     /// Timed frames (one burst).
     pub frames: usize,
+    /// Untimed frames (and one `finish_burst`) before the timed burst, so that the
+    /// pipeline's one-time builds and the fiducial lock are done (capped at `frames`).
+    pub warmup_frames: usize,
     /// Rayon thread counts to time at.
     pub threads: Vec<usize>,
     /// Simulator scenario.
@@ -60,6 +63,7 @@ impl Default for BenchConfig {
         Self {
             sensor_px: 1024,
             frames: 30,
+            warmup_frames: data::WARMUP_FRAMES,
             threads: vec![1, 2],
             scenario: "flight".into(),
             seed: 3,
@@ -150,7 +154,7 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchReport, BenchError> {
             0
         };
         let (p, a, kt, ex) = pool.install(|| {
-            let (p, a) = pipeline::run_pipeline(&data, t)?;
+            let (p, a) = pipeline::run_pipeline(&data, t, cfg.warmup_frames)?;
             let (kt, ex) = kernels::run_kernels(&data, t, export)?;
             Ok::<_, BenchError>((p, a, kt, ex))
         })?;
@@ -185,7 +189,7 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchReport, BenchError> {
         sensor_px: cfg.sensor_px,
         grid: (grid.width, grid.height),
         frames: cfg.frames,
-        warmup_frames: data::WARMUP_FRAMES.min(cfg.frames),
+        warmup_frames: cfg.warmup_frames.min(cfg.frames),
         threads: cfg.threads.clone(),
         clock: "std::time::Instant wall time per call; median and nearest-rank p90",
         loadavg: [load0, loadavg()],

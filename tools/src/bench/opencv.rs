@@ -42,12 +42,19 @@ pub struct OpenCvResults {
     pub notes: serde_json::Value,
 }
 
-/// A temporary directory removed on drop.
+/// Set to keep the OpenCV inputs (their directory is printed on stderr).
+pub const KEEP_ENV: &str = "IRFRONT_BENCH_KEEP";
+
+/// A temporary directory removed on drop (unless [`KEEP_ENV`] is set).
 struct TempDir(PathBuf);
 
 impl Drop for TempDir {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        if std::env::var_os(KEEP_ENV).is_some() {
+            eprintln!("kept OpenCV inputs in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
     }
 }
 
@@ -97,13 +104,29 @@ pub fn run_opencv(
     let mut indices = Vec::new();
     for (k, f) in frames.iter().enumerate() {
         let (w, h) = f.temp.size();
-        write(dir, &format!("temp_{k}.npy"), &npy::f32_array(&[h, w], f.temp.as_slice()))?;
-        write(dir, &format!("var_{k}.npy"), &npy::f32_array(&[h, w], f.var.as_slice()))?;
+        write(
+            dir,
+            &format!("temp_{k}.npy"),
+            &npy::f32_array(&[h, w], f.temp.as_slice()),
+        )?;
+        write(
+            dir,
+            &format!("var_{k}.npy"),
+            &npy::f32_array(&[h, w], f.var.as_slice()),
+        )?;
         let raw = &data.frames[f.index];
-        write(dir, &format!("raw_{k}.npy"), &npy::u16_array(&[h, w], raw.as_slice()))?;
+        write(
+            dir,
+            &format!("raw_{k}.npy"),
+            &npy::u16_array(&[h, w], raw.as_slice()),
+        )?;
         let (gw, gh) = f.map_size;
         let m: Vec<f32> = f.map.iter().flatten().copied().collect();
-        write(dir, &format!("map_{k}.npy"), &npy::f32_array(&[gh, gw, 2], &m))?;
+        write(
+            dir,
+            &format!("map_{k}.npy"),
+            &npy::f32_array(&[gh, gw, 2], &m),
+        )?;
         let pc: Vec<f64> = f
             .pnp_corners
             .unwrap_or([[f64::NAN; 2]; 12])
@@ -111,9 +134,21 @@ pub fn run_opencv(
             .flatten()
             .copied()
             .collect();
-        write(dir, &format!("corners_{k}.npy"), &npy::f64_array(&[12, 2], &pc))?;
-        let tc: Vec<f64> = data.true_corners[f.index].iter().flatten().copied().collect();
-        write(dir, &format!("true_corners_{k}.npy"), &npy::f64_array(&[12, 2], &tc))?;
+        write(
+            dir,
+            &format!("corners_{k}.npy"),
+            &npy::f64_array(&[12, 2], &pc),
+        )?;
+        let tc: Vec<f64> = data.true_corners[f.index]
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        write(
+            dir,
+            &format!("true_corners_{k}.npy"),
+            &npy::f64_array(&[12, 2], &tc),
+        )?;
         indices.push(f.index);
     }
     let meta = serde_json::json!({

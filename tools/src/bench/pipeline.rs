@@ -8,7 +8,7 @@ use irfront_core::pipeline::{FrameMeta, Pipeline};
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::data::{BenchData, WARMUP_FRAMES};
+use super::data::BenchData;
 use super::error::BenchError;
 use super::stats::{Timing, median};
 
@@ -62,10 +62,12 @@ pub struct Accuracy {
     pub dominant_xc_err: f64,
 }
 
-/// Runs the warm-up and the timed burst in the current rayon pool.
+/// Runs `warmup` untimed frames and `finish_burst`, then the timed burst, in the
+/// current rayon pool.
 pub fn run_pipeline(
     data: &BenchData,
     threads: usize,
+    warmup: usize,
 ) -> Result<(PipelineTimings, Accuracy), BenchError> {
     let mut pipe = Pipeline::new(&data.rig, &data.calib)?;
     let meta = |i: usize| {
@@ -77,7 +79,7 @@ pub fn run_pipeline(
             freestream_c: f.freestream_c,
         }
     };
-    for i in 0..WARMUP_FRAMES.min(data.frames.len()) {
+    for i in 0..warmup.min(data.frames.len()) {
         pipe.process_frame(&data.frames[i], meta(i))?;
     }
     pipe.finish_burst();
@@ -123,7 +125,8 @@ pub fn run_pipeline(
             if let Some(tp) = &data.true_poses[i] {
                 for &(j, r) in &probes {
                     let p = Vector3::new(grid.x(j), 0.0, grid.z(r));
-                    if let (Some(a), Some(b)) = (camera.project(&est.pose, &p), camera.project(tp, &p))
+                    if let (Some(a), Some(b)) =
+                        (camera.project(&est.pose, &p), camera.project(tp, &p))
                     {
                         map_errs.push(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
                     }
@@ -143,7 +146,9 @@ pub fn run_pipeline(
         frame_front_errs.push(median(&errs));
     }
     let t = Instant::now();
-    let dominant = pipe.finish_burst().map_or(f64::NAN, |p| p.summary.dominant_xc);
+    let dominant = pipe
+        .finish_burst()
+        .map_or(f64::NAN, |p| p.summary.dominant_xc);
     let finish = t.elapsed();
 
     let truth = data.true_dominant_xc.unwrap_or(f64::NAN);

@@ -63,7 +63,15 @@ pub fn format_table(r: &BenchReport) -> String {
                 _ => None,
             })
             .collect();
-        let _ = writeln!(s, "  {}", if ratios.is_empty() { "—".into() } else { ratios.join(" / ") });
+        let _ = writeln!(
+            s,
+            "  {}",
+            if ratios.is_empty() {
+                "—".into()
+            } else {
+                ratios.join(" / ")
+            }
+        );
     };
     let none = vec![None; th.len()];
     type Pick = fn(&super::PipelineTimings) -> Timing;
@@ -114,7 +122,11 @@ pub fn format_accuracy(r: &BenchReport) -> String {
         "accuracy ({} frames, {} posed):",
         a.frames, a.frames_posed
     );
-    let _ = writeln!(s, "  fiducial corner RMS vs truth      {:.4} px", a.corner_rms_px);
+    let _ = writeln!(
+        s,
+        "  fiducial corner RMS vs truth      {:.4} px",
+        a.corner_rms_px
+    );
     let _ = writeln!(
         s,
         "  pose mapping error                median {:.4} px, max {:.4} px",

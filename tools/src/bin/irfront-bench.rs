@@ -21,6 +21,9 @@ struct Args {
     /// Timed frames (after the warm-up).
     #[arg(long, default_value_t = 30)]
     frames: usize,
+    /// Untimed warm-up frames before the timed burst.
+    #[arg(long, default_value_t = 3)]
+    warmup: usize,
     /// Rayon thread counts, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
@@ -63,6 +66,7 @@ fn main() -> anyhow::Result<()> {
     let cfg = BenchConfig {
         sensor_px: a.sensor,
         frames: a.frames,
+        warmup_frames: a.warmup,
         threads: a.threads,
         scenario: a.scenario,
         seed: a.seed,
