@@ -55,3 +55,41 @@ fn rejects_bad_options() {
     };
     assert!(run(&cfg).is_err());
 }
+
+/// The Python side on the same tiny case, where cv2 is installed (skipped otherwise):
+/// every OpenCV row comes back and lands in the table.
+#[test]
+fn opencv_side_runs_when_available() {
+    if !irfront_tools::bench::opencv::opencv_available("python3") {
+        eprintln!("python3 with cv2 and numpy not available: skipped");
+        return;
+    }
+    let cfg = BenchConfig {
+        sensor_px: 256,
+        frames: 1,
+        warmup_frames: 0,
+        threads: vec![2],
+        opencv: true,
+        opencv_frames: 1,
+        ..BenchConfig::default()
+    };
+    let r = run(&cfg).unwrap();
+    assert!(r.opencv_error.is_none(), "{:?}", r.opencv_error);
+    let cv = r.opencv.as_ref().unwrap();
+    let rows = &cv.timings[&2];
+    for id in [
+        "gauss_s2",
+        "gauss_s8",
+        "gauss_s24",
+        "median3",
+        "median5",
+        "sobel",
+        "equalize_hist_8u",
+        "remap_lanczos4",
+        "solvepnp_iterative",
+        "fiducial_contours",
+    ] {
+        assert!(rows.get(id).is_some_and(|t| t.n == 1), "{id}: {rows:?}");
+    }
+    assert!(format_table(&r).contains("OpenCV 2T"));
+}
