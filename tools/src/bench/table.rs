@@ -148,6 +148,11 @@ pub fn format_accuracy(r: &BenchReport) -> String {
         && let Some(obj) = cv.accuracy.as_object()
     {
         for (k, v) in obj {
+            let v = match (v.as_f64(), v.as_str()) {
+                (Some(x), _) => format!("{x:.4}"),
+                (None, Some(t)) => t.to_owned(),
+                _ => v.to_string(),
+            };
             let _ = writeln!(s, "  OpenCV {k:<27} {v}");
         }
     }

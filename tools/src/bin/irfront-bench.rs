@@ -13,7 +13,11 @@ use irfront_tools::bench::{BenchConfig, run};
 
 /// Times the irfront pipeline and its kernels against OpenCV on simulator frames.
 #[derive(Debug, Parser)]
-#[command(name = "irfront-bench", version, about)]
+#[command(
+    name = "irfront-bench",
+    version,
+    about = "Times the irfront pipeline, its kernels and OpenCV on the same simulator frames"
+)]
 struct Args {
     /// Square sensor size, px.
     #[arg(long, default_value_t = 1024)]
