@@ -14,6 +14,7 @@ use irfront_core::kernels::{GaussianBlur, median3, median5, sobel};
 use irfront_core::pose::PoseSolver;
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
+use irfront_core::records::PoseEstimate;
 use irfront_core::resample::{GridMap, Lanczos};
 use irfront_core::surface::Surface;
 use serde::Serialize;
@@ -66,6 +67,26 @@ pub struct ExportFrame {
     pub map_size: (usize, usize),
     /// The 12 corners the pose used (rig order), if the frame had a pose.
     pub pnp_corners: Option<[[f64; 2]; 12]>,
+}
+
+/// The quads the next frame tracks: the pose's three fiducials (like the pipeline's
+/// `set_tracks`), or every candidate without a pose.
+fn set_tracks(
+    prev: &mut HVec<Quad, MAX_CANDIDATES>,
+    est: Option<&PoseEstimate>,
+    quads: &HVec<Quad, MAX_CANDIDATES>,
+) {
+    prev.clear();
+    match est {
+        Some(e) => {
+            for f in 0..3 {
+                let mut c = [[0.0; 2]; 4];
+                c.copy_from_slice(&e.corners_px[4 * f..4 * f + 4]);
+                let _ = prev.push(Quad::from_corners(c, 1.0, 0.0));
+            }
+        }
+        None => prev.clone_from(quads),
+    }
 }
 
 /// Times every kernel once per frame (after one untimed call on frame 0) in the
@@ -131,20 +152,21 @@ pub fn run_kernels(
             fid.detect_full(&temp, &mut quads)?;
             Ok(())
         })?;
-        // Track from the previous frame's quads (this frame's on the first frame).
-        if prev.is_empty() {
-            prev.clone_from(&quads);
-        }
-        time(11, &mut || {
-            fid.detect_tracked(&temp, &prev, &mut tracked)?;
-            Ok(())
-        })?;
-        prev.clone_from(&quads);
         let mut est = None;
         time(12, &mut || {
             est = solver.solve(&quads).ok();
             Ok(())
         })?;
+        // Track as the pipeline does: the previous frame's three identified fiducials
+        // (this frame's on the first frame; all candidates when there is no pose).
+        if prev.is_empty() {
+            set_tracks(&mut prev, est.as_ref(), &quads);
+        }
+        time(11, &mut || {
+            fid.detect_tracked(&temp, &prev, &mut tracked)?;
+            Ok(())
+        })?;
+        set_tracks(&mut prev, est.as_ref(), &quads);
         if let Some(e) = &est {
             time(8, &mut || {
                 map.build(&camera, &e.pose, &surface);
