@@ -3,7 +3,10 @@
 //! frames through this one type.
 //!
 //! Per frame ([`Pipeline::process_frame`]): radiometry (counts → °C and the local
-//! variation) → fiducial detection on the °C image (tracked after the first lock) →
+//! variation) → fiducial detection on the gain/offset-corrected counts (tracked after
+//! the first lock; counts are linear in radiance, so the sensor's radiance averaging at
+//! a fiducial edge stays symmetric — on °C, dark fiducials reflecting −40 °C gave 0.10 px
+//! corner error against 0.03 px on counts) →
 //! identification and PnP → grid map and Lanczos remap of the variation image →
 //! front detection → per-frame statistics; the frame then enters the open burst.
 //! Per burst ([`Pipeline::finish_burst`]): the aggregate statistics, the burst average
@@ -126,6 +129,7 @@ pub struct Pipeline {
     // Buffers.
     temp: Image<f32>,
     var: Image<f32>,
+    counts: Image<f32>,
     quads: HVec<Quad, MAX_CANDIDATES>,
     front: FrontLine,
     grid_image: Image<f32>,
@@ -172,6 +176,7 @@ impl Pipeline {
             human_stage: None,
             temp: Image::new(w, h, 0.0),
             var: Image::new(w, h, 0.0),
+            counts: Image::new(w, h, 0.0),
             quads: HVec::new(),
             front: FrontLine::new(grid.height),
             grid_image: Image::new(grid.width, grid.height, f32::NAN),
@@ -236,14 +241,18 @@ impl Pipeline {
         let mut timings = StageTimings::default();
 
         let t = Instant::now();
-        let radiometry =
-            self.radiometry
-                .process(raw, meta.freestream_c, &mut self.temp, &mut self.var)?;
+        let radiometry = self.radiometry.process_with_counts(
+            raw,
+            meta.freestream_c,
+            &mut self.temp,
+            &mut self.var,
+            &mut self.counts,
+        )?;
         timings.radiometry = t.elapsed();
 
         let t = Instant::now();
         self.quads.clear();
-        self.fiducials.detect(&self.temp, &mut self.quads)?;
+        self.fiducials.detect(&self.counts, &mut self.quads)?;
         timings.fiducials = t.elapsed();
 
         let t = Instant::now();

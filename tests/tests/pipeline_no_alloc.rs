@@ -82,6 +82,9 @@ fn steady_state_pipeline_does_not_allocate() {
             let mut posed = 0;
             for (raw, meta) in frames.iter().filter(|(_, m)| m.burst == b) {
                 let out = pipe.process_frame(raw, *meta).unwrap();
+                if out.pose.is_err() {
+                    eprintln!("no pose: {:?} candidates {}", out.pose, out.n_candidates);
+                }
                 posed += usize::from(out.pose.is_ok());
             }
             let p = pipe.finish_burst().unwrap();
