@@ -61,12 +61,12 @@ fn kernel(x: f64, a: f64) -> f64 {
 #[inline(always)]
 fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     let p = f * PHASES as f32;
-    let i = (p as usize).min(PHASES - 1);
+    // `as i32` is one instruction; `as usize` from f32 is a branchy sequence on x86.
+    let i = (p as i32).clamp(0, PHASES as i32 - 1) as usize;
     let t = p - i as f32;
-    let lo: &[f32; N] = table[i * N..i * N + N].try_into().unwrap_or(&[0.0; N]);
-    let hi: &[f32; N] = table[(i + 1) * N..(i + 2) * N]
-        .try_into()
-        .unwrap_or(&[0.0; N]);
+    // One bounds check for both phases; LLVM then knows both halves hold N lanes.
+    let both = &table[i * N..][..2 * N];
+    let (lo, hi) = both.split_at(N);
     let mut w = [0.0f32; N];
     for m in 0..N {
         w[m] = lo[m] + t * (hi[m] - lo[m]);
@@ -156,12 +156,85 @@ fn remap_n<const T: usize, const L: usize>(
         .enumerate()
         .for_each(|(chunk, rows)| {
             for (ri, out) in rows.chunks_mut(w).enumerate() {
-                let pos = map.row(chunk * ROWS_PER_TASK + ri);
-                for (o, p) in out.iter_mut().zip(pos) {
-                    *o = sample::<T, L>(table, src, p[0], p[1]);
-                }
+                remap_row::<T, L>(table, src, map.row(chunk * ROWS_PER_TASK + ri), out);
             }
         });
+}
+
+/// One output row. The interior test is done on the float position itself (a NaN
+/// fails it), so the common case needs neither `floor` nor integer range checks; the
+/// border, flagged taps and invalid cells go to the exact [`sample`].
+#[inline(always)]
+fn remap_row<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    let half = T / 2;
+    let (sw, sh) = (src.width(), src.height());
+    // floor(u) + 1 − half ≥ 0 and floor(u) + 1 − half + L ≤ sw (all L lanes readable),
+    // floor(v) + 1 − half ≥ 0 and floor(v) + 1 − half + T ≤ sh.
+    let (u_lo, v_lo) = ((half - 1) as f32, (half - 1) as f32);
+    let u_hi = (sw + half) as f32 - L as f32;
+    let v_hi = (sh + half) as f32 - T as f32;
+    let data = src.as_slice();
+    for (o, p) in out.iter_mut().zip(pos) {
+        let (u, v) = (p[0], p[1]);
+        if u >= u_lo && u < u_hi && v >= v_lo && v < v_hi {
+            let s = interior::<T, L>(table, data, sw, u, v);
+            if s.is_finite() {
+                *o = s;
+                continue;
+            }
+        }
+        *o = sample::<T, L>(table, src, u, v);
+    }
+}
+
+/// The all-on-sensor sample: `u, v ≥ 0`, so truncation is `floor`. Rows are combined
+/// first (T axpys of L contiguous lanes, two interleaved accumulators to halve the
+/// dependency chain), then one dot with `wx` as a pairwise tree (vectorises, where a
+/// left-to-right sum is a serial chain of L adds). The table rows are normalised, so
+/// the weights already sum to 1. NaN if any tap is NaN.
+#[inline(always)]
+fn interior<const T: usize, const L: usize>(
+    table: &[f32],
+    data: &[f32],
+    sw: usize,
+    u: f32,
+    v: f32,
+) -> f32 {
+    let (iu, iv) = (u as i32, v as i32);
+    let wx = weights::<L>(table, u - iu as f32);
+    let wy = weights::<L>(table, v - iv as f32);
+    let c0 = iu as usize + 1 - T / 2;
+    let r0 = iv as usize + 1 - T / 2;
+    let win = &data[r0 * sw + c0..][..(T - 1) * sw + L];
+    let mut even = [0.0f32; L];
+    let mut odd = [0.0f32; L];
+    for m in (0..T).step_by(2) {
+        let a = &win[m * sw..][..L];
+        let b = &win[(m + 1) * sw..][..L];
+        let (wa, wb) = (wy[m], wy[m + 1]);
+        for k in 0..L {
+            even[k] += wa * a[k];
+            odd[k] += wb * b[k];
+        }
+    }
+    let mut prod = [0.0f32; L];
+    for k in 0..L {
+        prod[k] = (even[k] + odd[k]) * wx[k];
+    }
+    // Pairwise: halve the lanes until one is left.
+    let mut n = L;
+    while n > 1 {
+        n /= 2;
+        for k in 0..n {
+            prod[k] += prod[k + n];
+        }
+    }
+    prod[0]
 }
 
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
@@ -172,7 +245,8 @@ fn floor_fast(x: f32) -> f32 {
     if t > x { t - 1.0 } else { t }
 }
 
-/// One Lanczos sample at (u, v).
+/// One Lanczos sample at (u, v), exact at the border and around flagged taps (the
+/// slow path: [`remap_row`] sends only cells [`interior`] cannot do here).
 #[inline(always)]
 fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
     if !(u.is_finite() && v.is_finite()) {
@@ -187,26 +261,6 @@ fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f3
     let c0 = iu + 1 - half;
     let r0 = iv + 1 - half;
     let data = src.as_slice();
-    if c0 >= 0 && r0 >= 0 && c0 + L as isize <= sw && r0 + T as isize <= sh {
-        // Fast path: the whole support is on the sensor. Rows are combined first
-        // (contiguous axpys of N lanes, which vectorise), then one dot with wx; the
-        // table rows are normalised, so the weights already sum to 1.
-        let mut col = [0.0f32; L];
-        for (m, &wym) in wy.iter().take(T).enumerate() {
-            let off = ((r0 + m as isize) * sw + c0) as usize;
-            let row: &[f32; L] = data[off..off + L].try_into().unwrap_or(&[f32::NAN; L]);
-            for k in 0..L {
-                col[k] += wym * row[k];
-            }
-        }
-        let mut acc = 0.0f32;
-        for k in 0..L {
-            acc += wx[k] * col[k];
-        }
-        if acc.is_finite() {
-            return acc;
-        }
-    }
     // Border or flagged taps: renormalise over the valid ones.
     let mut acc = 0.0f32;
     let mut wsum = 0.0f32;
