@@ -164,7 +164,7 @@ fn remap_n<const T: usize, const L: usize>(
 /// One output row. The interior test is done on the float position itself (a NaN
 /// fails it), so the common case needs neither `floor` nor integer range checks; the
 /// border, flagged taps and invalid cells go to the exact [`sample`].
-#[inline(always)]
+#[inline(never)]
 fn remap_row<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,

@@ -14,6 +14,9 @@ use crate::transform::Pose;
 /// two cores.
 const ROWS_PER_TASK: usize = 8;
 
+/// Cells per block of [`RowProjector::row`]: 64 × 5 f64 arrays = 2.5 KiB of stack, in L1.
+const BLOCK: usize = 64;
+
 /// For every grid cell, the distorted sensor position `(u, v)` of its model point, or
 /// NaN where the point is behind the camera or off the sensor.
 #[derive(Debug, Clone)]
@@ -88,9 +91,12 @@ impl GridMap {
     pub fn build(&mut self, camera: &CameraModel, pose: &Pose, surface: &Surface) {
         let grid = self.grid;
         let r = pose.rotation();
-        let t = pose.t;
+        let proj = RowProjector::new(camera);
         let plane = surface.is_plane();
         let w = grid.width;
+        // Camera-frame step per column: pitch·R[:,0] (x is affine in j).
+        let step = r.column(0) * grid.pitch;
+        let ry = r.column(1).into_owned();
         self.valid = self
             .pos
             .par_chunks_mut(w * ROWS_PER_TASK)
@@ -98,23 +104,16 @@ impl GridMap {
             .map(|(chunk, rows)| {
                 let mut n = 0usize;
                 for (ri, row) in rows.chunks_mut(w).enumerate() {
-                    let i = chunk * ROWS_PER_TASK + ri;
-                    let z = grid.z(i);
-                    // The camera-frame point is affine in x at fixed z on the plane:
-                    // pc = base + x·R[:,0] (+ Y·R[:,1]).
-                    let base = r.column(2) * z + t;
-                    for (j, p) in row.iter_mut().enumerate() {
-                        let x = grid.x(j);
-                        let y = if plane { 0.0 } else { surface.y(x, z) };
-                        let pc: Vector3<f64> = base + r.column(0) * x + r.column(1) * y;
-                        *p = match camera.project_camera(&pc) {
-                            Some(uv) if camera.contains(uv, 0.0) => {
-                                n += 1;
-                                [uv[0] as f32, uv[1] as f32]
-                            }
-                            _ => [f32::NAN; 2],
-                        };
-                    }
+                    let z = grid.z(chunk * ROWS_PER_TASK + ri);
+                    // pc(j) = R·(x_j, Y, z) + t = origin + j·step (+ Y·R[:,1]).
+                    let origin = r.column(2) * z + pose.t + r.column(0) * grid.x_min;
+                    n += if plane {
+                        proj.row(row, |j| origin + step * j as f64)
+                    } else {
+                        proj.row(row, |j| {
+                            origin + step * j as f64 + ry * surface.y(grid.x(j), z)
+                        })
+                    };
                 }
                 n
             })
@@ -158,6 +157,76 @@ impl GridMap {
         }
         s.sort_unstable_by(f64::total_cmp);
         Some(s[s.len() / 2])
+    }
+}
+
+/// [`CameraModel::project_camera`] + [`CameraModel::contains`] flattened for the map's
+/// inner loop: the constants unpacked once, no `Option`, and a branch-free select of
+/// the result (the behind-camera and off-sensor tests become masks), which let LLVM
+/// schedule the two divisions of neighbouring cells together. Same formulas in the
+/// same order as the camera model, so results agree to f64 rounding (tested).
+struct RowProjector {
+    d: [f64; 8],
+    f: [f64; 2],
+    c: [f64; 2],
+    hi: [f64; 2],
+}
+
+impl RowProjector {
+    fn new(cam: &CameraModel) -> Self {
+        Self {
+            d: cam.dist,
+            f: [cam.fx, cam.fy],
+            c: [cam.cx, cam.cy],
+            hi: [cam.width as f64 - 0.5, cam.height as f64 - 0.5],
+        }
+    }
+
+    /// Fills `row[j]` from the camera-frame points `pc(j)`; returns the valid count.
+    /// Works in blocks of [`BLOCK`] cells through stack arrays, in three branch-free
+    /// passes (points; division + distortion; mask + store) so the middle one, all the
+    /// arithmetic, vectorises over cells (2 f64 lanes on SSE2 / NEON).
+    #[inline(always)]
+    fn row(&self, row: &mut [[f32; 2]], pc: impl Fn(usize) -> Vector3<f64>) -> usize {
+        let [k1, k2, p1, p2, k3, k4, k5, k6] = self.d;
+        let mut n = 0usize;
+        for (b, out) in row.chunks_mut(BLOCK).enumerate() {
+            let mut px = [0.0f64; BLOCK];
+            let mut py = [0.0f64; BLOCK];
+            // Unused tail lanes stay at z = 1 (finite, ignored).
+            let mut pz = [1.0f64; BLOCK];
+            for k in 0..out.len() {
+                let p = pc(b * BLOCK + k);
+                (px[k], py[k], pz[k]) = (p.x, p.y, p.z);
+            }
+            let mut us = [0.0f64; BLOCK];
+            let mut vs = [0.0f64; BLOCK];
+            for k in 0..BLOCK {
+                let iz = 1.0 / pz[k];
+                let (x, y) = (px[k] * iz, py[k] * iz);
+                let r2 = x * x + y * y;
+                let r4 = r2 * r2;
+                let r6 = r4 * r2;
+                let radial =
+                    (1.0 + k1 * r2 + k2 * r4 + k3 * r6) / (1.0 + k4 * r2 + k5 * r4 + k6 * r6);
+                let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+                let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+                us[k] = self.f[0] * xd + self.c[0];
+                vs[k] = self.f[1] * yd + self.c[1];
+            }
+            for (k, o) in out.iter_mut().enumerate() {
+                let (u, v) = (us[k], vs[k]);
+                let ok =
+                    pz[k] > 1e-9 && u >= -0.5 && v >= -0.5 && u <= self.hi[0] && v <= self.hi[1];
+                n += ok as usize;
+                *o = if ok {
+                    [u as f32, v as f32]
+                } else {
+                    [f32::NAN; 2]
+                };
+            }
+        }
+        n
     }
 }
 
@@ -227,5 +296,127 @@ mod tests {
         let behind = Pose::from_rt(&pose.rotation(), Vector3::new(0.0, 0.0, -1000.0));
         m.build(&cam, &behind, &Surface::plane());
         assert_eq!(m.valid_count(), 0);
+    }
+
+    /// Max |map − exact per-cell projection| over the valid cells, and whether the
+    /// validity masks agree (mismatches only allowed within 1e-6 px of the sensor edge).
+    fn worst_vs_exact(cam: &CameraModel, pose: &Pose, surface: &Surface, grid: Grid) -> f64 {
+        let mut m = GridMap::for_grid(grid);
+        m.build(cam, pose, surface);
+        let mut worst = 0.0f64;
+        let mut valid = 0;
+        for i in 0..grid.height {
+            for j in 0..grid.width {
+                let (x, z) = (grid.x(j), grid.z(i));
+                let pm = Vector3::new(x, surface.y(x, z), z);
+                let exact = cam.project(pose, &pm).filter(|uv| cam.contains(*uv, 0.0));
+                match (m.at(j, i), exact) {
+                    (Some(p), Some(e)) => {
+                        valid += 1;
+                        worst = worst
+                            .max((p[0] as f64 - e[0]).abs())
+                            .max((p[1] as f64 - e[1]).abs());
+                    }
+                    (None, None) => {}
+                    (_, e) => {
+                        let e = e.unwrap_or([f64::NAN; 2]);
+                        panic!("mask mismatch at ({j}, {i}): {e:?}");
+                    }
+                }
+            }
+        }
+        assert_eq!(valid, m.valid_count());
+        assert!(valid > grid.width * grid.height / 10, "{valid}");
+        worst
+    }
+
+    #[test]
+    fn flight_map_matches_exact_projection() {
+        let cam = CameraModel {
+            fx: 2800.0,
+            fy: 2800.0,
+            cx: 511.5,
+            cy: 511.5,
+            dist: [-0.05, 0.01, 0.0005, -0.0003, 0.0, 0.0, 0.0, 0.0],
+            width: 1024,
+            height: 1024,
+        };
+        let base = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+        let r = nalgebra::Rotation3::from_euler_angles(0.02, -0.03, 0.05).into_inner() * base;
+        let t = Vector3::new(0.0, 0.0, 2800.0) - r * Vector3::new(617.0, 0.0, 0.0);
+        let grid = Grid::from(&GridSpec {
+            x_min_mm: 205.0,
+            x_max_mm: 1029.0,
+            z_min_mm: -203.0,
+            z_max_mm: 203.0,
+            pitch_mm: 2.0,
+        });
+        let w = worst_vs_exact(&cam, &Pose::from_rt(&r, t), &Surface::plane(), grid);
+        // f32 storage of ~1000 px positions: ulp/2 = 3e-5 px.
+        assert!(w < 1e-4, "worst {w}");
+    }
+
+    #[test]
+    fn distorted_tunnel_map_on_curved_surface_matches_exact_projection() {
+        // Short focal length, strong rational distortion, oblique view, part of the
+        // grid off the sensor, and a curved bilinear surface table.
+        let cam = CameraModel {
+            fx: 700.0,
+            fy: 690.0,
+            cx: 330.0,
+            cy: 250.0,
+            dist: [-0.32, 0.12, 0.001, -0.002, -0.02, 0.05, 0.01, 0.002],
+            width: 640,
+            height: 512,
+        };
+        let base = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+        let r = nalgebra::Rotation3::from_euler_angles(0.35, -0.4, 0.1).into_inner() * base;
+        let t = Vector3::new(0.0, 0.0, 600.0) - r * Vector3::new(300.0, 0.0, 0.0);
+        let surface = Surface::from_spec(Some(&crate::rig::SurfaceSpec {
+            x_mm: vec![0.0, 150.0, 300.0, 450.0, 600.0],
+            z_mm: vec![-200.0, 0.0, 200.0],
+            y_mm: vec![
+                vec![0.0, 12.0, 20.0, 14.0, 2.0],
+                vec![0.0, 15.0, 25.0, 17.0, 3.0],
+                vec![0.0, 11.0, 19.0, 13.0, 1.0],
+            ],
+        }));
+        let grid = Grid::from(&GridSpec {
+            x_min_mm: -50.0,
+            x_max_mm: 650.0,
+            z_min_mm: -250.0,
+            z_max_mm: 250.0,
+            pitch_mm: 2.5,
+        });
+        let w = worst_vs_exact(&cam, &Pose::from_rt(&r, t), &surface, grid);
+        assert!(w < 1e-4, "worst {w}");
+    }
+
+    #[test]
+    fn parallel_build_is_deterministic() {
+        let (cam, pose) = fronto_camera();
+        let grid = Grid::from(&GridSpec {
+            x_min_mm: -120.0,
+            x_max_mm: 120.0,
+            z_min_mm: -90.0,
+            z_max_mm: 90.0,
+            pitch_mm: 0.7,
+        });
+        let mut a = GridMap::for_grid(grid);
+        a.build(&cam, &pose, &Surface::plane());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("test");
+        let mut b = GridMap::for_grid(grid);
+        pool.install(|| b.build(&cam, &pose, &Surface::plane()));
+        let bits = |m: &GridMap| -> Vec<u64> {
+            m.positions()
+                .iter()
+                .map(|p| (p[0].to_bits() as u64) << 32 | p[1].to_bits() as u64)
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&b));
+        assert_eq!(a.valid_count(), b.valid_count());
     }
 }
