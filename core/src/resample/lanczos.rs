@@ -25,6 +25,9 @@ use crate::image::Image;
 /// task keep scheduling overhead below 1 % while balancing two cores.
 const ROWS_PER_TASK: usize = 4;
 
+/// Output cells per block of the two-pass row loop (stack arrays, in L1).
+const BLOCK: usize = 64;
+
 /// Column lanes of the weight table and fast path: 2a taps padded with zero weights to
 /// a SIMD-friendly width (the padded lanes read real, in-bounds pixels; a NaN there
 /// only sends the sample to the exact slow path).
@@ -179,16 +182,31 @@ fn remap_row<const T: usize, const L: usize>(
     let u_hi = (sw + half) as f32 - L as f32;
     let v_hi = (sh + half) as f32 - T as f32;
     let data = src.as_slice();
-    for (o, p) in out.iter_mut().zip(pos) {
-        let (u, v) = (p[0], p[1]);
-        if u >= u_lo && u < u_hi && v >= v_lo && v < v_hi {
-            let s = interior::<T, L>(table, data, sw, u, v);
-            if s.is_finite() {
-                *o = s;
-                continue;
-            }
+    for (pos, out) in pos.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+        // Pass 1 (vectorises over cells): interior flag, integer corner, fractions.
+        let mut ok = [false; BLOCK];
+        let mut iu = [0i32; BLOCK];
+        let mut iv = [0i32; BLOCK];
+        let mut fu = [0.0f32; BLOCK];
+        let mut fv = [0.0f32; BLOCK];
+        for (k, p) in pos.iter().enumerate() {
+            let (u, v) = (p[0], p[1]);
+            ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
+            let (uc, vc) = if ok[k] { (u, v) } else { (u_lo, v_lo) };
+            (iu[k], iv[k]) = (uc as i32, vc as i32);
+            (fu[k], fv[k]) = (uc - iu[k] as f32, vc - iv[k] as f32);
         }
-        *o = sample::<T, L>(table, src, u, v);
+        // Pass 2: the taps.
+        for (k, (o, p)) in out.iter_mut().zip(pos).enumerate() {
+            if ok[k] {
+                let s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
+                if s.is_finite() {
+                    *o = s;
+                    continue;
+                }
+            }
+            *o = sample::<T, L>(table, src, p[0], p[1]);
+        }
     }
 }
 
@@ -202,12 +220,13 @@ fn interior<const T: usize, const L: usize>(
     table: &[f32],
     data: &[f32],
     sw: usize,
-    u: f32,
-    v: f32,
+    iu: i32,
+    iv: i32,
+    fu: f32,
+    fv: f32,
 ) -> f32 {
-    let (iu, iv) = (u as i32, v as i32);
-    let wx = weights::<L>(table, u - iu as f32);
-    let wy = weights::<L>(table, v - iv as f32);
+    let wx = weights::<L>(table, fu);
+    let wy = weights::<L>(table, fv);
     let c0 = iu as usize + 1 - T / 2;
     let r0 = iv as usize + 1 - T / 2;
     let win = &data[r0 * sw + c0..][..(T - 1) * sw + L];
