@@ -24,17 +24,20 @@ fn thread_cpu_ns() -> u64 {
         .unwrap_or(0)
 }
 
-/// (wall ms, calling-thread CPU ms) per call.
+/// (mean wall ms, minimum calling-thread CPU ms) per call. The machine is shared and
+/// loaded: the minimum CPU over the calls is the least-disturbed figure.
 fn time<F: FnMut()>(n: usize, mut f: F) -> (f64, f64) {
     f();
-    let c = thread_cpu_ns();
     let t = Instant::now();
+    let mut best = u64::MAX;
     for _ in 0..n {
+        let c = thread_cpu_ns();
         f();
+        best = best.min(thread_cpu_ns() - c);
     }
     (
         t.elapsed().as_secs_f64() * 1e3 / n as f64,
-        (thread_cpu_ns() - c) as f64 * 1e-6 / n as f64,
+        best as f64 * 1e-6,
     )
 }
 
@@ -77,18 +80,18 @@ fn main() {
             .build()
             .expect("pool");
         pool.install(|| {
-            let (tb, cb) = time(10, || map.build(&cam, &pose, &surface));
+            let (tb, cb) = time(20, || map.build(&cam, &pose, &surface));
             println!(
-                "map build {}x{} ({} valid), {threads} thread(s): {tb:.2} ms wall, {cb:.2} ms CPU (1-thread figure)",
+                "map build {}x{} ({} valid), {threads} thread(s): {tb:.2} ms wall, {cb:.2} ms min CPU of calling thread",
                 grid.width,
                 grid.height,
                 map.valid_count()
             );
             for a in [3usize, 4] {
                 let l = Lanczos::new(a).expect("a");
-                let (tr, cr) = time(10, || l.remap(&src, &map, &mut dst).expect("remap"));
+                let (tr, cr) = time(20, || l.remap(&src, &map, &mut dst).expect("remap"));
                 println!(
-                    "lanczos{a} remap 1024² → {}x{}, {threads} thread(s): {tr:.2} ms wall, {cr:.2} ms CPU",
+                    "lanczos{a} remap 1024² → {}x{}, {threads} thread(s): {tr:.2} ms wall, {cr:.2} ms min CPU of calling thread",
                     grid.width, grid.height
                 );
             }

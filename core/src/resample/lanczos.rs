@@ -430,4 +430,115 @@ mod tests {
         assert!(dst.get(1, 0).is_nan());
         assert!((dst.get(2, 0) - 1.0).abs() < 1e-6);
     }
+
+    /// A small deterministic generator for the tests.
+    fn lcg(state: &mut u64) -> f32 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    #[test]
+    fn fast_path_matches_exact_f64_lanczos() {
+        let src = src_image(96, 80);
+        let mut st = 7u64;
+        let pts: Vec<[f32; 2]> = (0..4000)
+            .map(|_| [3.0 + 89.0 * lcg(&mut st), 3.0 + 73.0 * lcg(&mut st)])
+            .collect();
+        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        let mut dst = Image::new(80, 50, 0.0);
+        Lanczos::new(3)
+            .expect("test")
+            .remap(&src, &map, &mut dst)
+            .expect("test");
+        let mut worst = 0.0f64;
+        for (n, p) in pts.iter().enumerate() {
+            let (u, v) = (p[0] as f64, p[1] as f64);
+            let (fu, fv) = (u.floor(), v.floor());
+            let (mut acc, mut ws) = (0.0, 0.0);
+            for m in -2..=3 {
+                for k in -2..=3 {
+                    let w = kernel(u - fu - k as f64, 3.0) * kernel(v - fv - m as f64, 3.0);
+                    let s = src.get((fu as i64 + k) as usize, (fv as i64 + m) as usize);
+                    acc += w * s as f64;
+                    ws += w;
+                }
+            }
+            worst = worst.max((dst.as_slice()[n] as f64 - acc / ws).abs());
+        }
+        assert!(worst < 1e-5, "worst {worst}");
+    }
+
+    #[test]
+    fn remap_equals_exact_slow_path_everywhere_with_flagged_pixels() {
+        // Every cell — interior, border, off-sensor, NaN map, windows holding flagged
+        // pixels — must equal the exact renormalising sample (the fast path only runs
+        // where it gives the same value).
+        let mut src = src_image(64, 64);
+        let mut st = 11u64;
+        for _ in 0..60 {
+            let (x, y) = (
+                (lcg(&mut st) * 64.0) as usize,
+                (lcg(&mut st) * 64.0) as usize,
+            );
+            src.set(x.min(63), y.min(63), f32::NAN);
+        }
+        let pts: Vec<[f32; 2]> = (0..3000)
+            .map(|n| {
+                if n % 97 == 0 {
+                    [f32::NAN; 2]
+                } else {
+                    [-3.0 + 70.0 * lcg(&mut st), -3.0 + 70.0 * lcg(&mut st)]
+                }
+            })
+            .collect();
+        let map = custom_map(60, 50, |j, i| pts[i * 60 + j]);
+        let mut dst = Image::new(60, 50, 0.0);
+        let l = Lanczos::new(3).expect("test");
+        l.remap(&src, &map, &mut dst).expect("test");
+        let (mut nan, mut fin) = (0, 0);
+        for (n, p) in pts.iter().enumerate() {
+            let slow = sample::<6, 8>(&l.table, &src, p[0], p[1]);
+            let got = dst.as_slice()[n];
+            if slow.is_nan() {
+                assert!(got.is_nan(), "cell {n} at {p:?}: {got} vs NaN");
+                nan += 1;
+            } else {
+                assert!(
+                    (got - slow).abs() < 1e-5,
+                    "cell {n} at {p:?}: {got} vs {slow}"
+                );
+                fin += 1;
+            }
+        }
+        assert!(nan > 100 && fin > 1500, "{nan} NaN, {fin} finite");
+    }
+
+    #[test]
+    fn parallel_remap_is_bit_identical_to_serial() {
+        let src = src_image(128, 128);
+        let map = custom_map(150, 130, |j, i| {
+            [
+                2.0 + j as f32 * 0.81 + i as f32 * 0.05,
+                1.0 + i as f32 * 0.93 - j as f32 * 0.03,
+            ]
+        });
+        let l = Lanczos::new(3).expect("test");
+        let mut a = Image::new(150, 130, 0.0);
+        l.remap(&src, &map, &mut a).expect("test");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("test");
+        let mut b = Image::new(150, 130, 0.0);
+        pool.install(|| l.remap(&src, &map, &mut b).expect("test"));
+        let bits = |im: &Image<f32>| {
+            im.as_slice()
+                .iter()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&a), bits(&b));
+    }
 }
