@@ -65,7 +65,8 @@ fn kernel(x: f64, a: f64) -> f64 {
 fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     let p = f * PHASES as f32;
     // `as i32` is one instruction; `as usize` from f32 is a branchy sequence on x86.
-    let i = (p as i32).clamp(0, PHASES as i32 - 1) as usize;
+    // p ∈ [0, PHASES) for f ∈ [0, 1); the min only guards the slice bounds.
+    let i = (p as i32 as usize).min(PHASES - 1);
     let t = p - i as f32;
     // One bounds check for both phases; LLVM then knows both halves hold N lanes.
     let both = &table[i * N..][..2 * N];
@@ -210,11 +211,22 @@ fn remap_row<const T: usize, const L: usize>(
     }
 }
 
-/// The all-on-sensor sample: `u, v ≥ 0`, so truncation is `floor`. Rows are combined
-/// first (T axpys of L contiguous lanes, two interleaved accumulators to halve the
-/// dependency chain), then one dot with `wx` as a pairwise tree (vectorises, where a
-/// left-to-right sum is a serial chain of L adds). The table rows are normalised, so
-/// the weights already sum to 1. NaN if any tap is NaN.
+/// Four f32 lanes: one SSE2 / NEON register. The interior kernel is written on
+/// explicit `[f32; 4]` groups because on plain `[f32; 8]` loops LLVM's SLP
+/// vectoriser picked 2-lane (64-bit) operations (seen in `perf annotate`).
+type F4 = [f32; 4];
+
+#[inline(always)]
+fn ld4(s: &[f32], at: usize) -> F4 {
+    let c = &s[at..at + 4];
+    [c[0], c[1], c[2], c[3]]
+}
+
+/// The all-on-sensor sample at integer corner (iu, iv) + fractions (fu, fv), with
+/// `iu + 1 − T/2 ≥ 0` and the L × T window on the sensor. Rows are combined first (T
+/// axpys of L contiguous lanes in 4-lane groups, two interleaved accumulators to halve
+/// the dependency chain), then one dot with `wx`, reduced pairwise. The table rows are
+/// normalised, so the weights already sum to 1. NaN if any tap is NaN.
 #[inline(always)]
 fn interior<const T: usize, const L: usize>(
     table: &[f32],
@@ -225,35 +237,34 @@ fn interior<const T: usize, const L: usize>(
     fu: f32,
     fv: f32,
 ) -> f32 {
+    let q = L / 4;
     let wx = weights::<L>(table, fu);
     let wy = weights::<L>(table, fv);
     let c0 = iu as usize + 1 - T / 2;
     let r0 = iv as usize + 1 - T / 2;
     let win = &data[r0 * sw + c0..][..(T - 1) * sw + L];
-    let mut even = [0.0f32; L];
-    let mut odd = [0.0f32; L];
+    let mut even = [[0.0f32; 4]; 4];
+    let mut odd = [[0.0f32; 4]; 4];
     for m in (0..T).step_by(2) {
         let a = &win[m * sw..][..L];
         let b = &win[(m + 1) * sw..][..L];
         let (wa, wb) = (wy[m], wy[m + 1]);
-        for k in 0..L {
-            even[k] += wa * a[k];
-            odd[k] += wb * b[k];
+        for c in 0..q {
+            let (xa, xb) = (ld4(a, 4 * c), ld4(b, 4 * c));
+            for i in 0..4 {
+                even[c][i] += wa * xa[i];
+                odd[c][i] += wb * xb[i];
+            }
         }
     }
-    let mut prod = [0.0f32; L];
-    for k in 0..L {
-        prod[k] = (even[k] + odd[k]) * wx[k];
-    }
-    // Pairwise: halve the lanes until one is left.
-    let mut n = L;
-    while n > 1 {
-        n /= 2;
-        for k in 0..n {
-            prod[k] += prod[k + n];
+    let mut acc = [0.0f32; 4];
+    for c in 0..q {
+        let w = ld4(&wx, 4 * c);
+        for i in 0..4 {
+            acc[i] += (even[c][i] + odd[c][i]) * w[i];
         }
     }
-    prod[0]
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
