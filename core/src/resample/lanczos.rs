@@ -12,6 +12,17 @@
 //! exact to f32 working precision without a per-tap sine or division. (A per-pixel
 //! polynomial sine was measured 2× slower than OpenCV's table lookup.)
 //!
+//! Speed (`cargo bench --bench resample`, 1024² sensor → 1649×813 grid, release, SSE2
+//! baseline, on the shared loaded 2-core dev box; minimum per-call CPU of the calling
+//! thread): Lanczos-3 39.7 → 27.7 ms on one thread, 17.4 → 12.2 ms per thread on two;
+//! cv2.remap(INTER_LANCZOS4) on the same map ≈ 45 ms (one thread). What paid, measured
+//! one at a time: testing the interior on the float position (no floor, no integer
+//! range checks; NaN fails the test) and a pairwise final dot (−12 %); two passes over
+//! 64-cell blocks, coordinates first (−5…10 %, noisy); the kernel on explicit `[f32; 4]`
+//! groups (−15 %: LLVM had picked 2-lane ops for `[f32; 8]`). A per-output "window
+//! valid" flag was not needed: one `is_finite` on the result sends the rare window
+//! holding a flagged pixel to the exact path.
+//!
 //! Hand-written rather than a resize crate: crates such as fast_image_resize do
 //! regular-grid resizing only, not arbitrary per-pixel maps with NaN-aware taps.
 
@@ -168,6 +179,7 @@ fn remap_n<const T: usize, const L: usize>(
 /// One output row. The interior test is done on the float position itself (a NaN
 /// fails it), so the common case needs neither `floor` nor integer range checks; the
 /// border, flagged taps and invalid cells go to the exact [`sample`].
+// Not inlined: one call per row is free and keeps the row loop visible to `perf`.
 #[inline(never)]
 fn remap_row<const T: usize, const L: usize>(
     table: &[f32],
