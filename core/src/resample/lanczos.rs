@@ -83,8 +83,12 @@ fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     let both = &table[i * N..][..2 * N];
     let (lo, hi) = both.split_at(N);
     let mut w = [0.0f32; N];
-    for m in 0..N {
-        w[m] = lo[m] + t * (hi[m] - lo[m]);
+    // In 4-lane groups (N is 8 or 16), so LLVM emits full-width vector ops.
+    for c in 0..N / 4 {
+        let (l, h) = (ld4(lo, 4 * c), ld4(hi, 4 * c));
+        for k in 0..4 {
+            w[4 * c + k] = l[k] + t * (h[k] - l[k]);
+        }
     }
     w
 }
