@@ -21,16 +21,18 @@ for threads in (1, 2):
     cv2.setNumThreads(threads)
     for name, interp in (("LANCZOS4", cv2.INTER_LANCZOS4), ("CUBIC", cv2.INTER_CUBIC)):
         cv2.remap(src, mx, my, interp, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-        n = 10
+        n = 20
         t = time.perf_counter()
-        c = time.thread_time()
+        best = float("inf")
         for _ in range(n):
+            c = time.thread_time()
             out = cv2.remap(src, mx, my, interp, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+            best = min(best, time.thread_time() - c)
         ms = (time.perf_counter() - t) * 1e3 / n
-        cpu = (time.thread_time() - c) * 1e3 / n
         # thread_time is the calling thread's CPU: the 1-thread figure (with 2 threads
-        # OpenCV's worker runs part of the rows elsewhere).
-        print(f"cv2.remap {name} 1024² → {W}x{H}, {threads} thread(s): {ms:.2f} ms wall, {cpu:.2f} ms CPU")
+        # OpenCV's worker runs part of the rows elsewhere). The minimum over the calls is
+        # the least-disturbed figure on a loaded machine, as in the Rust bench.
+        print(f"cv2.remap {name} 1024² → {W}x{H}, {threads} thread(s): {ms:.2f} ms wall, {best * 1e3:.2f} ms min CPU of calling thread")
     # Maps converted to the fixed-point form OpenCV prefers (its fastest path).
     m1, m2 = cv2.convertMaps(mx, my, cv2.CV_16SC2)
     n = 10
