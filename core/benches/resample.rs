@@ -24,21 +24,18 @@ fn thread_cpu_ns() -> u64 {
         .unwrap_or(0)
 }
 
-/// (mean wall ms, minimum calling-thread CPU ms) per call. The machine is shared and
-/// loaded: the minimum CPU over the calls is the least-disturbed figure.
+/// (minimum wall ms, minimum calling-thread CPU ms) per call. The machine is shared
+/// and loaded: the minima over the calls are the least-disturbed figures.
 fn time<F: FnMut()>(n: usize, mut f: F) -> (f64, f64) {
     f();
-    let t = Instant::now();
-    let mut best = u64::MAX;
+    let (mut wall, mut cpu) = (f64::MAX, u64::MAX);
     for _ in 0..n {
-        let c = thread_cpu_ns();
+        let (c, t) = (thread_cpu_ns(), Instant::now());
         f();
-        best = best.min(thread_cpu_ns() - c);
+        wall = wall.min(t.elapsed().as_secs_f64() * 1e3);
+        cpu = cpu.min(thread_cpu_ns() - c);
     }
-    (
-        t.elapsed().as_secs_f64() * 1e3 / n as f64,
-        best as f64 * 1e-6,
-    )
+    (wall, cpu as f64 * 1e-6)
 }
 
 fn main() {
@@ -82,7 +79,7 @@ fn main() {
         pool.install(|| {
             let (tb, cb) = time(20, || map.build(&cam, &pose, &surface));
             println!(
-                "map build {}x{} ({} valid), {threads} thread(s): {tb:.2} ms wall, {cb:.2} ms min CPU of calling thread",
+                "map build {}x{} ({} valid), {threads} thread(s): {tb:.2} ms min wall, {cb:.2} ms min CPU of calling thread",
                 grid.width,
                 grid.height,
                 map.valid_count()
@@ -91,7 +88,7 @@ fn main() {
                 let l = Lanczos::new(a).expect("a");
                 let (tr, cr) = time(20, || l.remap(&src, &map, &mut dst).expect("remap"));
                 println!(
-                    "lanczos{a} remap 1024² → {}x{}, {threads} thread(s): {tr:.2} ms wall, {cr:.2} ms min CPU of calling thread",
+                    "lanczos{a} remap 1024² → {}x{}, {threads} thread(s): {tr:.2} ms min wall, {cr:.2} ms min CPU of calling thread",
                     grid.width, grid.height
                 );
             }
