@@ -14,8 +14,9 @@
 //!
 //! Speed (`cargo bench --bench resample`, 1024² sensor → 1649×813 grid, release, SSE2
 //! baseline, on the shared loaded 2-core dev box; minimum per-call CPU of the calling
-//! thread): Lanczos-3 39.7 → 27.7 ms on one thread, 17.4 → 12.2 ms per thread on two;
-//! cv2.remap(INTER_LANCZOS4) on the same map ≈ 45 ms (one thread). What paid, measured
+//! thread): Lanczos-3 39.7 → 25–28 ms on one thread, 17.4 → 12–14 ms per thread on
+//! two; Lanczos-4 51.8 → 28–31 ms; cv2.remap(INTER_LANCZOS4) on the same map, same
+//! metric (`opencv_remap.py`, OpenCV with AVX-512 dispatch): 34.4 ms / 16.0 ms. What paid, measured
 //! one at a time: testing the interior on the float position (no floor, no integer
 //! range checks; NaN fails the test) and a pairwise final dot (−12 %); two passes over
 //! 64-cell blocks, coordinates first (−5…10 %, noisy); the kernel on explicit `[f32; 4]`
