@@ -12,6 +12,18 @@
 //! exact to f32 working precision without a per-tap sine or division. (A per-pixel
 //! polynomial sine was measured 2× slower than OpenCV's table lookup.)
 //!
+//! Speed (`cargo bench --bench resample`, 1024² sensor → 1649×813 grid, release, SSE2
+//! baseline, on the shared loaded 2-core dev box; minimum per-call CPU of the calling
+//! thread): Lanczos-3 39.7 → 25–28 ms on one thread, 17.4 → 12–14 ms per thread on
+//! two; Lanczos-4 51.8 → 28–31 ms; cv2.remap(INTER_LANCZOS4) on the same map, same
+//! metric (`opencv_remap.py`, OpenCV with AVX-512 dispatch): 34.4 ms / 16.0 ms. What paid, measured
+//! one at a time: testing the interior on the float position (no floor, no integer
+//! range checks; NaN fails the test) and a pairwise final dot (−12 %); two passes over
+//! 64-cell blocks, coordinates first (−5…10 %, noisy); the kernel on explicit `[f32; 4]`
+//! groups (−15 %: LLVM had picked 2-lane ops for `[f32; 8]`). A per-output "window
+//! valid" flag was not needed: one `is_finite` on the result sends the rare window
+//! holding a flagged pixel to the exact path.
+//!
 //! Hand-written rather than a resize crate: crates such as fast_image_resize do
 //! regular-grid resizing only, not arbitrary per-pixel maps with NaN-aware taps.
 
@@ -24,6 +36,9 @@ use crate::image::Image;
 /// Output rows per rayon task. A 1649-wide row is ~10 µs of work at a = 3; 4 rows per
 /// task keep scheduling overhead below 1 % while balancing two cores.
 const ROWS_PER_TASK: usize = 4;
+
+/// Output cells per block of the two-pass row loop (stack arrays, in L1).
+const BLOCK: usize = 64;
 
 /// Column lanes of the weight table and fast path: 2a taps padded with zero weights to
 /// a SIMD-friendly width (the padded lanes read real, in-bounds pixels; a NaN there
@@ -61,15 +76,20 @@ fn kernel(x: f64, a: f64) -> f64 {
 #[inline(always)]
 fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     let p = f * PHASES as f32;
-    let i = (p as usize).min(PHASES - 1);
+    // `as i32` is one instruction; `as usize` from f32 is a branchy sequence on x86.
+    // p ∈ [0, PHASES) for f ∈ [0, 1); the min only guards the slice bounds.
+    let i = (p as i32 as usize).min(PHASES - 1);
     let t = p - i as f32;
-    let lo: &[f32; N] = table[i * N..i * N + N].try_into().unwrap_or(&[0.0; N]);
-    let hi: &[f32; N] = table[(i + 1) * N..(i + 2) * N]
-        .try_into()
-        .unwrap_or(&[0.0; N]);
+    // One bounds check for both phases; LLVM then knows both halves hold N lanes.
+    let both = &table[i * N..][..2 * N];
+    let (lo, hi) = both.split_at(N);
     let mut w = [0.0f32; N];
-    for m in 0..N {
-        w[m] = lo[m] + t * (hi[m] - lo[m]);
+    // In 4-lane groups (N is 8 or 16), so LLVM emits full-width vector ops.
+    for c in 0..N / 4 {
+        let (l, h) = (ld4(lo, 4 * c), ld4(hi, 4 * c));
+        for k in 0..4 {
+            w[4 * c + k] = l[k] + t * (h[k] - l[k]);
+        }
     }
     w
 }
@@ -156,12 +176,112 @@ fn remap_n<const T: usize, const L: usize>(
         .enumerate()
         .for_each(|(chunk, rows)| {
             for (ri, out) in rows.chunks_mut(w).enumerate() {
-                let pos = map.row(chunk * ROWS_PER_TASK + ri);
-                for (o, p) in out.iter_mut().zip(pos) {
-                    *o = sample::<T, L>(table, src, p[0], p[1]);
-                }
+                remap_row::<T, L>(table, src, map.row(chunk * ROWS_PER_TASK + ri), out);
             }
         });
+}
+
+/// One output row. The interior test is done on the float position itself (a NaN
+/// fails it), so the common case needs neither `floor` nor integer range checks; the
+/// border, flagged taps and invalid cells go to the exact [`sample`].
+// Not inlined: one call per row is free and keeps the row loop visible to `perf`.
+#[inline(never)]
+fn remap_row<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    let half = T / 2;
+    let (sw, sh) = (src.width(), src.height());
+    // floor(u) + 1 − half ≥ 0 and floor(u) + 1 − half + L ≤ sw (all L lanes readable),
+    // floor(v) + 1 − half ≥ 0 and floor(v) + 1 − half + T ≤ sh.
+    let (u_lo, v_lo) = ((half - 1) as f32, (half - 1) as f32);
+    let u_hi = (sw + half) as f32 - L as f32;
+    let v_hi = (sh + half) as f32 - T as f32;
+    let data = src.as_slice();
+    for (pos, out) in pos.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+        // Pass 1 (vectorises over cells): interior flag, integer corner, fractions.
+        let mut ok = [false; BLOCK];
+        let mut iu = [0i32; BLOCK];
+        let mut iv = [0i32; BLOCK];
+        let mut fu = [0.0f32; BLOCK];
+        let mut fv = [0.0f32; BLOCK];
+        for (k, p) in pos.iter().enumerate() {
+            let (u, v) = (p[0], p[1]);
+            ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
+            let (uc, vc) = if ok[k] { (u, v) } else { (u_lo, v_lo) };
+            (iu[k], iv[k]) = (uc as i32, vc as i32);
+            (fu[k], fv[k]) = (uc - iu[k] as f32, vc - iv[k] as f32);
+        }
+        // Pass 2: the taps.
+        for (k, (o, p)) in out.iter_mut().zip(pos).enumerate() {
+            if ok[k] {
+                let s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
+                if s.is_finite() {
+                    *o = s;
+                    continue;
+                }
+            }
+            *o = sample::<T, L>(table, src, p[0], p[1]);
+        }
+    }
+}
+
+/// Four f32 lanes: one SSE2 / NEON register. The interior kernel is written on
+/// explicit `[f32; 4]` groups because on plain `[f32; 8]` loops LLVM's SLP
+/// vectoriser picked 2-lane (64-bit) operations (seen in `perf annotate`).
+type F4 = [f32; 4];
+
+#[inline(always)]
+fn ld4(s: &[f32], at: usize) -> F4 {
+    let c = &s[at..at + 4];
+    [c[0], c[1], c[2], c[3]]
+}
+
+/// The all-on-sensor sample at integer corner (iu, iv) + fractions (fu, fv), with
+/// `iu + 1 − T/2 ≥ 0` and the L × T window on the sensor. Rows are combined first (T
+/// axpys of L contiguous lanes in 4-lane groups, two interleaved accumulators to halve
+/// the dependency chain), then one dot with `wx`, reduced pairwise. The table rows are
+/// normalised, so the weights already sum to 1. NaN if any tap is NaN.
+#[inline(always)]
+fn interior<const T: usize, const L: usize>(
+    table: &[f32],
+    data: &[f32],
+    sw: usize,
+    iu: i32,
+    iv: i32,
+    fu: f32,
+    fv: f32,
+) -> f32 {
+    let q = L / 4;
+    let wx = weights::<L>(table, fu);
+    let wy = weights::<L>(table, fv);
+    let c0 = iu as usize + 1 - T / 2;
+    let r0 = iv as usize + 1 - T / 2;
+    let win = &data[r0 * sw + c0..][..(T - 1) * sw + L];
+    let mut even = [[0.0f32; 4]; 4];
+    let mut odd = [[0.0f32; 4]; 4];
+    for m in (0..T).step_by(2) {
+        let a = &win[m * sw..][..L];
+        let b = &win[(m + 1) * sw..][..L];
+        let (wa, wb) = (wy[m], wy[m + 1]);
+        for c in 0..q {
+            let (xa, xb) = (ld4(a, 4 * c), ld4(b, 4 * c));
+            for i in 0..4 {
+                even[c][i] += wa * xa[i];
+                odd[c][i] += wb * xb[i];
+            }
+        }
+    }
+    let mut acc = [0.0f32; 4];
+    for c in 0..q {
+        let w = ld4(&wx, 4 * c);
+        for i in 0..4 {
+            acc[i] += (even[c][i] + odd[c][i]) * w[i];
+        }
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
@@ -172,7 +292,8 @@ fn floor_fast(x: f32) -> f32 {
     if t > x { t - 1.0 } else { t }
 }
 
-/// One Lanczos sample at (u, v).
+/// One Lanczos sample at (u, v), exact at the border and around flagged taps (the
+/// slow path: [`remap_row`] sends only cells [`interior`] cannot do here).
 #[inline(always)]
 fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
     if !(u.is_finite() && v.is_finite()) {
@@ -187,26 +308,6 @@ fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f3
     let c0 = iu + 1 - half;
     let r0 = iv + 1 - half;
     let data = src.as_slice();
-    if c0 >= 0 && r0 >= 0 && c0 + L as isize <= sw && r0 + T as isize <= sh {
-        // Fast path: the whole support is on the sensor. Rows are combined first
-        // (contiguous axpys of N lanes, which vectorise), then one dot with wx; the
-        // table rows are normalised, so the weights already sum to 1.
-        let mut col = [0.0f32; L];
-        for (m, &wym) in wy.iter().take(T).enumerate() {
-            let off = ((r0 + m as isize) * sw + c0) as usize;
-            let row: &[f32; L] = data[off..off + L].try_into().unwrap_or(&[f32::NAN; L]);
-            for k in 0..L {
-                col[k] += wym * row[k];
-            }
-        }
-        let mut acc = 0.0f32;
-        for k in 0..L {
-            acc += wx[k] * col[k];
-        }
-        if acc.is_finite() {
-            return acc;
-        }
-    }
     // Border or flagged taps: renormalise over the valid ones.
     let mut acc = 0.0f32;
     let mut wsum = 0.0f32;
@@ -356,5 +457,116 @@ mod tests {
         assert!((dst.get(0, 0) - 1.0).abs() < 1e-6);
         assert!(dst.get(1, 0).is_nan());
         assert!((dst.get(2, 0) - 1.0).abs() < 1e-6);
+    }
+
+    /// A small deterministic generator for the tests.
+    fn lcg(state: &mut u64) -> f32 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    #[test]
+    fn fast_path_matches_exact_f64_lanczos() {
+        let src = src_image(96, 80);
+        let mut st = 7u64;
+        let pts: Vec<[f32; 2]> = (0..4000)
+            .map(|_| [3.0 + 89.0 * lcg(&mut st), 3.0 + 73.0 * lcg(&mut st)])
+            .collect();
+        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        let mut dst = Image::new(80, 50, 0.0);
+        Lanczos::new(3)
+            .expect("test")
+            .remap(&src, &map, &mut dst)
+            .expect("test");
+        let mut worst = 0.0f64;
+        for (n, p) in pts.iter().enumerate() {
+            let (u, v) = (p[0] as f64, p[1] as f64);
+            let (fu, fv) = (u.floor(), v.floor());
+            let (mut acc, mut ws) = (0.0, 0.0);
+            for m in -2..=3 {
+                for k in -2..=3 {
+                    let w = kernel(u - fu - k as f64, 3.0) * kernel(v - fv - m as f64, 3.0);
+                    let s = src.get((fu as i64 + k) as usize, (fv as i64 + m) as usize);
+                    acc += w * s as f64;
+                    ws += w;
+                }
+            }
+            worst = worst.max((dst.as_slice()[n] as f64 - acc / ws).abs());
+        }
+        assert!(worst < 1e-5, "worst {worst}");
+    }
+
+    #[test]
+    fn remap_equals_exact_slow_path_everywhere_with_flagged_pixels() {
+        // Every cell — interior, border, off-sensor, NaN map, windows holding flagged
+        // pixels — must equal the exact renormalising sample (the fast path only runs
+        // where it gives the same value).
+        let mut src = src_image(64, 64);
+        let mut st = 11u64;
+        for _ in 0..60 {
+            let (x, y) = (
+                (lcg(&mut st) * 64.0) as usize,
+                (lcg(&mut st) * 64.0) as usize,
+            );
+            src.set(x.min(63), y.min(63), f32::NAN);
+        }
+        let pts: Vec<[f32; 2]> = (0..3000)
+            .map(|n| {
+                if n % 97 == 0 {
+                    [f32::NAN; 2]
+                } else {
+                    [-3.0 + 70.0 * lcg(&mut st), -3.0 + 70.0 * lcg(&mut st)]
+                }
+            })
+            .collect();
+        let map = custom_map(60, 50, |j, i| pts[i * 60 + j]);
+        let mut dst = Image::new(60, 50, 0.0);
+        let l = Lanczos::new(3).expect("test");
+        l.remap(&src, &map, &mut dst).expect("test");
+        let (mut nan, mut fin) = (0, 0);
+        for (n, p) in pts.iter().enumerate() {
+            let slow = sample::<6, 8>(&l.table, &src, p[0], p[1]);
+            let got = dst.as_slice()[n];
+            if slow.is_nan() {
+                assert!(got.is_nan(), "cell {n} at {p:?}: {got} vs NaN");
+                nan += 1;
+            } else {
+                assert!(
+                    (got - slow).abs() < 1e-5,
+                    "cell {n} at {p:?}: {got} vs {slow}"
+                );
+                fin += 1;
+            }
+        }
+        assert!(nan > 100 && fin > 1500, "{nan} NaN, {fin} finite");
+    }
+
+    #[test]
+    fn parallel_remap_is_bit_identical_to_serial() {
+        let src = src_image(128, 128);
+        let map = custom_map(150, 130, |j, i| {
+            [
+                2.0 + j as f32 * 0.81 + i as f32 * 0.05,
+                1.0 + i as f32 * 0.93 - j as f32 * 0.03,
+            ]
+        });
+        let l = Lanczos::new(3).expect("test");
+        let mut a = Image::new(150, 130, 0.0);
+        l.remap(&src, &map, &mut a).expect("test");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("test");
+        let mut b = Image::new(150, 130, 0.0);
+        pool.install(|| l.remap(&src, &map, &mut b).expect("test"));
+        let bits = |im: &Image<f32>| {
+            im.as_slice()
+                .iter()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&a), bits(&b));
     }
 }
