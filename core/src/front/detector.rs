@@ -16,11 +16,11 @@ use rayon::prelude::*;
 use crate::CoreError;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::kernels::{HistEq, median3, median5, sobel};
+use crate::kernels::{HistEq, median3, median5};
 use crate::records::FrontLine;
 use crate::rig::Rig;
 
-use super::feature::{Directions, eroded_finite_mask, project};
+use super::feature::{Directions, eroded_finite_mask, sobel_project};
 use super::masked::MaskedBlur;
 use super::select::{SelectConfig, SelectOutcome, Selector};
 
@@ -237,11 +237,9 @@ impl FrontDetector {
         let t2 = Instant::now();
         self.blur.process(&self.c, &mut self.d, true)?;
         let t3 = Instant::now();
-        sobel(&self.d, &mut self.b, &mut self.c)?;
         eroded_finite_mask(grid_img, self.erode_r, &mut self.valid_tmp, &mut self.valid);
-        project(
-            &self.b,
-            &self.c,
+        sobel_project(
+            &self.d,
             &self.valid,
             &self.dirs,
             self.grid.pitch,

@@ -124,6 +124,108 @@ pub fn project(
     Ok(())
 }
 
+/// Pixels per block of the fused pass (gradients of a block live on the stack).
+const BLOCK: usize = 64;
+
+/// [`crate::kernels::sobel`] of `src` then [`project`], fused in one row-parallel pass
+/// without the two gradient images; identical results (same arithmetic in the same
+/// order). Measured on 1649×813, 2 threads, loaded machine: sobel + project ≈ 6 ms →
+/// fused ≈ (see `FrontTimings::gradient`).
+pub fn sobel_project(
+    src: &Image<f32>,
+    valid: &[u8],
+    dirs: &Directions,
+    pitch_mm: f64,
+    out: &mut Image<f32>,
+) -> Result<(), CoreError> {
+    check_same_size("front::sobel_project src/out", src, out)?;
+    let (w, h) = out.size();
+    if w == 0 || h == 0 || valid.len() < w * h {
+        return Ok(());
+    }
+    let inv_p = (1.0 / pitch_mm) as f32;
+    let normals = dirs.normals();
+    out.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(c, rows)| {
+            for (k, o) in rows.chunks_mut(w).enumerate() {
+                let y = c * ROWS_PER_TASK + k;
+                let (ra, rb, rc) = (
+                    src.row(y.saturating_sub(1)),
+                    src.row(y),
+                    src.row((y + 1).min(h - 1)),
+                );
+                let vs = &valid[y * w..(y + 1) * w];
+                sobel_project_row(ra, rb, rc, vs, normals, inv_p, o);
+            }
+        });
+    Ok(())
+}
+
+fn sobel_project_row(
+    a: &[f32],
+    b: &[f32],
+    c: &[f32],
+    vs: &[u8],
+    normals: &[[f32; 2]],
+    inv_p: f32,
+    o: &mut [f32],
+) {
+    let w = o.len();
+    let mut dx = [0.0f32; BLOCK];
+    let mut dz = [0.0f32; BLOCK];
+    let mut best = [0.0f32; BLOCK];
+    let mut x0 = 0;
+    while x0 < w {
+        let n = BLOCK.min(w - x0);
+        let interior = x0 >= 1 && x0 + n < w;
+        if interior {
+            let (am, a0, ap) = (
+                &a[x0 - 1..x0 - 1 + n],
+                &a[x0..x0 + n],
+                &a[x0 + 1..x0 + 1 + n],
+            );
+            let (bm, bp) = (&b[x0 - 1..x0 - 1 + n], &b[x0 + 1..x0 + 1 + n]);
+            let (cm, c0, cp) = (
+                &c[x0 - 1..x0 - 1 + n],
+                &c[x0..x0 + n],
+                &c[x0 + 1..x0 + 1 + n],
+            );
+            for i in 0..n {
+                let gx = ((ap[i] + 2.0 * bp[i] + cp[i]) - (am[i] + 2.0 * bm[i] + cm[i])) / 8.0;
+                let gy = ((cm[i] + 2.0 * c0[i] + cp[i]) - (am[i] + 2.0 * a0[i] + ap[i])) / 8.0;
+                dx[i] = -gx * inv_p;
+                dz[i] = gy * inv_p;
+            }
+        } else {
+            for i in 0..n {
+                let x = x0 + i;
+                let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                let gx = ((a[xp] + 2.0 * b[xp] + c[xp]) - (a[xm] + 2.0 * b[xm] + c[xm])) / 8.0;
+                let gy = ((c[xm] + 2.0 * c[x] + c[xp]) - (a[xm] + 2.0 * a[x] + a[xp])) / 8.0;
+                dx[i] = -gx * inv_p;
+                dz[i] = gy * inv_p;
+            }
+        }
+        best.fill(0.0);
+        for nrm in normals {
+            for i in 0..BLOCK {
+                best[i] = best[i].max(nrm[0] * dx[i] + nrm[1] * dz[i]);
+            }
+        }
+        let (o, v) = (&mut o[x0..x0 + n], &vs[x0..x0 + n]);
+        for i in 0..n {
+            o[i] = if v[i] != 0 && best[i].is_finite() {
+                best[i]
+            } else {
+                0.0
+            };
+        }
+        x0 += n;
+    }
+}
+
 /// `valid = 1` where every pixel of `src` within a (2r+1)² box is finite, else 0
 /// (separable box minimum, both passes row-parallel; `tmp` is scratch of the image's
 /// length).
@@ -191,6 +293,26 @@ mod tests {
         let gx = Image::new(4, 3, 0.2f32);
         project(&gx, &gy, &[1; 12], &d, 0.5, &mut out).expect("test");
         assert_eq!(out.get(1, 1), 0.0);
+    }
+
+    #[test]
+    fn fused_equals_sobel_then_project() {
+        let (w, h) = (131, 37);
+        let mut src = Image::new(w, h, 0.0f32);
+        for y in 0..h {
+            for x in 0..w {
+                src.set(x, y, (((x * 37 + y * 101) % 53) as f32 * 0.07).sin());
+            }
+        }
+        src.set(60, 20, f32::NAN);
+        let valid: Vec<u8> = (0..w * h).map(|i| (i % 17 != 3) as u8).collect();
+        let d = Directions::for_detection(&[10.0, -10.0]).expect("test");
+        let (mut gx, mut gy) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        crate::kernels::sobel(&src, &mut gx, &mut gy).expect("test");
+        let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        project(&gx, &gy, &valid, &d, 0.5, &mut a).expect("test");
+        sobel_project(&src, &valid, &d, 0.5, &mut b).expect("test");
+        assert_eq!(a, b);
     }
 
     #[test]

@@ -87,6 +87,10 @@ impl MaskedBlur {
     ) -> Result<(), CoreError> {
         check_same_size("MaskedBlur src/dst", src, dst)?;
         check_same_size("MaskedBlur src/scratch", src, &self.vm)?;
+        if !self.kernel.is_empty() {
+            self.direct(src, dst, keep_holes);
+            return Ok(());
+        }
         self.vm
             .as_mut_slice()
             .par_chunks_mut(CELLS_PER_TASK)
@@ -99,12 +103,8 @@ impl MaskedBlur {
                     *m = if ok { 1.0 } else { 0.0 };
                 }
             });
-        if self.kernel.is_empty() {
-            self.blur.process(&self.vm, dst)?;
-            self.blur.process(&self.m, &mut self.bm)?;
-        } else {
-            self.direct(dst);
-        }
+        self.blur.process(&self.vm, dst)?;
+        self.blur.process(&self.m, &mut self.bm)?;
         dst.as_mut_slice()
             .par_chunks_mut(CELLS_PER_TASK)
             .zip(self.bm.as_slice().par_chunks(CELLS_PER_TASK))
@@ -123,21 +123,32 @@ impl MaskedBlur {
 }
 
 impl MaskedBlur {
-    /// The direct separable path: `dst = V(H(v·m))`, `bm = V(H(m))`.
-    fn direct(&mut self, dst: &mut Image<f32>) {
+    /// The direct separable path, two fused row-parallel passes: per row, the mask split
+    /// `v·m`, `m` and their horizontal blurs (into `h1`, `bm`); then per output row the
+    /// vertical blurs of both and the division. Same arithmetic in the same order as
+    /// four separate passes (`vm`/`m`, H, V, divide), so identical results; measured
+    /// 1649×813, σ 0.75, 2 threads on the loaded machine: 10.7 ms → (see
+    /// `FrontTimings::lowpass`).
+    fn direct(&mut self, src: &Image<f32>, dst: &mut Image<f32>, keep_holes: bool) {
         let w = dst.width();
         let h = dst.height();
         let k = &self.kernel;
         let r = k.len() / 2;
-        // Horizontal: h1 = H(vm), bm = H(m).
-        let (vm, m) = (&self.vm, &self.m);
+        // Horizontal: vm, m from src (row scratch), h1 = H(vm), bm = H(m).
         self.h1
             .as_mut_slice()
             .par_chunks_mut(w)
             .zip(self.bm.as_mut_slice().par_chunks_mut(w))
+            .zip(self.vm.as_mut_slice().par_chunks_mut(w))
+            .zip(self.m.as_mut_slice().par_chunks_mut(w))
             .enumerate()
-            .for_each(|(y, (ha, hb))| {
-                let (ra, rb) = (vm.row(y), m.row(y));
+            .for_each(|(y, (((ha, hb), ra), rb))| {
+                for ((a, b), &s) in ra.iter_mut().zip(rb.iter_mut()).zip(src.row(y)) {
+                    let ok = s.is_finite();
+                    *a = if ok { s } else { 0.0 };
+                    *b = if ok { 1.0 } else { 0.0 };
+                }
+                let (ra, rb) = (&*ra, &*rb);
                 // Interior as axpys over x (vectorises); the 2r edge pixels clamp.
                 ha.fill(0.0);
                 hb.fill(0.0);
@@ -163,11 +174,11 @@ impl MaskedBlur {
                     hb[x] = sb;
                 }
             });
-        // Vertical: dst = V(h1), and V(bm) into vm (no longer needed), then bm = vm.
+        // Vertical: V(h1) into dst, V(bm) into a row of m (scratch), then the division.
         let (h1, bm) = (&self.h1, &self.bm);
         dst.as_mut_slice()
             .par_chunks_mut(w)
-            .zip(self.vm.as_mut_slice().par_chunks_mut(w))
+            .zip(self.m.as_mut_slice().par_chunks_mut(w))
             .enumerate()
             .for_each(|(y, (da, db))| {
                 da.fill(0.0);
@@ -180,8 +191,14 @@ impl MaskedBlur {
                         db[x] += kt * rb[x];
                     }
                 }
+                for ((d, &b), &s) in da.iter_mut().zip(db.iter()).zip(src.row(y)) {
+                    *d = if b < MIN_MASK_WEIGHT || (keep_holes && !s.is_finite()) {
+                        f32::NAN
+                    } else {
+                        *d / b
+                    };
+                }
             });
-        std::mem::swap(&mut self.vm, &mut self.bm);
     }
 }
 

@@ -60,6 +60,8 @@ pub struct Selector {
     decided: Vec<bool>,
     tmp: Vec<f32>,
     front: Vec<f32>,
+    /// Tests only: update every row's band per accepted point (the original rule).
+    full_rescan: bool,
 }
 
 /// What the selection did on one frame.
@@ -88,6 +90,7 @@ impl Selector {
             decided: vec![false; rows],
             tmp: vec![0.0; rows],
             front: vec![f32::NAN; rows],
+            full_rescan: false,
         }
     }
 
@@ -215,22 +218,56 @@ impl Selector {
             let x0 = self.best_x[r];
             self.decided[r] = true;
             self.front[r] = x0;
-            for i in 0..rows {
-                if self.decided[i] {
-                    continue;
-                }
-                let dz = (i as f32 - r as f32).abs();
-                let reach = dz * self.cfg.slope_limit + self.cfg.margin_px;
-                let (lo, hi) = (x0 - reach, x0 + reach);
-                if lo > self.lo[i] || hi < self.hi[i] {
-                    self.lo[i] = self.lo[i].max(lo);
-                    self.hi[i] = self.hi[i].min(hi);
-                    self.refresh_best(i);
-                }
-            }
+            self.tighten(r, x0);
         }
         self.span_median();
         out
+    }
+
+    /// Tightens the bands of the rows around `r` by the point `x0` accepted there.
+    ///
+    /// Walks outward from `r` and stops at the first row whose band it no longer
+    /// tightens on either side: every band edge is a maximum (lower) / minimum (upper)
+    /// of cones `x_k ∓ (|i − k|·slope + margin)`, so it moves by at most `slope` per row,
+    /// while the new cone moves by exactly `slope` — once it is inside the band it stays
+    /// inside further out. Bands of decided rows are kept up to date (never read) so
+    /// that this holds for every row. This replaces a full O(rows) rescan per accepted
+    /// point: selection on 1649×813 went from 8.5 ms to (see `detector.rs` timings).
+    fn tighten(&mut self, r: usize, x0: f32) {
+        let rows = self.ncand.len();
+        let (slope, margin) = (self.cfg.slope_limit, self.cfg.margin_px);
+        let update = |sel: &mut Self, i: usize| -> bool {
+            let dz = (i as f32 - r as f32).abs();
+            let reach = dz * slope + margin;
+            let (lo, hi) = (x0 - reach, x0 + reach);
+            if lo > sel.lo[i] || hi < sel.hi[i] {
+                sel.lo[i] = sel.lo[i].max(lo);
+                sel.hi[i] = sel.hi[i].min(hi);
+                if !sel.decided[i] {
+                    sel.refresh_best(i);
+                }
+                true
+            } else {
+                false
+            }
+        };
+        if self.full_rescan {
+            for i in 0..rows {
+                update(self, i);
+            }
+            return;
+        }
+        update(self, r);
+        for i in r + 1..rows {
+            if !update(self, i) {
+                break;
+            }
+        }
+        for i in (0..r).rev() {
+            if !update(self, i) {
+                break;
+            }
+        }
     }
 
     /// Median over finite neighbours within ±`median_half` rows; rows without a front
@@ -301,6 +338,42 @@ mod tests {
         assert_eq!(o.decided, 20);
         for (i, &x) in s.front_columns().iter().enumerate() {
             assert!((x - 30.0).abs() < 0.01, "row {i}: {x}");
+        }
+    }
+
+    /// The outward walk gives the same front as updating every row, on random
+    /// features with many competing candidates.
+    #[test]
+    fn local_band_update_equals_full_rescan() {
+        let (w, h) = (200, 300);
+        let mut st = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            st ^= st << 13;
+            st ^= st >> 7;
+            st ^= st << 17;
+            (st >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for trial in 0..4 {
+            let mut f = Image::new(w, h, 0.0f32);
+            for i in 0..h {
+                let x0 = 60.0 + 30.0 * ((i as f32) * 0.05).sin();
+                for j in 0..w {
+                    let d = j as f32 - x0;
+                    let v = (-(d * d) / 8.0).exp() * (0.5 + rnd()) + 0.8 * rnd() * rnd();
+                    f.set(j, i, v);
+                }
+            }
+            let c = SelectConfig {
+                slope_limit: 0.5 + trial as f32,
+                ..cfg()
+            };
+            let (mut a, mut b) = (Selector::new(h, c), Selector::new(h, c));
+            b.full_rescan = true;
+            let (oa, ob) = (a.run(&f), b.run(&f));
+            assert_eq!(oa, ob);
+            for (x, y) in a.front_columns().iter().zip(b.front_columns()) {
+                assert!(x == y || (x.is_nan() && y.is_nan()), "{x} vs {y}");
+            }
         }
     }
 
