@@ -62,6 +62,17 @@ pub struct Selector {
     front: Vec<f32>,
     /// Tests only: update every row's band per accepted point (the original rule).
     full_rescan: bool,
+    /// Max tree over rows of (key, row): key = penalised best strength of a decidable
+    /// row, −1 otherwise; leftmost row wins ties (as the linear scan it replaces).
+    tree: Vec<(f32, u32)>,
+    leaves: usize,
+    floor: f32,
+}
+
+/// The larger key, the left one on ties.
+#[inline]
+fn pick(a: (f32, u32), b: (f32, u32)) -> (f32, u32) {
+    if b.0 > a.0 { b } else { a }
 }
 
 /// What the selection did on one frame.
@@ -91,6 +102,9 @@ impl Selector {
             tmp: vec![0.0; rows],
             front: vec![f32::NAN; rows],
             full_rescan: false,
+            tree: vec![(-1.0, 0); 2 * rows.next_power_of_two().max(1)],
+            leaves: rows.next_power_of_two().max(1),
+            floor: 0.0,
         }
     }
 
@@ -98,6 +112,7 @@ impl Selector {
     pub fn scratch_bytes(&self) -> usize {
         let r = self.ncand.len();
         r * (std::mem::size_of::<[Cand; MAX_CANDIDATES_PER_ROW]>() + 1 + 7 * 4 + 1)
+            + self.tree.capacity() * std::mem::size_of::<(f32, u32)>()
     }
 
     /// The selected front, fractional column per row (NaN = none), after [`Self::run`].
@@ -168,6 +183,18 @@ impl Selector {
         self.best[i] = best;
         self.best_x[i] = bx;
         self.best_raw[i] = raw;
+        self.update_tree(i);
+    }
+
+    /// Re-keys row `i` in the max tree (O(log rows)).
+    fn update_tree(&mut self, i: usize) {
+        let ok = !self.decided[i] && self.best_raw[i] >= self.floor && self.best[i] > 0.0;
+        let mut k = self.leaves + i;
+        self.tree[k] = (if ok { self.best[i] } else { -1.0 }, i as u32);
+        while k > 1 {
+            k /= 2;
+            self.tree[k] = pick(self.tree[2 * k], self.tree[2 * k + 1]);
+        }
     }
 
     /// Runs candidate search, selection and the span median on `feature`.
@@ -187,6 +214,8 @@ impl Selector {
             .tmp
             .select_nth_unstable_by(q.min(rows - 1), f32::total_cmp);
         let floor = *q75 * self.cfg.floor_fraction;
+        self.floor = floor;
+        self.tree.fill((-1.0, 0));
         for i in 0..rows {
             self.lo[i] = f32::NEG_INFINITY;
             self.hi[i] = f32::INFINITY;
@@ -202,22 +231,18 @@ impl Selector {
             // The strongest remaining candidate over the undecided rows.
             // Ordered by penalised strength; a row is decidable while its best
             // candidate's own (unpenalised) strength clears the noise floor.
-            let mut r = usize::MAX;
-            let mut s = 0.0;
-            for i in 0..rows {
-                if !self.decided[i] && self.best_raw[i] >= floor && self.best[i] > s {
-                    s = self.best[i];
-                    r = i;
-                }
-            }
-            if r == usize::MAX {
+            // (A max tree replaces the O(rows) scan per iteration.)
+            let (key, r) = self.tree[1];
+            if key <= 0.0 {
                 break;
             }
+            let r = r as usize;
             out.iterations += 1;
             out.decided += 1;
             let x0 = self.best_x[r];
             self.decided[r] = true;
             self.front[r] = x0;
+            self.update_tree(r);
             self.tighten(r, x0);
         }
         self.span_median();
