@@ -108,13 +108,27 @@ fn median3_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
             [0.0f32; CHUNK + 2],
             [0.0f32; CHUNK + 2],
         );
-        for c in 0..n + 2 {
-            let x = (x0 + c).saturating_sub(1).min(w - 1);
-            let (a, b, d) = (rows[0][x], rows[1][x], rows[2][x]);
+        let sort3 = |a: f32, b: f32, d: f32| {
             let (a, b) = (mn(a, b), mx(a, b));
             let (b, d) = (mn(b, d), mx(b, d));
             let (a, b) = (mn(a, b), mx(a, b));
-            (lo[c], mid[c], hi[c]) = (a, b, d);
+            (a, b, d)
+        };
+        if x0 >= 1 && x0 + n < w {
+            // Interior block: plain slices, no clamped gather, so the loop vectorises.
+            let (r0, r1, r2) = (
+                &rows[0][x0 - 1..x0 + n + 1],
+                &rows[1][x0 - 1..x0 + n + 1],
+                &rows[2][x0 - 1..x0 + n + 1],
+            );
+            for c in 0..n + 2 {
+                (lo[c], mid[c], hi[c]) = sort3(r0[c], r1[c], r2[c]);
+            }
+        } else {
+            for c in 0..n + 2 {
+                let x = (x0 + c).saturating_sub(1).min(w - 1);
+                (lo[c], mid[c], hi[c]) = sort3(rows[0][x], rows[1][x], rows[2][x]);
+            }
         }
         for i in 0..n {
             let l = mx(mx(lo[i], lo[i + 1]), lo[i + 2]);
@@ -167,8 +181,13 @@ fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
     while x0 < w {
         let n = CHUNK.min(w - x0);
         for (r, c) in col.iter_mut().enumerate() {
-            for (k, v) in c.iter_mut().enumerate().take(n + 4) {
-                *v = rows[r][(x0 + k).saturating_sub(2).min(w - 1)];
+            if x0 >= 2 && x0 + n + 2 <= w {
+                // Interior block: a plain copy instead of a clamped gather.
+                c[..n + 4].copy_from_slice(&rows[r][x0 - 2..x0 + n + 2]);
+            } else {
+                for (k, v) in c.iter_mut().enumerate().take(n + 4) {
+                    *v = rows[r][(x0 + k).saturating_sub(2).min(w - 1)];
+                }
             }
         }
         for (i, j) in SORT5 {
