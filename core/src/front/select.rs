@@ -130,34 +130,59 @@ impl Selector {
             .for_each(|(i, (c, n))| {
                 let row = feature.row(i);
                 let mut k = 0usize;
-                for j in 1..w.saturating_sub(1) {
-                    let (a, b, d) = (row[j - 1], row[j], row[j + 1]);
-                    if !(b > 0.0 && b > a && b >= d) {
-                        continue;
-                    }
-                    if k == MAX_CANDIDATES_PER_ROW && b <= c[k - 1].s {
-                        continue;
-                    }
-                    let den = a - 2.0 * b + d;
-                    let off = if den < 0.0 {
-                        (0.5 * (a - d) / den).clamp(-0.5, 0.5)
+                // Blocks of 64: a branch-free (vectorised) pre-filter of local maxima
+                // above the current admission threshold, then the exact test on the
+                // few flagged pixels. The threshold only rises, so a stale one flags a
+                // superset: same candidates as the plain scan.
+                let end = w.saturating_sub(1);
+                let mut j0 = 1;
+                while j0 < end {
+                    let nb = 64.min(end - j0);
+                    let thr = if k == MAX_CANDIDATES_PER_ROW {
+                        c[k - 1].s
                     } else {
                         0.0
                     };
-                    let cand = Cand {
-                        x: j as f32 + off,
-                        s: b,
-                    };
-                    // Insert keeping c[..k] sorted by decreasing strength.
-                    let mut p = k.min(MAX_CANDIDATES_PER_ROW - 1);
-                    if k < MAX_CANDIDATES_PER_ROW {
-                        k += 1;
+                    let (ra, rb, rd) = (
+                        &row[j0 - 1..j0 - 1 + nb],
+                        &row[j0..j0 + nb],
+                        &row[j0 + 1..j0 + 1 + nb],
+                    );
+                    let mut mask = 0u64;
+                    for t in 0..nb {
+                        let f = rb[t] > thr && rb[t] > ra[t] && rb[t] >= rd[t];
+                        mask |= (f as u64) << t;
                     }
-                    while p > 0 && c[p - 1].s < b {
-                        c[p] = c[p - 1];
-                        p -= 1;
+                    while mask != 0 {
+                        let t = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let j = j0 + t;
+                        let (a, b, d) = (row[j - 1], row[j], row[j + 1]);
+                        if k == MAX_CANDIDATES_PER_ROW && b <= c[k - 1].s {
+                            continue;
+                        }
+                        let den = a - 2.0 * b + d;
+                        let off = if den < 0.0 {
+                            (0.5 * (a - d) / den).clamp(-0.5, 0.5)
+                        } else {
+                            0.0
+                        };
+                        let cand = Cand {
+                            x: j as f32 + off,
+                            s: b,
+                        };
+                        // Insert keeping c[..k] sorted by decreasing strength.
+                        let mut p = k.min(MAX_CANDIDATES_PER_ROW - 1);
+                        if k < MAX_CANDIDATES_PER_ROW {
+                            k += 1;
+                        }
+                        while p > 0 && c[p - 1].s < b {
+                            c[p] = c[p - 1];
+                            p -= 1;
+                        }
+                        c[p] = cand;
                     }
-                    c[p] = cand;
+                    j0 += nb;
                 }
                 *n = k as u8;
             });
