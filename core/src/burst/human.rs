@@ -21,8 +21,8 @@
 //! ≤ 1e-3 · |D|; test `coarse_dc_matches_full_resolution` bounds the whole difference
 //! to the full-resolution masked blur: ≤ 5.4 % of |D| within σ of the border (the
 //! edge replication acts on cell means instead of fine rows), ≤ 2.5 % beyond. Measured 1649×813, σ 48, 2 threads, loaded
-//! machine: render 31.8 ms (two full-resolution recursive blurs, serial passes) →
-//! see the report / `benches/front.rs`.
+//! machine (A/B in the same minute): render 31–37 ms (two full-resolution recursive
+//! blurs, serial passes) → 18–25 ms, now mostly the float equalisation.
 
 use rayon::prelude::*;
 

@@ -129,8 +129,9 @@ const BLOCK: usize = 64;
 
 /// [`crate::kernels::sobel`] of `src` then [`project`], fused in one row-parallel pass
 /// without the two gradient images; identical results (same arithmetic in the same
-/// order). Measured on 1649×813, 2 threads, loaded machine: sobel + project ≈ 6 ms →
-/// fused ≈ (see `FrontTimings::gradient`).
+/// order). Measured (`benches/front.rs`, 1649×813, 2 threads, shared machine at load
+/// 5–8, A/B against the previous commit in the same minute): erosion + Sobel + project
+/// 9–13 ms → erosion + fused 4–7 ms.
 pub fn sobel_project(
     src: &Image<f32>,
     valid: &[u8],

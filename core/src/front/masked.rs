@@ -126,9 +126,9 @@ impl MaskedBlur {
     /// The direct separable path, two fused row-parallel passes: per row, the mask split
     /// `v·m`, `m` and their horizontal blurs (into `h1`, `bm`); then per output row the
     /// vertical blurs of both and the division. Same arithmetic in the same order as
-    /// four separate passes (`vm`/`m`, H, V, divide), so identical results; measured
-    /// 1649×813, σ 0.75, 2 threads on the loaded machine: 10.7 ms → (see
-    /// `FrontTimings::lowpass`).
+    /// four separate passes (`vm`/`m`, H, V, divide), so identical results. Measured
+    /// 1649×813, σ 0.75, 2 threads on the loaded shared machine: 10–11 ms → 9–11 ms,
+    /// i.e. no measurable gain (memory-bound under contention); kept for fewer passes.
     fn direct(&mut self, src: &Image<f32>, dst: &mut Image<f32>, keep_holes: bool) {
         let w = dst.width();
         let h = dst.height();
@@ -157,9 +157,9 @@ impl MaskedBlur {
                     for (t, &kt) in k.iter().enumerate() {
                         let (sa, sb) = (&ra[t..t + n], &rb[t..t + n]);
                         let (da, db) = (&mut ha[r..r + n], &mut hb[r..r + n]);
-                        for x in 0..n {
-                            da[x] += kt * sa[x];
-                            db[x] += kt * sb[x];
+                        for (((a, b), &p), &q) in da.iter_mut().zip(db.iter_mut()).zip(sa).zip(sb) {
+                            *a += kt * p;
+                            *b += kt * q;
                         }
                     }
                 }
@@ -186,9 +186,10 @@ impl MaskedBlur {
                 for (t, &kt) in k.iter().enumerate() {
                     let yy = (y + t).saturating_sub(r).min(h - 1);
                     let (ra, rb) = (h1.row(yy), bm.row(yy));
-                    for x in 0..w {
-                        da[x] += kt * ra[x];
-                        db[x] += kt * rb[x];
+                    // Zipped (no bounds checks) so it vectorises.
+                    for (((a, b), &p), &q) in da.iter_mut().zip(db.iter_mut()).zip(ra).zip(rb) {
+                        *a += kt * p;
+                        *b += kt * q;
                     }
                 }
                 for ((d, &b), &s) in da.iter_mut().zip(db.iter()).zip(src.row(y)) {
