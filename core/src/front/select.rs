@@ -60,6 +60,19 @@ pub struct Selector {
     decided: Vec<bool>,
     tmp: Vec<f32>,
     front: Vec<f32>,
+    /// Tests only: update every row's band per accepted point (the original rule).
+    full_rescan: bool,
+    /// Max tree over rows of (key, row): key = penalised best strength of a decidable
+    /// row, −1 otherwise; leftmost row wins ties (as the linear scan it replaces).
+    tree: Vec<(f32, u32)>,
+    leaves: usize,
+    floor: f32,
+}
+
+/// The larger key, the left one on ties.
+#[inline]
+fn pick(a: (f32, u32), b: (f32, u32)) -> (f32, u32) {
+    if b.0 > a.0 { b } else { a }
 }
 
 /// What the selection did on one frame.
@@ -88,6 +101,10 @@ impl Selector {
             decided: vec![false; rows],
             tmp: vec![0.0; rows],
             front: vec![f32::NAN; rows],
+            full_rescan: false,
+            tree: vec![(-1.0, 0); 2 * rows.next_power_of_two().max(1)],
+            leaves: rows.next_power_of_two().max(1),
+            floor: 0.0,
         }
     }
 
@@ -95,6 +112,7 @@ impl Selector {
     pub fn scratch_bytes(&self) -> usize {
         let r = self.ncand.len();
         r * (std::mem::size_of::<[Cand; MAX_CANDIDATES_PER_ROW]>() + 1 + 7 * 4 + 1)
+            + self.tree.capacity() * std::mem::size_of::<(f32, u32)>()
     }
 
     /// The selected front, fractional column per row (NaN = none), after [`Self::run`].
@@ -112,34 +130,59 @@ impl Selector {
             .for_each(|(i, (c, n))| {
                 let row = feature.row(i);
                 let mut k = 0usize;
-                for j in 1..w.saturating_sub(1) {
-                    let (a, b, d) = (row[j - 1], row[j], row[j + 1]);
-                    if !(b > 0.0 && b > a && b >= d) {
-                        continue;
-                    }
-                    if k == MAX_CANDIDATES_PER_ROW && b <= c[k - 1].s {
-                        continue;
-                    }
-                    let den = a - 2.0 * b + d;
-                    let off = if den < 0.0 {
-                        (0.5 * (a - d) / den).clamp(-0.5, 0.5)
+                // Blocks of 64: a branch-free (vectorised) pre-filter of local maxima
+                // above the current admission threshold, then the exact test on the
+                // few flagged pixels. The threshold only rises, so a stale one flags a
+                // superset: same candidates as the plain scan.
+                let end = w.saturating_sub(1);
+                let mut j0 = 1;
+                while j0 < end {
+                    let nb = 64.min(end - j0);
+                    let thr = if k == MAX_CANDIDATES_PER_ROW {
+                        c[k - 1].s
                     } else {
                         0.0
                     };
-                    let cand = Cand {
-                        x: j as f32 + off,
-                        s: b,
-                    };
-                    // Insert keeping c[..k] sorted by decreasing strength.
-                    let mut p = k.min(MAX_CANDIDATES_PER_ROW - 1);
-                    if k < MAX_CANDIDATES_PER_ROW {
-                        k += 1;
+                    let (ra, rb, rd) = (
+                        &row[j0 - 1..j0 - 1 + nb],
+                        &row[j0..j0 + nb],
+                        &row[j0 + 1..j0 + 1 + nb],
+                    );
+                    let mut mask = 0u64;
+                    for t in 0..nb {
+                        let f = rb[t] > thr && rb[t] > ra[t] && rb[t] >= rd[t];
+                        mask |= (f as u64) << t;
                     }
-                    while p > 0 && c[p - 1].s < b {
-                        c[p] = c[p - 1];
-                        p -= 1;
+                    while mask != 0 {
+                        let t = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let j = j0 + t;
+                        let (a, b, d) = (row[j - 1], row[j], row[j + 1]);
+                        if k == MAX_CANDIDATES_PER_ROW && b <= c[k - 1].s {
+                            continue;
+                        }
+                        let den = a - 2.0 * b + d;
+                        let off = if den < 0.0 {
+                            (0.5 * (a - d) / den).clamp(-0.5, 0.5)
+                        } else {
+                            0.0
+                        };
+                        let cand = Cand {
+                            x: j as f32 + off,
+                            s: b,
+                        };
+                        // Insert keeping c[..k] sorted by decreasing strength.
+                        let mut p = k.min(MAX_CANDIDATES_PER_ROW - 1);
+                        if k < MAX_CANDIDATES_PER_ROW {
+                            k += 1;
+                        }
+                        while p > 0 && c[p - 1].s < b {
+                            c[p] = c[p - 1];
+                            p -= 1;
+                        }
+                        c[p] = cand;
                     }
-                    c[p] = cand;
+                    j0 += nb;
                 }
                 *n = k as u8;
             });
@@ -165,6 +208,18 @@ impl Selector {
         self.best[i] = best;
         self.best_x[i] = bx;
         self.best_raw[i] = raw;
+        self.update_tree(i);
+    }
+
+    /// Re-keys row `i` in the max tree (O(log rows)).
+    fn update_tree(&mut self, i: usize) {
+        let ok = !self.decided[i] && self.best_raw[i] >= self.floor && self.best[i] > 0.0;
+        let mut k = self.leaves + i;
+        self.tree[k] = (if ok { self.best[i] } else { -1.0 }, i as u32);
+        while k > 1 {
+            k /= 2;
+            self.tree[k] = pick(self.tree[2 * k], self.tree[2 * k + 1]);
+        }
     }
 
     /// Runs candidate search, selection and the span median on `feature`.
@@ -184,6 +239,8 @@ impl Selector {
             .tmp
             .select_nth_unstable_by(q.min(rows - 1), f32::total_cmp);
         let floor = *q75 * self.cfg.floor_fraction;
+        self.floor = floor;
+        self.tree.fill((-1.0, 0));
         for i in 0..rows {
             self.lo[i] = f32::NEG_INFINITY;
             self.hi[i] = f32::INFINITY;
@@ -199,38 +256,70 @@ impl Selector {
             // The strongest remaining candidate over the undecided rows.
             // Ordered by penalised strength; a row is decidable while its best
             // candidate's own (unpenalised) strength clears the noise floor.
-            let mut r = usize::MAX;
-            let mut s = 0.0;
-            for i in 0..rows {
-                if !self.decided[i] && self.best_raw[i] >= floor && self.best[i] > s {
-                    s = self.best[i];
-                    r = i;
-                }
-            }
-            if r == usize::MAX {
+            // (A max tree replaces the O(rows) scan per iteration.)
+            let (key, r) = self.tree[1];
+            if key <= 0.0 {
                 break;
             }
+            let r = r as usize;
             out.iterations += 1;
             out.decided += 1;
             let x0 = self.best_x[r];
             self.decided[r] = true;
             self.front[r] = x0;
-            for i in 0..rows {
-                if self.decided[i] {
-                    continue;
-                }
-                let dz = (i as f32 - r as f32).abs();
-                let reach = dz * self.cfg.slope_limit + self.cfg.margin_px;
-                let (lo, hi) = (x0 - reach, x0 + reach);
-                if lo > self.lo[i] || hi < self.hi[i] {
-                    self.lo[i] = self.lo[i].max(lo);
-                    self.hi[i] = self.hi[i].min(hi);
-                    self.refresh_best(i);
-                }
-            }
+            self.update_tree(r);
+            self.tighten(r, x0);
         }
         self.span_median();
         out
+    }
+
+    /// Tightens the bands of the rows around `r` by the point `x0` accepted there.
+    ///
+    /// Walks outward from `r` and stops at the first row whose band it no longer
+    /// tightens on either side: every band edge is a maximum (lower) / minimum (upper)
+    /// of cones `x_k ∓ (|i − k|·slope + margin)`, so it moves by at most `slope` per row,
+    /// while the new cone moves by exactly `slope` — once it is inside the band it stays
+    /// inside further out. Bands of decided rows are kept up to date (never read) so
+    /// that this holds for every row. This replaces a full O(rows) rescan per accepted
+    /// point. With the max tree and the block pre-filter of candidates, selection on
+    /// 1649×813 (`benches/front.rs`, A/B on the loaded shared machine) went from
+    /// 8.1–10.5 ms to 1.7–3.2 ms.
+    fn tighten(&mut self, r: usize, x0: f32) {
+        let rows = self.ncand.len();
+        let (slope, margin) = (self.cfg.slope_limit, self.cfg.margin_px);
+        let update = |sel: &mut Self, i: usize| -> bool {
+            let dz = (i as f32 - r as f32).abs();
+            let reach = dz * slope + margin;
+            let (lo, hi) = (x0 - reach, x0 + reach);
+            if lo > sel.lo[i] || hi < sel.hi[i] {
+                sel.lo[i] = sel.lo[i].max(lo);
+                sel.hi[i] = sel.hi[i].min(hi);
+                if !sel.decided[i] {
+                    sel.refresh_best(i);
+                }
+                true
+            } else {
+                false
+            }
+        };
+        if self.full_rescan {
+            for i in 0..rows {
+                update(self, i);
+            }
+            return;
+        }
+        update(self, r);
+        for i in r + 1..rows {
+            if !update(self, i) {
+                break;
+            }
+        }
+        for i in (0..r).rev() {
+            if !update(self, i) {
+                break;
+            }
+        }
     }
 
     /// Median over finite neighbours within ±`median_half` rows; rows without a front
@@ -301,6 +390,42 @@ mod tests {
         assert_eq!(o.decided, 20);
         for (i, &x) in s.front_columns().iter().enumerate() {
             assert!((x - 30.0).abs() < 0.01, "row {i}: {x}");
+        }
+    }
+
+    /// The outward walk gives the same front as updating every row, on random
+    /// features with many competing candidates.
+    #[test]
+    fn local_band_update_equals_full_rescan() {
+        let (w, h) = (200, 300);
+        let mut st = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            st ^= st << 13;
+            st ^= st >> 7;
+            st ^= st << 17;
+            (st >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for trial in 0..4 {
+            let mut f = Image::new(w, h, 0.0f32);
+            for i in 0..h {
+                let x0 = 60.0 + 30.0 * ((i as f32) * 0.05).sin();
+                for j in 0..w {
+                    let d = j as f32 - x0;
+                    let v = (-(d * d) / 8.0).exp() * (0.5 + rnd()) + 0.8 * rnd() * rnd();
+                    f.set(j, i, v);
+                }
+            }
+            let c = SelectConfig {
+                slope_limit: 0.5 + trial as f32,
+                ..cfg()
+            };
+            let (mut a, mut b) = (Selector::new(h, c), Selector::new(h, c));
+            b.full_rescan = true;
+            let (oa, ob) = (a.run(&f), b.run(&f));
+            assert_eq!(oa, ob);
+            for (x, y) in a.front_columns().iter().zip(b.front_columns()) {
+                assert!(x == y || (x.is_nan() && y.is_nan()), "{x} vs {y}");
+            }
         }
     }
 
