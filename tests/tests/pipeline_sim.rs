@@ -215,3 +215,27 @@ fn bugstrike_dominant_is_robust() {
         );
     }
 }
+
+/// Slow suite (IRFRONT_SLOW=1): over many seeds and scenarios, the truth lies within
+/// ±3 `uncertainty_xc` of the dominant x/c for at least 95 % of bursts.
+#[test]
+fn uncertainty_covers_truth_over_many_seeds() {
+    if std::env::var("IRFRONT_SLOW").as_deref() != Ok("1") {
+        eprintln!("skipped: set IRFRONT_SLOW=1 to run the many-seed coverage suite");
+        return;
+    }
+    let mut n = 0usize;
+    let mut covered = 0usize;
+    for seed in 100..112u64 {
+        for scenario in ["flight", "ts", "weak-heating", "bugstrike"] {
+            for b in run(scenario, 384, 1, 5, seed) {
+                n += 1;
+                if (b.dominant_xc - b.truth_xc).abs() <= 3.0 * b.uncertainty_xc {
+                    covered += 1;
+                }
+            }
+        }
+    }
+    eprintln!("coverage: {covered} of {n} bursts within 3 uncertainties");
+    assert!(covered as f64 >= 0.95 * n as f64, "{covered} of {n}");
+}
