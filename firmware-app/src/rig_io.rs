@@ -13,20 +13,9 @@ use crate::RuntimeError;
 
 /// Reads and validates a `rig.toml` (FORMAT.md §2) for `irfront run`: the serde types
 /// of `irfront-core` (unknown keys rejected) plus [`Rig::validate`].
-// (Parsed here rather than through `irfront_bundle::read_rig` so `irfront run` works on
-// its own; both read the same serde types, so they accept the same files.)
 pub fn load_rig(path: &Path) -> Result<Rig, RuntimeError> {
-    let text = std::fs::read_to_string(path).map_err(|e| RuntimeError::io(path, e))?;
-    let rig: Rig = toml::from_str(&text).map_err(|e| RuntimeError::Config {
-        path: path.into(),
-        key: "rig".into(),
-        reason: e.to_string().replace('\n', " "),
-    })?;
-    rig.validate().map_err(|source| RuntimeError::Pipeline {
-        what: path.display().to_string(),
-        source,
-    })?;
-    Ok(rig)
+    // The bundle reader's parser: one-line errors with line, column and dotted key.
+    Ok(irfront_bundle::read_rig(path)?)
 }
 
 /// Groups plate frames by temperature into stacks (order of first appearance).
