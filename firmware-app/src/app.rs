@@ -325,6 +325,12 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
         freestream,
         ..RunOptions::default()
     };
+    // SIGTERM (systemd stop) and SIGINT end the run cleanly: the open burst is closed
+    // and the MCAP finished with its summary, instead of losing the open chunk.
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(sig, Arc::clone(&opts.stop))
+            .map_err(|e| RuntimeError::io(Path::new("signal handler"), e))?;
+    }
     let report = runtime::run(source, pipe, sinks, opts);
     drop(telemetry);
     report

@@ -227,3 +227,77 @@ mode = "command"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `irfront run` stops cleanly on SIGTERM (what systemd sends): exit status 0 and an
+/// MCAP that is complete (summary and footer), readable by the non-streaming reader.
+#[test]
+fn run_stops_cleanly_on_sigterm() {
+    if !common::peers_or_skip(&["python3", "kill"]) {
+        return;
+    }
+    let dir = common::scratch("run-sigterm");
+    let rig = common::write_rig(&dir, &common::small_rig(64, 48));
+    let cfg = dir.join("flight.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            r#"
+rig = "{rig}"
+[source]
+kind = "pattern"
+width = 64
+height = 48
+fps = 50
+[calibration]
+identity = true
+[mcap]
+dir = "{mcap}"
+flush_s = 0.2
+[bursts]
+mode = "frames"
+frames_per_burst = 5
+"#,
+            rig = rig.display(),
+            mcap = dir.join("mcap").display(),
+        ),
+    )
+    .unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("run")
+        .arg("--config")
+        .arg(&cfg)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("irfront run starts");
+    std::thread::sleep(Duration::from_millis(1500));
+    let k = Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "irfront did not stop on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "exit status {status:?}");
+    let files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let m = read_mcap(&files[0], false);
+    assert!(m["topics"]["/irfront/front"].as_u64().unwrap() >= 5, "{m}");
+    assert!(
+        m["topics"]["/irfront/burst/summary"].as_u64().unwrap() >= 1,
+        "{m}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
