@@ -469,6 +469,19 @@ impl FlightConfig {
             }
         };
         match self.freestream.kind.as_str() {
+            // A camera knows no freestream temperature: without one every frame would be
+            // rejected by the radiometry stage, so say it at start instead.
+            "source"
+                if matches!(
+                    self.source,
+                    SourceConfig::Aravis { .. } | SourceConfig::V4l { .. }
+                ) =>
+            {
+                return Err(bad(
+                    "freestream.kind",
+                    "a camera source carries no freestream temperature: use \"fixed\" (with value_c) or \"mavlink\"".into(),
+                ));
+            }
             "source" => {}
             "fixed" if self.freestream.value_c.is_some_and(f64::is_finite) => {}
             "fixed" => {
@@ -624,6 +637,19 @@ mod tests {
         assert!(e.contains("needs [telemetry]"), "{e}");
         let (_, v) = parse(&format!("{base}[bursts]\nmode = \"gap\"\ngap_s = 2\n")).unwrap();
         assert_eq!(v.bursts, BurstMode::Gap(2.0));
+    }
+
+    #[test]
+    fn camera_source_needs_a_freestream() {
+        let t = "rig = \"/r.toml\"\n[source]\nkind = \"aravis\"\n[calibration]\nidentity = true\n[mcap]\ndir = \"/tmp\"\n";
+        let e = parse(t).unwrap_err().to_string();
+        assert!(e.contains("freestream.kind"), "{e}");
+        assert!(
+            parse(&format!(
+                "{t}[freestream]\nkind = \"fixed\"\nvalue_c = 5.0\n"
+            ))
+            .is_ok()
+        );
     }
 
     #[test]

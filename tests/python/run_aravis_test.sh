@@ -48,6 +48,9 @@ flush_s = 0.2
 [bursts]
 mode = "frames"
 frames_per_burst = 10
+[freestream]
+kind = "fixed"
+value_c = 10.0
 TOML
 unshare -n sh -c "
   ip link set lo up
