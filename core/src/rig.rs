@@ -448,7 +448,7 @@ fn validate_surface(s: &SurfaceSpec) -> Result<(), CoreError> {
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// The example rig of FORMAT.md §2 (with the two fiducials it elides filled in).

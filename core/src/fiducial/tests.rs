@@ -342,34 +342,8 @@ fn lost_track_falls_back_to_full_search() {
 }
 
 /// FORMAT.md §2's example rig (as in `rig.rs`'s tests, which are private there).
-const EXAMPLE_RIG: &str = r#"
-[camera]
-width = 1024
-height = 1024
-fx = 2800.0
-fy = 2800
-cx = 511.5
-cy = 511.5
-
-[model]
-chord_mm = 1372.0
-le_x0_mm = 0.0
-le_dxdz = 0.0
-
-[[fiducial]]
-corners_mm = [[120.0, 0.0, 150.0], [171.0, 0.0, 150.0], [171.0, 0.0, 201.0], [120.0, 0.0, 201.0]]
-[[fiducial]]
-corners_mm = [[120.0, 0.0, -201.0], [171.0, 0.0, -201.0], [171.0, 0.0, -150.0], [120.0, 0.0, -150.0]]
-[[fiducial]]
-corners_mm = [[1060.0, 0.0, -25.0], [1111.0, 0.0, -25.0], [1111.0, 0.0, 26.0], [1060.0, 0.0, 26.0]]
-
-[grid]
-x_min_mm = 205.0
-x_max_mm = 1029.0
-z_min_mm = -203.0
-z_max_mm = 203.0
-pitch_mm = 0.5
-"#;
+/// The FORMAT.md example rig (shared with the rig module's tests).
+const EXAMPLE_RIG: &str = crate::rig::tests::EXAMPLE;
 
 #[test]
 fn defaults_from_the_format_example_rig() {
