@@ -75,9 +75,7 @@ pub struct FrameOutput<'a> {
     pub pose: Result<PoseEstimate, NoPoseReason>,
     /// The front on every grid row (all NaN without a pose).
     pub front: &'a FrontLine,
-    /// This frame's dominant x/c (NaN without a front).
-    pub dominant_xc: f64,
-    /// This frame's statistics (n = 0 without a front).
+    /// This frame's statistics: dominant x/c, mean, median (NaN and n = 0 without a front).
     pub stats: FrameSummary,
     /// Radiometry figures (flagged pixels, temperatures).
     pub radiometry: RadiometryStats,
@@ -318,7 +316,6 @@ impl Pipeline {
             meta,
             pose,
             front: &self.front,
-            dominant_xc: stats.dominant_xc,
             stats,
             radiometry,
             n_candidates: self.quads.len(),

@@ -47,7 +47,7 @@ impl FrameRecord {
         self.pose = out.pose;
         copy_rows(&mut self.front.x_mm, &out.front.x_mm);
         copy_rows(&mut self.front.xc, &out.front.xc);
-        self.dominant_xc = out.dominant_xc;
+        self.dominant_xc = out.stats.dominant_xc;
         self.timings = out.timings;
     }
 }

@@ -90,14 +90,7 @@ fn run(scenario: &str, sensor: usize, bursts: usize, frames: usize, seed: u64) -
         if std::env::var("IRFRONT_DEBUG_PNG").is_ok() && i == 0 {
             let g = o.grid_image;
             let mut img = Image::new(g.width(), g.height(), 0u16);
-            let v: Vec<f32> = g
-                .as_slice()
-                .iter()
-                .copied()
-                .filter(|v| v.is_finite())
-                .collect();
             let (lo, hi) = (-0.3f32, 0.3f32);
-            let _ = v;
             for (d, s) in img.as_mut_slice().iter_mut().zip(g.as_slice()) {
                 *d = if s.is_finite() {
                     (((s - lo) / (hi - lo)).clamp(0.0, 1.0) * 60000.0) as u16
