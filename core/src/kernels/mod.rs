@@ -4,6 +4,7 @@
 //! Borders are handled by replicating the edge pixel unless a kernel says otherwise.
 //! Every kernel has a scalar reference beside its fast path; tests compare the two.
 
+pub mod decimated;
 pub mod gaussian;
 pub mod gaussian_fir;
 pub mod gaussian_reference;
@@ -12,6 +13,7 @@ pub mod median;
 pub mod recursive;
 pub mod sobel;
 
+pub use decimated::DecimatedGaussian;
 pub use gaussian::GaussianBlur;
 pub use gaussian_reference::gaussian_reference;
 pub use histeq::HistEq;

@@ -268,3 +268,96 @@ fn counts_output_is_corrected_and_rebuilt() {
             .is_err()
     );
 }
+
+/// The decimated low-pass (the default for σ ≥ 12) gives the variation of the
+/// full-resolution one within 0.6 % (of ΔT/L; measured 0.47 %, at the border, on a
+/// frame with ±40 % pixel-to-pixel non-uniformity), bad pixels and an out-of-domain
+/// pixel included, and the same statistics.
+#[test]
+fn decimated_lowpass_matches_full_resolution() {
+    let (w, h, fs) = (203, 157, 4.0f32);
+    let bad = [
+        (10, 10, BadPixel::Dead),
+        (100, 80, BadPixel::Stuck),
+        (0, 0, BadPixel::Dead),
+    ];
+    let mut c = calib(w, h, &bad);
+    c.offset[40 * w + 150] = -1.0e5;
+    let raw = raw_for(&calib(w, h, &[]), &truth(w, h, fs, 6.0));
+    let spec = ProcessingSpec {
+        lowpass_sigma_px: 24.0,
+        ..ProcessingSpec::default()
+    };
+    let mut dec = Radiometry::new(&c, &spec).unwrap();
+    let mut full = Radiometry::new_full_resolution(&c, &spec).unwrap();
+    assert_eq!((dec.lowpass_factor(), full.lowpass_factor()), (4, 1));
+    let (mut td, mut vd) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+    let (mut tf, mut vf) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+    let sd = dec.process(&raw, fs as f64, &mut td, &mut vd).unwrap();
+    let sf = full.process(&raw, fs as f64, &mut tf, &mut vf).unwrap();
+    let same = |a: &f32, b: &f32| a.to_bits() == b.to_bits();
+    assert!(
+        td.as_slice()
+            .iter()
+            .zip(tf.as_slice())
+            .all(|(a, b)| same(a, b))
+    );
+    let mut worst = 0.0f32;
+    let mut at = 0;
+    for (i, (a, b)) in vd.as_slice().iter().zip(vf.as_slice()).enumerate() {
+        assert!(a.is_nan() == b.is_nan(), "NaN in one only");
+        if a.is_finite() && (a - b).abs() > worst {
+            worst = (a - b).abs();
+            at = i;
+        }
+    }
+    eprintln!("worst at ({}, {})", at % w, at / w);
+    assert!(at < w * h);
+    eprintln!("decimated vs full-resolution variation: max |Δ| {worst:.5}");
+    assert!(worst < 6e-3, "{worst}");
+    assert_eq!(sd.flagged_pixels, sf.flagged_pixels);
+    assert_eq!(sd.nonfinite_temperature, 1);
+    assert_eq!(
+        (sd.rebuilt_pixels, sd.unrepaired_pixels),
+        (sf.rebuilt_pixels, sf.unrepaired_pixels)
+    );
+    assert!((sd.mean_delta_t_k - sf.mean_delta_t_k).abs() < 1e-4);
+}
+/// Both low-pass paths against the exact 3σ-truncated Gaussian of ΔT: the variation
+/// within 0.4 % (full resolution, measured 0.32 %) and 0.7 % (decimated, measured
+/// 0.54 %, at the border) on the same strongly non-uniform frame.
+#[test]
+fn variation_matches_exact_lowpass() {
+    use crate::kernels::gaussian_reference::{gaussian_kernel, gaussian_reference};
+    let (w, h, fs) = (203, 157, 4.0f32);
+    let c = calib(w, h, &[]);
+    let raw = raw_for(&c, &truth(w, h, fs, 6.0));
+    let spec = ProcessingSpec {
+        lowpass_sigma_px: 24.0,
+        ..ProcessingSpec::default()
+    };
+    let mut dec = Radiometry::new(&c, &spec).unwrap();
+    let mut full = Radiometry::new_full_resolution(&c, &spec).unwrap();
+    let (mut t, mut vd, mut vf) = (
+        Image::new(w, h, 0.0),
+        Image::new(w, h, 0.0),
+        Image::new(w, h, 0.0),
+    );
+    dec.process(&raw, fs as f64, &mut t, &mut vd).unwrap();
+    full.process(&raw, fs as f64, &mut t, &mut vf).unwrap();
+    let mut d = t.clone();
+    d.as_mut_slice().iter_mut().for_each(|v| *v -= fs);
+    let (mut l, mut tmp) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+    gaussian_reference(&d, &mut l, &mut tmp, &gaussian_kernel(24.0)).unwrap();
+    let mut we = [(0.0f32, 0usize); 2];
+    for i in 0..w * h {
+        let ve = d.as_slice()[i] / l.as_slice()[i] - 1.0;
+        for (k, v) in [vd.as_slice()[i], vf.as_slice()[i]].iter().enumerate() {
+            if (v - ve).abs() > we[k].0 {
+                we[k] = ((v - ve).abs(), i);
+            }
+        }
+    }
+    eprintln!("vs exact: decimated {} full {}", we[0].0, we[1].0);
+    assert!(we[0].0 < 7e-3 && we[1].0 < 4e-3, "{we:?}");
+}

@@ -10,7 +10,7 @@ use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use irfront_core::kernels::histeq::HistEq;
-use irfront_core::kernels::{GaussianBlur, median3, median5, sobel};
+use irfront_core::kernels::{DecimatedGaussian, GaussianBlur, median3, median5, sobel};
 use irfront_core::pose::PoseSolver;
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
@@ -24,7 +24,7 @@ use super::error::BenchError;
 use super::stats::Timing;
 
 /// The kernels measured, in table order: `(id, description)`.
-pub const KERNELS: [(&str, &str); 14] = [
+pub const KERNELS: [(&str, &str); 15] = [
     ("gauss_s2", "GaussianBlur σ2 (f32)"),
     ("gauss_s8", "GaussianBlur σ8 (f32)"),
     ("gauss_s24", "GaussianBlur σ24 (f32)"),
@@ -39,6 +39,7 @@ pub const KERNELS: [(&str, &str); 14] = [
     ("fiducial_tracked", "fiducials tracked"),
     ("pose", "pose (ident+PnP) | solvePnP"),
     ("radiometry", "radiometry stage"),
+    ("lowpass_dec_s24", "low-pass σ24 decimated | cv σ24"),
 ];
 
 /// One kernel's timing at one thread count.
@@ -105,6 +106,7 @@ pub fn run_kernels(
         GaussianBlur::new(w, h, 8.0)?,
         GaussianBlur::new(w, h, 24.0)?,
     ];
+    let mut decimated = DecimatedGaussian::new(w, h, 24.0)?;
     let mut histeq = HistEq::new(w, h);
     let mut fid = FiducialDetector::new(rig, w, h)?;
     let mut solver = PoseSolver::new(rig)?;
@@ -143,6 +145,7 @@ pub fn run_kernels(
         for (k, b) in blurs.iter_mut().enumerate() {
             time(k, &mut || Ok(b.process(&temp, &mut out)?))?;
         }
+        time(14, &mut || Ok(decimated.process(&temp, &mut out)?))?;
         time(3, &mut || Ok(median3(&temp, &mut out)?))?;
         time(4, &mut || Ok(median5(&temp, &mut out)?))?;
         time(5, &mut || Ok(sobel(&temp, &mut out, &mut gy)?))?;

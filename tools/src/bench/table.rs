@@ -10,7 +10,7 @@ pub fn opencv_id(ours: &str) -> Option<&'static str> {
     Some(match ours {
         "gauss_s2" => "gauss_s2",
         "gauss_s8" => "gauss_s8",
-        "gauss_s24" => "gauss_s24",
+        "gauss_s24" | "lowpass_dec_s24" => "gauss_s24",
         "median3" => "median3",
         "median5" => "median5",
         "sobel" => "sobel",
