@@ -39,6 +39,9 @@ use crate::image::{Image, check_same_size};
 
 /// Largest decimation factor.
 pub const MAX_FACTOR: usize = 8;
+/// Columns per stack tile of [`DecimatedGaussian::box_sums_band`]: a multiple of every
+/// factor 1…8 (lcm 840), 6.7 KiB of stack for the sums and counts.
+pub const SUM_TILE: usize = 840;
 /// σ (input pixels) per unit of decimation factor: `f = ⌊σ / SIGMA_PER_FACTOR⌋`.
 pub const SIGMA_PER_FACTOR: f32 = 6.0;
 
@@ -233,6 +236,10 @@ impl DecimatedGaussian {
 
     /// Sums `band` (up to `factor` rows of `width`) into one small-grid row: `sum[j]` =
     /// Σ (v − offset) over the finite v of box j, `cnt[j]` their number.
+    ///
+    /// Rows are first accumulated column-wise into a stack tile of [`SUM_TILE`]
+    /// columns (contiguous, vectorised), then each box's `f` columns are added: about
+    /// 3 operations per pixel instead of ~14 for a per-box scalar loop (callgrind).
     pub fn box_sums_band(
         band: &[f32],
         width: usize,
@@ -241,19 +248,27 @@ impl DecimatedGaussian {
         sum: &mut [f32],
         cnt: &mut [f32],
     ) {
-        sum.fill(0.0);
-        cnt.fill(0.0);
-        for row in band.chunks_exact(width) {
-            for ((s, c), blk) in sum.iter_mut().zip(cnt.iter_mut()).zip(row.chunks(factor)) {
-                let (mut a, mut n) = (0.0f32, 0.0f32);
-                for &v in blk {
+        let rows = band.len() / width.max(1);
+        let mut x0 = 0;
+        while x0 < width {
+            let tw = SUM_TILE.min(width - x0);
+            let mut acc = [0.0f32; SUM_TILE];
+            let mut num = [0.0f32; SUM_TILE];
+            for r in 0..rows {
+                let row = &band[r * width + x0..r * width + x0 + tw];
+                for ((a, c), &v) in acc[..tw].iter_mut().zip(num[..tw].iter_mut()).zip(row) {
                     let ok = finite(v);
-                    a += if ok { v - offset } else { 0.0 };
-                    n += if ok { 1.0 } else { 0.0 };
+                    *a += if ok { v - offset } else { 0.0 };
+                    *c += if ok { 1.0 } else { 0.0 };
                 }
-                *s += a;
-                *c += n;
             }
+            let j0 = x0 / factor;
+            let boxes = acc[..tw].chunks(factor).zip(num[..tw].chunks(factor));
+            for ((s, c), (a, n)) in sum[j0..].iter_mut().zip(cnt[j0..].iter_mut()).zip(boxes) {
+                *s = a.iter().sum();
+                *c = n.iter().sum();
+            }
+            x0 += tw;
         }
     }
 

@@ -128,20 +128,35 @@ fn variation(
     let mut hi = [f32::NEG_INFINITY; LANES];
     let n = v.len().min(t.len()).min(la.len()).min(lb.len());
     let body = n / LANES * LANES;
-    for k in (0..body).step_by(LANES) {
-        let (v, t) = (&mut v[k..k + LANES], &t[k..k + LANES]);
-        let (la, lb) = (&la[k..k + LANES], &lb[k..k + LANES]);
+    // Written as whole-lane array steps with select-style conditionals so LLVM emits
+    // packed SSE/NEON code (a per-element `if` on the statistics kept it scalar:
+    // ~30 instructions per pixel under callgrind).
+    let lanes = v[..body]
+        .chunks_exact_mut(LANES)
+        .zip(t[..body].chunks_exact(LANES))
+        .zip(la[..body].chunks_exact(LANES))
+        .zip(lb[..body].chunks_exact(LANES));
+    for (((v, t), la), lb) in lanes {
+        let mut dv = [0.0f32; LANES];
+        let mut lv = [0.0f32; LANES];
         for j in 0..LANES {
-            let dv = t[j] - fs;
-            let lv = la[j] + lt * (lb[j] - la[j]);
-            let f = finite(dv);
-            let ok = f && lv.abs() >= guard; // false for NaN
-            v[j] = if ok { dv / lv - 1.0 } else { f32::NAN };
+            dv[j] = t[j] - fs;
+            lv[j] = la[j] + lt * (lb[j] - la[j]);
+        }
+        for j in 0..LANES {
+            let f = finite(dv[j]);
+            let ok = f & (lv[j].abs() >= guard); // false for NaN
+            v[j] = if ok { dv[j] / lv[j] - 1.0 } else { f32::NAN };
             fl[j] += u32::from(!ok);
             nok[j] += u32::from(f);
-            sum[j] += if f { dv } else { 0.0 };
-            lo[j] = if f && dv < lo[j] { dv } else { lo[j] };
-            hi[j] = if f && dv > hi[j] { dv } else { hi[j] };
+            let (d0, dlo, dhi) = if f {
+                (dv[j], dv[j], dv[j])
+            } else {
+                (0.0, f32::INFINITY, f32::NEG_INFINITY)
+            };
+            sum[j] += d0;
+            lo[j] = if dlo < lo[j] { dlo } else { lo[j] };
+            hi[j] = if dhi > hi[j] { dhi } else { hi[j] };
         }
     }
     let mut out = VAR_IDENTITY;
