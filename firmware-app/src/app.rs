@@ -146,7 +146,7 @@ pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
                     freestream_name: None,
                     echo: false,
                 },
-                stats,
+                stats.clone(),
                 CaptureControl::new(),
                 Arc::new(AtomicU64::new(f64::NAN.to_bits())),
             )?;
@@ -160,7 +160,11 @@ pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
             Some(t)
         }
     };
-    let report = runtime::run(Box::new(src), pipe, sinks, RunOptions::default())?;
+    let opts = RunOptions {
+        stats,
+        ..RunOptions::default()
+    };
+    let report = runtime::run(Box::new(src), pipe, sinks, opts)?;
     if let Some(mut t) = telemetry {
         // One more heartbeat period so the ground sees the link alive after the last burst.
         std::thread::sleep(Duration::from_millis(1100));
@@ -304,7 +308,7 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
                     freestream_name: cfg.freestream.name.clone(),
                     echo: t.echo,
                 },
-                stats,
+                stats.clone(),
                 capture.clone(),
                 freestream_cell.clone(),
             )?;
@@ -323,6 +327,7 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
         bursts: v.bursts,
         capture,
         freestream,
+        stats,
         ..RunOptions::default()
     };
     // SIGTERM (systemd stop) and SIGINT end the run cleanly: the open burst is closed

@@ -26,8 +26,11 @@ pub struct Stats {
     pub with_pose: AtomicU64,
     /// Bursts closed.
     pub bursts: AtomicU64,
-    /// Camera losses (each retried).
+    /// Camera outages (a lost camera, retried with backoff until it is back; counted
+    /// once per outage).
     pub source_lost: AtomicU64,
+    /// Camera outages that ended with the source reopened and frames flowing again.
+    pub source_reconnects: AtomicU64,
     /// Sink write errors.
     pub sink_errors: AtomicU64,
     /// MAVLink frames sent.
@@ -38,6 +41,10 @@ pub struct Stats {
     pub mav_rejected: AtomicU64,
     /// Telemetry link failures (each retried with backoff).
     pub link_errors: AtomicU64,
+    /// Telemetry link reopened after it had been up and failed.
+    pub link_reconnects: AtomicU64,
+    /// MAVLink frames not sent because the link was down.
+    pub mav_unsent: AtomicU64,
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
@@ -80,11 +87,14 @@ impl Stats {
             with_pose: g(&self.with_pose),
             bursts: g(&self.bursts),
             source_lost: g(&self.source_lost),
+            source_reconnects: g(&self.source_reconnects),
             sink_errors: g(&self.sink_errors),
             mav_sent: g(&self.mav_sent),
             mav_received: g(&self.mav_received),
             mav_rejected: g(&self.mav_rejected),
             link_errors: g(&self.link_errors),
+            link_reconnects: g(&self.link_reconnects),
+            mav_unsent: g(&self.mav_unsent),
             mean_stage_ms: StageMs {
                 radiometry: mean(0),
                 fiducials: mean(1),
@@ -133,6 +143,8 @@ pub struct Diagnostics {
     pub bursts: u64,
     /// See [`Stats::source_lost`].
     pub source_lost: u64,
+    /// See [`Stats::source_reconnects`].
+    pub source_reconnects: u64,
     /// See [`Stats::sink_errors`].
     pub sink_errors: u64,
     /// See [`Stats::mav_sent`].
@@ -143,6 +155,10 @@ pub struct Diagnostics {
     pub mav_rejected: u64,
     /// See [`Stats::link_errors`].
     pub link_errors: u64,
+    /// See [`Stats::link_reconnects`].
+    pub link_reconnects: u64,
+    /// See [`Stats::mav_unsent`].
+    pub mav_unsent: u64,
     /// Mean time per stage over processed frames.
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.

@@ -78,6 +78,9 @@ pub struct RunOptions {
     pub report_to_stderr: bool,
     /// Interval of [`RecordSink::tick`].
     pub tick: Duration,
+    /// The run's counters. Share them with the telemetry thread (its link and MAVLink
+    /// counters then appear in the diagnostics); a fresh set by default.
+    pub stats: Arc<Stats>,
 }
 
 impl Default for RunOptions {
@@ -91,6 +94,7 @@ impl Default for RunOptions {
             stop: Arc::new(AtomicBool::new(false)),
             report_to_stderr: true,
             tick: Duration::from_secs(1),
+            stats: Arc::new(Stats::default()),
         }
     }
 }
@@ -130,7 +134,7 @@ pub fn run(
     opts: RunOptions,
 ) -> Result<RunReport, RuntimeError> {
     let t0 = Instant::now();
-    let stats = Arc::new(Stats::default());
+    let stats = opts.stats.clone();
     let grid = pipeline.grid();
     let (w, h) = source.size();
     let nslots = opts.ring_slots.max(2);
@@ -337,6 +341,14 @@ fn send_poll<T>(tx: &SyncSender<T>, mut v: T) -> Result<(), T> {
     }
 }
 
+/// Sleeps `d` in 20 ms steps, returning early once `stop` is set.
+fn sleep_unless(stop: &AtomicBool, d: Duration) {
+    let t = Instant::now();
+    while t.elapsed() < d && !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(d.saturating_sub(t.elapsed()).min(Duration::from_millis(20)));
+    }
+}
+
 /// A slot being filled: one of the ring's, or the private drop slot.
 enum Held {
     Ring(Slot),
@@ -357,12 +369,16 @@ fn acquisition(
     let mut delim = Delimiter::new(opts.bursts, opts.capture.clone());
     let mut spare: Option<Slot> = None;
     let mut backoff = Duration::from_millis(100);
+    // Set by the first loss of an outage; the first frame after it logs the recovery.
+    let mut lost_at: Option<Instant> = None;
+    let mut reconnected = false;
     let mut result = Ok(());
     let log = |level, text: String| {
         if opts.report_to_stderr {
             eprintln!("irfront: {text}");
         }
-        let _ = log_tx.try_send(WriterMsg::Log(level, text));
+        // Faults only: waiting for the writer is fine here, losing the line is not.
+        let _ = send_poll(&log_tx, WriterMsg::Log(level, text));
     };
     while !opts.stop.load(Ordering::Relaxed) {
         let held = match spare.take() {
@@ -385,6 +401,20 @@ fn acquisition(
             Ok(Some(mut meta)) => {
                 Stats::inc(&stats.acquired);
                 backoff = Duration::from_millis(100);
+                if let Some(t) = lost_at.take() {
+                    if reconnected {
+                        Stats::inc(&stats.source_reconnects);
+                    }
+                    log(
+                        LogLevel::Info,
+                        format!(
+                            "camera back after {:.1} s (frame {})",
+                            t.elapsed().as_secs_f64(),
+                            meta.index
+                        ),
+                    );
+                }
+                reconnected = false;
                 opts.freestream.apply(&mut meta);
                 let d = delim.on_frame(&mut meta);
                 if d.close_before && send_poll(&full_tx, AcqMsg::EndBurst).is_err() {
@@ -418,15 +448,25 @@ fn acquisition(
                         log(LogLevel::Warning, format!("skipping {e}"));
                     }
                     SourceError::Lost { .. } => {
-                        Stats::inc(&stats.source_lost);
+                        // One outage counts once, however many retries it takes.
+                        if lost_at.is_none() {
+                            Stats::inc(&stats.source_lost);
+                            lost_at = Some(Instant::now());
+                        }
                         log(
                             LogLevel::Warning,
                             format!("{e}; retrying in {} ms", backoff.as_millis()),
                         );
-                        std::thread::sleep(backoff);
+                        sleep_unless(&opts.stop, backoff);
                         backoff = (backoff * 2).min(Duration::from_secs(5));
-                        if let Err(e2) = source.reconnect() {
-                            log(LogLevel::Warning, format!("reconnect failed: {e2}"));
+                        if opts.stop.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        match source.reconnect() {
+                            Ok(()) => reconnected = true,
+                            Err(e2) => {
+                                log(LogLevel::Warning, format!("reconnect failed: {e2}"));
+                            }
                         }
                     }
                     SourceError::Fatal { .. } => {

@@ -301,3 +301,155 @@ frames_per_burst = 5
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The telemetry link is pulled mid-run: `socat` is SIGKILLed, so both ptys vanish
+/// (writes and reads on irfront's end fail with a hang-up). A new `socat` then serves
+/// the same link path; irfront must reopen it by itself, the ground must get HEARTBEAT,
+/// the per-burst XTR_XC/XTR_UNC and a STATUSTEXT reporting the outage, and the MCAP
+/// diagnostics must count the failure, the reconnect and the messages not sent.
+#[test]
+fn run_reopens_the_serial_link_after_the_pty_vanishes() {
+    if !common::peers_or_skip(&["socat", "python3", "kill"]) {
+        return;
+    }
+    let dir = common::scratch("link-loss");
+    let (socat, air, gnd) = pty_pair(&dir);
+    let rig = common::write_rig(&dir, &common::small_rig(64, 48));
+    let cfg = dir.join("flight.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            r#"
+rig = "{rig}"
+[source]
+kind = "pattern"
+width = 64
+height = 48
+fps = 25
+[calibration]
+identity = true
+[mcap]
+dir = "{mcap}"
+flush_s = 0.2
+[telemetry]
+serial = "{air}"
+[bursts]
+mode = "frames"
+frames_per_burst = 5
+"#,
+            rig = rig.display(),
+            mcap = dir.join("mcap").display(),
+            air = air.display()
+        ),
+    )
+    .unwrap();
+    let stderr_path = dir.join("irfront.stderr");
+    let mut irfront = Killed(
+        Command::new(env!("CARGO_BIN_EXE_irfront"))
+            .arg("run")
+            .arg("--config")
+            .arg(&cfg)
+            .stderr(std::fs::File::create(&stderr_path).unwrap())
+            .spawn()
+            .expect("irfront run starts"),
+    );
+
+    // 1. The link works.
+    let g = ground(&gnd, &["--bursts", "1", "--timeout", "20"]);
+    let out = g.wait_with_output().expect("ground ends");
+    let before = json_of(&out);
+    assert!(
+        out.status.success(),
+        "no telemetry before the loss: {before}"
+    );
+
+    // 2. Pull the link: the ptys disappear under irfront; bursts go on meanwhile. A
+    //    SIGKILLed socat leaves its links dangling, and a dangling link could come to
+    //    point at a reused pty number: remove them, as a vanished device node would be.
+    drop(socat);
+    let _ = std::fs::remove_file(&air);
+    let _ = std::fs::remove_file(&gnd);
+    std::thread::sleep(Duration::from_millis(1500));
+
+    // 3. A new pty pair on the same link path. Its air end is linked under a temporary
+    //    name and moved onto the link path only once the ground listens, so the
+    //    ground cannot miss irfront's first messages after the reconnect.
+    let staged = dir.join("air.new");
+    let socat2 = Command::new("socat")
+        .arg(format!("pty,raw,echo=0,link={}", staged.display()))
+        .arg(format!("pty,raw,echo=0,link={}", gnd.display()))
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("socat starts");
+    let _socat2 = Killed(socat2);
+    let t = Instant::now();
+    while !(staged.exists() && gnd.exists()) {
+        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let g = ground(
+        &gnd,
+        &[
+            "--bursts",
+            "1",
+            "--statustext",
+            "link back after",
+            "--timeout",
+            "30",
+        ],
+    );
+    std::fs::rename(&staged, &air).unwrap();
+    let out = g.wait_with_output().expect("ground ends");
+    let after = json_of(&out);
+    let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
+    assert!(
+        out.status.success(),
+        "irfront did not come back on the new pty: {after}\n{stderr}"
+    );
+    assert!(after["heartbeats"].as_u64().unwrap() >= 1, "{after}");
+    assert!(
+        after["named"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n[0] == "XTR_XC"),
+        "{after}"
+    );
+
+    // 4. Stop cleanly and read the counters back from the MCAP.
+    let k = Command::new("kill")
+        .arg("-TERM")
+        .arg(irfront.0.id().to_string())
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = irfront.0.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "irfront did not stop on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
+    assert!(status.success(), "exit status {status:?}\n{stderr}");
+    assert!(stderr.contains("lost; reopening"), "{stderr}");
+    let files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let m = read_mcap(&files[0], false);
+    let last = m["diagnostics"].as_array().unwrap().last().unwrap().clone();
+    let n = |k: &str| last[k].as_u64().unwrap();
+    assert!(n("link_errors") >= 1, "{last}");
+    assert!(n("link_reconnects") >= 1, "{last}");
+    // At 5 frames per burst and 25 fps, a burst closes every 0.2 s: the bursts of
+    // the ≥ 1.5 s outage could not be downlinked.
+    assert!(n("mav_unsent") >= 2, "{last}");
+    assert!(n("mav_sent") >= 4, "{last}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

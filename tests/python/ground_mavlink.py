@@ -4,7 +4,8 @@
 Listens on DEVICE (a serial device or pty) for irfront's HEARTBEATs and the per-burst
 NAMED_VALUE_FLOAT XTR_XC / XTR_UNC; with --capture N it first sends
 MAV_CMD_IMAGE_START_CAPTURE for N images and expects COMMAND_ACK and N
-CAMERA_IMAGE_CAPTURED. Prints one JSON object with what it saw and exits 0 when the
+CAMERA_IMAGE_CAPTURED; with --statustext TEXT it also waits for a STATUSTEXT
+containing TEXT. Prints one JSON object with what it saw and exits 0 when the
 expectations (--bursts, --capture) were met before --timeout, 1 otherwise.
 """
 import argparse
@@ -27,6 +28,8 @@ def main():
     ap.add_argument("--signing-key", default=None, help="64 hex digits")
     ap.add_argument("--unsigned-probe", action="store_true",
                     help="send one unsigned command first (must be rejected)")
+    ap.add_argument("--statustext", default=None,
+                    help="wait for a STATUSTEXT containing this text")
     ap.add_argument("--ready", default=None, help="file to create once listening")
     a = ap.parse_args()
 
@@ -74,6 +77,8 @@ def main():
         done = xc >= a.bursts and unc >= a.bursts and seen["heartbeats"] > 0
         if a.capture:
             done = done and seen["captured"] >= a.capture and seen["acks"]
+        if a.statustext:
+            done = done and any(a.statustext in t for t in seen["statustext"])
         if done:
             break
     # NaN is not JSON: the stub pipeline yields NaN numbers.
@@ -87,6 +92,8 @@ def main():
         ok = ok and seen["captured"] >= a.capture and any(
             ack[0] == mavutil.mavlink.MAV_CMD_IMAGE_START_CAPTURE and ack[1] == 0
             for ack in seen["acks"])
+    if a.statustext:
+        ok = ok and any(a.statustext in t for t in seen["statustext"])
     sys.exit(0 if ok else 1)
 
 

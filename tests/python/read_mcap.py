@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Reads an irfront MCAP log with the reference Python `mcap` reader and prints a JSON
-summary: messages per topic, schema names/encodings, metadata names, attachments, and
-decoded image facts (PNG signature + IHDR size, foxglove.RawImage width/height/encoding
-via mcap-protobuf-support).
+summary: messages per topic, schema names/encodings, metadata names, attachments, every
+/irfront/diagnostics message (in order), foxglove.Log lines, and decoded image facts
+(PNG signature + IHDR size, foxglove.RawImage width/height/encoding via
+mcap-protobuf-support).
 
 --truncated reads a file whose writer was killed (no summary/footer): it streams the
 records in order and stops at the first incomplete one (everything up to the last
@@ -35,7 +36,8 @@ def main():
     factory = DecoderFactory()
     schemas, channels = {}, {}
     out = {"topics": {}, "schemas": {}, "metadata": [], "attachments": [], "png": [],
-           "raw": [], "logs": [], "truncated_at_error": None, "summary_burst": []}
+           "raw": [], "logs": [], "diagnostics": [], "truncated_at_error": None,
+           "summary_burst": []}
     decoders = {}
 
     def on_message(msg):
@@ -57,6 +59,8 @@ def main():
             v = json.loads(msg.data)
             if ch.topic == "/irfront/burst/summary":
                 out["summary_burst"].append([v["burst"], v["n_frames"]])
+            elif ch.topic == "/irfront/diagnostics":
+                out["diagnostics"].append(v)
 
     def on_record(r):
         if isinstance(r, Schema):

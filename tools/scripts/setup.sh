@@ -8,6 +8,8 @@ APT_PKGS=(socat iproute2 pkg-config protobuf-compiler python3-pip)
 APT_PKGS+=(aravis-tools aravis-tools-cli libaravis-dev libusb-1.0-0-dev libclang-dev)
 # The aircraft computer: aarch64 cross build and qemu user emulation.
 ARM_PKGS=(rustc-web libstd-rust-web-dev:arm64 gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user-static)
+# The aravis back-end for the aircraft: its C libraries for arm64, through multiarch.
+ARM_PKGS+=(libaravis-dev:arm64 libusb-1.0-0-dev:arm64)
 PIP_PKGS=(pymavlink pyserial mcap mcap-protobuf-support opencv-python-headless numpy)
 
 need_apt=()

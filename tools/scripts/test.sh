@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command of README.md: installs what the tests need, then runs them all.
 #   IRFRONT_AARCH64=1   also cross-build for aarch64 and run the core tests under qemu
-#   IRFRONT_ARAVIS=1    also build the `aravis` back-end and stream from the fake camera
+#   IRFRONT_ARAVIS=1    also stream from Aravis's fake GigE camera and survive its loss
 #   IRFRONT_SLOW=1      also run the slow accuracy suites (many seeds, full-size frames)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -11,11 +11,19 @@ echo "== fmt"
 cargo fmt --all --check
 echo "== clippy"
 cargo clippy --workspace --all-targets -- -D warnings
+# The camera back-ends link system libraries (libaravis-dev; libclang-dev for the v4l
+# bindings), which setup.sh installs; lint them whenever those are present.
+if pkg-config --exists aravis-0.8 libusb-1.0 && ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1; then
+  echo "== clippy --features aravis,v4l"
+  cargo clippy -p irfront --all-targets --features aravis,v4l -- -D warnings
+else
+  echo "== clippy --features aravis,v4l: skipped (libaravis-dev or libclang-dev missing)"
+fi
 echo "== tests"
 cargo test --workspace
 
 if [ "${IRFRONT_ARAVIS:-0}" = 1 ]; then
-  echo "== aravis back-end against the fake GigE Vision camera (private network namespace)"
+  echo "== aravis back-end against the fake GigE Vision camera (private network namespace): stream, camera loss"
   cargo test -p irfront --features aravis --test aravis_fake
 fi
 

@@ -66,11 +66,14 @@ pub fn diagnostics_schema() -> String {
         "with_pose",
         "bursts",
         "source_lost",
+        "source_reconnects",
         "sink_errors",
         "mav_sent",
         "mav_received",
         "mav_rejected",
         "link_errors",
+        "link_reconnects",
+        "mav_unsent",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
@@ -240,5 +243,17 @@ mod tests {
         assert!(j.contains(r#""valid":[true,false]"#), "{j}");
         let p = serde_json::to_string(&PoseMsg::new(&rec)).unwrap();
         assert!(p.contains(r#""reason":"fiducials_not_found""#), "{p}");
+    }
+
+    #[test]
+    fn diagnostics_schema_lists_every_counter() {
+        let v: serde_json::Value = serde_json::from_str(&diagnostics_schema()).unwrap();
+        let d = serde_json::to_value(crate::diagnostics::Diagnostics::default()).unwrap();
+        for k in d.as_object().unwrap().keys() {
+            assert!(
+                v["properties"].get(k).is_some(),
+                "{k} missing from the schema"
+            );
+        }
     }
 }

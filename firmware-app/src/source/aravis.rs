@@ -4,7 +4,12 @@
 //! in 16 bits, shifted to nothing: counts stay raw), free-running or triggered
 //! (software / hardware line), and streams into a fixed set of driver buffers that are
 //! pushed back after each copy (the recycled ring). A lost camera is reported as
-//! [`SourceError::Lost`]; [`FrameSource::reconnect`] reopens it.
+//! [`SourceError::Lost`]; [`FrameSource::reconnect`] reopens it (the settings are
+//! applied again: a power-cycled camera has forgotten them). Until a reconnect
+//! succeeds every frame request fails at once, and the frame clock carries on across
+//! the outage (the camera's own timestamps restart with it).
+
+use std::time::Instant;
 
 use aravis::prelude::*;
 use aravis::{Buffer, BufferStatus, Camera, PixelFormat, Stream};
@@ -37,8 +42,15 @@ pub struct AravisSource {
     opts: AravisOptions,
     cam: Camera,
     stream: Stream,
+    /// False after a failed reconnect: the old stream is dead.
+    connected: bool,
     index: u64,
+    /// Camera timestamp of the first frame since (re)connecting.
     t0_ns: Option<u64>,
+    /// `t_s` of that first frame.
+    t_base_s: f64,
+    /// `t_s` and wall-clock time of the latest frame.
+    last: Option<(f64, Instant)>,
 }
 
 impl std::fmt::Debug for AravisSource {
@@ -95,8 +107,11 @@ impl AravisSource {
             opts,
             cam,
             stream,
+            connected: true,
             index: 0,
             t0_ns: None,
+            t_base_s: 0.0,
+            last: None,
         })
     }
 }
@@ -107,6 +122,9 @@ impl FrameSource for AravisSource {
     }
 
     fn next_frame(&mut self, dst: &mut Image<u16>) -> Result<Option<FrameMeta>, SourceError> {
+        if !self.connected {
+            return Err(lost("camera", "not reconnected yet"));
+        }
         if self.opts.trigger == "software" {
             self.cam
                 .software_trigger()
@@ -140,10 +158,23 @@ impl FrameSource for AravisSource {
                 reason: format!("buffer incomplete ({len} of {need} bytes)"),
             });
         }
-        let t0 = *self.t0_ns.get_or_insert(ts);
+        let t0 = match self.t0_ns {
+            Some(t0) => t0,
+            None => {
+                // First frame since (re)connecting: continue the clock from the last
+                // frame before the outage, plus the outage's wall time.
+                self.t_base_s = self
+                    .last
+                    .map_or(0.0, |(t, at)| t + at.elapsed().as_secs_f64());
+                self.t0_ns = Some(ts);
+                ts
+            }
+        };
+        let t_s = self.t_base_s + ts.saturating_sub(t0) as f64 * 1e-9;
+        self.last = Some((t_s, Instant::now()));
         Ok(Some(FrameMeta {
             index,
-            t_s: ts.saturating_sub(t0) as f64 * 1e-9,
+            t_s,
             burst: 0,
             freestream_c: f64::NAN,
         }))
@@ -154,10 +185,15 @@ impl FrameSource for AravisSource {
     }
 
     fn reconnect(&mut self) -> Result<(), SourceError> {
-        let _ = self.cam.stop_acquisition();
+        if self.connected {
+            let _ = self.cam.stop_acquisition();
+        }
+        self.connected = false;
         let (cam, stream) = open_camera(&self.opts)?;
         self.cam = cam;
         self.stream = stream;
+        self.connected = true;
+        self.t0_ns = None;
         Ok(())
     }
 }

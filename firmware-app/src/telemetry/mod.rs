@@ -80,6 +80,7 @@ impl Shared {
         let n = lock(&self.framer).encode(msg, &mut buf);
         let mut w = lock(&self.writer);
         let Some(port) = w.as_mut() else {
+            Stats::inc(&self.stats.mav_unsent);
             return false;
         };
         match port.write_all(&buf[..n]).and_then(|()| port.flush()) {
@@ -197,10 +198,27 @@ impl Drop for Telemetry {
     }
 }
 
+/// Shortest and longest wait between two attempts to open the link.
+const BACKOFF_MIN: Duration = Duration::from_millis(100);
+const BACKOFF_MAX: Duration = Duration::from_secs(5);
+/// A link that stayed up this long resets the backoff when it fails.
+const STABLE_LINK: Duration = Duration::from_secs(2);
+
+/// The `STATUSTEXT` sent once a lost link is back (≤ 50 characters).
+fn link_back_text(down: Duration, unsent: u64) -> String {
+    format!(
+        "irfront: link back after {:.1} s, {} unsent",
+        down.as_secs_f64().min(99_999.9),
+        unsent.min(999_999)
+    )
+}
+
 fn link_loop(s: &Shared) {
-    let mut backoff = Duration::from_millis(100);
+    let mut backoff = BACKOFF_MIN;
     let mut next_hb = Instant::now();
     let mut reported_down = false;
+    // When an open link last failed, and the unsent-message count at that moment.
+    let mut lost: Option<(Instant, u64)> = None;
     let signing = s
         .cfg
         .signing_key
@@ -218,16 +236,29 @@ fn link_loop(s: &Shared) {
                     reported_down = true;
                 }
                 sleep_unless_stopped(s, backoff);
-                backoff = (backoff * 2).min(Duration::from_secs(5));
+                backoff = (backoff * 2).min(BACKOFF_MAX);
                 continue;
             }
         };
         if reported_down {
             eprintln!("irfront: telemetry link {} up", s.cfg.link);
         }
-        reported_down = false;
-        backoff = Duration::from_millis(100);
         *lock(&s.writer) = Some(writer);
+        if let Some((t, unsent_then)) = lost.take() {
+            // Tell the ground what it missed, and count the reconnect.
+            Stats::inc(&s.stats.link_reconnects);
+            let unsent = s
+                .stats
+                .mav_unsent
+                .load(Ordering::Relaxed)
+                .saturating_sub(unsent_then);
+            s.send(&frames::statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                &link_back_text(t.elapsed(), unsent),
+            ));
+            next_hb = Instant::now();
+        }
+        let up = Instant::now();
         let mut rd = MavlinkReader::new(reader);
         loop {
             if s.stop.load(Ordering::SeqCst) {
@@ -254,7 +285,15 @@ fn link_loop(s: &Shared) {
                 Err(MessageReadError::Parse(_)) => {}
             }
         }
+        // The link failed (hang-up, unplugged adapter, vanished pty): reopen it.
+        eprintln!("irfront: telemetry link {} lost; reopening", s.cfg.link);
+        reported_down = true;
+        lost = Some((Instant::now(), s.stats.mav_unsent.load(Ordering::Relaxed)));
+        if up.elapsed() >= STABLE_LINK {
+            backoff = BACKOFF_MIN;
+        }
         sleep_unless_stopped(s, backoff);
+        backoff = (backoff * 2).min(BACKOFF_MAX);
     }
 }
 
@@ -391,5 +430,20 @@ impl RecordSink for TelemetrySink {
                 .send(&frames::statustext(MavSeverity::MAV_SEVERITY_ERROR, text));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn link_back_text_fits_a_statustext() {
+        let t = link_back_text(Duration::from_secs(86_400 * 3), u64::MAX);
+        assert!(t.len() <= 50, "{} chars: {t}", t.len());
+        assert_eq!(
+            link_back_text(Duration::from_millis(3300), 7),
+            "irfront: link back after 3.3 s, 7 unsent"
+        );
     }
 }
