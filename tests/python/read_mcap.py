@@ -58,7 +58,7 @@ def main():
         elif ch.message_encoding == "json":
             v = json.loads(msg.data)
             if ch.topic == "/irfront/burst/summary":
-                out["summary_burst"].append([v["burst"], v["n_frames"]])
+                out["summary_burst"].append([v["burst"], v["n_frames"], v["t_start_s"]])
             elif ch.topic == "/irfront/diagnostics":
                 out["diagnostics"].append(v)
 

@@ -6,9 +6,10 @@
 #   tests/python/run_aravis_test.sh [path/to/irfront] [stream|loss]
 # stream: a few seconds of frames through the whole pipeline (irfront is SIGKILLed, the
 #         MCAP is read up to its last complete chunk).
-# loss:   the fake camera is SIGKILLed mid-stream and started again; irfront must
-#         reconnect by itself, frames must flow again, and the outage must be in the
-#         MCAP (log lines and the source_lost / source_reconnects counters).
+# loss:   the fake camera is SIGKILLed mid-stream and started again ARAVIS_DOWN_S (6) s
+#         after irfront noticed; irfront must reconnect by itself, frames must flow
+#         again, the frame clock must go on across the outage, and the outage must be
+#         in the MCAP (log lines and the source_lost / source_reconnects counters).
 set -eu
 IRFRONT=${1:-target/debug/irfront}
 MODE=${2:-stream}
@@ -84,7 +85,7 @@ fi
 # loss (runs inside the namespace); wait_for FILE TEXT SECONDS polls FILE for TEXT.
 cat > "$DIR/loss.sh" <<'SH'
 set -u
-IRFRONT=$1 DIR=$2
+IRFRONT=$1 DIR=$2 DOWN_S=${3:-6}
 wait_for() {
   i=0
   while ! grep -q "$2" "$1" 2>/dev/null; do
@@ -105,7 +106,7 @@ sleep 4
 kill -KILL $CAM
 wait $CAM 2>/dev/null
 if wait_for "$DIR/irfront.stderr" "camera lost" 20; then
-  sleep 2
+  sleep "$DOWN_S"
   arv-fake-gv-camera-0.8 -i 127.0.0.1 >"$DIR/cam2.log" 2>&1 &
   CAM=$!
   if wait_for "$DIR/irfront.stderr" "camera back after" 40; then
@@ -121,7 +122,7 @@ wait $CAM 2>/dev/null
 cat "$DIR/irfront.stderr" >&2
 [ $ok = 1 ] && [ $rc = 0 ]
 SH
-unshare -n sh "$DIR/loss.sh" "$IRFRONT" "$DIR"
+unshare -n sh "$DIR/loss.sh" "$IRFRONT" "$DIR" "${ARAVIS_DOWN_S:-6}"
 F=$(ls "$DIR"/mcap/*.mcap | head -1)
 python3 "$(dirname "$0")/read_mcap.py" "$F" > "$DIR/out.json"
 python3 - "$DIR/out.json" <<'PY'
@@ -139,7 +140,13 @@ assert after >= 20, f"only {after} frames after the camera came back: {last}"
 logs = [t for _, t in m["logs"]]
 assert any("camera lost" in t for t in logs), logs
 assert any("camera back after" in t for t in logs), logs
+# The camera stayed away long enough for reopening it to fail at least once.
+assert any("reconnect failed" in t for t in logs), logs
 assert m["topics"].get("/irfront/burst/summary", 0) >= 3, m["topics"]
+# Burst start times keep increasing across the outage (the camera's clock restarted).
+t = [b[2] for b in m["summary_burst"]]
+assert all(b > a for a, b in zip(t, t[1:])), t
+assert max(b - a for a, b in zip(t, t[1:])) >= 5.0, f"no outage-sized gap in {t}"
 print(f"aravis fake camera loss: {at_loss} frames before, {after} after the reconnect; "
       f"{last['source_lost']} outage(s), {last['source_reconnects']} reconnect(s)")
 PY
