@@ -7,8 +7,9 @@
 //! the first lock; counts are linear in radiance, so the sensor's radiance averaging at
 //! a fiducial edge stays symmetric — on °C, dark fiducials reflecting −40 °C gave 0.10 px
 //! corner error against 0.03 px on counts) →
-//! identification and PnP → grid map and Lanczos remap of the variation image →
-//! front detection → per-frame statistics; the frame then enters the open burst.
+//! identification and PnP → grid map and Lanczos remap of the variation image (each
+//! finished grid row is added to the open burst's sums inside the remap, while in L1)
+//! → front detection → per-frame statistics.
 //! Per burst ([`Pipeline::finish_burst`]): the aggregate statistics, the burst average
 //! and the human-readable image.
 //!
@@ -60,7 +61,7 @@ pub struct StageTimings {
     pub fiducials: Duration,
     /// Identification and PnP.
     pub pose: Duration,
-    /// Map build and Lanczos resampling.
+    /// Map build and Lanczos resampling (with the fused burst accumulation).
     pub resample: Duration,
     /// Front detection and per-frame statistics.
     pub front: Duration,
@@ -276,8 +277,13 @@ impl Pipeline {
 
                 let t = Instant::now();
                 self.map.build(&self.camera, &est.pose, &self.surface);
-                self.lanczos
-                    .remap(&self.var, &self.map, &mut self.grid_image)?;
+                // The grid rows enter the burst sums as the remap finishes them.
+                self.lanczos.remap_accumulate(
+                    &self.var,
+                    &self.map,
+                    &mut self.grid_image,
+                    &mut self.averager,
+                )?;
                 if let Some(s) = self.map.grid_px_per_sensor_px() {
                     self.last_scale = Some(s);
                     if !self.front_matched {
@@ -303,7 +309,6 @@ impl Pipeline {
                     Some((&self.front, &stats)),
                     est.mapping_sigma_mm,
                 );
-                self.averager.add(&self.grid_image)?;
             }
             Err(_) => {
                 self.fiducials.reset_tracking();
@@ -333,9 +338,6 @@ impl Pipeline {
         self.burst_stats.finish(&mut self.summary);
         self.burst_front.clear();
         self.burst_stats.median_front(&mut self.burst_front);
-        if self.averager.average(&mut self.average).is_err() {
-            self.average.fill(f32::NAN);
-        }
         if self.human_stage.is_none()
             && let Some(scale) = self.last_scale
         {
@@ -344,15 +346,25 @@ impl Pipeline {
             let sigma = self.rig.processing.lowpass_sigma_px * scale;
             self.human_stage = HumanImage::new(self.grid, sigma).ok();
         }
-        match self.human_stage.as_mut() {
-            Some(h) if self.summary.n_used > 0 => {
-                if h.render(&self.average, &self.burst_front, None, &mut self.human)
-                    .is_err()
-                {
-                    self.human.fill(0);
-                }
+        // The average is written by the human image's first pass (one pass over the
+        // sums); without a human image it is computed alone.
+        let rendered = match self.human_stage.as_mut() {
+            Some(h) if self.summary.n_used > 0 => h
+                .render_burst(
+                    &self.averager,
+                    &self.burst_front,
+                    None,
+                    &mut self.average,
+                    &mut self.human,
+                )
+                .is_ok(),
+            _ => false,
+        };
+        if !rendered {
+            self.human.fill(0);
+            if self.averager.average(&mut self.average).is_err() {
+                self.average.fill(f32::NAN);
             }
-            _ => self.human.fill(0),
         }
         Some(BurstProducts {
             summary: &self.summary,

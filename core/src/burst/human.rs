@@ -26,11 +26,12 @@
 
 use rayon::prelude::*;
 
+use super::average::BurstAverager;
 use crate::CoreError;
 use crate::front::MaskedBlur;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::kernels::HistEq;
+use crate::kernels::histeq::{BINS, PARTS};
 use crate::records::FrontLine;
 use crate::resample::GridMap;
 use crate::stats::frame::median_in_place;
@@ -38,17 +39,24 @@ use crate::stats::frame::median_in_place;
 /// Rows used for the jump estimate are capped (a fixed stack buffer).
 const MAX_JUMP_ROWS: usize = 8192;
 
+/// Grid rows per rayon task of the element-wise passes.
+const ROWS_PER_TASK: usize = 8;
+
 /// Human-readable image generator; owns its scratch.
 #[derive(Debug, Clone)]
 pub struct HumanImage {
     grid: Grid,
     factor: usize,
     blur: MaskedBlur,
-    heq: HistEq,
-    dc: Image<f32>,
+    /// Partial histograms ([`PARTS`] × (`BINS` + 1)), the first one becoming the
+    /// cumulative counts.
+    hist: Vec<Vec<u32>>,
     lp: Image<f32>,
     coarse: Image<f32>,
     coarse_lp: Image<f32>,
+    /// The blurred coarse DC interpolated along x to the full width, one row per coarse
+    /// row (so a fine row is a lerp of two of these rows).
+    coarse_x: Image<f32>,
     /// Per output column: left coarse column and weight of the right one.
     col_lerp: Vec<(u32, f32)>,
 }
@@ -66,6 +74,65 @@ fn lerp_at(j: usize, f: usize, n: usize) -> (u32, f32) {
     (k as u32, (u - k as f64) as f32)
 }
 
+/// `(min, max, count)` of finite values, reduced.
+type Range = (f32, f32, usize);
+
+const EMPTY_RANGE: Range = (f32::INFINITY, f32::NEG_INFINITY, 0);
+
+fn merge(a: Range, b: Range) -> Range {
+    (a.0.min(b.0), a.1.max(b.1), a.2 + b.2)
+}
+
+/// `lp = avg + (top + t·(bot − top))` (a non-finite DC counts as 0) over one row, and
+/// the range of the finite results, in 8 lanes so it vectorises.
+#[inline]
+fn lp_row(avg: &[f32], top: &[f32], bot: &[f32], t: f32, lp: &mut [f32]) -> Range {
+    let (mut lo, mut hi, mut n) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0u32; 8]);
+    let w = lp.len();
+    let (avg, top, bot) = (&avg[..w], &top[..w], &bot[..w]);
+    let one = |a: f32, p: f32, q: f32| {
+        let dc = p + t * (q - p);
+        a + if dc.is_finite() { dc } else { 0.0 }
+    };
+    let body = w - w % 8;
+    for (((l, a), p), q) in lp[..body]
+        .chunks_exact_mut(8)
+        .zip(avg.chunks_exact(8))
+        .zip(top.chunks_exact(8))
+        .zip(bot.chunks_exact(8))
+    {
+        for k in 0..8 {
+            let v = one(a[k], p[k], q[k]);
+            l[k] = v;
+            let f = v.is_finite();
+            lo[k] = if f && v < lo[k] { v } else { lo[k] };
+            hi[k] = if f && v > hi[k] { v } else { hi[k] };
+            n[k] += u32::from(f);
+        }
+    }
+    let mut r = EMPTY_RANGE;
+    for k in 0..8 {
+        r = merge(r, (lo[k], hi[k], n[k] as usize));
+    }
+    for j in body..w {
+        let v = one(avg[j], top[j], bot[j]);
+        lp[j] = v;
+        if v.is_finite() {
+            r = merge(r, (v, v, 1));
+        }
+    }
+    r
+}
+
+/// `round(x)` for x ≥ 0 (half away from zero, as `f32::round`) without the libm call
+/// the SSE2 baseline makes of it.
+#[inline(always)]
+fn round_pos(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    // A select, not a branch: the comparison is a coin flip per pixel.
+    t + f32::from(u8::from(x - t >= 0.5))
+}
+
 impl HumanImage {
     /// For `grid`, with the normalisation low-pass σ already in grid pixels.
     pub fn new(grid: Grid, sigma_grid_px: f64) -> Result<Self, CoreError> {
@@ -76,11 +143,11 @@ impl HumanImage {
             grid,
             factor,
             blur: MaskedBlur::new(cw, ch, (sigma_grid_px / factor as f64) as f32)?,
-            heq: HistEq::new(w, h),
-            dc: Image::new(w, h, 0.0),
+            hist: vec![vec![0u32; BINS + 1]; PARTS],
             lp: Image::new(w, h, 0.0),
             coarse: Image::new(cw, ch, 0.0),
             coarse_lp: Image::new(cw, ch, 0.0),
+            coarse_x: Image::new(w, ch, 0.0),
             col_lerp: (0..w).map(|j| lerp_at(j, factor, cw)).collect(),
         })
     }
@@ -94,11 +161,11 @@ impl HumanImage {
     /// Bytes held.
     pub fn scratch_bytes(&self) -> usize {
         self.blur.scratch_bytes()
-            + self.heq.scratch_bytes()
-            + self.dc.bytes()
+            + self.hist.iter().map(|h| h.capacity() * 4).sum::<usize>()
             + self.lp.bytes()
             + self.coarse.bytes()
             + self.coarse_lp.bytes()
+            + self.coarse_x.bytes()
             + self.col_lerp.capacity() * 8
     }
 
@@ -110,6 +177,12 @@ impl HumanImage {
     /// The DC level implied by the jump of `average` across `front` (see module docs);
     /// NaN without usable rows.
     pub fn dc_level_from_jump(&self, average: &Image<f32>, front: &FrontLine) -> f32 {
+        self.level_from_jump(front, |i, a, b| mean_finite(&average.row(i)[a..=b]))
+    }
+
+    /// [`Self::dc_level_from_jump`] with `mean(row, first, last)` the mean of the finite
+    /// averages over columns first..=last of a row (NaN if none).
+    fn level_from_jump(&self, front: &FrontLine, mean: impl Fn(usize, usize, usize) -> f32) -> f32 {
         let g = self.grid;
         let (w1, w3) = (1.0 / g.pitch, 3.0 / g.pitch);
         let mut jumps = [0.0f32; MAX_JUMP_ROWS];
@@ -120,25 +193,17 @@ impl HumanImage {
                 continue;
             }
             let c = g.col_of(xf);
-            let mean = |a: f64, b: f64| {
+            let span = |a: f64, b: f64| {
                 let (a, b) = (
                     a.ceil().max(0.0) as usize,
                     b.floor().min((g.width - 1) as f64),
                 );
-                if b < 0.0 {
+                if b < 0.0 || a > b as usize {
                     return f32::NAN;
                 }
-                let row = average.row(i);
-                let (mut s, mut k) = (0.0f32, 0usize);
-                for &v in row.iter().take(b as usize + 1).skip(a) {
-                    if v.is_finite() {
-                        s += v;
-                        k += 1;
-                    }
-                }
-                if k > 0 { s / k as f32 } else { f32::NAN }
+                mean(i, a, b as usize)
             };
-            let j = mean(c - w3, c - w1) - mean(c + w1, c + w3);
+            let j = span(c - w3, c - w1) - span(c + w1, c + w3);
             if j.is_finite() {
                 jumps[n] = j;
                 n += 1;
@@ -146,6 +211,20 @@ impl HumanImage {
         }
         let jmp = median_in_place(&mut jumps[..n]) as f32;
         -2.0 * jmp / (2.0 + jmp)
+    }
+
+    fn check_size(&self, what: &'static str, size: (usize, usize)) -> Result<(), CoreError> {
+        let g = self.grid;
+        if size != (g.width, g.height) {
+            return Err(CoreError::SizeMismatch {
+                what,
+                expected_w: g.width,
+                expected_h: g.height,
+                got_w: size.0,
+                got_h: size.1,
+            });
+        }
+        Ok(())
     }
 
     /// Renders the human-readable image of `average` with `front` (e.g. the burst's
@@ -158,20 +237,89 @@ impl HumanImage {
         level: Option<f32>,
         dst: &mut Image<u16>,
     ) -> Result<f32, CoreError> {
+        self.check_size("HumanImage::render average vs grid", average.size())?;
+        self.check_size("HumanImage::render dst vs grid", dst.size())?;
+        let d = level.unwrap_or_else(|| self.dc_level_from_jump(average, front));
+        let d = if d.is_finite() { d } else { 0.0 };
+        self.build_dc(front, d)?;
+        let w = self.grid.width;
+        let (f, cx) = (self.factor, &self.coarse_x);
+        let range = self
+            .lp
+            .as_mut_slice()
+            .par_chunks_mut(w * ROWS_PER_TASK)
+            .enumerate()
+            .map(|(b, rows)| {
+                let mut r = EMPTY_RANGE;
+                for (k, lp) in rows.chunks_mut(w).enumerate() {
+                    let i = b * ROWS_PER_TASK + k;
+                    let (top, bot, t) = dc_rows(cx, f, i);
+                    r = merge(r, lp_row(average.row(i), top, bot, t, lp));
+                }
+                r
+            })
+            .reduce(|| EMPTY_RANGE, merge);
+        self.equalise(range, dst);
+        Ok(d)
+    }
+
+    /// [`Self::render`] straight from the burst's sums: writes the burst average into
+    /// `average` in the same pass that adds the DC (each average row is used while in
+    /// L1), then equalises. The DC level (`None`: from the jump) is computed from the
+    /// sums too. Returns the level used.
+    pub fn render_burst(
+        &mut self,
+        acc: &BurstAverager,
+        front: &FrontLine,
+        level: Option<f32>,
+        average: &mut Image<f32>,
+        dst: &mut Image<u16>,
+    ) -> Result<f32, CoreError> {
+        self.check_size("HumanImage::render_burst sums vs grid", acc.size())?;
+        self.check_size("HumanImage::render_burst average vs grid", average.size())?;
+        self.check_size("HumanImage::render_burst dst vs grid", dst.size())?;
+        let d = level.unwrap_or_else(|| {
+            self.level_from_jump(front, |i, a, b| {
+                let (mut s, mut k) = (0.0f32, 0usize);
+                for j in a..=b {
+                    let v = acc.mean_at(j, i);
+                    if v.is_finite() {
+                        s += v;
+                        k += 1;
+                    }
+                }
+                if k > 0 { s / k as f32 } else { f32::NAN }
+            })
+        });
+        let d = if d.is_finite() { d } else { 0.0 };
+        self.build_dc(front, d)?;
+        let w = self.grid.width;
+        let (f, cx) = (self.factor, &self.coarse_x);
+        let range = self
+            .lp
+            .as_mut_slice()
+            .par_chunks_mut(w * ROWS_PER_TASK)
+            .zip(average.as_mut_slice().par_chunks_mut(w * ROWS_PER_TASK))
+            .enumerate()
+            .map(|(b, (rows, avg))| {
+                let mut r = EMPTY_RANGE;
+                for (k, (lp, avg)) in rows.chunks_mut(w).zip(avg.chunks_mut(w)).enumerate() {
+                    let i = b * ROWS_PER_TASK + k;
+                    acc.average_row(i, avg);
+                    let (top, bot, t) = dc_rows(cx, f, i);
+                    r = merge(r, lp_row(avg, top, bot, t, lp));
+                }
+                r
+            })
+            .reduce(|| EMPTY_RANGE, merge);
+        self.equalise(range, dst);
+        Ok(d)
+    }
+
+    /// The coarse DC image for level `d`, its masked blur, and the blur interpolated
+    /// along x to the full width ([`Self::coarse_x`]).
+    fn build_dc(&mut self, front: &FrontLine, d: f32) -> Result<(), CoreError> {
         let g = self.grid;
-        if average.size() != (g.width, g.height) || dst.size() != (g.width, g.height) {
-            return Err(CoreError::SizeMismatch {
-                what: "HumanImage::render average/dst vs grid",
-                expected_w: g.width,
-                expected_h: g.height,
-                got_w: average.width(),
-                got_h: average.height(),
-            });
-        }
-        let mut d = level.unwrap_or_else(|| self.dc_level_from_jump(average, front));
-        if !d.is_finite() {
-            d = 0.0;
-        }
         // Coarse DC: per cell, the mean over its rows with a front of d × the share of
         // its columns at or right of the front (j ≥ c ⟺ j ≥ ⌈c⌉); NaN without rows.
         let (f, w, h) = (self.factor, g.width, g.height);
@@ -205,41 +353,137 @@ impl HumanImage {
             });
         self.blur
             .process(&self.coarse, &mut self.coarse_lp, false)?;
-        // lp = average + bilinear(coarse_lp) (NaN DC → 0).
+        // coarse_x[k][j] = lerp along x of coarse_lp row k (the bilinear's first axis).
         let (cl, lerp) = (&self.coarse_lp, &self.col_lerp);
-        let ch = cl.height();
-        self.lp
+        self.coarse_x
             .as_mut_slice()
             .par_chunks_mut(w)
             .enumerate()
-            .for_each(|(i, row)| {
-                let (k, t) = lerp_at(i, f, ch);
-                let (r0, r1) = (cl.row(k as usize), cl.row((k as usize + 1).min(ch - 1)));
-                for ((l, &a), &(c, u)) in row.iter_mut().zip(average.row(i)).zip(lerp) {
+            .for_each(|(k, row)| {
+                let r = cl.row(k);
+                for (o, &(c, u)) in row.iter_mut().zip(lerp) {
                     let c = c as usize;
                     let c1 = (c + 1).min(cw - 1);
-                    let top = r0[c] + u * (r0[c1] - r0[c]);
-                    let bot = r1[c] + u * (r1[c1] - r1[c]);
-                    let dc = top + t * (bot - top);
-                    *l = a + if dc.is_finite() { dc } else { 0.0 };
+                    *o = r[c] + u * (r[c1] - r[c]);
                 }
             });
-        // Equalise into dc (reused as scratch), then scale to u16.
-        self.heq.process(&self.lp, &mut self.dc)?;
-        dst.as_mut_slice()
-            .par_chunks_mut(w)
-            .zip(self.dc.as_slice().par_chunks(w))
-            .for_each(|(o, e)| {
-                for (o, &e) in o.iter_mut().zip(e) {
-                    *o = if e.is_finite() {
-                        (e * 65535.0).round() as u16
-                    } else {
-                        0
-                    };
-                }
-            });
-        Ok(d)
+        Ok(())
     }
+
+    /// Equalises `lp` (finite range `range`) to 16 bits into `dst`: the fine histogram
+    /// of [`crate::kernels::HistEq::process`] (same bins, same rank interpolation, same
+    /// arithmetic), scaled to 0..=65535 and rounded in the same pass (NaN → 0).
+    fn equalise(&mut self, range: Range, dst: &mut Image<u16>) {
+        let (lo, hi, n) = range;
+        let w = self.grid.width;
+        let s = self.lp.as_slice();
+        let d = dst.as_mut_slice();
+        if n == 0 || lo == hi {
+            let mid = if n > 1 {
+                round_pos(0.5 * 65535.0) as u16
+            } else {
+                0
+            };
+            d.par_chunks_mut(w * ROWS_PER_TASK)
+                .zip(s.par_chunks(w * ROWS_PER_TASK))
+                .for_each(|(d, s)| {
+                    for (d, &v) in d.iter_mut().zip(s) {
+                        *d = if v.is_finite() { mid } else { 0 };
+                    }
+                });
+            return;
+        }
+        let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
+        let top = BINS as f32 - 0.5;
+        let bin = move |v: f32| -> f32 { ((v - lo) * scale).clamp(0.0, top) };
+        let half = s.len().div_ceil(PARTS).max(1);
+        self.hist
+            .par_iter_mut()
+            .zip(s.par_chunks(half))
+            .for_each(|(h, part)| {
+                h.fill(0);
+                for &v in part {
+                    if v.is_finite() {
+                        h[bin(v) as i32 as usize] += 1;
+                    }
+                }
+            });
+        if let [h0, rest @ ..] = self.hist.as_mut_slice() {
+            for hk in rest.iter() {
+                for (a, &b) in h0.iter_mut().zip(hk.iter()) {
+                    *a += b;
+                }
+            }
+            // h0 → exclusive prefix sums, with the total in the extra last slot.
+            let mut acc = 0u32;
+            for c in h0.iter_mut() {
+                let v = *c;
+                *c = acc;
+                acc += v;
+            }
+        }
+        let cum = &self.hist[0][..];
+        let inv = 1.0 / (n - 1) as f32;
+        d.par_chunks_mut(w * ROWS_PER_TASK)
+            .zip(s.par_chunks(w * ROWS_PER_TASK))
+            .for_each(|(d, s)| {
+                for (d, s) in d.chunks_mut(MAP_BLOCK).zip(s.chunks(MAP_BLOCK)) {
+                    map_block(cum, &bin, inv, s, d);
+                }
+            });
+    }
+}
+
+/// Cells per block of the equalisation's output pass (stack arrays, in L1).
+const MAP_BLOCK: usize = 64;
+
+/// Ranks → 16 bits for one block, in three passes so the arithmetic vectorises: bin
+/// positions; the two cumulative counts per cell (the only gathers); the interpolated
+/// rank, scaled and rounded (NaN → 0). Same arithmetic as `HistEq::process` + round.
+#[inline]
+fn map_block(cum: &[u32], bin: &impl Fn(f32) -> f32, inv: f32, s: &[f32], d: &mut [u16]) {
+    let n = s.len().min(d.len()).min(MAP_BLOCK);
+    let mut b = [0.0f32; MAP_BLOCK];
+    let mut k = [0i32; MAP_BLOCK];
+    let mut c0 = [0.0f32; MAP_BLOCK];
+    let mut c1 = [0.0f32; MAP_BLOCK];
+    for j in 0..n {
+        // A NaN bins to NaN and converts to 0: a valid index, result discarded below.
+        b[j] = bin(s[j]);
+        k[j] = b[j] as i32;
+    }
+    for j in 0..n {
+        let i = (k[j].max(0) as usize).min(BINS - 1);
+        (c0[j], c1[j]) = (cum[i] as f32, cum[i + 1] as f32);
+    }
+    for j in 0..n {
+        let r = (c0[j] + (b[j] - k[j] as f32) * (c1[j] - c0[j]) - 0.5)
+            .max(c0[j])
+            .min(c1[j] - 1.0);
+        let q = round_pos(r * inv * 65535.0) as i32 as u16;
+        d[j] = if s[j].is_finite() { q } else { 0 };
+    }
+}
+
+/// The two x-interpolated coarse rows around fine row `i` and the weight of the lower.
+#[inline]
+fn dc_rows(cx: &Image<f32>, f: usize, i: usize) -> (&[f32], &[f32], f32) {
+    let ch = cx.height();
+    let (k, t) = lerp_at(i, f, ch);
+    let k = k as usize;
+    (cx.row(k), cx.row((k + 1).min(ch - 1)), t)
+}
+
+/// Mean of the finite values (NaN if none).
+fn mean_finite(v: &[f32]) -> f32 {
+    let (mut s, mut k) = (0.0f32, 0usize);
+    for &v in v {
+        if v.is_finite() {
+            s += v;
+            k += 1;
+        }
+    }
+    if k > 0 { s / k as f32 } else { f32::NAN }
 }
 
 #[cfg(test)]
@@ -272,6 +516,128 @@ mod tests {
         let c = g.col_of(s.front_x(g.z(i))) as usize;
         // Laminar side (upstream) brighter than turbulent far downstream.
         assert!(out.get(c - 40, i) > out.get((c + 120).min(g.width - 1), i));
+    }
+
+    /// The previous (unfused) implementation, literally: per-cell bilinear DC, the
+    /// float equalisation of `HistEq::process`, then scaling with `f32::round`.
+    fn reference_render(
+        h: &mut HumanImage,
+        average: &Image<f32>,
+        front: &FrontLine,
+        d: f32,
+    ) -> Image<u16> {
+        let g = h.grid;
+        h.build_dc(front, d).expect("test");
+        let (f, cl) = (h.factor, &h.coarse_lp);
+        let (cw, ch) = (cl.width(), cl.height());
+        let mut lp = Image::new(g.width, g.height, 0.0f32);
+        for i in 0..g.height {
+            let (k, t) = lerp_at(i, f, ch);
+            let (r0, r1) = (cl.row(k as usize), cl.row((k as usize + 1).min(ch - 1)));
+            for j in 0..g.width {
+                let (c, u) = h.col_lerp[j];
+                let c = c as usize;
+                let c1 = (c + 1).min(cw - 1);
+                let top = r0[c] + u * (r0[c1] - r0[c]);
+                let bot = r1[c] + u * (r1[c1] - r1[c]);
+                let dc = top + t * (bot - top);
+                lp.set(
+                    j,
+                    i,
+                    average.get(j, i) + if dc.is_finite() { dc } else { 0.0 },
+                );
+            }
+        }
+        let mut eq = Image::new(g.width, g.height, 0.0f32);
+        crate::kernels::HistEq::new(g.width, g.height)
+            .process(&lp, &mut eq)
+            .expect("test");
+        let mut out = Image::new(g.width, g.height, 0u16);
+        for (o, &e) in out.as_mut_slice().iter_mut().zip(eq.as_slice()) {
+            *o = if e.is_finite() {
+                (e * 65535.0).round() as u16
+            } else {
+                0
+            };
+        }
+        out
+    }
+
+    /// The fused render (and `render_burst` from the sums) against the unfused
+    /// reference: bit-identical, including NaN cells and rows without a front.
+    #[test]
+    fn fused_render_matches_reference() {
+        let s = Synth {
+            x_range: (400.0, 600.0),
+            z_half: 30.0,
+            noise: 0.02,
+            ..crate::front::tests::sawtooth()
+        };
+        let g = s.grid();
+        let mut front = FrontLine::new(g.height);
+        for i in 0..g.height {
+            front.x_mm[i] = if i % 17 == 3 {
+                f32::NAN
+            } else {
+                s.front_x(g.z(i)) as f32
+            };
+        }
+        // Three noisy frames with NaN holes, averaged.
+        let mut acc = BurstAverager::new(g.width, g.height);
+        for k in 0..3 {
+            let mut im = Synth { seed: k, ..s }.field();
+            for i in 0..g.height {
+                for j in 0..g.width {
+                    if (j + 3 * i + k as usize) % 41 == 0 || j < 5 {
+                        im.set(j, i, f32::NAN);
+                    }
+                }
+            }
+            acc.add(&im).expect("test");
+        }
+        let mut avg = Image::new(g.width, g.height, 0.0f32);
+        acc.average(&mut avg).expect("test");
+        let mut h = HumanImage::new(g, 20.0).expect("test");
+        let d = h.dc_level_from_jump(&avg, &front);
+        assert!(d.is_finite() && d < 0.0, "{d}");
+        let want = reference_render(&mut h, &avg, &front, d);
+        let mut out = Image::new(g.width, g.height, 0u16);
+        let used = h.render(&avg, &front, None, &mut out).expect("test");
+        assert_eq!(used.to_bits(), d.to_bits());
+        assert!(out.as_slice() == want.as_slice(), "render differs");
+        let mut avg2 = Image::new(g.width, g.height, 1.0f32);
+        let mut out2 = Image::new(g.width, g.height, 1u16);
+        let used = h
+            .render_burst(&acc, &front, None, &mut avg2, &mut out2)
+            .expect("test");
+        assert_eq!(used.to_bits(), d.to_bits());
+        let bits = |im: &Image<f32>| {
+            im.as_slice()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&avg2), bits(&avg));
+        assert!(out2.as_slice() == want.as_slice(), "render_burst differs");
+        // A flat image (one level) and an empty one.
+        let flat = Image::new(g.width, g.height, 0.25f32);
+        h.render(&flat, &front, Some(0.0), &mut out).expect("test");
+        assert!(out.as_slice().iter().all(|&v| v == 32768));
+        let none = Image::new(g.width, g.height, f32::NAN);
+        h.render(&none, &front, Some(0.0), &mut out).expect("test");
+        assert!(out.as_slice().iter().all(|&v| v == 0));
+    }
+
+    #[test]
+    fn round_pos_matches_round() {
+        for x in [0.0f32, 0.49999997, 0.5, 1.5, 2.5, 32767.5, 65534.6, 65535.0] {
+            assert_eq!(round_pos(x), x.round(), "{x}");
+        }
+        let mut x = 0.0f32;
+        while x < 70000.0 {
+            assert_eq!(round_pos(x), x.round(), "{x}");
+            x += 0.37;
+        }
     }
 
     /// The coarse DC blur against the full-resolution masked blur of the full DC

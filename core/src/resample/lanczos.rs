@@ -31,6 +31,7 @@ use rayon::prelude::*;
 
 use super::map::GridMap;
 use crate::CoreError;
+use crate::burst::average::{BurstAverager, RowAcc};
 use crate::image::Image;
 
 /// Output rows per rayon task. A 1649-wide row is ~10 µs of work at a = 3; 4 rows per
@@ -140,6 +141,39 @@ impl Lanczos {
         map: &GridMap,
         dst: &mut Image<f32>,
     ) -> Result<(), CoreError> {
+        self.remap_impl(src, map, dst, None)
+    }
+
+    /// [`Self::remap`], and each finished grid row is added to the burst sums `acc`
+    /// while it is still in L1 (the fused accumulation of the burst average, see
+    /// `burst::average`). `dst` is the same as from [`Self::remap`].
+    pub fn remap_accumulate(
+        &self,
+        src: &Image<f32>,
+        map: &GridMap,
+        dst: &mut Image<f32>,
+        acc: &mut BurstAverager,
+    ) -> Result<(), CoreError> {
+        let g = map.grid();
+        if acc.size() != (g.width, g.height) {
+            return Err(CoreError::SizeMismatch {
+                what: "Lanczos::remap_accumulate sums vs grid",
+                expected_w: g.width,
+                expected_h: g.height,
+                got_w: acc.size().0,
+                got_h: acc.size().1,
+            });
+        }
+        self.remap_impl(src, map, dst, Some(acc))
+    }
+
+    fn remap_impl(
+        &self,
+        src: &Image<f32>,
+        map: &GridMap,
+        dst: &mut Image<f32>,
+        acc: Option<&mut BurstAverager>,
+    ) -> Result<(), CoreError> {
         let g = map.grid();
         if dst.size() != (g.width, g.height) {
             return Err(CoreError::SizeMismatch {
@@ -150,15 +184,16 @@ impl Lanczos {
                 got_h: dst.height(),
             });
         }
+        let t = &self.table;
         match self.a {
-            1 => remap_n::<2, 8>(&self.table, src, map, dst),
-            2 => remap_n::<4, 8>(&self.table, src, map, dst),
-            3 => remap_n::<6, 8>(&self.table, src, map, dst),
-            4 => remap_n::<8, 8>(&self.table, src, map, dst),
-            5 => remap_n::<10, 16>(&self.table, src, map, dst),
-            6 => remap_n::<12, 16>(&self.table, src, map, dst),
-            7 => remap_n::<14, 16>(&self.table, src, map, dst),
-            _ => remap_n::<16, 16>(&self.table, src, map, dst),
+            1 => remap_n::<2, 8>(t, src, map, dst, acc),
+            2 => remap_n::<4, 8>(t, src, map, dst, acc),
+            3 => remap_n::<6, 8>(t, src, map, dst, acc),
+            4 => remap_n::<8, 8>(t, src, map, dst, acc),
+            5 => remap_n::<10, 16>(t, src, map, dst, acc),
+            6 => remap_n::<12, 16>(t, src, map, dst, acc),
+            7 => remap_n::<14, 16>(t, src, map, dst, acc),
+            _ => remap_n::<16, 16>(t, src, map, dst, acc),
         }
         Ok(())
     }
@@ -169,16 +204,27 @@ fn remap_n<const T: usize, const L: usize>(
     src: &Image<f32>,
     map: &GridMap,
     dst: &mut Image<f32>,
+    acc: Option<&mut BurstAverager>,
 ) {
     let w = dst.width();
-    dst.as_mut_slice()
+    let chunks = dst
+        .as_mut_slice()
         .par_chunks_mut(w * ROWS_PER_TASK)
-        .enumerate()
-        .for_each(|(chunk, rows)| {
-            for (ri, out) in rows.chunks_mut(w).enumerate() {
-                remap_row::<T, L>(table, src, map.row(chunk * ROWS_PER_TASK + ri), out);
+        .enumerate();
+    let rows = |chunk: usize, rows: &mut [f32], mut acc: Option<RowAcc<'_>>| {
+        for (ri, out) in rows.chunks_mut(w).enumerate() {
+            remap_row::<T, L>(table, src, map.row(chunk * ROWS_PER_TASK + ri), out);
+            if let Some(a) = acc.as_mut() {
+                a.add_row(ri, out);
             }
-        });
+        }
+    };
+    match acc.and_then(|a| a.frame_rows(ROWS_PER_TASK)) {
+        Some(blocks) => chunks
+            .zip(blocks)
+            .for_each(|((chunk, r), a)| rows(chunk, r, Some(a))),
+        None => chunks.for_each(|(chunk, r)| rows(chunk, r, None)),
+    }
 }
 
 /// One output row. The interior test is done on the float position itself (a NaN
@@ -568,5 +614,60 @@ mod tests {
                 .collect::<Vec<_>>()
         };
         assert_eq!(bits(&a), bits(&b));
+    }
+
+    /// The fused accumulation: the same grid image as `remap`, and the same sums as
+    /// adding those images afterwards (over two bursts, with off-sensor and flagged
+    /// cells, and a size mismatch rejected).
+    #[test]
+    fn remap_accumulate_equals_remap_then_add() {
+        let mut src = src_image(96, 80);
+        for k in 0..40 {
+            src.set((k * 37) % 96, (k * 11) % 80, f32::NAN);
+        }
+        let (w, h) = (110, 90);
+        let l = Lanczos::new(3).expect("test");
+        let mut fused = BurstAverager::new(w, h);
+        let mut plain = BurstAverager::new(w, h);
+        let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        for burst in 0..2 {
+            fused.reset();
+            plain.reset();
+            for f in 0..3 {
+                let off = (burst * 3 + f) as f32 * 0.37;
+                let map = custom_map(w, h, |j, i| {
+                    [
+                        j as f32 * 0.9 - 5.0 + off,
+                        i as f32 * 0.95 - 3.0 + off * 0.5,
+                    ]
+                });
+                l.remap(&src, &map, &mut a).expect("test");
+                plain.add(&a).expect("test");
+                l.remap_accumulate(&src, &map, &mut b, &mut fused)
+                    .expect("test");
+                let bits = |im: &Image<f32>| {
+                    im.as_slice()
+                        .iter()
+                        .map(|x| x.to_bits())
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&a), bits(&b));
+            }
+            let (mut ma, mut mb) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            plain.average(&mut ma).expect("test");
+            fused.average(&mut mb).expect("test");
+            let bits = |im: &Image<f32>| {
+                im.as_slice()
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&ma), bits(&mb));
+            assert!(ma.as_slice().iter().any(|v| v.is_nan()));
+            assert!(ma.as_slice().iter().filter(|v| v.is_finite()).count() > w * h / 2);
+        }
+        let map = custom_map(w, h, |j, i| [j as f32, i as f32]);
+        let mut small = BurstAverager::new(w - 1, h);
+        assert!(l.remap_accumulate(&src, &map, &mut b, &mut small).is_err());
     }
 }

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use heapless::Vec as HVec;
 use irfront_core::Image;
+use irfront_core::burst::{BurstAverager, HumanImage};
 use irfront_core::camera::CameraModel;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use irfront_core::kernels::histeq::HistEq;
@@ -14,7 +15,7 @@ use irfront_core::kernels::{GaussianBlur, median3, median5, sobel};
 use irfront_core::pose::PoseSolver;
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
-use irfront_core::records::PoseEstimate;
+use irfront_core::records::{FrontLine, PoseEstimate};
 use irfront_core::resample::{GridMap, Lanczos};
 use irfront_core::surface::Surface;
 use serde::Serialize;
@@ -24,7 +25,17 @@ use super::error::BenchError;
 use super::stats::Timing;
 
 /// The kernels measured, in table order: `(id, description)`.
-pub const KERNELS: [(&str, &str); 14] = [
+///
+/// The burst rows: `remap_acc` is the remap with the fused burst accumulation (what the
+/// pipeline runs; minus `remap` it is the per-frame accumulation cost), `burst_add` the
+/// accumulation alone on a finished grid image (unfused, an upper bound of the fused
+/// cost), `burst_finish` the burst average + human image from the sums
+/// (`HumanImage::render_burst`, with the simulator's true front as the burst front), and
+/// `burst_products_20` per sample `20 × burst_add + burst_finish` of the same frame:
+/// the per-burst cost of a 20-frame burst with the unfused accumulation (upper bound).
+/// Not included: `BurstStats::finish` and the median front (< 0.1 ms; in
+/// `pipeline: finish_burst`).
+pub const KERNELS: [(&str, &str); 18] = [
     ("gauss_s2", "GaussianBlur σ2 (f32)"),
     ("gauss_s8", "GaussianBlur σ8 (f32)"),
     ("gauss_s24", "GaussianBlur σ24 (f32)"),
@@ -39,7 +50,14 @@ pub const KERNELS: [(&str, &str); 14] = [
     ("fiducial_tracked", "fiducials tracked"),
     ("pose", "pose (ident+PnP) | solvePnP"),
     ("radiometry", "radiometry stage"),
+    ("remap_acc", "remap + burst accumulate"),
+    ("burst_add", "burst accumulate (unfused)"),
+    ("burst_finish", "burst average + human image"),
+    ("burst_products_20", "burst products (20 frames)"),
 ];
+
+/// Frames per burst of the `burst_products_20` row.
+pub const BURST_FRAMES: usize = 20;
 
 /// One kernel's timing at one thread count.
 #[derive(Debug, Clone, Serialize)]
@@ -118,6 +136,16 @@ pub fn run_kernels(
     let (mut out, mut gy) = (Image::new(w, h, 0f32), Image::new(w, h, 0f32));
     let mut out16 = Image::new(w, h, 0u16);
     let mut grid_img = Image::new(g.width, g.height, f32::NAN);
+    let mut grid_acc = Image::new(g.width, g.height, f32::NAN);
+    let mut fused = BurstAverager::new(g.width, g.height);
+    let mut alone = BurstAverager::new(g.width, g.height);
+    let mut average = Image::new(g.width, g.height, f32::NAN);
+    let mut human_img = Image::new(g.width, g.height, 0u16);
+    let mut human: Option<HumanImage> = None;
+    let mut front = FrontLine::new(g.height);
+    for (x, t) in front.x_mm.iter_mut().zip(&data.true_front_x_mm) {
+        *x = t.map_or(f32::NAN, |t| t as f32);
+    }
     let mut quads: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut tracked: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut prev: HVec<Quad, MAX_CANDIDATES> = HVec::new();
@@ -173,13 +201,35 @@ pub fn run_kernels(
                 Ok(())
             })?;
             time(9, &mut || Ok(lanczos.remap(&var, &map, &mut grid_img)?))?;
+            if fused.frames() >= BURST_FRAMES {
+                fused.reset();
+            }
+            time(14, &mut || {
+                Ok(lanczos.remap_accumulate(&var, &map, &mut grid_acc, &mut fused)?)
+            })?;
+            if alone.frames() >= BURST_FRAMES {
+                alone.reset();
+            }
+            time(15, &mut || Ok(alone.add(&grid_img)?))?;
+            if human.is_none() {
+                let sigma = HumanImage::sigma_grid_px(&map, rig.processing.lowpass_sigma_px);
+                human = sigma.and_then(|s| HumanImage::new(g, s).ok());
+            }
+            if let Some(h) = human.as_mut() {
+                time(16, &mut || {
+                    h.render_burst(&alone, &front, None, &mut average, &mut human_img)?;
+                    Ok(())
+                })?;
+                times[17] = times[15] * BURST_FRAMES as u32 + times[16];
+            }
         }
         if pass == 0 {
             continue;
         }
         for (k, s) in samples.iter_mut().enumerate() {
-            // Without a pose there is no map: those two are not sampled.
-            if est.is_some() || !(k == 8 || k == 9) {
+            // Without a pose there is no map: those are not sampled.
+            let needs_pose = k == 8 || k == 9 || k >= 14;
+            if (est.is_some() || !needs_pose) && !(k >= 16 && human.is_none()) {
                 s.push(times[k]);
             }
         }
