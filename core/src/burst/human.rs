@@ -124,19 +124,46 @@ fn lp_row(avg: &[f32], top: &[f32], bot: &[f32], t: f32, lp: &mut [f32]) -> Rang
     r
 }
 
-/// `round(x)` for x ≥ 0 (half away from zero, as `f32::round`) without the libm call
-/// the SSE2 baseline makes of it.
+/// 2^23: adding it to a float in [0, 2^22) rounds it to an integer (ties to even), and
+/// the bits of the sum are then `0x4B00_0000 + integer` — float ↔ integer conversions
+/// that vectorise on SSE2 / NEON, unlike Rust's saturating `as` casts.
+const MAGIC: f32 = 8_388_608.0;
+const MAGIC_BITS: u32 = 0x4B00_0000;
+
+/// `floor(x)` for x in [0, 2^22), branch-free.
+#[inline(always)]
+fn floor_pos(x: f32) -> f32 {
+    let r = (x + MAGIC) - MAGIC;
+    r - f32::from(u8::from(r > x))
+}
+
+/// The integer value of an integral float in [0, 2^22).
+#[inline(always)]
+fn int_of(y: f32) -> u32 {
+    (y + MAGIC).to_bits().wrapping_sub(MAGIC_BITS)
+}
+
+/// `round(x)` for x in [0, 2^22) (half away from zero, as `f32::round`) without the
+/// libm call the SSE2 baseline makes of `f32::round`, branch-free (the comparison is a
+/// coin flip per pixel).
 #[inline(always)]
 fn round_pos(x: f32) -> f32 {
-    let t = x as i32 as f32;
-    // A select, not a branch: the comparison is a coin flip per pixel.
+    let t = floor_pos(x);
     t + f32::from(u8::from(x - t >= 0.5))
 }
 
 impl HumanImage {
     /// For `grid`, with the normalisation low-pass σ already in grid pixels.
+    /// Grids of more than 2^24 cells are rejected (ranks are exact in f32 up to 2^24).
     pub fn new(grid: Grid, sigma_grid_px: f64) -> Result<Self, CoreError> {
         let (w, h) = (grid.width, grid.height);
+        if w * h > 1 << 24 {
+            return Err(CoreError::InvalidParameter {
+                name: "human image grid cells",
+                value: (w * h) as f64,
+                reason: "at most 2^24 cells (f32 ranks)",
+            });
+        }
         let factor = coarse_factor(sigma_grid_px);
         let (cw, ch) = (w.div_ceil(factor).max(1), h.div_ceil(factor).max(1));
         Ok(Self {
@@ -438,29 +465,36 @@ impl HumanImage {
 const MAP_BLOCK: usize = 64;
 
 /// Ranks → 16 bits for one block, in three passes so the arithmetic vectorises: bin
-/// positions; the two cumulative counts per cell (the only gathers); the interpolated
-/// rank, scaled and rounded (NaN → 0). Same arithmetic as `HistEq::process` + round.
+/// positions and their integer parts; the two cumulative counts per cell (the only
+/// gathers); the interpolated rank, scaled and rounded (NaN → 0). The same arithmetic
+/// as `HistEq::process` followed by `f32::round` (tested bit-identical).
 #[inline]
 fn map_block(cum: &[u32], bin: &impl Fn(f32) -> f32, inv: f32, s: &[f32], d: &mut [u16]) {
     let n = s.len().min(d.len()).min(MAP_BLOCK);
+    let (s, d) = (&s[..n], &mut d[..n]);
     let mut b = [0.0f32; MAP_BLOCK];
-    let mut k = [0i32; MAP_BLOCK];
+    let mut kf = [0.0f32; MAP_BLOCK];
+    let mut k = [0u32; MAP_BLOCK];
     let mut c0 = [0.0f32; MAP_BLOCK];
     let mut c1 = [0.0f32; MAP_BLOCK];
     for j in 0..n {
-        // A NaN bins to NaN and converts to 0: a valid index, result discarded below.
-        b[j] = bin(s[j]);
-        k[j] = b[j] as i32;
+        // Non-finite cells take bin 0 (a valid index); their result is discarded below.
+        let v = s[j];
+        b[j] = if v.is_finite() { bin(v) } else { 0.0 };
+        kf[j] = floor_pos(b[j]);
+        k[j] = int_of(kf[j]);
     }
     for j in 0..n {
-        let i = (k[j].max(0) as usize).min(BINS - 1);
-        (c0[j], c1[j]) = (cum[i] as f32, cum[i + 1] as f32);
+        let i = (k[j] as usize).min(BINS - 1);
+        // Counts ≤ cells < 2^31: through i32, one signed conversion (SSE2 has no
+        // unsigned one).
+        (c0[j], c1[j]) = (cum[i] as i32 as f32, cum[i + 1] as i32 as f32);
     }
     for j in 0..n {
-        let r = (c0[j] + (b[j] - k[j] as f32) * (c1[j] - c0[j]) - 0.5)
+        let r = (c0[j] + (b[j] - kf[j]) * (c1[j] - c0[j]) - 0.5)
             .max(c0[j])
             .min(c1[j] - 1.0);
-        let q = round_pos(r * inv * 65535.0) as i32 as u16;
+        let q = int_of(round_pos(r * inv * 65535.0)) as u16;
         d[j] = if s[j].is_finite() { q } else { 0 };
     }
 }
@@ -629,14 +663,33 @@ mod tests {
     }
 
     #[test]
-    fn round_pos_matches_round() {
-        for x in [0.0f32, 0.49999997, 0.5, 1.5, 2.5, 32767.5, 65534.6, 65535.0] {
+    fn float_tricks_match_std() {
+        let check = |x: f32| {
             assert_eq!(round_pos(x), x.round(), "{x}");
+            assert_eq!(floor_pos(x), x.floor(), "{x}");
+            assert_eq!(int_of(x.floor()), x as u32, "{x}");
+        };
+        for x in [
+            0.0f32, 0.49999997, 0.5, 0.50000006, 1.5, 2.5, 32767.5, 65534.6, 65535.0,
+        ] {
+            check(x);
         }
         let mut x = 0.0f32;
         while x < 70000.0 {
-            assert_eq!(round_pos(x), x.round(), "{x}");
+            check(x);
+            check(f32::from_bits(x.to_bits() + 1));
             x += 0.37;
+        }
+        // Every half-integer and its neighbours up to 2^17.
+        for i in 0..(1u32 << 17) {
+            let h = i as f32 + 0.5;
+            for y in [
+                h,
+                f32::from_bits(h.to_bits() - 1),
+                f32::from_bits(h.to_bits() + 1),
+            ] {
+                check(y);
+            }
         }
     }
 
