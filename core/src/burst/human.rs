@@ -20,9 +20,29 @@
 //! (f² − 1)/12 px² to σ² (σ 48.00 → 48.05) and the interpolation error is ≈ f²/8 · |D″|
 //! ≤ 1e-3 · |D|; test `coarse_dc_matches_full_resolution` bounds the whole difference
 //! to the full-resolution masked blur: ≤ 5.4 % of |D| within σ of the border (the
-//! edge replication acts on cell means instead of fine rows), ≤ 2.5 % beyond. Measured 1649×813, σ 48, 2 threads, loaded
-//! machine (A/B in the same minute): render 31–37 ms (two full-resolution recursive
-//! blurs, serial passes) → 18–25 ms, now mostly the float equalisation.
+//! edge replication acts on cell means instead of fine rows), ≤ 2.5 % beyond. (Measured
+//! then, 1649×813, σ 48, 2 threads, loaded machine: render 31–37 ms with two
+//! full-resolution recursive blurs → 18–25 ms.)
+//!
+//! **Three passes over the grid** ([`HumanImage::render_burst`], what the pipeline
+//! runs; [`HumanImage::render`] is the same from a finished average):
+//! 1. per row: the burst average from the sums (written out: it is a product), then
+//!    `lp = average + DC`, with the DC row a lerp of two rows of the blurred coarse DC
+//!    already interpolated along x (`coarse_x`, built once per burst on the coarse
+//!    rows: no per-cell gather), and the finite range of `lp`;
+//! 2. the fine histogram of `lp` ([`BINS`] bins over the range, [`PARTS`] partial
+//!    histograms in parallel) and its cumulative counts;
+//! 3. per cell the interpolated rank, scaled to 0..=65535 and rounded, straight to u16.
+//!
+//! Bins, rank interpolation and arithmetic are those of `HistEq::process` followed by
+//! `f32::round`, so the output is bit-identical to equalising on floats and scaling
+//! (test `fused_render_matches_reference`, against the previous implementation
+//! verbatim). What changed against that: no separate average, range and u16 passes and
+//! no float equalised image (6 → 3 passes over the grid); the per-cell `f32::round`
+//! (a libm call on the SSE2 baseline) and the branch on the rounding (a coin flip per
+//! pixel: perf showed it as a third of the output pass) are a branch-free float trick;
+//! the output pass is split into vectorisable stages around the two gathers of the
+//! cumulative counts. Figures: `docs/pipeline.md` § Burst products.
 
 use rayon::prelude::*;
 

@@ -24,6 +24,12 @@
 //! valid" flag was not needed: one `is_finite` on the result sends the rare window
 //! holding a flagged pixel to the exact path.
 //!
+//! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
+//! into the row loop: each finished grid row is added to the burst sums
+//! (`burst::BurstAverager`) while it is in L1, so the pipeline does not read the grid
+//! image back for the average. The grid image is identical to [`Lanczos::remap`]'s
+//! (tested bit for bit, as are the sums against a separate `add`).
+//!
 //! Hand-written rather than a resize crate: crates such as fast_image_resize do
 //! regular-grid resizing only, not arbitrary per-pixel maps with NaN-aware taps.
 
