@@ -21,7 +21,7 @@ use crate::image::{Image, check_same_size};
 /// Pixels per inner block: the presorted columns of a block live on the stack.
 const CHUNK: usize = 64;
 /// Rows per rayon task.
-const ROWS_PER_TASK: usize = 8;
+const ROWS_PER_TASK: usize = 16;
 
 fn median_n<const N: usize>(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
@@ -93,48 +93,130 @@ fn rows_parallel(
     Ok(())
 }
 
-fn median3_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
+/// `out[c] = row[clamp(x_start + c, 0, w − 1)]`: a plain copy of the in-range part
+/// and the replicated edge pixel outside it.
+fn gather_clamped(row: &[f32], x_start: isize, out: &mut [f32]) {
+    let w = row.len() as isize;
+    let m = out.len() as isize;
+    // Output positions whose source lies inside the row: [a, b).
+    let a = (-x_start).clamp(0, m) as usize;
+    let b = (w - x_start).clamp(a as isize, m) as usize;
+    out[..a].fill(row[0]);
+    if b > a {
+        let s0 = (x_start + a as isize) as usize;
+        out[a..b].copy_from_slice(&row[s0..s0 + (b - a)]);
+    }
+    out[b..].fill(row[row.len() - 1]);
+}
+
+/// Columns per 3×3 block: four rows of horizontal triples of a block stay in L1.
+const CW3: usize = 256;
+/// Output rows per rayon task of the 3×3 path.
+const BAND3: usize = 16;
+
+/// Horizontally sorted triples (low, middle, high) of one input row over a block:
+/// entry `c` is the sorted `(x − 1, x, x + 1)` for `x = x0 + c`.
+struct Tri3 {
+    lo: [f32; CW3],
+    mid: [f32; CW3],
+    hi: [f32; CW3],
+}
+
+/// Stack scratch of the 3×3 path (one per rayon task): a ring of four input rows'
+/// triples and a padded copy of an edge block's input row.
+struct Scratch3 {
+    t: [Tri3; 4],
+    pad: [f32; CW3 + 2],
+}
+
+impl Scratch3 {
+    fn new() -> Self {
+        Self {
+            t: core::array::from_fn(|_| Tri3 {
+                lo: [0.0; CW3],
+                mid: [0.0; CW3],
+                hi: [0.0; CW3],
+            }),
+            pad: [0.0; CW3 + 2],
+        }
+    }
+}
+
+/// Triples of `row` for block columns `x0 .. x0 + n` into `t` (3 compare-exchanges).
+#[inline(always)]
+fn tri_row(row: &[f32], x0: usize, n: usize, pad: &mut [f32; CW3 + 2], t: &mut Tri3) {
+    let w = row.len();
+    let p: &[f32] = if x0 >= 1 && x0 + n < w {
+        &row[x0 - 1..x0 + n + 1]
+    } else {
+        gather_clamped(row, x0 as isize - 1, &mut pad[..n + 2]);
+        &pad[..n + 2]
+    };
+    let (lo, mid, hi) = (&mut t.lo[..n], &mut t.mid[..n], &mut t.hi[..n]);
+    for c in 0..n {
+        let (a, b, d) = (p[c], p[c + 1], p[c + 2]);
+        let (a, b) = (mn(a, b), mx(a, b));
+        let (b, d) = (mn(b, d), mx(b, d));
+        lo[c] = mn(a, b);
+        mid[c] = mx(a, b);
+        hi[c] = d;
+    }
+}
+
+/// Output rows from the triples of input rows `t0, t1, t2, t3` (consecutive): row
+/// `t0..t2` into `o0` and row `t1..t3` into `o1`, sharing the max / min / sorted pair of
+/// their common rows `t1, t2`; then `med3(max of lows, med3 of mids, min of highs)`.
+#[inline(always)]
+fn emit3_pair(t: [&Tri3; 4], n: usize, o0: &mut [f32], o1: &mut [f32]) {
+    let (o0, o1) = (&mut o0[..n], &mut o1[..n]);
+    let [t0, t1, t2, t3] = t;
+    for c in 0..n {
+        let lo = mx(t1.lo[c], t2.lo[c]);
+        let hi = mn(t1.hi[c], t2.hi[c]);
+        let (p, q) = (mn(t1.mid[c], t2.mid[c]), mx(t1.mid[c], t2.mid[c]));
+        o0[c] = med3(mx(lo, t0.lo[c]), mx(p, mn(q, t0.mid[c])), mn(hi, t0.hi[c]));
+        o1[c] = med3(mx(lo, t3.lo[c]), mx(p, mn(q, t3.mid[c])), mn(hi, t3.hi[c]));
+    }
+}
+
+/// One output row from the triples of input rows `t0, t1, t2`.
+#[inline(always)]
+fn emit3_one(t: [&Tri3; 3], n: usize, o: &mut [f32]) {
+    let o = &mut o[..n];
+    let [t0, t1, t2] = t;
+    for c in 0..n {
+        let lo = mx(mx(t0.lo[c], t1.lo[c]), t2.lo[c]);
+        let hi = mn(mn(t0.hi[c], t1.hi[c]), t2.hi[c]);
+        let mid = med3(t0.mid[c], t1.mid[c], t2.mid[c]);
+        o[c] = med3(lo, mid, hi);
+    }
+}
+
+/// The 3×3 median of the band of output rows starting at `y0` (`out`, row-major).
+fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
     let (w, h) = src.size();
-    let rows = [
-        src.row(y.saturating_sub(1)),
-        src.row(y),
-        src.row((y + 1).min(h - 1)),
-    ];
+    let rows = out.len() / w;
+    // Input row of band-relative index j ∈ −1 ..= rows, clamped to the image.
+    let row = |j: usize| src.row((y0 + j).saturating_sub(1).min(h - 1));
     let mut x0 = 0;
     while x0 < w {
-        let n = CHUNK.min(w - x0);
-        let (mut lo, mut mid, mut hi) = (
-            [0.0f32; CHUNK + 2],
-            [0.0f32; CHUNK + 2],
-            [0.0f32; CHUNK + 2],
-        );
-        let sort3 = |a: f32, b: f32, d: f32| {
-            let (a, b) = (mn(a, b), mx(a, b));
-            let (b, d) = (mn(b, d), mx(b, d));
-            let (a, b) = (mn(a, b), mx(a, b));
-            (a, b, d)
-        };
-        if x0 >= 1 && x0 + n < w {
-            // Interior block: plain slices, no clamped gather, so the loop vectorises.
-            let (r0, r1, r2) = (
-                &rows[0][x0 - 1..x0 + n + 1],
-                &rows[1][x0 - 1..x0 + n + 1],
-                &rows[2][x0 - 1..x0 + n + 1],
-            );
-            for c in 0..n + 2 {
-                (lo[c], mid[c], hi[c]) = sort3(r0[c], r1[c], r2[c]);
-            }
-        } else {
-            for c in 0..n + 2 {
-                let x = (x0 + c).saturating_sub(1).min(w - 1);
-                (lo[c], mid[c], hi[c]) = sort3(rows[0][x], rows[1][x], rows[2][x]);
-            }
+        let n = CW3.min(w - x0);
+        // Ring slot of padded input index j (input row y0 + j − 1) is j % 4.
+        tri_row(row(0), x0, n, &mut s.pad, &mut s.t[0]);
+        tri_row(row(1), x0, n, &mut s.pad, &mut s.t[1]);
+        let mut k = 0;
+        while k + 2 <= rows {
+            tri_row(row(k + 2), x0, n, &mut s.pad, &mut s.t[(k + 2) % 4]);
+            tri_row(row(k + 3), x0, n, &mut s.pad, &mut s.t[(k + 3) % 4]);
+            let t = [0, 1, 2, 3].map(|i| &s.t[(k + i) % 4]);
+            let (o0, o1) = out[k * w..(k + 2) * w].split_at_mut(w);
+            emit3_pair(t, n, &mut o0[x0..], &mut o1[x0..]);
+            k += 2;
         }
-        for i in 0..n {
-            let l = mx(mx(lo[i], lo[i + 1]), lo[i + 2]);
-            let m = med3(mid[i], mid[i + 1], mid[i + 2]);
-            let u = mn(mn(hi[i], hi[i + 1]), hi[i + 2]);
-            out[x0 + i] = med3(l, m, u);
+        if k < rows {
+            tri_row(row(k + 2), x0, n, &mut s.pad, &mut s.t[(k + 2) % 4]);
+            let t = [0, 1, 2].map(|i| &s.t[(k + i) % 4]);
+            emit3_one(t, n, &mut out[k * w + x0..]);
         }
         x0 += n;
     }
@@ -232,7 +314,16 @@ fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
 
 /// 3×3 median of `src` into `dst` (fast path; finite input).
 pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
-    rows_parallel(src, dst, median3_row)
+    check_same_size("median src/dst", src, dst)?;
+    let w = src.width();
+    if w == 0 {
+        return Ok(());
+    }
+    dst.as_mut_slice()
+        .par_chunks_mut(w * BAND3)
+        .enumerate()
+        .for_each(|(blk, out)| median3_band(src, blk * BAND3, out, &mut Scratch3::new()));
+    Ok(())
 }
 
 /// 5×5 median of `src` into `dst` (fast path; finite input).
