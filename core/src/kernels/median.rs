@@ -18,10 +18,6 @@ use rayon::prelude::*;
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 
-/// Pixels per inner block: the presorted columns of a block live on the stack.
-const CHUNK: usize = 64;
-/// Rows per rayon task.
-const ROWS_PER_TASK: usize = 16;
 
 fn median_n<const N: usize>(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
@@ -72,26 +68,6 @@ fn med3(a: f32, b: f32, c: f32) -> f32 {
     mx(mn(a, b), mn(mx(a, b), c))
 }
 
-fn rows_parallel(
-    src: &Image<f32>,
-    dst: &mut Image<f32>,
-    row: impl Fn(&Image<f32>, usize, &mut [f32]) + Sync,
-) -> Result<(), CoreError> {
-    check_same_size("median src/dst", src, dst)?;
-    let w = src.width();
-    if w == 0 {
-        return Ok(());
-    }
-    dst.as_mut_slice()
-        .par_chunks_mut(w * ROWS_PER_TASK)
-        .enumerate()
-        .for_each(|(blk, out)| {
-            for (k, o) in out.chunks_mut(w).enumerate() {
-                row(src, blk * ROWS_PER_TASK + k, o);
-            }
-        });
-    Ok(())
-}
 
 /// `out[c] = row[clamp(x_start + c, 0, w − 1)]`: a plain copy of the in-range part
 /// and the replicated edge pixel outside it.
@@ -222,18 +198,36 @@ fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) 
     }
 }
 
-/// `K` lanes of `CHUNK` pixels: the 5×5 fast path works on whole arrays (structure of
-/// arrays), so every compare-exchange is a vectorised min/max over a block of pixels.
-type Lanes<const K: usize> = [[f32; CHUNK]; K];
+/// Columns per 5×5 block (the ring of sorted rows and the two pair merges of a block:
+/// 60 arrays of `CW5` floats, 15 KiB, stay in L1).
+const CW5: usize = 64;
+/// Output rows per rayon task of the 5×5 path (each band re-sorts 4 halo rows).
+const BAND5: usize = 32;
+/// Slots in the ring of horizontally sorted input rows (6 are live at a time).
+const RING5: usize = 8;
 
-#[inline(always)]
-fn cx_lanes<const K: usize>(v: &mut Lanes<K>, i: usize, j: usize) {
-    let (lo, hi) = v.split_at_mut(j);
-    let (a, b) = (&mut lo[i], &mut hi[0]);
-    for x in 0..CHUNK {
-        let (p, q) = (a[x], b[x]);
-        a[x] = mn(p, q);
-        b[x] = mx(p, q);
+/// The five horizontally sorted values of one input row over a block: `v[i][c]` is the
+/// `i`-th smallest of pixels `x − 2 ..= x + 2` for `x = x0 + c`.
+type Sorted5 = [[f32; CW5]; 5];
+/// Two consecutive sorted rows merged: `v[i][c]` is the `i`-th smallest of their ten.
+type Merged10 = [[f32; CW5]; 10];
+
+/// Stack scratch of the 5×5 path, one per rayon task.
+struct Scratch5 {
+    rows: [Sorted5; RING5],
+    pairs: [Merged10; 2],
+    pad: [f32; CW5 + 4],
+    sink: [f32; CW5],
+}
+
+impl Scratch5 {
+    fn new() -> Self {
+        Self {
+            rows: [[[0.0; CW5]; 5]; RING5],
+            pairs: [[[0.0; CW5]; 10]; 2],
+            pad: [0.0; CW5 + 4],
+            sink: [0.0; CW5],
+        }
     }
 }
 
@@ -249,64 +243,201 @@ const SORT5: [(usize, usize); 9] = [
     (1, 2),
 ];
 
-/// Window index r·5 + j of the 13 median candidates after column and row sorts.
-const CANDIDATES: [usize; 13] = [3, 4, 7, 8, 9, 11, 12, 13, 15, 16, 17, 20, 21];
+#[inline(always)]
+fn sort5(mut v: [f32; 5]) -> [f32; 5] {
+    for (i, j) in SORT5 {
+        let (a, b) = (v[i], v[j]);
+        (v[i], v[j]) = (mn(a, b), mx(a, b));
+    }
+    v
+}
 
-fn median5_row(src: &Image<f32>, y: usize, out: &mut [f32]) {
+/// Merges two sorted quintuples (Batcher's odd–even merge, 13 compare-exchanges).
+#[inline(always)]
+#[rustfmt::skip]
+fn merge55(p: [f32; 5], q: [f32; 5]) -> [f32; 10] {
+    let t0 = mn(p[0], q[0]);
+    let t1 = mx(p[0], q[0]);
+    let t2 = mn(p[4], q[4]);
+    let t3 = mx(p[4], q[4]);
+    let t4 = mn(t2, t1);
+    let t5 = mx(t2, t1);
+    let t6 = mn(p[2], q[2]);
+    let t7 = mx(p[2], q[2]);
+    let t8 = mn(t6, t4);
+    let t9 = mx(t6, t4);
+    let t10 = mn(t7, t5);
+    let t11 = mx(t7, t5);
+    let t12 = mn(p[1], q[1]);
+    let t13 = mx(p[1], q[1]);
+    let t14 = mn(p[3], q[3]);
+    let t15 = mx(p[3], q[3]);
+    let t16 = mn(t14, t13);
+    let t17 = mx(t14, t13);
+    let t18 = mn(t12, t8);
+    let t19 = mx(t12, t8);
+    let t20 = mn(t16, t9);
+    let t21 = mx(t16, t9);
+    let t22 = mn(t17, t10);
+    let t23 = mx(t17, t10);
+    let t24 = mn(t15, t11);
+    let t25 = mx(t15, t11);
+    [t0, t18, t19, t20, t21, t22, t23, t24, t25, t3]
+}
+
+/// Medians of `p ∪ q ∪ a` and `p ∪ q ∪ f` (all sorted; 56 min/max): ranks 7–12 of
+/// the merged `p ∪ q` (pruned odd–even merge), then rank 5 of those six and `a` (or `f`)
+/// as `min over i + j = 6 of max(core[i − 1], a[j − 1])`.
+#[inline(always)]
+#[rustfmt::skip]
+fn med25_pair(p: &[f32; 10], q: &[f32; 10], a: &[f32; 5], f: &[f32; 5]) -> (f32, f32) {
+    let t1 = mx(p[0], q[0]);
+    let t2 = mn(p[8], q[8]);
+    let t4 = mn(t2, t1);
+    let t5 = mx(t2, t1);
+    let t6 = mn(p[4], q[4]);
+    let t7 = mx(p[4], q[4]);
+    let t9 = mx(t6, t4);
+    let t10 = mn(t7, t5);
+    let t13 = mx(p[2], q[2]);
+    let t14 = mn(p[6], q[6]);
+    let t16 = mn(t14, t13);
+    let t17 = mx(t14, t13);
+    let t21 = mx(t16, t9);
+    let t22 = mn(t17, t10);
+    let t23 = mx(t17, t10);
+    let t27 = mx(p[1], q[1]);
+    let t28 = mn(p[9], q[9]);
+    let t30 = mn(t28, t27);
+    let t31 = mx(t28, t27);
+    let t32 = mn(p[5], q[5]);
+    let t33 = mx(p[5], q[5]);
+    let t35 = mx(t32, t30);
+    let t36 = mn(t33, t31);
+    let t39 = mx(p[3], q[3]);
+    let t40 = mn(p[7], q[7]);
+    let t42 = mn(t40, t39);
+    let t43 = mx(t40, t39);
+    let t46 = mn(t42, t35);
+    let t47 = mx(t42, t35);
+    let t48 = mn(t43, t36);
+    let t58 = mn(t46, t21);
+    let t59 = mx(t46, t21);
+    let t60 = mn(t47, t22);
+    let t61 = mx(t47, t22);
+    let t62 = mn(t48, t23);
+    let t63 = mx(t48, t23);
+    let t70 = mx(t58, a[4]);
+    let t71 = mx(t59, a[3]);
+    let t72 = mx(t60, a[2]);
+    let t73 = mx(t61, a[1]);
+    let t74 = mx(t62, a[0]);
+    let t75 = mn(t70, t71);
+    let t76 = mn(t72, t73);
+    let t77 = mn(t74, t63);
+    let t78 = mn(t75, t76);
+    let t79 = mn(t78, t77);
+    let t80 = mx(t58, f[4]);
+    let t81 = mx(t59, f[3]);
+    let t82 = mx(t60, f[2]);
+    let t83 = mx(t61, f[1]);
+    let t84 = mx(t62, f[0]);
+    let t85 = mn(t80, t81);
+    let t86 = mn(t82, t83);
+    let t87 = mn(t84, t63);
+    let t88 = mn(t85, t86);
+    let t89 = mn(t88, t87);
+    (t79, t89)
+}
+
+
+/// Sorts each window of five horizontally adjacent pixels of `row` for block columns
+/// `x0 .. x0 + n` (9 compare-exchanges).
+#[inline(always)]
+fn sort_row5(row: &[f32], x0: usize, n: usize, pad: &mut [f32; CW5 + 4], out: &mut Sorted5) {
+    let w = row.len();
+    let p: &[f32] = if x0 >= 2 && x0 + n + 2 <= w {
+        &row[x0 - 2..x0 + n + 2]
+    } else {
+        gather_clamped(row, x0 as isize - 2, &mut pad[..n + 4]);
+        &pad[..n + 4]
+    };
+    let p = &p[..n + 4];
+    let [o0, o1, o2, o3, o4] = out;
+    let (o0, o1, o2, o3, o4) = (&mut o0[..n], &mut o1[..n], &mut o2[..n], &mut o3[..n], &mut o4[..n]);
+    for c in 0..n {
+        let v = sort5([p[c], p[c + 1], p[c + 2], p[c + 3], p[c + 4]]);
+        (o0[c], o1[c], o2[c], o3[c], o4[c]) = (v[0], v[1], v[2], v[3], v[4]);
+    }
+}
+
+/// Merges two sorted rows into a sorted ten.
+#[inline(always)]
+fn merge_rows(a: &Sorted5, b: &Sorted5, n: usize, out: &mut Merged10) {
+    for c in 0..n {
+        let m = merge55(
+            [a[0][c], a[1][c], a[2][c], a[3][c], a[4][c]],
+            [b[0][c], b[1][c], b[2][c], b[3][c], b[4][c]],
+        );
+        for (o, v) in out.iter_mut().zip(m) {
+            o[c] = v;
+        }
+    }
+}
+
+/// Output rows `k` and `k + 1` of a block: `p` merges input rows `k − 1, k`, `q` rows
+/// `k + 1, k + 2`, `a` is row `k − 2` and `f` row `k + 3`.
+#[inline(always)]
+fn emit5_pair(
+    p: &Merged10,
+    q: &Merged10,
+    a: &Sorted5,
+    f: &Sorted5,
+    n: usize,
+    o0: &mut [f32],
+    o1: &mut [f32],
+) {
+    let (o0, o1) = (&mut o0[..n], &mut o1[..n]);
+    for c in 0..n {
+        let pv: [f32; 10] = core::array::from_fn(|i| p[i][c]);
+        let qv: [f32; 10] = core::array::from_fn(|i| q[i][c]);
+        let av: [f32; 5] = core::array::from_fn(|i| a[i][c]);
+        let fv: [f32; 5] = core::array::from_fn(|i| f[i][c]);
+        (o0[c], o1[c]) = med25_pair(&pv, &qv, &av, &fv);
+    }
+}
+
+/// The 5×5 median of the band of output rows starting at `y0` (`out`, row-major).
+fn median5_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
     let (w, h) = src.size();
-    let rows: [&[f32]; 5] = core::array::from_fn(|k| src.row((y + k).saturating_sub(2).min(h - 1)));
-    // Column-sorted values for CHUNK + 4 columns, padded to whole lanes.
-    let mut col: [[f32; CHUNK + 4]; 5] = [[0.0; CHUNK + 4]; 5];
-    let mut win: Lanes<25> = [[0.0; CHUNK]; 25];
-    let mut cand: Lanes<13> = [[0.0; CHUNK]; 13];
+    let rows = out.len() / w;
+    // Input row of padded index j (band row j − 2), clamped to the image; ring slot j % RING5.
+    let row = |j: usize| src.row((y0 + j).saturating_sub(2).min(h - 1));
     let mut x0 = 0;
     while x0 < w {
-        let n = CHUNK.min(w - x0);
-        for (r, c) in col.iter_mut().enumerate() {
-            if x0 >= 2 && x0 + n + 2 <= w {
-                // Interior block: a plain copy instead of a clamped gather.
-                c[..n + 4].copy_from_slice(&rows[r][x0 - 2..x0 + n + 2]);
-            } else {
-                for (k, v) in c.iter_mut().enumerate().take(n + 4) {
-                    *v = rows[r][(x0 + k).saturating_sub(2).min(w - 1)];
-                }
-            }
+        let n = CW5.min(w - x0);
+        for j in 0..4 {
+            sort_row5(row(j), x0, n, &mut s.pad, &mut s.rows[j]);
         }
-        for (i, j) in SORT5 {
-            let (lo, hi) = col.split_at_mut(j);
-            for k in 0..CHUNK + 4 {
-                let (p, q) = (lo[i][k], hi[0][k]);
-                lo[i][k] = mn(p, q);
-                hi[0][k] = mx(p, q);
-            }
+        {
+            let [r1, r2] = [1, 2].map(|j| &s.rows[j]);
+            merge_rows(r1, r2, n, &mut s.pairs[0]);
         }
-        for r in 0..5 {
-            for j in 0..5 {
-                win[r * 5 + j].copy_from_slice(&col[r][j..j + CHUNK]);
+        let mut k = 0;
+        while k < rows {
+            // Needs padded rows k .. k + 5; k .. k + 3 are sorted, p merges k + 1, k + 2.
+            sort_row5(row(k + 4), x0, n, &mut s.pad, &mut s.rows[(k + 4) % RING5]);
+            sort_row5(row(k + 5), x0, n, &mut s.pad, &mut s.rows[(k + 5) % RING5]);
+            let (pi, qi) = ((k / 2) % 2, (k / 2 + 1) % 2);
+            {
+                let (r3, r4) = (&s.rows[(k + 3) % RING5], &s.rows[(k + 4) % RING5]);
+                merge_rows(r3, r4, n, &mut s.pairs[qi]);
             }
-        }
-        for r in 0..5 {
-            for (i, j) in SORT5 {
-                cx_lanes(&mut win, r * 5 + i, r * 5 + j);
-            }
-        }
-        for (c, &k) in cand.iter_mut().zip(CANDIDATES.iter()) {
-            *c = win[k];
-        }
-        // Median of the 13 by forgetful selection: keep 8, drop min and max, add one, …
-        let (mut lo, hi) = (0, 8);
-        for next in 8..13 {
-            for i in lo + 1..hi {
-                cx_lanes(&mut cand, lo, i);
-            }
-            for i in lo + 1..hi - 1 {
-                cx_lanes(&mut cand, i, hi - 1);
-            }
-            cand[hi - 1] = cand[next];
-            lo += 1;
-        }
-        for i in 0..n {
-            out[x0 + i] = med3(cand[lo][i], cand[lo + 1][i], cand[lo + 2][i]);
+            let (a, f) = (&s.rows[k % RING5], &s.rows[(k + 5) % RING5]);
+            let (o0, rest) = out[k * w..].split_at_mut(w);
+            let o1: &mut [f32] = if k + 1 < rows { &mut rest[x0..] } else { &mut s.sink[..] };
+            emit5_pair(&s.pairs[pi], &s.pairs[qi], a, f, n, &mut o0[x0..], o1);
+            k += 2;
         }
         x0 += n;
     }
@@ -328,7 +459,16 @@ pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> 
 
 /// 5×5 median of `src` into `dst` (fast path; finite input).
 pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
-    rows_parallel(src, dst, median5_row)
+    check_same_size("median src/dst", src, dst)?;
+    let w = src.width();
+    if w == 0 {
+        return Ok(());
+    }
+    dst.as_mut_slice()
+        .par_chunks_mut(w * BAND5)
+        .enumerate()
+        .for_each(|(blk, out)| median5_band(src, blk * BAND5, out, &mut Scratch5::new()));
+    Ok(())
 }
 
 #[cfg(test)]
