@@ -99,59 +99,89 @@ struct Tri3 {
 }
 
 /// Stack scratch of the 3×3 path (one per rayon task): a ring of four input rows'
-/// triples and a padded copy of an edge block's input row.
+/// triples and padded copies of two input rows for edge blocks.
 struct Scratch3 {
     t: [Tri3; 4],
-    pad: [f32; CW3 + 2],
+    pad: [[f32; CW3 + 2]; 2],
 }
 
 impl Scratch3 {
     fn new() -> Self {
+        const Z: Tri3 = Tri3 {
+            lo: [0.0; CW3],
+            mid: [0.0; CW3],
+            hi: [0.0; CW3],
+        };
         Self {
-            t: core::array::from_fn(|_| Tri3 {
-                lo: [0.0; CW3],
-                mid: [0.0; CW3],
-                hi: [0.0; CW3],
-            }),
-            pad: [0.0; CW3 + 2],
+            t: [Z; 4],
+            pad: [[0.0; CW3 + 2]; 2],
         }
     }
 }
 
-/// Triples of `row` for block columns `x0 .. x0 + n` into `t` (3 compare-exchanges).
+/// Input columns `x0 − 1 .. x0 + n + 1` of `row`: the row itself inside, a clamped
+/// copy in `pad` at the image edges.
 #[inline(always)]
-fn tri_row(row: &[f32], x0: usize, n: usize, pad: &mut [f32; CW3 + 2], t: &mut Tri3) {
-    let w = row.len();
-    let p: &[f32] = if x0 >= 1 && x0 + n < w {
+fn padded<'a>(row: &'a [f32], x0: usize, n: usize, pad: &'a mut [f32; CW3 + 2]) -> &'a [f32] {
+    if x0 >= 1 && x0 + n < row.len() {
         &row[x0 - 1..x0 + n + 1]
     } else {
         gather_clamped(row, x0 as isize - 1, &mut pad[..n + 2]);
         &pad[..n + 2]
-    };
-    let (lo, mid, hi) = (&mut t.lo[..n], &mut t.mid[..n], &mut t.hi[..n]);
-    for c in 0..n {
-        let (a, b, d) = (p[c], p[c + 1], p[c + 2]);
-        let (a, b) = (mn(a, b), mx(a, b));
-        let (b, d) = (mn(b, d), mx(b, d));
-        lo[c] = mn(a, b);
-        mid[c] = mx(a, b);
-        hi[c] = d;
     }
 }
 
-/// Output rows from the triples of input rows `t0, t1, t2, t3` (consecutive): row
-/// `t0..t2` into `o0` and row `t1..t3` into `o1`, sharing the max / min / sorted pair of
-/// their common rows `t1, t2`; then `med3(max of lows, med3 of mids, min of highs)`.
+/// Sorted triple of `(a, b, d)` (3 compare-exchanges).
 #[inline(always)]
-fn emit3_pair(t: [&Tri3; 4], n: usize, o0: &mut [f32], o1: &mut [f32]) {
-    let (o0, o1) = (&mut o0[..n], &mut o1[..n]);
-    let [t0, t1, t2, t3] = t;
+fn sort3(a: f32, b: f32, d: f32) -> (f32, f32, f32) {
+    let (a, b) = (mn(a, b), mx(a, b));
+    let (b, d) = (mn(b, d), mx(b, d));
+    (mn(a, b), mx(a, b), d)
+}
+
+/// Triples of padded row `p` (from [`padded`]) for `n` block columns into `t`.
+#[inline(always)]
+fn tri_row(p: &[f32], n: usize, t: &mut Tri3) {
+    let p = &p[..n + 2];
+    let (lo, mid, hi) = (&mut t.lo[..n], &mut t.mid[..n], &mut t.hi[..n]);
     for c in 0..n {
-        let lo = mx(t1.lo[c], t2.lo[c]);
-        let hi = mn(t1.hi[c], t2.hi[c]);
-        let (p, q) = (mn(t1.mid[c], t2.mid[c]), mx(t1.mid[c], t2.mid[c]));
-        o0[c] = med3(mx(lo, t0.lo[c]), mx(p, mn(q, t0.mid[c])), mn(hi, t0.hi[c]));
-        o1[c] = med3(mx(lo, t3.lo[c]), mx(p, mn(q, t3.mid[c])), mn(hi, t3.hi[c]));
+        (lo[c], mid[c], hi[c]) = sort3(p[c], p[c + 1], p[c + 2]);
+    }
+}
+
+/// Output rows from consecutive input rows 0..3: `t0, t1` are triples already in the
+/// ring, rows 2 and 3 come padded (`p2`, `p3`) and their triples are computed here and
+/// stored for the next pair. Row `0..2` goes to `o0`, row `1..3` to `o1`; the two share
+/// the max / min / sorted pair of rows 1, 2; each is `med3(max of lows, med3 of mids,
+/// min of highs)`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn emit3_pair(
+    t0: &Tri3,
+    t1: &Tri3,
+    t2: &mut Tri3,
+    t3: &mut Tri3,
+    p2: &[f32],
+    p3: &[f32],
+    n: usize,
+    o0: &mut [f32],
+    o1: &mut [f32],
+) {
+    let (o0, o1, p2, p3) = (&mut o0[..n], &mut o1[..n], &p2[..n + 2], &p3[..n + 2]);
+    let (l0, m0, h0) = (&t0.lo[..n], &t0.mid[..n], &t0.hi[..n]);
+    let (l1, m1, h1) = (&t1.lo[..n], &t1.mid[..n], &t1.hi[..n]);
+    let (l2, m2, h2) = (&mut t2.lo[..n], &mut t2.mid[..n], &mut t2.hi[..n]);
+    let (l3, m3, h3) = (&mut t3.lo[..n], &mut t3.mid[..n], &mut t3.hi[..n]);
+    for c in 0..n {
+        let (a2, b2, c2) = sort3(p2[c], p2[c + 1], p2[c + 2]);
+        let (a3, b3, c3) = sort3(p3[c], p3[c + 1], p3[c + 2]);
+        (l2[c], m2[c], h2[c]) = (a2, b2, c2);
+        (l3[c], m3[c], h3[c]) = (a3, b3, c3);
+        let lo = mx(l1[c], a2);
+        let hi = mn(h1[c], c2);
+        let (p, q) = (mn(m1[c], b2), mx(m1[c], b2));
+        o0[c] = med3(mx(lo, l0[c]), mx(p, mn(q, m0[c])), mn(hi, h0[c]));
+        o1[c] = med3(mx(lo, a3), mx(p, mn(q, b3)), mn(hi, c3));
     }
 }
 
@@ -169,30 +199,34 @@ fn emit3_one(t: [&Tri3; 3], n: usize, o: &mut [f32]) {
 }
 
 /// The 3×3 median of the band of output rows starting at `y0` (`out`, row-major).
+#[inline(always)]
 fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
     let (w, h) = src.size();
     let rows = out.len() / w;
-    // Input row of band-relative index j ∈ −1 ..= rows, clamped to the image.
+    // Input row of padded index j (band row j − 1), clamped; its ring slot is j % 4.
     let row = |j: usize| src.row((y0 + j).saturating_sub(1).min(h - 1));
     let mut x0 = 0;
     while x0 < w {
         let n = CW3.min(w - x0);
-        // Ring slot of padded input index j (input row y0 + j − 1) is j % 4.
-        tri_row(row(0), x0, n, &mut s.pad, &mut s.t[0]);
-        tri_row(row(1), x0, n, &mut s.pad, &mut s.t[1]);
+        let [pad0, pad1] = &mut s.pad;
+        tri_row(padded(row(0), x0, n, pad0), n, &mut s.t[0]);
+        tri_row(padded(row(1), x0, n, pad0), n, &mut s.t[1]);
         let mut k = 0;
         while k + 2 <= rows {
-            tri_row(row(k + 2), x0, n, &mut s.pad, &mut s.t[(k + 2) % 4]);
-            tri_row(row(k + 3), x0, n, &mut s.pad, &mut s.t[(k + 3) % 4]);
-            let t = [0, 1, 2, 3].map(|i| &s.t[(k + i) % 4]);
+            // k is even: the ring holds rows k, k + 1 in slots (k % 4, k % 4 + 1).
+            let [a, b, c, d] = &mut s.t;
+            let (t0, t1, t2, t3) = if k % 4 == 0 { (a, b, c, d) } else { (c, d, a, b) };
+            let p2 = padded(row(k + 2), x0, n, pad0);
+            let p3 = padded(row(k + 3), x0, n, pad1);
             let (o0, o1) = out[k * w..(k + 2) * w].split_at_mut(w);
-            emit3_pair(t, n, &mut o0[x0..], &mut o1[x0..]);
+            emit3_pair(t0, t1, t2, t3, p2, p3, n, &mut o0[x0..], &mut o1[x0..]);
             k += 2;
         }
         if k < rows {
-            tri_row(row(k + 2), x0, n, &mut s.pad, &mut s.t[(k + 2) % 4]);
-            let t = [0, 1, 2].map(|i| &s.t[(k + i) % 4]);
-            emit3_one(t, n, &mut out[k * w + x0..]);
+            let [a, b, c, d] = &mut s.t;
+            let (t0, t1, t2) = if k % 4 == 0 { (a, b, c) } else { (c, d, a) };
+            tri_row(padded(row(k + 2), x0, n, pad0), n, t2);
+            emit3_one([t0, t1, t2], n, &mut out[k * w + x0..]);
         }
         x0 += n;
     }
@@ -200,7 +234,7 @@ fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) 
 
 /// Columns per 5×5 block (the ring of sorted rows and the two pair merges of a block:
 /// 60 arrays of `CW5` floats, 15 KiB, stay in L1).
-const CW5: usize = 64;
+const CW5: usize = 128;
 /// Output rows per rayon task of the 5×5 path (each band re-sorts 4 halo rows).
 const BAND5: usize = 32;
 /// Slots in the ring of horizontally sorted input rows (6 are live at a time).
@@ -408,6 +442,7 @@ fn emit5_pair(
 }
 
 /// The 5×5 median of the band of output rows starting at `y0` (`out`, row-major).
+#[inline(always)]
 fn median5_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
     let (w, h) = src.size();
     let rows = out.len() / w;
@@ -443,8 +478,70 @@ fn median5_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) 
     }
 }
 
-/// 3×3 median of `src` into `dst` (fast path; finite input).
-pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+/// Which compiled copy of the band kernels runs. The code is the same portable Rust;
+/// on x86_64 it is also compiled with AVX2 enabled (8-lane min/max instead of SSE2's
+/// 4), picked at run time when the CPU has it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Isa {
+    /// The default target's code (SSE2 on x86_64, NEON on aarch64).
+    Portable,
+    /// The same code compiled with `target_feature(enable = "avx2")`.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Isa {
+    /// The best copy this CPU can run.
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        Isa::Portable
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn median3_band_avx2(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
+    median3_band(src, y0, out, s);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn median5_band_avx2(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
+    median5_band(src, y0, out, s);
+}
+
+/// One band of the 3×3 median with the chosen copy of the code.
+#[allow(unsafe_code)]
+fn band3(isa: Isa, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if std::is_x86_feature_detected!("avx2") => {
+            // SAFETY: the only requirement of a `target_feature` function is that the
+            // CPU has the feature, checked on the line above.
+            unsafe { median3_band_avx2(src, y0, out, s) }
+        }
+        _ => median3_band(src, y0, out, s),
+    }
+}
+
+/// One band of the 5×5 median with the chosen copy of the code.
+#[allow(unsafe_code)]
+fn band5(isa: Isa, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if std::is_x86_feature_detected!("avx2") => {
+            // SAFETY: the only requirement of a `target_feature` function is that the
+            // CPU has the feature, checked on the line above.
+            unsafe { median5_band_avx2(src, y0, out, s) }
+        }
+        _ => median5_band(src, y0, out, s),
+    }
+}
+
+fn median3_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
     let w = src.width();
     if w == 0 {
@@ -453,12 +550,11 @@ pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> 
     dst.as_mut_slice()
         .par_chunks_mut(w * BAND3)
         .enumerate()
-        .for_each(|(blk, out)| median3_band(src, blk * BAND3, out, &mut Scratch3::new()));
+        .for_each_init(Scratch3::new, |s, (blk, out)| band3(isa, src, blk * BAND3, out, s));
     Ok(())
 }
 
-/// 5×5 median of `src` into `dst` (fast path; finite input).
-pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+fn median5_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
     let w = src.width();
     if w == 0 {
@@ -467,8 +563,18 @@ pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> 
     dst.as_mut_slice()
         .par_chunks_mut(w * BAND5)
         .enumerate()
-        .for_each(|(blk, out)| median5_band(src, blk * BAND5, out, &mut Scratch5::new()));
+        .for_each_init(Scratch5::new, |s, (blk, out)| band5(isa, src, blk * BAND5, out, s));
     Ok(())
+}
+
+/// 3×3 median of `src` into `dst` (fast path; finite input).
+pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+    median3_with(Isa::detect(), src, dst)
+}
+
+/// 5×5 median of `src` into `dst` (fast path; finite input).
+pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+    median5_with(Isa::detect(), src, dst)
 }
 
 #[cfg(test)]
