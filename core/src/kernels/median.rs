@@ -618,6 +618,32 @@ mod tests {
         Image::from_vec(w, h, data).unwrap()
     }
 
+    /// Every copy of the code this CPU can run.
+    fn isas() -> Vec<Isa> {
+        let mut v = vec![Isa::Portable];
+        if Isa::detect() != Isa::Portable {
+            v.push(Isa::detect());
+        }
+        v
+    }
+
+    fn check(w: usize, h: usize, levels: u32) {
+        let src = noisy(w, h, levels);
+        let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        median3_reference(&src, &mut b).unwrap();
+        for isa in isas() {
+            a.fill(f32::NAN);
+            median3_with(isa, &src, &mut a).unwrap();
+            assert_eq!(a, b, "3x3 {w}x{h} levels {levels} {isa:?}");
+        }
+        median5_reference(&src, &mut b).unwrap();
+        for isa in isas() {
+            a.fill(f32::NAN);
+            median5_with(isa, &src, &mut a).unwrap();
+            assert_eq!(a, b, "5x5 {w}x{h} levels {levels} {isa:?}");
+        }
+    }
+
     #[test]
     fn fast_equals_reference() {
         // Few levels → many ties; many levels → all distinct; odd sizes hit every edge.
@@ -628,14 +654,92 @@ mod tests {
             (70, 41, 4),
             (131, 67, 1 << 20),
         ] {
-            let src = noisy(w, h, levels);
-            let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
-            median3(&src, &mut a).unwrap();
-            median3_reference(&src, &mut b).unwrap();
-            assert_eq!(a, b, "3x3 {w}x{h}");
-            median5(&src, &mut a).unwrap();
-            median5_reference(&src, &mut b).unwrap();
-            assert_eq!(a, b, "5x5 {w}x{h}");
+            check(w, h, levels);
+        }
+    }
+
+    #[test]
+    fn thin_and_odd_sizes_equal_reference() {
+        // 1-px-wide / tall, widths that are not a multiple of any lane count, and sizes
+        // one either side of the block widths and band heights.
+        let sizes = [
+            (1, 2),
+            (2, 1),
+            (1, 40),
+            (40, 1),
+            (3, 3),
+            (4, 4),
+            (5, 2),
+            (6, 7),
+            (9, 11),
+            (13, 1),
+            (17, 3),
+            (CW5 - 1, 5),
+            (CW5 + 1, 4),
+            (CW3 - 1, 3),
+            (CW3, 2),
+            (CW3 + 1, 5),
+            (2 * CW3 + 3, 3),
+            (11, BAND3 - 1),
+            (7, BAND3 + 1),
+            (9, 2 * BAND5 + 1),
+            (5, BAND5 + 3),
+        ];
+        for (w, h) in sizes {
+            check(w, h, 3);
+            check(w, h, 1 << 20);
+        }
+    }
+
+    #[test]
+    fn gather_clamped_replicates_edges() {
+        let row = [1.0, 2.0, 3.0];
+        let mut out = [0.0; 7];
+        gather_clamped(&row, -2, &mut out);
+        assert_eq!(out, [1.0, 1.0, 1.0, 2.0, 3.0, 3.0, 3.0]);
+        let mut out = [0.0; 2];
+        gather_clamped(&row, 5, &mut out);
+        assert_eq!(out, [3.0, 3.0]);
+        gather_clamped(&row, -9, &mut out);
+        assert_eq!(out, [1.0, 1.0]);
+    }
+
+    /// A sorted 0/1 list of `len` with its first 1 at `ones_from`.
+    fn step<const N: usize>(ones_from: usize) -> [f32; N] {
+        core::array::from_fn(|i| f32::from(u8::from(i >= ones_from)))
+    }
+
+    #[test]
+    fn merge55_merges_every_binary_input() {
+        // 0-1 principle: a min/max network that is right on every 0/1 input (of the
+        // sorted form it assumes) is right on every input.
+        for zp in 0..=5 {
+            for zq in 0..=5 {
+                let (p, q) = (step::<5>(zp), step::<5>(zq));
+                let mut all: Vec<f32> = p.iter().chain(&q).copied().collect();
+                all.sort_by(f32::total_cmp);
+                assert_eq!(merge55(p, q).to_vec(), all, "{zp} {zq}");
+            }
+        }
+    }
+
+    #[test]
+    fn med25_pair_is_the_median_on_every_binary_input() {
+        for zp in 0..=10 {
+            for zq in 0..=10 {
+                for za in 0..=5 {
+                    for zf in 0..=5 {
+                        let (p, q) = (step::<10>(zp), step::<10>(zq));
+                        let (a, f) = (step::<5>(za), step::<5>(zf));
+                        let med = |x: &[f32; 5]| {
+                            let mut all: Vec<f32> = p.iter().chain(&q).chain(x).copied().collect();
+                            all.sort_by(f32::total_cmp);
+                            all[12]
+                        };
+                        assert_eq!(med25_pair(&p, &q, &a, &f), (med(&a), med(&f)));
+                    }
+                }
+            }
         }
     }
 }
