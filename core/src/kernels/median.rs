@@ -1,14 +1,46 @@
 //! 3×3 and 5×5 median filters, edge pixels replicated.
 //!
-//! Fast paths (rayon over row blocks, no allocation):
-//! - 3×3: each column triple is sorted once (3 compare-exchanges) and shared by the three
-//!   windows that contain it; the median is then `med3(max of lows, med3 of mids, min of
-//!   highs)` — exact (Paeth / Smith 1990).
-//! - 5×5: each column of five is sorted once (9 compare-exchanges) and shared; per pixel
-//!   the five rows of the column-sorted window are sorted (a column-sorted then
-//!   row-sorted matrix stays column-sorted), after which element (i, j) has at least
-//!   (i+1)(j+1) elements ≤ it and (5−i)(5−j) ≥ it, so only 13 candidates can be the
-//!   median and it is their median (found by forgetful selection).
+//! Both fast paths are rows first: every *input* row is sorted horizontally once per
+//! block of columns (each pixel's window of 3 or 5 along the row) and kept in a small
+//! stack ring while the band walks down, and output rows are made in pairs that share
+//! the work of their common input rows. All the arithmetic is `if a < b { a } else { b }`
+//! min / max over plain slices at fixed offsets, which LLVM vectorises with lanes =
+//! adjacent output pixels (SSE2 `minps`/`maxps` on the default x86_64 target, NEON on
+//! aarch64). No allocation: the scratch is stack arrays made once per rayon task.
+//!
+//! - 3×3: the horizontal triple of each input row is sorted once (3 compare-exchanges);
+//!   the median is `med3(max of lows, med3 of mids, min of highs)` over the window's
+//!   three rows — exact (Paeth / Smith 1990). Output rows `y, y + 1` share rows `y` and
+//!   `y + 1`: one max of lows, one min of highs and one sorted pair of mids serve both,
+//!   so a row costs 10 min/max plus 6 for its input row's triple. Bands of `BAND3` rows,
+//!   blocks of `CW3` columns (four rows of triples stay in L1).
+//! - 5×5: each input row's horizontal window of five is sorted once (9 compare-exchanges),
+//!   and each pair of consecutive sorted rows is merged once into a sorted ten (Batcher
+//!   odd–even merge, 13 compare-exchanges). Output rows `y, y + 1` have input rows
+//!   `y − 1 ..= y + 2` in common: the two merged pairs of those give, by a merge pruned
+//!   to ranks 7–12 of the twenty (the 25-median is at rank 12 of the 25, so at most five
+//!   of the other row's values lie below it and it is at rank 7–12 among the twenty),
+//!   six values; each output is then rank 5 of those six and its own fifth row,
+//!   `min over i + j = 6 of max(six[i − 1], row[j − 1])`. `med25_pair` does all of
+//!   that for two outputs in 56 min/max (generated straight-line code; it and `merge55`
+//!   are checked on every sorted 0/1 input, which by the 0-1 principle covers every
+//!   input). Per output pixel: 28 (selection) + 13 (a pair merge per two rows) + ~20
+//!   (the input row's sort, with the band's 4 halo rows) ≈ 61 min/max, against 99
+//!   compare-exchanges of the classic per-pixel 25-median network. Bands of `BAND5`
+//!   rows, blocks of `CW5` columns.
+//!
+//! On x86_64 the same band code is also compiled with AVX2 enabled (a `target_feature`
+//! copy, no intrinsics) and chosen at run time when the CPU has AVX2; tests run every
+//! copy the CPU can run against the scalar references.
+//!
+//! Measured (1024² f32, this 2-core AMD EPYC (Zen 3) VM, shared; minimum thread CPU
+//! time per call over ~1.5 s of calls, 1 thread; OpenCV 4 `cv2.medianBlur` minimum wall
+//! time under the same load, with its own AVX2 dispatch):
+//!
+//! | kernel | before | portable (SSE2) | AVX2 copy | OpenCV |
+//! |--------|-------:|----------------:|----------:|-------:|
+//! | 3×3    | 1.33 ms | 0.88 ms | 0.57 ms | 0.63 ms |
+//! | 5×5    | 30.5 ms | 2.8–3.6 ms | 1.57 ms | 4.4 ms |
 //!
 //! The fast paths expect finite input (NaN orders differently from the reference's
 //! `total_cmp`); references are kept as `median3_reference` / `median5_reference`.
@@ -55,12 +87,29 @@ pub fn median5_reference(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), C
 
 #[inline(always)]
 fn mn(a: f32, b: f32) -> f32 {
-    if a < b { a } else { b }
+    // The select is exactly x86 `minps`; on aarch64 it would be a compare and a bit
+    // select, where `f32::min` is one `fminnm`. The two differ only on NaN (the fast
+    // paths expect finite input) and on which zero of ±0 is returned (equal values).
+    #[cfg(target_arch = "aarch64")]
+    {
+        a.min(b)
+    }
+    #[cfg(not(target_arch = "aarch64"))]
+    {
+        if a < b { a } else { b }
+    }
 }
 
 #[inline(always)]
 fn mx(a: f32, b: f32) -> f32 {
-    if a > b { a } else { b }
+    #[cfg(target_arch = "aarch64")]
+    {
+        a.max(b)
+    }
+    #[cfg(not(target_arch = "aarch64"))]
+    {
+        if a > b { a } else { b }
+    }
 }
 
 #[inline(always)]
