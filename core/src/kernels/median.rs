@@ -50,7 +50,6 @@ use rayon::prelude::*;
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 
-
 fn median_n<const N: usize>(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
     let (w, h) = src.size();
@@ -117,7 +116,6 @@ fn med3(a: f32, b: f32, c: f32) -> f32 {
     mx(mn(a, b), mn(mx(a, b), c))
 }
 
-
 /// `out[c] = row[clamp(x_start + c, 0, w − 1)]`: a plain copy of the in-range part
 /// and the replicated edge pixel outside it.
 fn gather_clamped(row: &[f32], x_start: isize, out: &mut [f32]) {
@@ -136,8 +134,9 @@ fn gather_clamped(row: &[f32], x_start: isize, out: &mut [f32]) {
 
 /// Columns per 3×3 block: four rows of horizontal triples of a block stay in L1.
 const CW3: usize = 256;
-/// Output rows per rayon task of the 3×3 path.
-const BAND3: usize = 16;
+/// Output rows per rayon task of the 3×3 path (each band re-sorts 2 halo rows; 16 and
+/// 32 measured the same within noise, 32 halves the halo).
+const BAND3: usize = 32;
 
 /// Horizontally sorted triples (low, middle, high) of one input row over a block:
 /// entry `c` is the sorted `(x − 1, x, x + 1)` for `x = x0 + c`.
@@ -264,7 +263,11 @@ fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) 
         while k + 2 <= rows {
             // k is even: the ring holds rows k, k + 1 in slots (k % 4, k % 4 + 1).
             let [a, b, c, d] = &mut s.t;
-            let (t0, t1, t2, t3) = if k % 4 == 0 { (a, b, c, d) } else { (c, d, a, b) };
+            let (t0, t1, t2, t3) = if k % 4 == 0 {
+                (a, b, c, d)
+            } else {
+                (c, d, a, b)
+            };
             let p2 = padded(row(k + 2), x0, n, pad0);
             let p3 = padded(row(k + 3), x0, n, pad1);
             let (o0, o1) = out[k * w..(k + 2) * w].split_at_mut(w);
@@ -281,10 +284,12 @@ fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) 
     }
 }
 
-/// Columns per 5×5 block (the ring of sorted rows and the two pair merges of a block:
-/// 60 arrays of `CW5` floats, 15 KiB, stay in L1).
+/// Columns per 5×5 block: the ring of sorted rows and the two pair merges of a block
+/// are 60 arrays of `CW5` floats, 30 KiB (measured 1T: 32 → 8 ms, 64 and 128 → ~2.9 ms,
+/// 192 → 3.1 ms).
 const CW5: usize = 128;
-/// Output rows per rayon task of the 5×5 path (each band re-sorts 4 halo rows).
+/// Output rows per rayon task of the 5×5 path (each band re-sorts 4 halo rows; 32 and
+/// 64 measured the same within noise).
 const BAND5: usize = 32;
 /// Slots in the ring of horizontally sorted input rows (6 are live at a time).
 const RING5: usize = 8;
@@ -433,7 +438,6 @@ fn med25_pair(p: &[f32; 10], q: &[f32; 10], a: &[f32; 5], f: &[f32; 5]) -> (f32,
     (t79, t89)
 }
 
-
 /// Sorts each window of five horizontally adjacent pixels of `row` for block columns
 /// `x0 .. x0 + n` (9 compare-exchanges).
 #[inline(always)]
@@ -447,7 +451,13 @@ fn sort_row5(row: &[f32], x0: usize, n: usize, pad: &mut [f32; CW5 + 4], out: &m
     };
     let p = &p[..n + 4];
     let [o0, o1, o2, o3, o4] = out;
-    let (o0, o1, o2, o3, o4) = (&mut o0[..n], &mut o1[..n], &mut o2[..n], &mut o3[..n], &mut o4[..n]);
+    let (o0, o1, o2, o3, o4) = (
+        &mut o0[..n],
+        &mut o1[..n],
+        &mut o2[..n],
+        &mut o3[..n],
+        &mut o4[..n],
+    );
     for c in 0..n {
         let v = sort5([p[c], p[c + 1], p[c + 2], p[c + 3], p[c + 4]]);
         (o0[c], o1[c], o2[c], o3[c], o4[c]) = (v[0], v[1], v[2], v[3], v[4]);
@@ -519,7 +529,11 @@ fn median5_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) 
             }
             let (a, f) = (&s.rows[k % RING5], &s.rows[(k + 5) % RING5]);
             let (o0, rest) = out[k * w..].split_at_mut(w);
-            let o1: &mut [f32] = if k + 1 < rows { &mut rest[x0..] } else { &mut s.sink[..] };
+            let o1: &mut [f32] = if k + 1 < rows {
+                &mut rest[x0..]
+            } else {
+                &mut s.sink[..]
+            };
             emit5_pair(&s.pairs[pi], &s.pairs[qi], a, f, n, &mut o0[x0..], o1);
             k += 2;
         }
@@ -599,7 +613,9 @@ fn median3_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), 
     dst.as_mut_slice()
         .par_chunks_mut(w * BAND3)
         .enumerate()
-        .for_each_init(Scratch3::new, |s, (blk, out)| band3(isa, src, blk * BAND3, out, s));
+        .for_each_init(Scratch3::new, |s, (blk, out)| {
+            band3(isa, src, blk * BAND3, out, s)
+        });
     Ok(())
 }
 
@@ -612,7 +628,9 @@ fn median5_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), 
     dst.as_mut_slice()
         .par_chunks_mut(w * BAND5)
         .enumerate()
-        .for_each_init(Scratch5::new, |s, (blk, out)| band5(isa, src, blk * BAND5, out, s));
+        .for_each_init(Scratch5::new, |s, (blk, out)| {
+            band5(isa, src, blk * BAND5, out, s)
+        });
     Ok(())
 }
 
