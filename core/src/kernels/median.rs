@@ -33,14 +33,20 @@
 //! copy, no intrinsics) and chosen at run time when the CPU has AVX2; tests run every
 //! copy the CPU can run against the scalar references.
 //!
-//! Measured (1024² f32, this 2-core AMD EPYC (Zen 3) VM, shared; minimum thread CPU
-//! time per call over ~1.5 s of calls, 1 thread; OpenCV 4 `cv2.medianBlur` minimum wall
-//! time under the same load, with its own AVX2 dispatch):
+//! Measured (1024² f32, the bench's own °C frame and a synthetic one alike; this
+//! 2-core AMD EPYC (Zen 3) VM, shared, load average 10–14: minimum thread CPU time per
+//! call over ~1.5 s of calls, 1 thread; OpenCV 5.1 `cv2.medianBlur` minimum wall time
+//! per call on the same frame, 1 thread, with its own AVX2 dispatch):
 //!
-//! | kernel | before | portable (SSE2) | AVX2 copy | OpenCV |
-//! |--------|-------:|----------------:|----------:|-------:|
-//! | 3×3    | 1.33 ms | 0.88 ms | 0.57 ms | 0.63 ms |
-//! | 5×5    | 30.5 ms | 2.8–3.6 ms | 1.57 ms | 4.4 ms |
+//! | kernel | before | portable (SSE2) | AVX2 copy (default here) | OpenCV |
+//! |--------|-------:|----------------:|-------------------------:|-------:|
+//! | 3×3    | 1.16 ms | 0.88 ms | 0.56 ms | 0.63 ms |
+//! | 5×5    | 27.2 ms | 3.6 ms | 1.6–2.9 ms | 4.5 ms |
+//!
+//! The SSE2 3×3 is bound by min/max throughput (16.75 per four pixels) and does not
+//! beat OpenCV's 8-lane code; the AVX2 copy does. Under that load the bench's median
+//! wall times of any call longer than a few ms include preemption (both ours and
+//! OpenCV's 5×5 showed ~30 ms there); re-measure on an idle machine.
 //!
 //! The fast paths expect finite input (NaN orders differently from the reference's
 //! `total_cmp`); references are kept as `median3_reference` / `median5_reference`.
@@ -236,13 +242,12 @@ fn emit3_pair(
 /// One output row from the triples of input rows `t0, t1, t2`.
 #[inline(always)]
 fn emit3_one(t: [&Tri3; 3], n: usize, o: &mut [f32]) {
-    let o = &mut o[..n];
     let [t0, t1, t2] = t;
-    for c in 0..n {
+    for (c, o) in o[..n].iter_mut().enumerate() {
         let lo = mx(mx(t0.lo[c], t1.lo[c]), t2.lo[c]);
         let hi = mn(mn(t0.hi[c], t1.hi[c]), t2.hi[c]);
         let mid = med3(t0.mid[c], t1.mid[c], t2.mid[c]);
-        o[c] = med3(lo, mid, hi);
+        *o = med3(lo, mid, hi);
     }
 }
 
@@ -285,9 +290,9 @@ fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) 
 }
 
 /// Columns per 5×5 block: the ring of sorted rows and the two pair merges of a block
-/// are 60 arrays of `CW5` floats, 30 KiB (measured 1T: 32 → 8 ms, 64 and 128 → ~2.9 ms,
-/// 192 → 3.1 ms).
-const CW5: usize = 128;
+/// are 60 arrays of `CW5` floats, 15 KiB, half of L1 (measured 1T SSE2: 32 → 8 ms, 64
+/// and 128 → ~2.9 ms, 192 → 3.1 ms; 64 leaves room for an SMT sibling).
+const CW5: usize = 64;
 /// Output rows per rayon task of the 5×5 path (each band re-sorts 4 halo rows; 32 and
 /// 64 measured the same within noise).
 const BAND5: usize = 32;
