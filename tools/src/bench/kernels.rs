@@ -9,13 +9,15 @@ use heapless::Vec as HVec;
 use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
+use irfront_core::front::FrontDetector;
 use irfront_core::kernels::histeq::HistEq;
 use irfront_core::kernels::{GaussianBlur, median3, median5, sobel};
 use irfront_core::pose::PoseSolver;
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
-use irfront_core::records::PoseEstimate;
+use irfront_core::records::{FrontLine, PoseEstimate};
 use irfront_core::resample::{GridMap, Lanczos};
+use irfront_core::stats::FrameStats;
 use irfront_core::surface::Surface;
 use serde::Serialize;
 
@@ -24,7 +26,7 @@ use super::error::BenchError;
 use super::stats::Timing;
 
 /// The kernels measured, in table order: `(id, description)`.
-pub const KERNELS: [(&str, &str); 14] = [
+pub const KERNELS: [(&str, &str); 20] = [
     ("gauss_s2", "GaussianBlur σ2 (f32)"),
     ("gauss_s8", "GaussianBlur σ8 (f32)"),
     ("gauss_s24", "GaussianBlur σ24 (f32)"),
@@ -39,6 +41,12 @@ pub const KERNELS: [(&str, &str); 14] = [
     ("fiducial_tracked", "fiducials tracked"),
     ("pose", "pose (ident+PnP) | solvePnP"),
     ("radiometry", "radiometry stage"),
+    ("front", "front detect + stats (grid)"),
+    ("front_equalise", "  front: equalise"),
+    ("front_median", "  front: median"),
+    ("front_lowpass", "  front: low-pass"),
+    ("front_gradient", "  front: gradient+projection"),
+    ("front_select", "  front: selection"),
 ];
 
 /// One kernel's timing at one thread count.
@@ -118,6 +126,11 @@ pub fn run_kernels(
     let (mut out, mut gy) = (Image::new(w, h, 0f32), Image::new(w, h, 0f32));
     let mut out16 = Image::new(w, h, 0u16);
     let mut grid_img = Image::new(g.width, g.height, f32::NAN);
+    // The front detector as the pipeline builds it: its low-pass matched to the
+    // sensor footprint at the first posed frame.
+    let mut front_det: Option<FrontDetector> = None;
+    let mut front = FrontLine::new(g.height);
+    let mut frame_stats = FrameStats::for_rig(rig)?;
     let mut quads: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut tracked: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut prev: HVec<Quad, MAX_CANDIDATES> = HVec::new();
@@ -173,13 +186,30 @@ pub fn run_kernels(
                 Ok(())
             })?;
             time(9, &mut || Ok(lanczos.remap(&var, &map, &mut grid_img)?))?;
+            if front_det.is_none() {
+                let s = map.grid_px_per_sensor_px().unwrap_or(1.0);
+                let sigma = FrontDetector::sigma_for_footprint(rig, s);
+                front_det = Some(FrontDetector::with_lowpass_sigma(rig, sigma)?);
+            }
+            if let Some(det) = front_det.as_mut() {
+                let t = Instant::now();
+                let st = det.detect(&grid_img, &mut front)?;
+                frame_stats.compute(&front);
+                times[14] = t.elapsed();
+                let ft = st.timings;
+                times[15] = ft.equalise;
+                times[16] = ft.median;
+                times[17] = ft.lowpass;
+                times[18] = ft.gradient;
+                times[19] = ft.select;
+            }
         }
         if pass == 0 {
             continue;
         }
         for (k, s) in samples.iter_mut().enumerate() {
-            // Without a pose there is no map: those two are not sampled.
-            if est.is_some() || !(k == 8 || k == 9) {
+            // Without a pose there is no map: those (and the front) are not sampled.
+            if est.is_some() || !(k == 8 || k == 9 || k >= 14) {
                 s.push(times[k]);
             }
         }
