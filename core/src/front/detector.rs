@@ -11,8 +11,6 @@
 
 use std::time::{Duration, Instant};
 
-use rayon::prelude::*;
-
 use crate::CoreError;
 use crate::grid::Grid;
 use crate::image::Image;
@@ -23,9 +21,6 @@ use crate::rig::Rig;
 use super::feature::{Directions, eroded_finite_mask, sobel_project};
 use super::masked::MaskedBlur;
 use super::select::{SelectConfig, SelectOutcome, Selector};
-
-/// Cells per rayon task for the element-wise passes (64 k cells ≈ 30 µs).
-const CELLS_PER_TASK: usize = 1 << 16;
 
 /// σ = this × cutoff wavelength (half-amplitude cutoff of a Gaussian).
 pub const SIGMA_PER_CUTOFF_WAVELENGTH: f64 = 0.187_390_625;
@@ -84,6 +79,7 @@ pub struct FrontDetector {
     d: Image<f32>,
     valid: Vec<u8>,
     valid_tmp: Vec<u8>,
+    holes: Vec<bool>,
     erode_r: usize,
 }
 
@@ -158,6 +154,7 @@ impl FrontDetector {
             d: Image::new(w, h, 0.0),
             valid: vec![0; w * h],
             valid_tmp: vec![0; w * h],
+            holes: vec![false; h],
             erode_r,
         })
     }
@@ -185,6 +182,7 @@ impl FrontDetector {
             + 4 * self.a.bytes()
             + self.valid.capacity()
             + self.valid_tmp.capacity()
+            + self.holes.capacity()
     }
 
     /// Detects the front on `grid_img` (%-variation on the grid, NaN = no data) into
@@ -205,39 +203,28 @@ impl FrontDetector {
             });
         }
         let t0 = Instant::now();
-        self.heq.process(grid_img, &mut self.a)?;
+        // Equalised, with holes mid-grey for the median (which is not NaN-aware); the
+        // low-pass puts them back from `grid_img`.
+        self.heq.process_fill(grid_img, &mut self.b, 0.5)?;
         let t1 = Instant::now();
-        // The median kernel is not NaN-aware: holes become mid-grey for it, and are
-        // restored right after.
-        self.b
-            .as_mut_slice()
-            .par_chunks_mut(CELLS_PER_TASK)
-            .zip(self.a.as_slice().par_chunks(CELLS_PER_TASK))
-            .for_each(|(b, a)| {
-                for (b, &a) in b.iter_mut().zip(a) {
-                    *b = if a.is_finite() { a } else { 0.5 };
-                }
-            });
         if self.wide_median {
             median5(&self.b, &mut self.c)?;
         } else {
             median3(&self.b, &mut self.c)?;
         }
-        self.c
-            .as_mut_slice()
-            .par_chunks_mut(CELLS_PER_TASK)
-            .zip(self.a.as_slice().par_chunks(CELLS_PER_TASK))
-            .for_each(|(c, a)| {
-                for (c, &a) in c.iter_mut().zip(a) {
-                    if !a.is_finite() {
-                        *c = f32::NAN;
-                    }
-                }
-            });
         let t2 = Instant::now();
-        self.blur.process(&self.c, &mut self.d, true)?;
+        // Validity erosion and per-row hole flags (the low-pass reads the flags).
+        eroded_finite_mask(
+            grid_img,
+            self.erode_r,
+            &mut self.valid_tmp,
+            &mut self.valid,
+            &mut self.holes,
+        );
+        let t2e = Instant::now();
+        self.blur
+            .process_filled(&self.c, grid_img, &self.holes, &mut self.d)?;
         let t3 = Instant::now();
-        eroded_finite_mask(grid_img, self.erode_r, &mut self.valid_tmp, &mut self.valid);
         sobel_project(
             &self.d,
             &self.valid,
@@ -265,8 +252,8 @@ impl FrontDetector {
             timings: FrontTimings {
                 equalise: t1 - t0,
                 median: t2 - t1,
-                lowpass: t3 - t2,
-                gradient: t4 - t3,
+                lowpass: t3 - t2e,
+                gradient: (t4 - t3) + (t2e - t2),
                 select: t5 - t4,
             },
             rows_with_front: n,

@@ -229,44 +229,74 @@ fn sobel_project_row(
 
 /// `valid = 1` where every pixel of `src` within a (2r+1)² box is finite, else 0
 /// (separable box minimum, both passes row-parallel; `tmp` is scratch of the image's
-/// length).
-pub fn eroded_finite_mask(src: &Image<f32>, r: usize, tmp: &mut [u8], valid: &mut [u8]) {
+/// length); `holes[y]` is set to whether row `y` holds a non-finite pixel. Rows without
+/// holes (and output rows whose whole window has none) are filled without the scan.
+pub fn eroded_finite_mask(
+    src: &Image<f32>,
+    r: usize,
+    tmp: &mut [u8],
+    valid: &mut [u8],
+    holes: &mut [bool],
+) {
     let (w, h) = src.size();
+    if w == 0 || h == 0 {
+        return;
+    }
     let r = r as isize;
-    // Horizontal pass, one row per task.
-    tmp.par_chunks_mut(w).enumerate().for_each(|(y, t)| {
-        let row = src.row(y);
-        let mut last_bad = -r - 1;
-        for x in 0..w {
-            if !row[x].is_finite() {
-                last_bad = x as isize;
+    // Horizontal pass, a few rows per task.
+    tmp.par_chunks_mut(w * ROWS_PER_TASK)
+        .zip(holes.par_chunks_mut(ROWS_PER_TASK))
+        .enumerate()
+        .for_each(|(c, (ts, hs))| {
+            for (k, (t, hole)) in ts.chunks_mut(w).zip(hs.iter_mut()).enumerate() {
+                let row = src.row(c * ROWS_PER_TASK + k);
+                *hole = !row.iter().fold(true, |a, v| a & v.is_finite());
+                if !*hole {
+                    t.fill(1);
+                    continue;
+                }
+                let mut last_bad = -r - 1;
+                for x in 0..w {
+                    if !row[x].is_finite() {
+                        last_bad = x as isize;
+                    }
+                    t[x] = ((x as isize - last_bad) > r) as u8;
+                }
+                let mut next_bad = w as isize + r + 1;
+                for x in (0..w).rev() {
+                    if !row[x].is_finite() {
+                        next_bad = x as isize;
+                    }
+                    if next_bad - (x as isize) <= r {
+                        t[x] = 0;
+                    }
+                }
             }
-            t[x] = ((x as isize - last_bad) > r) as u8;
-        }
-        let mut next_bad = w as isize + r + 1;
-        for x in (0..w).rev() {
-            if !row[x].is_finite() {
-                next_bad = x as isize;
-            }
-            if next_bad - (x as isize) <= r {
-                t[x] = 0;
-            }
-        }
-    });
+        });
     // Vertical pass: a row is valid where its 2r+1 neighbouring rows of the horizontal
     // result all are (rows beyond the image do not count); a u8 minimum over rows,
     // contiguous and parallel over output rows.
     let h_i = h as isize;
-    let tmp: &[u8] = tmp;
-    valid.par_chunks_mut(w).enumerate().for_each(|(y, v)| {
-        v.fill(1);
-        for yy in (y as isize - r).max(0)..(y as isize + r + 1).min(h_i) {
-            let t = &tmp[yy as usize * w..(yy as usize + 1) * w];
-            for x in 0..w {
-                v[x] &= t[x];
+    let (tmp, holes): (&[u8], &[bool]) = (tmp, holes);
+    valid
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(c, vs)| {
+            for (k, v) in vs.chunks_mut(w).enumerate() {
+                let y = (c * ROWS_PER_TASK + k) as isize;
+                let (y0, y1) = ((y - r).max(0) as usize, (y + r + 1).min(h_i) as usize);
+                v.fill(1);
+                if !holes[y0..y1].iter().any(|&b| b) {
+                    continue;
+                }
+                for yy in y0..y1 {
+                    let t = &tmp[yy * w..(yy + 1) * w];
+                    for (v, &t) in v.iter_mut().zip(t) {
+                        *v &= t;
+                    }
+                }
             }
-        }
-    });
+        });
 }
 
 #[cfg(test)]
@@ -320,8 +350,9 @@ mod tests {
     fn erosion_box() {
         let mut src = Image::new(9, 7, 1.0f32);
         src.set(4, 3, f32::NAN);
-        let (mut t, mut v) = ([0u8; 63], [0u8; 63]);
-        eroded_finite_mask(&src, 1, &mut t, &mut v);
+        let (mut t, mut v, mut hs) = ([0u8; 63], [0u8; 63], [false; 7]);
+        eroded_finite_mask(&src, 1, &mut t, &mut v, &mut hs);
+        assert_eq!(hs, [false, false, false, true, false, false, false]);
         for y in 0..7 {
             for x in 0..9 {
                 let bad = (3..=5).contains(&x) && (2..=4).contains(&y);

@@ -1,32 +1,22 @@
 //! Histogram equalisation.
 //!
 //! On floats the output is the empirical CDF of the input (ties share their mid-rank),
-//! in [0, 1]; non-finite pixels are ignored and come out as NaN (or a given fill value,
-//! [`HistEq::process_fill`]). Full float precision, not an 8-bit or 16-bit quantisation
-//! of the input:
+//! in [0, 1]; non-finite pixels are ignored and come out as NaN.
 //! - [`HistEq::process_reference`]: exact, by sorting an index (the definition).
-//! - [`HistEq::process`]: a two-level *adaptive* binned rank. Pass 1: finite range.
-//!   Pass 2: a coarse histogram of [`COARSE_BINS`] bins over [min, max]. Each coarse
-//!   bin is then split into sub-bins in proportion to its occupancy (at least one; about
-//!   [`FINE_BINS`] in all), so every fine bin holds about `n / FINE_BINS` pixels whatever
-//!   the shape of the histogram (peaks, outliers stretching the range). Pass 3: the
-//!   fine histogram. Pass 4: the rank of a pixel is its fine bin's cumulative count plus
-//!   linear interpolation inside the bin. The same f32 arithmetic places a pixel in pass
-//!   3 and pass 4, so a pixel is always read from the bin it was counted in.
-//!
-//!   **Precision.** The error against the exact rank is at most the occupancy of the
-//!   pixel's fine bin over `n − 1`, and only where the density changes inside that
-//!   bin: with about `n / FINE_BINS` pixels per fine bin that is ≲ 1/16384 ≈ 6e-5 for
-//!   any histogram whose coarse bins (1/1024 of the range) are not themselves a single
-//!   spike; measured < 2e-4 worst-pixel in the test with 40 % of the pixels in a peak
-//!   1/2000 of the range wide and outliers (the former single-level 65 536-bin version
-//!   was < 5e-3 there). Monotone in the input. Ties (equal values) get equal ranks.
-//!
-//!   **Speed.** Both histograms are small (4 KiB coarse ×4 interleaved copies, 68 KiB
-//!   fine ×2 copies: L1/L2-resident; interleaving breaks the store-to-load chains of
-//!   runs of equal bins on spatially smooth images), built in [`PARTS`] slices in
-//!   parallel and summed. Measured on the rig's 1649×813 grid image (`irfront-bench`,
-//!   rows `front: equalise`): see `docs/pipeline.md`, Front.
+//! - [`HistEq::process`]: a fine histogram of [`BINS`] bins over [min, max], its
+//!   cumulative counts, and linear interpolation of the rank inside a pixel's bin. The
+//!   error against the exact rank is at most the occupancy of the pixel's bin over
+//!   `n − 1` (≈ 1e-5 for 1 M pixels spread over the range; < 5e-3 in the test with 40 %
+//!   of the pixels in a peak 1/2000 of the range wide). It is large only where many
+//!   pixels fall in one 1/2^16 of the range *and* the density changes inside that bin.
+//!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel. On the
+//!   rig's grid images (%-variation, ≤ 2 % of the pixels in any 1/1024 of the range) the
+//!   error is ≲ 1e-5. [`HistEq::process_fill`] writes a given value at the holes (the
+//!   front detector's median input, saving a pass).
+//!   (A two-level adaptive variant — coarse 1024-bin histogram, then ~16 k fine bins
+//!   in proportion to occupancy — bounded the error for any histogram shape, < 1e-4 on
+//!   the peaked test, but was 1.7–2.5× slower: one more pass and a dependent load per
+//!   pixel; not kept.)
 //!
 //! [`HistEq::equalize_u16`] is the classic integer equalisation (OpenCV's
 //! `equalizeHist` formula, 16 bits) for the human-readable image.
@@ -36,19 +26,11 @@ use rayon::prelude::*;
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 
-/// Bins of the coarse histogram (level 1).
-pub const COARSE_BINS: usize = 1024;
-/// Target total of fine bins (level 2); the allocation adds at most one per coarse bin.
-pub const FINE_BINS: usize = 16384;
-/// Size of a fine histogram (the target plus the one-per-coarse-bin slack, plus the
-/// end slot of the prefix sum).
-const FINE_LEN: usize = FINE_BINS + COARSE_BINS + 1;
-/// Interleaved copies of the coarse histogram per part.
-const COARSE_COPIES: usize = 4;
-/// Interleaved copies of the fine histogram per part.
-const FINE_COPIES: usize = 2;
-/// Slices of the image whose partial histograms are built in parallel.
-pub const PARTS: usize = 4;
+/// Bins of the fine float histogram (2^16 = 256 KiB of counts, L2-resident: 2^18 measured
+/// 3× slower on 1024² from cache misses, for 4× smaller rank error on peaked histograms).
+pub const BINS: usize = 1 << 16;
+/// Partial histograms built in parallel.
+pub const PARTS: usize = 2;
 /// Pixels per rayon task in the element-wise passes.
 const CHUNK: usize = 1 << 14;
 
@@ -76,51 +58,11 @@ fn finite_range(c: &[f32]) -> (f32, f32, usize) {
     out
 }
 
-/// Where a value falls: coarse bin position, and per coarse bin the first fine bin and
-/// the number of fine bins.
-#[derive(Clone, Copy)]
-struct Binning<'a> {
-    lo: f32,
-    scale: f32,
-    top: f32,
-    off: &'a [u32],
-    sub: &'a [f32],
-}
-
-impl Binning<'_> {
-    /// `(fine bin, position inside it in [0, 1))` of a finite value.
-    #[inline(always)]
-    fn place(&self, v: f32) -> (usize, f32) {
-        let b = ((v - self.lo) * self.scale).clamp(0.0, self.top);
-        let k = b as i32 as usize;
-        let s = self.sub[k];
-        let f = (b - k as f32) * s;
-        let j = (f as i32 as f32).min(s - 1.0);
-        (self.off[k] as usize + j as usize, f - j)
-    }
-
-    /// Coarse bin of a finite value.
-    #[inline(always)]
-    fn coarse(&self, v: f32) -> usize {
-        ((v - self.lo) * self.scale).clamp(0.0, self.top) as i32 as usize
-    }
-}
-
 /// Float histogram equalisation for images of a fixed size; owns its scratch.
 #[derive(Debug, Clone)]
 pub struct HistEq {
     idx: Vec<u32>,
-    /// Coarse partial histograms: `PARTS × COARSE_COPIES × COARSE_BINS`.
-    coarse: Vec<u32>,
-    /// Fine partial histograms: `PARTS × FINE_COPIES × FINE_LEN`; part 0 copy 0 ends as
-    /// the exclusive prefix sums.
-    fine: Vec<u32>,
-    /// First fine bin of each coarse bin.
-    off: Vec<u32>,
-    /// Fine bins of each coarse bin (f32, ≥ 1).
-    sub: Vec<f32>,
-    /// `equalize_u16` level map.
-    lut: Vec<u32>,
+    hist: Vec<Vec<u32>>,
 }
 
 impl HistEq {
@@ -128,22 +70,13 @@ impl HistEq {
     pub fn new(width: usize, height: usize) -> Self {
         Self {
             idx: Vec::with_capacity(width * height),
-            coarse: vec![0; PARTS * COARSE_COPIES * COARSE_BINS],
-            fine: vec![0; PARTS * FINE_COPIES * FINE_LEN],
-            off: vec![0; COARSE_BINS],
-            sub: vec![1.0; COARSE_BINS],
-            lut: vec![0; 1 << 16],
+            hist: vec![vec![0u32; BINS + 1]; PARTS],
         }
     }
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        4 * (self.idx.capacity()
-            + self.coarse.capacity()
-            + self.fine.capacity()
-            + self.off.capacity()
-            + self.sub.capacity()
-            + self.lut.capacity())
+        self.idx.capacity() * 4 + self.hist.iter().map(|h| h.capacity() * 4).sum::<usize>()
     }
 
     /// Equalises `src` into `dst` (values in [0, 1]; NaN where `src` is not finite); fast.
@@ -177,108 +110,53 @@ impl HistEq {
                 });
             return Ok(());
         }
-        // f32 throughout; ranks ≤ 2^24 are exact in f32.
-        let scale = (COARSE_BINS as f64 / (hi as f64 - lo as f64)) as f32;
-        // The maximum lands mid-bin (as in the single-level version): a group of ties at
-        // the maximum (saturated or clamped data) then gets its mid-rank when it has the
-        // last bin to itself.
-        let top = COARSE_BINS as f32 - 0.5;
-        let part = s.len().div_ceil(PARTS).max(1);
-        // Pass 2: coarse histogram, COARSE_COPIES interleaved copies per part.
-        {
-            let bins = Binning {
-                lo,
-                scale,
-                top,
-                off: &self.off,
-                sub: &self.sub,
-            };
-            self.coarse
-                .par_chunks_mut(COARSE_COPIES * COARSE_BINS)
-                .zip(s.par_chunks(part))
-                .for_each(|(h, p)| {
-                    h.fill(0);
-                    let mut it = p.chunks_exact(COARSE_COPIES);
-                    for q in &mut it {
-                        for (c, &v) in q.iter().enumerate() {
-                            if v.is_finite() {
-                                h[c * COARSE_BINS + bins.coarse(v)] += 1;
-                            }
-                        }
-                    }
-                    for &v in it.remainder() {
-                        if v.is_finite() {
-                            h[bins.coarse(v)] += 1;
-                        }
-                    }
-                });
-        }
-        // Fine allocation: ⌈count · FINE_BINS / n⌉ sub-bins per occupied coarse bin.
-        let per = FINE_BINS as f64 / n as f64;
-        let mut acc = 0u32;
-        for k in 0..COARSE_BINS {
-            let mut c = 0u32;
-            for p in 0..PARTS * COARSE_COPIES {
-                c += self.coarse[p * COARSE_BINS + k];
-            }
-            let m = ((c as f64 * per).ceil() as u32).max(1);
-            self.off[k] = acc;
-            self.sub[k] = m as f32;
-            acc += m;
-        }
-        debug_assert!((acc as usize) < FINE_LEN);
-        let bins = Binning {
-            lo,
-            scale,
-            top,
-            off: &self.off,
-            sub: &self.sub,
-        };
-        // Pass 3: fine histogram.
-        self.fine
-            .par_chunks_mut(FINE_COPIES * FINE_LEN)
-            .zip(s.par_chunks(part))
-            .for_each(|(h, p)| {
+        // f32 throughout (measured 2.5× faster than f64 here); the same `bin` is used to
+        // build the histogram and to read it, so rounding cannot put a pixel in a bin it
+        // was not counted in. Ranks ≤ 2^24 are exact in f32.
+        let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
+        let top = BINS as f32 - 0.5;
+        let bin = move |v: f32| -> f32 { ((v - lo) * scale).clamp(0.0, top) };
+        // Partial histograms over halves of the image, in parallel, then summed.
+        let half = s.len().div_ceil(PARTS).max(1);
+        self.hist
+            .par_iter_mut()
+            .zip(s.par_chunks(half))
+            .for_each(|(h, part)| {
                 h.fill(0);
-                let mut it = p.chunks_exact(FINE_COPIES);
-                for q in &mut it {
-                    for (c, &v) in q.iter().enumerate() {
-                        if v.is_finite() {
-                            h[c * FINE_LEN + bins.place(v).0] += 1;
-                        }
-                    }
-                }
-                for &v in it.remainder() {
+                for &v in part {
                     if v.is_finite() {
-                        h[bins.place(v).0] += 1;
+                        h[bin(v) as i32 as usize] += 1;
                     }
                 }
             });
-        // Sum the partials into part 0 copy 0, then exclusive prefix sums (the total in
-        // the slot after the last bin).
-        let (cum, rest) = self.fine.split_at_mut(FINE_LEN);
-        for hk in rest.chunks_exact(FINE_LEN) {
-            for (a, &b) in cum.iter_mut().zip(hk) {
-                *a += b;
+        if let [h0, rest @ ..] = self.hist.as_mut_slice() {
+            for hk in rest.iter() {
+                for (a, &b) in h0.iter_mut().zip(hk.iter()) {
+                    *a += b;
+                }
+            }
+            // h0 → exclusive prefix sums, with the total in the extra last slot.
+            let mut acc = 0u32;
+            for c in h0.iter_mut() {
+                let v = *c;
+                *c = acc;
+                acc += v;
             }
         }
-        let mut acc = 0u32;
-        for c in cum.iter_mut() {
-            let v = *c;
-            *c = acc;
-            acc += v;
-        }
-        let cum = &*cum;
+        let cum = &self.hist[0];
         let inv = 1.0 / (n - 1) as f32;
-        // Pass 4: ranks.
         d.par_chunks_mut(CHUNK)
             .zip(s.par_chunks(CHUNK))
             .for_each(|(d, s)| {
                 for (d, &v) in d.iter_mut().zip(s) {
                     *d = if v.is_finite() {
-                        let (j, f) = bins.place(v);
-                        let (c0, c1) = (cum[j] as f32, cum[j + 1] as f32);
-                        let r = (c0 + f * (c1 - c0) - 0.5).max(c0).min(c1 - 1.0);
+                        let b = bin(v);
+                        // f32 → usize directly is a long sequence on x86; via i32.
+                        let k = b as i32 as usize;
+                        let (c0, c1) = (cum[k] as f32, cum[k + 1] as f32);
+                        let r = (c0 + (b - k as f32) * (c1 - c0) - 0.5)
+                            .max(c0)
+                            .min(c1 - 1.0);
                         r * inv
                     } else {
                         hole
@@ -342,7 +220,7 @@ impl HistEq {
     ) -> Result<(), CoreError> {
         check_same_size("HistEq::equalize_u16 src/dst", src, dst)?;
         let s = src.as_slice();
-        let h = &mut self.lut[..];
+        let h = &mut self.hist[0][..1 << 16];
         h.fill(0);
         for &v in s {
             h[v as usize] += 1;
@@ -429,12 +307,12 @@ mod tests {
             }
         }
         eprintln!("peaked: worst {worst}");
-        assert!(worst < 3e-4, "worst {worst}");
+        assert!(worst < 5e-3, "worst {worst}");
     }
 
-    /// A smooth (noise-like) image with holes, as the front grid images are: the
-    /// adaptive bins keep the worst pixel within ~1/FINE_BINS; the fill variant writes
-    /// the hole value and the same ranks.
+    /// A smooth (noise-like) image with holes, as the front grid images are (values
+    /// spread over the range: ≤ 2 % of the pixels in any 1/1024 of it): the worst
+    /// pixel is within 1e-4; the fill variant writes the hole value and the same ranks.
     #[test]
     fn fast_close_to_exact_smooth_and_fill() {
         let (w, h) = (257, 190);
@@ -476,7 +354,7 @@ mod tests {
             }
         }
         eprintln!("smooth: worst {worst}");
-        assert!(worst < 1.5 / FINE_BINS as f32, "worst {worst}");
+        assert!(worst < 1e-4, "worst {worst}");
     }
 
     #[test]
