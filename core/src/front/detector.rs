@@ -8,6 +8,15 @@
 //!
 //! **Median.** The median window is kept near 1–1.5 mm physically: 3×3 at pitch ≥
 //! 0.375 mm, 5×5 below, so results do not depend on the pitch.
+//!
+//! **Passes per frame** (all row- or chunk-parallel, allocation-free): equalisation
+//! writing mid-grey 0.5 at the holes ([`HistEq::process_fill`]: the median is not
+//! NaN-aware; no separate fill pass) → median → validity erosion, which also flags the
+//! rows holding holes → the one-pass low-pass ([`MaskedBlur::process_filled`]) reads
+//! the median output and takes the holes from the grid image itself (no restore pass;
+//! plain blur on rows far from holes) → fused Sobel + projection → selection. Two full
+//! passes and two image round trips fewer than before; results equal up to f32
+//! rounding in the low-pass.
 
 use std::time::{Duration, Instant};
 

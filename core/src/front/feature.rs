@@ -346,6 +346,40 @@ mod tests {
         assert_eq!(a, b);
     }
 
+    /// The row-parallel erosion (with its hole-free row shortcuts) against a direct
+    /// box test, on scattered holes and radii 1–4.
+    #[test]
+    fn erosion_equals_box_reference() {
+        let (w, h) = (53, 41);
+        let mut src = Image::new(w, h, 1.0f32);
+        for &(x, y) in &[
+            (0usize, 0usize),
+            (10, 5),
+            (52, 17),
+            (30, 20),
+            (31, 20),
+            (7, 40),
+        ] {
+            src.set(x, y, f32::NAN);
+        }
+        for r in 1..=4usize {
+            let (mut t, mut v, mut hs) = (vec![0u8; w * h], vec![0u8; w * h], vec![false; h]);
+            eroded_finite_mask(&src, r, &mut t, &mut v, &mut hs);
+            for y in 0..h {
+                assert_eq!(hs[y], src.row(y).iter().any(|v| !v.is_finite()), "row {y}");
+                for x in 0..w {
+                    let mut ok = true;
+                    for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+                        for xx in x.saturating_sub(r)..(x + r + 1).min(w) {
+                            ok &= src.get(xx, yy).is_finite();
+                        }
+                    }
+                    assert_eq!(v[y * w + x] == 1, ok, "r {r} at {x},{y}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn erosion_box() {
         let mut src = Image::new(9, 7, 1.0f32);

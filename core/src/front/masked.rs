@@ -1,11 +1,21 @@
 //! NaN-aware Gaussian blur: `blur(v·m) / blur(m)` with m the finite-pixel mask.
 //!
 //! Large σ: two plain [`GaussianBlur`]s until `GaussianBlur::process_masked` lands in
-//! the kernels (only [`MaskedBlur::process`] changes when it does). Small σ (≤
-//! [`DIRECT_MAX_SIGMA`], e.g. the front low-pass at σ = 0.75 px): one direct separable
-//! pass over both v·m and m with the exact 3σ-truncated kernel, edges replicated
-//! (measured faster than two recursive Gaussians at σ = 0.75, whose cost does not
-//! shrink with σ: 45 vs 63 ms wall for 1649×813 on the loaded shared dev machine).
+//! the kernels (only [`MaskedBlur::process`] changes when it does).
+//!
+//! Small σ (≤ [`DIRECT_MAX_SIGMA`], e.g. the front low-pass at σ = 0.75–1.2 grid px):
+//! **one** row-parallel pass with the exact 3σ-truncated kernel, edges replicated, no
+//! scratch images. Per output row and per block of [`BLOCK`] columns on the stack: the
+//! vertical taps (symmetric pairs added first), then the horizontal taps, both as
+//! shifted-slice loops that vectorise. A row whose vertical window holds no hole (per-row
+//! flags, [`row_holes`]) is a plain blur of the values; only rows near holes do the
+//! normalised convolution `Σk·(v·m) / Σk·m` (two accumulators and a division).
+//! [`MaskedBlur::process_filled`] takes an image whose holes were already filled (the
+//! median's output) plus the image that says where the holes are, so the detector needs
+//! no restore pass after the median. Tested against a scalar 2-D reference (1e-5).
+//! Measured on the rig's grid image (1649×813, σ 1.2; `irfront-bench` row `front:
+//! low-pass`, 1 thread, median, shared machine at load 10–12): 26 ms → 5–6 ms (was
+//! four passes: mask split, H, V, divide); 2.4 ms minimum of 20 in isolation.
 
 use rayon::prelude::*;
 
@@ -496,7 +506,8 @@ mod tests {
             row_holes(&src, &mut holes);
             let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
             mb.process(&src, &mut a, true).expect("test");
-            mb.process_filled(&filled, &src, &holes, &mut b).expect("test");
+            mb.process_filled(&filled, &src, &holes, &mut b)
+                .expect("test");
             for (x, y) in a.as_slice().iter().zip(b.as_slice()) {
                 assert!(x == y || (x.is_nan() && y.is_nan()), "{x} vs {y}");
             }

@@ -29,6 +29,9 @@ use crate::image::{Image, check_same_size};
 /// Bins of the fine float histogram (2^16 = 256 KiB of counts, L2-resident: 2^18 measured
 /// 3× slower on 1024² from cache misses, for 4× smaller rank error on peaked histograms).
 pub const BINS: usize = 1 << 16;
+/// 1.5 · 2^23: adding it to an f32 in [−2^22, 2^22] rounds to an integer held in the
+/// low mantissa bits.
+const MAGIC: f32 = 12_582_912.0;
 /// Partial histograms built in parallel.
 pub const PARTS: usize = 2;
 /// Pixels per rayon task in the element-wise passes.
@@ -115,7 +118,20 @@ impl HistEq {
         // was not counted in. Ranks ≤ 2^24 are exact in f32.
         let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
         let top = BINS as f32 - 0.5;
-        let bin = move |v: f32| -> f32 { ((v - lo) * scale).clamp(0.0, top) };
+        // Clamp as two selects (one minss/maxss each; `f32::clamp`, `max`, `min` carry
+        // NaN handling), and the bin index by the 1.5·2^23 magic-number rounding
+        // (`round(x − ½)`, branch-free) instead of a saturating float → int cast: about
+        // 20 instructions per pixel fewer (callgrind). Monotone; the same `place` counts
+        // a pixel and reads it back, so it is always read from the bin it was counted
+        // in. A NaN input gives bin 0; callers mask non-finite pixels.
+        let magic_bits = MAGIC.to_bits();
+        let place = move |v: f32| -> (usize, f32) {
+            let x = (v - lo) * scale;
+            let x = if x > 0.0 { x } else { 0.0 };
+            let x = if x < top { x } else { top };
+            let k = ((x - 0.5) + MAGIC).to_bits().wrapping_sub(magic_bits) as usize;
+            (k, x - k as f32)
+        };
         // Partial histograms over halves of the image, in parallel, then summed.
         let half = s.len().div_ceil(PARTS).max(1);
         self.hist
@@ -125,7 +141,7 @@ impl HistEq {
                 h.fill(0);
                 for &v in part {
                     if v.is_finite() {
-                        h[bin(v) as i32 as usize] += 1;
+                        h[place(v).0] += 1;
                     }
                 }
             });
@@ -150,13 +166,11 @@ impl HistEq {
             .for_each(|(d, s)| {
                 for (d, &v) in d.iter_mut().zip(s) {
                     *d = if v.is_finite() {
-                        let b = bin(v);
-                        // f32 → usize directly is a long sequence on x86; via i32.
-                        let k = b as i32 as usize;
+                        let (k, f) = place(v);
                         let (c0, c1) = (cum[k] as f32, cum[k + 1] as f32);
-                        let r = (c0 + (b - k as f32) * (c1 - c0) - 0.5)
-                            .max(c0)
-                            .min(c1 - 1.0);
+                        let r = c0 + f * (c1 - c0) - 0.5;
+                        let r = if r > c0 { r } else { c0 };
+                        let r = if r < c1 - 1.0 { r } else { c1 - 1.0 };
                         r * inv
                     } else {
                         hole

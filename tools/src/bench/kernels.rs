@@ -191,10 +191,6 @@ pub fn run_kernels(
                 let sigma = FrontDetector::sigma_for_footprint(rig, s);
                 front_det = Some(FrontDetector::with_lowpass_sigma(rig, sigma)?);
             }
-            if let Ok(path) = std::env::var("IRFRONT_DUMP_GRID") {
-                let bytes: Vec<u8> = grid_img.as_slice().iter().flat_map(|v| v.to_le_bytes()).collect();
-                let _ = std::fs::write(format!("{path}.{i}"), bytes);
-            }
             if let Some(det) = front_det.as_mut() {
                 let t = Instant::now();
                 let st = det.detect(&grid_img, &mut front)?;
