@@ -11,8 +11,10 @@
 //!   pixels fall in one 1/2^16 of the range *and* the density changes inside that bin.
 //!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel. On the
 //!   rig's grid images (%-variation, ≤ 2 % of the pixels in any 1/1024 of the range) the
-//!   error is ≲ 1e-5. [`HistEq::process_fill`] writes a given value at the holes (the
-//!   front detector's median input, saving a pass).
+//!   error is small: 3.5e-5 worst pixel against the exact rank on a flight grid image.
+//!   The per-pixel work is scalar (a scatter, then a gather): bin index by magic-number
+//!   rounding, clamps as selects. [`HistEq::process_fill`] writes a given value at the
+//!   holes (the front detector's median input, saving a pass).
 //!   (A two-level adaptive variant — coarse 1024-bin histogram, then ~16 k fine bins
 //!   in proportion to occupancy — bounded the error for any histogram shape, < 1e-4 on
 //!   the peaked test, but was 1.7–2.5× slower: one more pass and a dependent load per
