@@ -14,8 +14,8 @@
 //! median's output) plus the image that says where the holes are, so the detector needs
 //! no restore pass after the median. Tested against a scalar 2-D reference (1e-5).
 //! Measured on the rig's grid image (1649×813, σ 1.2; `irfront-bench` row `front:
-//! low-pass`, 1 thread, median, shared machine at load 10–12): 26 ms → 5–6 ms (was
-//! four passes: mask split, H, V, divide); 2.4 ms minimum of 20 in isolation.
+//! low-pass`, 1 thread, median, shared machine at load 10–14): 26 ms → 5–7.6 ms (was
+//! four passes: mask split, H, V, divide); 2.4 ms at load 3.7.
 
 use rayon::prelude::*;
 
