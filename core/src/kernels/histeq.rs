@@ -9,7 +9,16 @@
 //!   `n − 1` (≈ 1e-5 for 1 M pixels spread over the range; < 5e-3 in the test with 40 %
 //!   of the pixels in a peak 1/2000 of the range wide). It is large only where many
 //!   pixels fall in one 1/2^16 of the range *and* the density changes inside that bin.
-//!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel.
+//!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel. On the
+//!   rig's grid images (%-variation, ≤ 2 % of the pixels in any 1/1024 of the range) the
+//!   error is small: 3.5e-5 worst pixel against the exact rank on a flight grid image.
+//!   The per-pixel work is scalar (a scatter, then a gather): bin index by magic-number
+//!   rounding, clamps as selects. [`HistEq::process_fill`] writes a given value at the
+//!   holes (the front detector's median input, saving a pass).
+//!   (A two-level adaptive variant — coarse 1024-bin histogram, then ~16 k fine bins
+//!   in proportion to occupancy — bounded the error for any histogram shape, < 1e-4 on
+//!   the peaked test, but was 1.7–2.5× slower: one more pass and a dependent load per
+//!   pixel; not kept.)
 //!
 //! [`HistEq::equalize_u16`] is the classic integer equalisation (OpenCV's
 //! `equalizeHist` formula, 16 bits) for the human-readable image.
@@ -22,6 +31,9 @@ use crate::image::{Image, check_same_size};
 /// Bins of the fine float histogram (2^16 = 256 KiB of counts, L2-resident: 2^18 measured
 /// 3× slower on 1024² from cache misses, for 4× smaller rank error on peaked histograms).
 pub const BINS: usize = 1 << 16;
+/// 1.5 · 2^23: adding it to an f32 in [−2^22, 2^22] rounds to an integer held in the
+/// low mantissa bits.
+const MAGIC: f32 = 12_582_912.0;
 /// Partial histograms built in parallel.
 pub const PARTS: usize = 2;
 /// Pixels per rayon task in the element-wise passes.
@@ -74,6 +86,17 @@ impl HistEq {
 
     /// Equalises `src` into `dst` (values in [0, 1]; NaN where `src` is not finite); fast.
     pub fn process(&mut self, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+        self.process_fill(src, dst, f32::NAN)
+    }
+
+    /// [`Self::process`], writing `hole` instead of NaN where `src` is not finite (e.g.
+    /// mid-grey 0.5 for a median that is not NaN-aware), which saves a pass.
+    pub fn process_fill(
+        &mut self,
+        src: &Image<f32>,
+        dst: &mut Image<f32>,
+        hole: f32,
+    ) -> Result<(), CoreError> {
         check_same_size("HistEq src/dst", src, dst)?;
         let s = src.as_slice();
         let (lo, hi, n) = s.par_chunks(CHUNK).map(finite_range).reduce(
@@ -87,7 +110,7 @@ impl HistEq {
                 .zip(s.par_chunks(CHUNK))
                 .for_each(|(d, s)| {
                     for (d, &v) in d.iter_mut().zip(s) {
-                        *d = if v.is_finite() { mid } else { f32::NAN };
+                        *d = if v.is_finite() { mid } else { hole };
                     }
                 });
             return Ok(());
@@ -97,7 +120,20 @@ impl HistEq {
         // was not counted in. Ranks ≤ 2^24 are exact in f32.
         let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
         let top = BINS as f32 - 0.5;
-        let bin = move |v: f32| -> f32 { ((v - lo) * scale).clamp(0.0, top) };
+        // Clamp as two selects (one minss/maxss each; `f32::clamp`, `max`, `min` carry
+        // NaN handling), and the bin index by the 1.5·2^23 magic-number rounding
+        // (`round(x − ½)`, branch-free) instead of a saturating float → int cast: about
+        // 20 instructions per pixel fewer (callgrind). Monotone; the same `place` counts
+        // a pixel and reads it back, so it is always read from the bin it was counted
+        // in. A NaN input gives bin 0; callers mask non-finite pixels.
+        let magic_bits = MAGIC.to_bits();
+        let place = move |v: f32| -> (usize, f32) {
+            let x = (v - lo) * scale;
+            let x = if x > 0.0 { x } else { 0.0 };
+            let x = if x < top { x } else { top };
+            let k = ((x - 0.5) + MAGIC).to_bits().wrapping_sub(magic_bits) as usize;
+            (k, x - k as f32)
+        };
         // Partial histograms over halves of the image, in parallel, then summed.
         let half = s.len().div_ceil(PARTS).max(1);
         self.hist
@@ -107,7 +143,7 @@ impl HistEq {
                 h.fill(0);
                 for &v in part {
                     if v.is_finite() {
-                        h[bin(v) as i32 as usize] += 1;
+                        h[place(v).0] += 1;
                     }
                 }
             });
@@ -132,15 +168,14 @@ impl HistEq {
             .for_each(|(d, s)| {
                 for (d, &v) in d.iter_mut().zip(s) {
                     *d = if v.is_finite() {
-                        let b = bin(v);
-                        let k = b as i32 as usize;
+                        let (k, f) = place(v);
                         let (c0, c1) = (cum[k] as f32, cum[k + 1] as f32);
-                        let r = (c0 + (b - k as f32) * (c1 - c0) - 0.5)
-                            .max(c0)
-                            .min(c1 - 1.0);
+                        let r = c0 + f * (c1 - c0) - 0.5;
+                        let r = if r > c0 { r } else { c0 };
+                        let r = if r < c1 - 1.0 { r } else { c1 - 1.0 };
                         r * inv
                     } else {
-                        f32::NAN
+                        hole
                     };
                 }
             });
@@ -287,7 +322,55 @@ mod tests {
                 worst = worst.max((x - y).abs());
             }
         }
+        eprintln!("peaked: worst {worst}");
         assert!(worst < 5e-3, "worst {worst}");
+    }
+
+    /// A smooth (noise-like) image with holes, as the front grid images are (values
+    /// spread over the range: ≤ 2 % of the pixels in any 1/1024 of it): the worst
+    /// pixel is within 1e-4; the fill variant writes the hole value and the same ranks.
+    #[test]
+    fn fast_close_to_exact_smooth_and_fill() {
+        let (w, h) = (257, 190);
+        let mut s = 7u64;
+        let data: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let mut u = 0.0f32;
+                for _ in 0..4 {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    u += (s >> 40) as f32 / (1u64 << 24) as f32;
+                }
+                if i % 53 == 0 {
+                    f32::NAN
+                } else {
+                    0.02 * (u - 2.0) + 1e-4 * (i % w) as f32
+                }
+            })
+            .collect();
+        let src = Image::from_vec(w, h, data).unwrap();
+        let (mut a, mut b, mut c) = (
+            Image::new(w, h, 0.0),
+            Image::new(w, h, 0.0),
+            Image::new(w, h, 0.0),
+        );
+        let mut he = HistEq::new(w, h);
+        he.process(&src, &mut a).unwrap();
+        he.process_fill(&src, &mut c, 0.5).unwrap();
+        he.process_reference(&src, &mut b).unwrap();
+        let mut worst = 0.0f32;
+        for ((x, y), z) in a.as_slice().iter().zip(b.as_slice()).zip(c.as_slice()) {
+            assert_eq!(x.is_nan(), y.is_nan());
+            if x.is_nan() {
+                assert_eq!(*z, 0.5);
+            } else {
+                assert_eq!(x, z);
+                worst = worst.max((x - y).abs());
+            }
+        }
+        eprintln!("smooth: worst {worst}");
+        assert!(worst < 1e-4, "worst {worst}");
     }
 
     #[test]

@@ -10,6 +10,7 @@ use irfront_core::Image;
 use irfront_core::burst::{BurstAverager, HumanImage};
 use irfront_core::camera::CameraModel;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
+use irfront_core::front::FrontDetector;
 use irfront_core::kernels::histeq::HistEq;
 use irfront_core::kernels::{DecimatedGaussian, GaussianBlur, median3, median5, sobel};
 use irfront_core::pose::PoseSolver;
@@ -17,6 +18,7 @@ use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
 use irfront_core::records::{FrontLine, PoseEstimate};
 use irfront_core::resample::{GridMap, Lanczos};
+use irfront_core::stats::FrameStats;
 use irfront_core::surface::Surface;
 use serde::Serialize;
 
@@ -35,7 +37,7 @@ use super::stats::Timing;
 /// the per-burst cost of a 20-frame burst with the unfused accumulation (upper bound).
 /// Not included: `BurstStats::finish` and the median front (< 0.1 ms; in
 /// `pipeline: finish_burst`).
-pub const KERNELS: [(&str, &str); 19] = [
+pub const KERNELS: [(&str, &str); 25] = [
     ("gauss_s2", "GaussianBlur σ2 (f32)"),
     ("gauss_s8", "GaussianBlur σ8 (f32)"),
     ("gauss_s24", "GaussianBlur σ24 (f32)"),
@@ -55,6 +57,12 @@ pub const KERNELS: [(&str, &str); 19] = [
     ("burst_finish", "burst average + human image"),
     ("burst_products_20", "burst products (20 frames)"),
     ("lowpass_dec_s24", "low-pass σ24 decimated | cv σ24"),
+    ("front", "front detect + stats (grid)"),
+    ("front_equalise", "  front: equalise"),
+    ("front_median", "  front: median"),
+    ("front_lowpass", "  front: low-pass"),
+    ("front_gradient", "  front: gradient+projection"),
+    ("front_select", "  front: selection"),
 ];
 
 /// Frames per burst of the `burst_products_20` row.
@@ -144,10 +152,15 @@ pub fn run_kernels(
     let mut average = Image::new(g.width, g.height, f32::NAN);
     let mut human_img = Image::new(g.width, g.height, 0u16);
     let mut human: Option<HumanImage> = None;
-    let mut front = FrontLine::new(g.height);
-    for (x, t) in front.x_mm.iter_mut().zip(&data.true_front_x_mm) {
+    let mut true_front = FrontLine::new(g.height);
+    for (x, t) in true_front.x_mm.iter_mut().zip(&data.true_front_x_mm) {
         *x = t.map_or(f32::NAN, |t| t as f32);
     }
+    // The front detector as the pipeline builds it: its low-pass matched to the
+    // sensor footprint at the first posed frame.
+    let mut front_det: Option<FrontDetector> = None;
+    let mut front = FrontLine::new(g.height);
+    let mut frame_stats = FrameStats::for_rig(rig)?;
     let mut quads: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut tracked: HVec<Quad, MAX_CANDIDATES> = HVec::new();
     let mut prev: HVec<Quad, MAX_CANDIDATES> = HVec::new();
@@ -220,10 +233,27 @@ pub fn run_kernels(
             }
             if let Some(h) = human.as_mut() {
                 time(16, &mut || {
-                    h.render_burst(&alone, &front, None, &mut average, &mut human_img)?;
+                    h.render_burst(&alone, &true_front, None, &mut average, &mut human_img)?;
                     Ok(())
                 })?;
                 times[17] = times[15] * BURST_FRAMES as u32 + times[16];
+            }
+            if front_det.is_none() {
+                let s = map.grid_px_per_sensor_px().unwrap_or(1.0);
+                let sigma = FrontDetector::sigma_for_footprint(rig, s);
+                front_det = Some(FrontDetector::with_lowpass_sigma(rig, sigma)?);
+            }
+            if let Some(det) = front_det.as_mut() {
+                let t = Instant::now();
+                let st = det.detect(&grid_img, &mut front)?;
+                frame_stats.compute(&front);
+                times[19] = t.elapsed();
+                let ft = st.timings;
+                times[20] = ft.equalise;
+                times[21] = ft.median;
+                times[22] = ft.lowpass;
+                times[23] = ft.gradient;
+                times[24] = ft.select;
             }
         }
         if pass == 0 {
@@ -231,7 +261,7 @@ pub fn run_kernels(
         }
         for (k, s) in samples.iter_mut().enumerate() {
             // Without a pose there is no map: those are not sampled.
-            let needs_pose = k == 8 || k == 9 || (14..=17).contains(&k);
+            let needs_pose = k == 8 || k == 9 || (14..=17).contains(&k) || k >= 19;
             let needs_human = k == 16 || k == 17;
             if (est.is_some() || !needs_pose) && !(needs_human && human.is_none()) {
                 s.push(times[k]);
