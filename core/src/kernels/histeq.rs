@@ -38,6 +38,14 @@ const MAGIC: f32 = 12_582_912.0;
 pub const PARTS: usize = 2;
 /// Pixels per rayon task in the element-wise passes.
 const CHUNK: usize = 1 << 14;
+/// Lanes of the per-pixel loops (bin index and interpolation run as whole lanes).
+const LANES: usize = 8;
+
+/// `x · 0 == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
+#[inline(always)]
+fn finite(x: f32) -> bool {
+    x * 0.0 == 0.0
+}
 
 /// `(min, max, count)` of the finite values, in 8 lanes so it vectorises.
 fn finite_range(c: &[f32]) -> (f32, f32, usize) {
@@ -141,11 +149,26 @@ impl HistEq {
             .zip(s.par_chunks(half))
             .for_each(|(h, part)| {
                 h.fill(0);
-                for &v in part {
-                    if v.is_finite() {
+                // Bins of 8 pixels at a time in lanes (vectorised), then the scatter;
+                // non-finite pixels go to the spare slot `BINS`, cleared below.
+                let mut it = part.chunks_exact(LANES);
+                for v in &mut it {
+                    let mut k = [0usize; LANES];
+                    for l in 0..LANES {
+                        k[l] = if finite(v[l]) { place(v[l]).0 } else { BINS };
+                    }
+                    for &k in &k {
+                        if let Some(c) = h.get_mut(k) {
+                            *c += 1;
+                        }
+                    }
+                }
+                for &v in it.remainder() {
+                    if finite(v) {
                         h[place(v).0] += 1;
                     }
                 }
+                h[BINS] = 0;
             });
         if let [h0, rest @ ..] = self.hist.as_mut_slice() {
             for hk in rest.iter() {
@@ -166,17 +189,34 @@ impl HistEq {
         d.par_chunks_mut(CHUNK)
             .zip(s.par_chunks(CHUNK))
             .for_each(|(d, s)| {
-                for (d, &v) in d.iter_mut().zip(s) {
-                    *d = if v.is_finite() {
-                        let (k, f) = place(v);
-                        let (c0, c1) = (cum[k] as f32, cum[k + 1] as f32);
-                        let r = c0 + f * (c1 - c0) - 0.5;
-                        let r = if r > c0 { r } else { c0 };
-                        let r = if r < c1 - 1.0 { r } else { c1 - 1.0 };
-                        r * inv
-                    } else {
-                        hole
-                    };
+                let rank = |v: f32, f: f32, c0: f32, c1: f32| {
+                    let r = c0 + f * (c1 - c0) - 0.5;
+                    let r = if r > c0 { r } else { c0 };
+                    let r = if r < c1 - 1.0 { r } else { c1 - 1.0 };
+                    if finite(v) { r * inv } else { hole }
+                };
+                // In lanes of 8: bins and fractions vectorised, the two gathers scalar,
+                // the interpolation vectorised again.
+                let mut dc = d.chunks_exact_mut(LANES);
+                let mut sc = s.chunks_exact(LANES);
+                for (d, v) in (&mut dc).zip(&mut sc) {
+                    let (mut k, mut f) = ([0usize; LANES], [0.0f32; LANES]);
+                    for l in 0..LANES {
+                        (k[l], f[l]) = place(if finite(v[l]) { v[l] } else { lo });
+                    }
+                    let (mut c0, mut c1) = ([0.0f32; LANES], [0.0f32; LANES]);
+                    for l in 0..LANES {
+                        let k = k[l].min(BINS - 1);
+                        c0[l] = cum[k] as f32;
+                        c1[l] = cum[k + 1] as f32;
+                    }
+                    for l in 0..LANES {
+                        d[l] = rank(v[l], f[l], c0[l], c1[l]);
+                    }
+                }
+                for (d, &v) in dc.into_remainder().iter_mut().zip(sc.remainder()) {
+                    let (k, f) = place(if finite(v) { v } else { lo });
+                    *d = rank(v, f, cum[k] as f32, cum[k + 1] as f32);
                 }
             });
         Ok(())
