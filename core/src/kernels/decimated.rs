@@ -468,7 +468,7 @@ impl DecimatedGaussian {
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
-    use super::super::gaussian::tests::{test_image, test_image_with};
+    use super::super::gaussian::tests::{max_err, test_image, test_image_with};
     use super::super::gaussian_reference::{gaussian_kernel, gaussian_reference};
     use super::*;
 
@@ -477,14 +477,6 @@ mod tests {
         let (mut d, mut t) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
         gaussian_reference(src, &mut d, &mut t, &gaussian_kernel(sigma)).unwrap();
         d
-    }
-
-    fn max_err(a: &Image<f32>, b: &Image<f32>) -> f32 {
-        a.as_slice()
-            .iter()
-            .zip(b.as_slice())
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f32::max)
     }
 
     #[test]

@@ -308,7 +308,8 @@ pub(crate) mod tests {
         assert!(dst.as_slice().iter().all(|v| (v - 3.0).abs() < 3e-5));
     }
 
-    fn max_err(a: &Image<f32>, b: &Image<f32>) -> f32 {
+    /// Largest absolute difference of two images.
+    pub(crate) fn max_err(a: &Image<f32>, b: &Image<f32>) -> f32 {
         a.as_slice()
             .iter()
             .zip(b.as_slice())
