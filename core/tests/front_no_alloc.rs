@@ -98,18 +98,28 @@ fn frame_loop_does_not_allocate() {
         bs.add_frame(k as f64, Some((&front, &f)), 1.0);
         avg.add(&img).expect("test");
     };
-    // Warm-up (rayon's pool starts here).
-    frame(0);
-    let before = ALLOCS.load(Ordering::SeqCst);
-    for k in 1..4 {
-        frame(k);
-    }
-    avg.average(&mut avg_img).expect("test");
-    bs.median_front(&mut median_front);
-    bs.finish(&mut summary);
-    human
-        .render(&avg_img, &median_front, None, &mut human_img)
+    // Inside a dedicated pool, as the runtime's processing thread runs the pipeline: a
+    // caller outside the pool goes through rayon's injector queue, which allocates a
+    // block now and then (seen as a rare failure under load). Warm-up frame first.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
         .expect("test");
+    pool.install(|| frame(0));
+    let before = ALLOCS.load(Ordering::SeqCst);
+    pool.install(|| {
+        for k in 1..4 {
+            frame(k);
+        }
+    });
+    pool.install(|| {
+        avg.average(&mut avg_img).expect("test");
+        bs.median_front(&mut median_front);
+        bs.finish(&mut summary);
+        human
+            .render(&avg_img, &median_front, None, &mut human_img)
+            .expect("test");
+    });
     let after = ALLOCS.load(Ordering::SeqCst);
     assert_eq!(after - before, 0, "allocations in the frame loop");
     assert_eq!(det.scratch_bytes(), scratch0);
