@@ -51,7 +51,7 @@ use crate::CoreError;
 use crate::front::MaskedBlur;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::kernels::histeq::{BINS, PARTS};
+use crate::kernels::histeq::{BINS, PARTS, bin_of};
 use crate::records::FrontLine;
 use crate::resample::GridMap;
 use crate::stats::frame::median_in_place;
@@ -451,7 +451,7 @@ impl HumanImage {
                 h.fill(0);
                 for &v in part {
                     if v.is_finite() {
-                        h[bin(v) as i32 as usize] += 1;
+                        h[bin_of(bin(v)) as usize] += 1;
                     }
                 }
             });
@@ -501,8 +501,9 @@ fn map_block(cum: &[u32], bin: &impl Fn(f32) -> f32, inv: f32, s: &[f32], d: &mu
         // Non-finite cells take bin 0 (a valid index); their result is discarded below.
         let v = s[j];
         b[j] = if v.is_finite() { bin(v) } else { 0.0 };
-        kf[j] = floor_pos(b[j]);
-        k[j] = int_of(kf[j]);
+        k[j] = bin_of(b[j]);
+        // k < 2^16: through i32, one signed conversion (SSE2 has no unsigned one).
+        kf[j] = k[j] as i32 as f32;
     }
     for j in 0..n {
         let i = (k[j] as usize).min(BINS - 1);

@@ -34,6 +34,13 @@ pub const BINS: usize = 1 << 16;
 /// 1.5 · 2^23: adding it to an f32 in [−2^22, 2^22] rounds to an integer held in the
 /// low mantissa bits.
 const MAGIC: f32 = 12_582_912.0;
+/// The bin of a position `x ∈ [0, BINS − ½]` on the bin axis: `round(x − ½)` by the
+/// 1.5·2^23 magic number (branch-free, vectorises). Shared with the human image's
+/// equalisation (`burst::human`) so both put a value in the same bin.
+#[inline(always)]
+pub(crate) fn bin_of(x: f32) -> u32 {
+    ((x - 0.5) + MAGIC).to_bits().wrapping_sub(MAGIC.to_bits())
+}
 /// Partial histograms built in parallel.
 pub const PARTS: usize = 2;
 /// Pixels per rayon task in the element-wise passes.
@@ -134,12 +141,11 @@ impl HistEq {
         // 20 instructions per pixel fewer (callgrind). Monotone; the same `place` counts
         // a pixel and reads it back, so it is always read from the bin it was counted
         // in. A NaN input gives bin 0; callers mask non-finite pixels.
-        let magic_bits = MAGIC.to_bits();
         let place = move |v: f32| -> (usize, f32) {
             let x = (v - lo) * scale;
             let x = if x > 0.0 { x } else { 0.0 };
             let x = if x < top { x } else { top };
-            let k = ((x - 0.5) + MAGIC).to_bits().wrapping_sub(magic_bits) as usize;
+            let k = bin_of(x) as usize;
             (k, x - k as f32)
         };
         // Partial histograms over halves of the image, in parallel, then summed.
