@@ -51,7 +51,7 @@ use crate::CoreError;
 use crate::front::MaskedBlur;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::kernels::histeq::{BINS, PARTS, bin_of};
+use crate::kernels::histeq::{BINS, PARTS, bin_of, cumulative_histogram};
 use crate::records::FrontLine;
 use crate::resample::GridMap;
 use crate::stats::frame::median_in_place;
@@ -443,32 +443,7 @@ impl HumanImage {
         let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
         let top = BINS as f32 - 0.5;
         let bin = move |v: f32| -> f32 { ((v - lo) * scale).clamp(0.0, top) };
-        let half = s.len().div_ceil(PARTS).max(1);
-        self.hist
-            .par_iter_mut()
-            .zip(s.par_chunks(half))
-            .for_each(|(h, part)| {
-                h.fill(0);
-                for &v in part {
-                    if v.is_finite() {
-                        h[bin_of(bin(v)) as usize] += 1;
-                    }
-                }
-            });
-        if let [h0, rest @ ..] = self.hist.as_mut_slice() {
-            for hk in rest.iter() {
-                for (a, &b) in h0.iter_mut().zip(hk.iter()) {
-                    *a += b;
-                }
-            }
-            // h0 → exclusive prefix sums, with the total in the extra last slot.
-            let mut acc = 0u32;
-            for c in h0.iter_mut() {
-                let v = *c;
-                *c = acc;
-                acc += v;
-            }
-        }
+        cumulative_histogram(&mut self.hist, s, |v| bin_of(bin(v)) as usize);
         let cum = &self.hist[0][..];
         let inv = 1.0 / (n - 1) as f32;
         d.par_chunks_mut(w * ROWS_PER_TASK)

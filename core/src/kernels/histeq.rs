@@ -54,6 +54,61 @@ fn finite(x: f32) -> bool {
     x * 0.0 == 0.0
 }
 
+/// The cumulative histogram of the finite values of `s` into `hist[0]` (exclusive
+/// prefix sums over [`BINS`] bins, the total in the extra last slot), with `bin(v)`
+/// the bin (< [`BINS`]) of a finite `v`: `hist.len()` partial histograms over parts of
+/// `s` in parallel, then merged. Bins of 8 pixels are computed in lanes (vectorised),
+/// then scattered. Shared by [`HistEq::process`] and the human image's equalisation.
+pub(crate) fn cumulative_histogram(
+    hist: &mut [Vec<u32>],
+    s: &[f32],
+    bin: impl Fn(f32) -> usize + Sync,
+) {
+    let half = s.len().div_ceil(hist.len().max(1)).max(1);
+    hist.par_iter_mut()
+        .zip(s.par_chunks(half))
+        .for_each(|(h, part)| {
+            h.fill(0);
+            // Non-finite pixels go to the spare slot `BINS`, cleared below.
+            let mut it = part.chunks_exact(LANES);
+            for v in &mut it {
+                let mut k = [0usize; LANES];
+                for l in 0..LANES {
+                    k[l] = if finite(v[l]) { bin(v[l]) } else { BINS };
+                }
+                for &k in &k {
+                    if let Some(c) = h.get_mut(k) {
+                        *c += 1;
+                    }
+                }
+            }
+            for &v in it.remainder() {
+                if finite(v) {
+                    if let Some(c) = h.get_mut(bin(v)) {
+                        *c += 1;
+                    }
+                }
+            }
+            if let Some(c) = h.get_mut(BINS) {
+                *c = 0;
+            }
+        });
+    if let [h0, rest @ ..] = hist {
+        for hk in rest.iter() {
+            for (a, &b) in h0.iter_mut().zip(hk.iter()) {
+                *a += b;
+            }
+        }
+        // h0 → exclusive prefix sums, with the total in the extra last slot.
+        let mut acc = 0u32;
+        for c in h0.iter_mut() {
+            let v = *c;
+            *c = acc;
+            acc += v;
+        }
+    }
+}
+
 /// `(min, max, count)` of the finite values, in 8 lanes so it vectorises.
 fn finite_range(c: &[f32]) -> (f32, f32, usize) {
     let (mut lo, mut hi, mut n) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0u32; 8]);
@@ -149,47 +204,7 @@ impl HistEq {
             (k, x - k as f32)
         };
         // Partial histograms over halves of the image, in parallel, then summed.
-        let half = s.len().div_ceil(PARTS).max(1);
-        self.hist
-            .par_iter_mut()
-            .zip(s.par_chunks(half))
-            .for_each(|(h, part)| {
-                h.fill(0);
-                // Bins of 8 pixels at a time in lanes (vectorised), then the scatter;
-                // non-finite pixels go to the spare slot `BINS`, cleared below.
-                let mut it = part.chunks_exact(LANES);
-                for v in &mut it {
-                    let mut k = [0usize; LANES];
-                    for l in 0..LANES {
-                        k[l] = if finite(v[l]) { place(v[l]).0 } else { BINS };
-                    }
-                    for &k in &k {
-                        if let Some(c) = h.get_mut(k) {
-                            *c += 1;
-                        }
-                    }
-                }
-                for &v in it.remainder() {
-                    if finite(v) {
-                        h[place(v).0] += 1;
-                    }
-                }
-                h[BINS] = 0;
-            });
-        if let [h0, rest @ ..] = self.hist.as_mut_slice() {
-            for hk in rest.iter() {
-                for (a, &b) in h0.iter_mut().zip(hk.iter()) {
-                    *a += b;
-                }
-            }
-            // h0 → exclusive prefix sums, with the total in the extra last slot.
-            let mut acc = 0u32;
-            for c in h0.iter_mut() {
-                let v = *c;
-                *c = acc;
-                acc += v;
-            }
-        }
+        cumulative_histogram(&mut self.hist, s, |v| place(v).0);
         let cum = &self.hist[0];
         let inv = 1.0 / (n - 1) as f32;
         d.par_chunks_mut(CHUNK)
