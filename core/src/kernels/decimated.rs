@@ -352,21 +352,24 @@ impl DecimatedGaussian {
                 pc[k] += n * xmiss as f32;
             }
         }
+        // Box i of one input row (Σ, count), a short last box completed likewise.
+        let row_box = |row: &[f32], i: usize| -> (f32, f32) {
+            let mut acc = (0.0, 0.0);
+            for &v in &row[i * f..(i * f + f).min(w)] {
+                let (s, c) = one(v);
+                acc = (acc.0 + s, acc.1 + c);
+            }
+            if i + 1 == sw {
+                let (s, c) = one(row[w - 1]);
+                acc = (acc.0 + s * xmiss as f32, acc.1 + c * xmiss as f32);
+            }
+            acc
+        };
         if ymiss > 0 {
             let row = &src[(h - 1) * w..h * w];
             let k0 = (p + sh - 1) * pw + p;
             for i in 0..sw {
-                let (mut a, mut n) = (0.0, 0.0);
-                for &v in &row[i * f..(i * f + f).min(w)] {
-                    let (s, c) = one(v);
-                    a += s;
-                    n += c;
-                }
-                if i == sw - 1 {
-                    let (s, c) = one(row[w - 1]);
-                    a += s * xmiss as f32;
-                    n += c * xmiss as f32;
-                }
+                let (a, n) = row_box(row, i);
                 ps[k0 + i] += a * ymiss as f32;
                 pc[k0 + i] += n * ymiss as f32;
             }
@@ -377,12 +380,7 @@ impl DecimatedGaussian {
             let (c0, c1) = (one(row[0]), one(row[w - 1]));
             let first = rows.start * pw;
             for i in 0..sw {
-                let (mut a, mut n) = (0.0, 0.0);
-                for &v in &row[i * f..(i * f + f).min(w)] {
-                    let (s, c) = one(v);
-                    a += s;
-                    n += c;
-                }
+                let (a, n) = row_box(row, i);
                 ps[first + p + i] = a * ff;
                 pc[first + p + i] = n * ff;
             }
