@@ -3,7 +3,6 @@
 //! `cargo run --release -p irfront-tests --example radiometry_min -- [REPS]`.
 #![allow(clippy::unwrap_used)]
 
-use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::Image;
 use irfront_core::radiometry::Radiometry;
 use irfront_tools::sim::{SimCamera, SimOptions};
@@ -21,12 +20,7 @@ fn main() {
     };
     let mut cam = SimCamera::new("flight", opts).unwrap();
     let rig = cam.rig().clone();
-    let plates: Vec<PlateStack> = cam
-        .plates()
-        .into_iter()
-        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-        .collect();
-    let calib = fit(&plates).unwrap();
+    let calib = cam.fitted_calibration().unwrap();
     let (w, h) = (rig.camera.width, rig.camera.height);
     let mut raw = Image::new(w, h, 0u16);
     let info = cam.render_frame(0, &mut raw);

@@ -2,7 +2,6 @@
 //! `cargo run --release -p irfront-tests --example stage_timings -- [SCENARIO] [SENSOR_PX]`.
 #![allow(clippy::unwrap_used)]
 
-use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
 use irfront_tools::sim::{SimCamera, SimOptions};
@@ -20,14 +19,12 @@ fn main() {
     };
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
-    let plates: Vec<PlateStack> = cam
-        .plates()
-        .into_iter()
-        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-        .collect();
     let t = std::time::Instant::now();
-    let calib = fit(&plates).unwrap();
-    println!("calibration fit: {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
+    let calib = cam.fitted_calibration().unwrap();
+    println!(
+        "plates + calibration fit: {:.1} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
     let mut pipe = Pipeline::new(&rig, &calib).unwrap();
     let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
     println!(

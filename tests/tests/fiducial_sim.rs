@@ -11,7 +11,6 @@
 //! edge toward one side.
 
 use heapless::Vec as HVec;
-use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::Image;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use irfront_core::quad::Quad;
@@ -51,12 +50,7 @@ fn corner_rms(scenario: &str, sensor: usize, frames: usize) -> (f64, f64) {
     };
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
-    let plates: Vec<PlateStack> = cam
-        .plates()
-        .into_iter()
-        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-        .collect();
-    let calib = fit(&plates).unwrap();
+    let calib = cam.fitted_calibration().unwrap();
     let (w, h) = (rig.camera.width, rig.camera.height);
     let mut radiometry = Radiometry::new(&calib, &rig.processing).unwrap();
     let mut det = FiducialDetector::new(&rig, w, h).unwrap();

@@ -10,7 +10,6 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
 use irfront_tools::sim::{SimCamera, SimOptions};
@@ -52,12 +51,7 @@ fn steady_state_pipeline_does_not_allocate() {
     };
     let mut cam = SimCamera::new("flight", opts).unwrap();
     let rig = cam.rig().clone();
-    let plates: Vec<PlateStack> = cam
-        .plates()
-        .into_iter()
-        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-        .collect();
-    let calib = fit(&plates).unwrap();
+    let calib = cam.fitted_calibration().unwrap();
     let mut frames = Vec::new();
     for i in 0..cam.n_frames() {
         let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);

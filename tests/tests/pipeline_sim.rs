@@ -3,7 +3,6 @@
 //! calibration fitted from the simulated plates, every frame through
 //! `irfront_core::pipeline::Pipeline`, per-burst numbers compared with the true ones.
 
-use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
 use irfront_tools::sim::{SimCamera, SimOptions};
@@ -33,12 +32,7 @@ fn run(scenario: &str, sensor: usize, bursts: usize, frames: usize, seed: u64) -
     };
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
-    let plates: Vec<PlateStack> = cam
-        .plates()
-        .into_iter()
-        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-        .collect();
-    let calib = fit(&plates).unwrap();
+    let calib = cam.fitted_calibration().unwrap();
     let mut pipe = Pipeline::new(&rig, &calib).unwrap();
     let camera = irfront_core::camera::CameraModel::from(&rig.camera);
     let grid = pipe.grid();

@@ -3,7 +3,6 @@
 
 use std::time::Instant;
 
-use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::radiometry::RadiometricCalibration;
 use irfront_core::transform::Pose;
 use irfront_core::{Image, Rig};
@@ -54,12 +53,7 @@ impl BenchData {
         let mut cam = SimCamera::new(&cfg.scenario, opts)?;
         let rig = cam.rig().clone();
         let t = Instant::now();
-        let plates: Vec<PlateStack> = cam
-            .plates()
-            .into_iter()
-            .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-            .collect();
-        let calib = fit(&plates)?;
+        let calib = cam.fitted_calibration()?;
         let calib_ms = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
         let n = cam.n_frames();

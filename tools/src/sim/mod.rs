@@ -390,6 +390,20 @@ impl SimCamera {
             + self.cam.width * self.cam.height * 10
     }
 
+    /// The radiometric calibration fitted from [`Self::plates`] (what a bundle's
+    /// `calibration/plates.csv` gives `irfront replay`).
+    pub fn fitted_calibration(
+        &mut self,
+    ) -> Result<irfront_core::radiometry::RadiometricCalibration, irfront_calib::error::CalibError>
+    {
+        let plates: Vec<irfront_calib::radiometric::PlateStack> = self
+            .plates()
+            .into_iter()
+            .map(|(temp_c, frames)| irfront_calib::radiometric::PlateStack { temp_c, frames })
+            .collect();
+        irfront_calib::radiometric::fit(&plates)
+    }
+
     /// Calibration plates rendered through the same sensor: (temp °C, frames).
     pub fn plates(&mut self) -> Vec<(f64, Vec<Image<u16>>)> {
         let (w, h) = (self.cam.width, self.cam.height);
