@@ -68,29 +68,8 @@ pub(crate) fn cumulative_histogram(
     hist.par_iter_mut()
         .zip(s.par_chunks(half))
         .for_each(|(h, part)| {
-            h.fill(0);
-            // Non-finite pixels go to the spare slot `BINS`, cleared below.
-            let mut it = part.chunks_exact(LANES);
-            for v in &mut it {
-                let mut k = [0usize; LANES];
-                for l in 0..LANES {
-                    k[l] = if finite(v[l]) { bin(v[l]) } else { BINS };
-                }
-                for &k in &k {
-                    if let Some(c) = h.get_mut(k) {
-                        *c += 1;
-                    }
-                }
-            }
-            for &v in it.remainder() {
-                if finite(v) {
-                    if let Some(c) = h.get_mut(bin(v)) {
-                        *c += 1;
-                    }
-                }
-            }
-            if let Some(c) = h.get_mut(BINS) {
-                *c = 0;
+            if let Ok(h) = <&mut [u32; BINS + 1]>::try_from(h.as_mut_slice()) {
+                scatter(h, part, &bin);
             }
         });
     if let [h0, rest @ ..] = hist {
@@ -109,15 +88,97 @@ pub(crate) fn cumulative_histogram(
     }
 }
 
-/// `(min, max, count)` of the finite values, in 8 lanes so it vectorises.
+/// The histogram of the finite values of `part` into `h` (zeroed first), `bin(v)` a
+/// finite `v`'s bin (< [`BINS`]). An array of constant length and a masked index make
+/// every increment provably in bounds: no bounds check and no reload of a length (the
+/// `Vec` behind `&mut` was re-read at every increment). Bins are computed in u32 lanes
+/// (vectorised; usize lanes were not), non-finite pixels sent to the spare slot
+/// `BINS`, cleared at the end. Not inlined into the rayon closure, where it compiled
+/// to scalar code.
+#[inline(never)]
+fn scatter(h: &mut [u32; BINS + 1], part: &[f32], bin: &impl Fn(f32) -> usize) {
+    h.fill(0);
+    let mut it = part.chunks_exact(LANES);
+    for v in &mut it {
+        let mut k = [0u32; LANES];
+        for l in 0..LANES {
+            let b = (bin(v[l]) as u32) & (BINS as u32 - 1);
+            k[l] = if finite(v[l]) { b } else { BINS as u32 };
+        }
+        for &k in &k {
+            h[(k as usize).min(BINS)] += 1;
+        }
+    }
+    for &v in it.remainder() {
+        let k = if finite(v) { bin(v) & (BINS - 1) } else { BINS };
+        h[k] += 1;
+    }
+    h[BINS] = 0;
+}
+
+/// The equalised values of `s` into `d`: `place(v)` is `v`'s bin and fraction inside
+/// it (the same `place` that built the histogram), `cum` the cumulative counts as
+/// floats, `inv` = 1 / (n − 1); `hole` where `v` is not finite. The rank is the
+/// pixel's bin start plus its fraction of the bin's count, minus ½ (mid-rank), kept
+/// inside the bin. In lanes of 8: bins and fractions vectorised, the gathers scalar
+/// (from an array of constant length with a masked index: no bounds checks; the two
+/// neighbours in one 8-byte load), the interpolation vectorised again. A non-finite
+/// pixel is placed like any other (NaN → bin 0) and replaced by `hole` at the end: a
+/// select on the input instead kept the loop scalar. Not inlined into the rayon
+/// closure, where it compiled to scalar code.
+#[inline(never)]
+fn rank_chunk(
+    d: &mut [f32],
+    s: &[f32],
+    cum: &[f32; BINS + 1],
+    place: &impl Fn(f32) -> (u32, f32),
+    inv: f32,
+    hole: f32,
+) {
+    let rank = |v: f32, f: f32, c0: f32, c1: f32| {
+        let r = c0 + f * (c1 - c0) - 0.5;
+        let r = if r > c0 { r } else { c0 };
+        let r = if r < c1 - 1.0 { r } else { c1 - 1.0 };
+        if finite(v) { r * inv } else { hole }
+    };
+    let mut dc = d.chunks_exact_mut(LANES);
+    let mut sc = s.chunks_exact(LANES);
+    for (d, v) in (&mut dc).zip(&mut sc) {
+        let (mut k, mut f) = ([0u32; LANES], [0.0f32; LANES]);
+        for l in 0..LANES {
+            (k[l], f[l]) = place(v[l]);
+        }
+        let (mut c0, mut c1) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for l in 0..LANES {
+            let k = (k[l] & (BINS as u32 - 1)) as usize;
+            c0[l] = cum[k];
+            c1[l] = cum[k + 1];
+        }
+        for l in 0..LANES {
+            d[l] = rank(v[l], f[l], c0[l], c1[l]);
+        }
+    }
+    for (d, &v) in dc.into_remainder().iter_mut().zip(sc.remainder()) {
+        let (k, f) = place(v);
+        let k = (k & (BINS as u32 - 1)) as usize;
+        *d = rank(v, f, cum[k], cum[k + 1]);
+    }
+}
+
+/// `(min, max, count)` of the finite values, in 8 lanes so it vectorises (the finite
+/// test as `x · 0 == 0`, the updates as selects; not inlined into the rayon closure,
+/// where it compiled to scalar code).
+#[inline(never)]
 fn finite_range(c: &[f32]) -> (f32, f32, usize) {
     let (mut lo, mut hi, mut n) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8], [0u32; 8]);
     let mut it = c.chunks_exact(8);
     for v in &mut it {
         for l in 0..8 {
-            let f = v[l].is_finite();
-            lo[l] = if f && v[l] < lo[l] { v[l] } else { lo[l] };
-            hi[l] = if f && v[l] > hi[l] { v[l] } else { hi[l] };
+            let f = finite(v[l]);
+            let x = if f { v[l] } else { lo[l] };
+            lo[l] = if x < lo[l] { x } else { lo[l] };
+            let x = if f { v[l] } else { hi[l] };
+            hi[l] = if x > hi[l] { x } else { hi[l] };
             n[l] += u32::from(f);
         }
     }
@@ -138,6 +199,7 @@ fn finite_range(c: &[f32]) -> (f32, f32, usize) {
 pub struct HistEq {
     idx: Vec<u32>,
     hist: Vec<Vec<u32>>,
+    cum: Vec<f32>,
 }
 
 impl HistEq {
@@ -146,12 +208,15 @@ impl HistEq {
         Self {
             idx: Vec::with_capacity(width * height),
             hist: vec![vec![0u32; BINS + 1]; PARTS],
+            cum: vec![0.0; BINS + 1],
         }
     }
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        self.idx.capacity() * 4 + self.hist.iter().map(|h| h.capacity() * 4).sum::<usize>()
+        self.idx.capacity() * 4
+            + self.hist.iter().map(|h| h.capacity() * 4).sum::<usize>()
+            + self.cum.capacity() * 4
     }
 
     /// Equalises `src` into `dst` (values in [0, 1]; NaN where `src` is not finite); fast.
@@ -195,51 +260,37 @@ impl HistEq {
         // (`round(x − ½)`, branch-free) instead of a saturating float → int cast: about
         // 20 instructions per pixel fewer (callgrind). Monotone; the same `place` counts
         // a pixel and reads it back, so it is always read from the bin it was counted
-        // in. A NaN input gives bin 0; callers mask non-finite pixels.
-        let place = move |v: f32| -> (usize, f32) {
+        // in. A NaN input gives bin 0; callers mask non-finite pixels. The bin and the
+        // fraction inside it come out of the same magic-number sum (the bin's left
+        // edge as a float, no int → float conversion), in u32/f32 lanes so the lane
+        // loops vectorise (usize lanes did not: no 64-bit SIMD arithmetic in SSE2).
+        let place = move |v: f32| -> (u32, f32) {
             let x = (v - lo) * scale;
             let x = if x > 0.0 { x } else { 0.0 };
             let x = if x < top { x } else { top };
-            let k = bin_of(x) as usize;
-            (k, x - k as f32)
+            let m = (x - 0.5) + MAGIC;
+            (m.to_bits().wrapping_sub(MAGIC.to_bits()), x - (m - MAGIC))
         };
         // Partial histograms over halves of the image, in parallel, then summed.
-        cumulative_histogram(&mut self.hist, s, |v| place(v).0);
-        let cum = &self.hist[0];
+        cumulative_histogram(&mut self.hist, s, |v| place(v).0 as usize);
+        // The cumulative counts as floats once (65 537 conversions instead of two per
+        // pixel; exact: counts ≤ 2^24).
+        for (c, &h) in self.cum.iter_mut().zip(self.hist[0].iter()) {
+            *c = h as f32;
+        }
+        let Ok(cum) = <&[f32; BINS + 1]>::try_from(self.cum.as_slice()) else {
+            return Err(CoreError::SizeMismatch {
+                what: "HistEq cumulative histogram",
+                expected_w: BINS + 1,
+                expected_h: 1,
+                got_w: self.cum.len(),
+                got_h: 1,
+            });
+        };
         let inv = 1.0 / (n - 1) as f32;
         d.par_chunks_mut(CHUNK)
             .zip(s.par_chunks(CHUNK))
-            .for_each(|(d, s)| {
-                let rank = |v: f32, f: f32, c0: f32, c1: f32| {
-                    let r = c0 + f * (c1 - c0) - 0.5;
-                    let r = if r > c0 { r } else { c0 };
-                    let r = if r < c1 - 1.0 { r } else { c1 - 1.0 };
-                    if finite(v) { r * inv } else { hole }
-                };
-                // In lanes of 8: bins and fractions vectorised, the two gathers scalar,
-                // the interpolation vectorised again.
-                let mut dc = d.chunks_exact_mut(LANES);
-                let mut sc = s.chunks_exact(LANES);
-                for (d, v) in (&mut dc).zip(&mut sc) {
-                    let (mut k, mut f) = ([0usize; LANES], [0.0f32; LANES]);
-                    for l in 0..LANES {
-                        (k[l], f[l]) = place(if finite(v[l]) { v[l] } else { lo });
-                    }
-                    let (mut c0, mut c1) = ([0.0f32; LANES], [0.0f32; LANES]);
-                    for l in 0..LANES {
-                        let k = k[l].min(BINS - 1);
-                        c0[l] = cum[k] as f32;
-                        c1[l] = cum[k + 1] as f32;
-                    }
-                    for l in 0..LANES {
-                        d[l] = rank(v[l], f[l], c0[l], c1[l]);
-                    }
-                }
-                for (d, &v) in dc.into_remainder().iter_mut().zip(sc.remainder()) {
-                    let (k, f) = place(if finite(v) { v } else { lo });
-                    *d = rank(v, f, cum[k] as f32, cum[k + 1] as f32);
-                }
-            });
+            .for_each(|(d, s)| rank_chunk(d, s, cum, &place, inv, hole));
         Ok(())
     }
 
