@@ -179,7 +179,13 @@ fn sobel_project_row(
     let mut best = [0.0f32; BLOCK];
     let mut x0 = 0;
     while x0 < w {
-        let n = BLOCK.min(w - x0);
+        // The two edge columns alone (clamped neighbours), every other column in
+        // interior blocks: a whole edge block on the clamped path cost ~8 % of the pass.
+        let n = if x0 == 0 || x0 + 1 >= w {
+            1
+        } else {
+            BLOCK.min(w - 1 - x0)
+        };
         let interior = x0 >= 1 && x0 + n < w;
         if interior {
             let (am, a0, ap) = (
@@ -210,18 +216,19 @@ fn sobel_project_row(
             }
         }
         best.fill(0.0);
+        // Maximum and finite test as selects (`f32::max`/`is_finite` kept these loops
+        // scalar); same results: a NaN projection never wins the comparison, as
+        // `f32::max` ignores NaN.
         for nrm in normals {
             for i in 0..BLOCK {
-                best[i] = best[i].max(nrm[0] * dx[i] + nrm[1] * dz[i]);
+                let p = nrm[0] * dx[i] + nrm[1] * dz[i];
+                best[i] = if p > best[i] { p } else { best[i] };
             }
         }
         let (o, v) = (&mut o[x0..x0 + n], &vs[x0..x0 + n]);
         for i in 0..n {
-            o[i] = if v[i] != 0 && best[i].is_finite() {
-                best[i]
-            } else {
-                0.0
-            };
+            let ok = (v[i] != 0) & (best[i] * 0.0 == 0.0);
+            o[i] = if ok { best[i] } else { 0.0 };
         }
         x0 += n;
     }

@@ -148,10 +148,24 @@ impl Selector {
                         &row[j0..j0 + nb],
                         &row[j0 + 1..j0 + 1 + nb],
                     );
-                    let mut mask = 0u64;
+                    // Flags as bytes (`&`, not `&&`: compares and ands in lanes); a
+                    // bit-per-pixel mask built by shifts compiled to scalar code.
+                    let mut flags = [0u8; 64];
                     for t in 0..nb {
-                        let f = rb[t] > thr && rb[t] > ra[t] && rb[t] >= rd[t];
-                        mask |= (f as u64) << t;
+                        flags[t] = ((rb[t] > thr) & (rb[t] > ra[t]) & (rb[t] >= rd[t])) as u8;
+                    }
+                    let mut mask = 0u64;
+                    for (g, ch) in flags.chunks_exact(8).enumerate() {
+                        let mut word = 0u64;
+                        for (b, &f) in ch.iter().enumerate() {
+                            word |= u64::from(f) << (8 * b);
+                        }
+                        // One bit per flagged pixel, in column order.
+                        while word != 0 {
+                            let b = word.trailing_zeros() as usize / 8;
+                            word &= !(0xFFu64 << (8 * b));
+                            mask |= 1u64 << (8 * g + b);
+                        }
                     }
                     while mask != 0 {
                         let t = mask.trailing_zeros() as usize;
