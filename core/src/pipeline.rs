@@ -11,7 +11,9 @@
 //! finished grid row is added to the open burst's sums inside the remap, while in L1)
 //! → front detection → per-frame statistics.
 //! Per burst ([`Pipeline::finish_burst`]): the aggregate statistics, the burst average
-//! and the human-readable image.
+//! and the human-readable image; with `[processing] superres_factor` > 0 also the
+//! super-resolved average (each posed frame remapped a second time, onto the refined
+//! grid, by [`SuperResolver`]; sized in `new` like everything else).
 //!
 //! Memory: every buffer is allocated in `new`, except two stages whose filter widths
 //! depend on the sensor-pixel footprint on the grid, known only once a frame has a
@@ -24,7 +26,7 @@ use std::time::{Duration, Instant};
 use heapless::Vec as HVec;
 
 use crate::CoreError;
-use crate::burst::{BurstAverager, HumanImage};
+use crate::burst::{BurstAverager, HumanImage, SuperResolver};
 use crate::camera::CameraModel;
 use crate::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use crate::front::FrontDetector;
@@ -65,6 +67,8 @@ pub struct StageTimings {
     pub resample: Duration,
     /// Front detection and per-frame statistics.
     pub front: Duration,
+    /// The super-resolver's remap onto the refined grid (zero when it is off).
+    pub superres: Duration,
 }
 
 /// The result of one frame; borrows the pipeline's buffers until the next call.
@@ -99,6 +103,9 @@ pub struct BurstProducts<'a> {
     pub human: &'a Image<u16>,
     /// The burst's median front (the one the human image was built from).
     pub front: &'a FrontLine,
+    /// The super-resolved average and its (refined) grid, when
+    /// `[processing] superres_factor` > 0 (NaN where no frame saw the cell).
+    pub superres: Option<(&'a Image<f32>, Grid)>,
 }
 
 /// The most frames one burst may hold; frames past it still count in `n_frames` but
@@ -125,6 +132,8 @@ pub struct Pipeline {
     burst_stats: BurstStats,
     averager: BurstAverager,
     human_stage: Option<HumanImage>,
+    /// The super-resolver and its average image (`superres_factor` > 0).
+    superres: Option<(SuperResolver, Image<f32>)>,
     // Buffers.
     temp: Image<f32>,
     var: Image<f32>,
@@ -173,6 +182,14 @@ impl Pipeline {
             burst_stats: BurstStats::for_rig(rig)?,
             averager: BurstAverager::new(grid.width, grid.height),
             human_stage: None,
+            superres: match rig.processing.superres_factor {
+                0 => None,
+                f => {
+                    let sr = SuperResolver::new(rig, f)?;
+                    let g = sr.grid();
+                    Some((sr, Image::new(g.width, g.height, f32::NAN)))
+                }
+            },
             temp: Image::new(w, h, 0.0),
             var: Image::new(w, h, 0.0),
             counts: Image::new(w, h, 0.0),
@@ -205,6 +222,12 @@ impl Pipeline {
         self.grid
     }
 
+    /// The super-resolved average's refined grid, when `[processing] superres_factor`
+    /// is on.
+    pub fn superres_grid(&self) -> Option<Grid> {
+        self.superres.as_ref().map(|(sr, _)| sr.grid())
+    }
+
     /// The rig this pipeline was built for.
     pub fn rig(&self) -> &Rig {
         &self.rig
@@ -235,6 +258,9 @@ impl Pipeline {
         if self.frames_in_burst == 0 {
             self.burst_stats.reset(meta.burst);
             self.averager.reset();
+            if let Some((sr, _)) = self.superres.as_mut() {
+                sr.reset();
+            }
         }
         self.frames_in_burst += 1;
         let mut timings = StageTimings::default();
@@ -298,6 +324,11 @@ impl Pipeline {
                     }
                 }
                 timings.resample = t.elapsed();
+                if let Some((sr, _)) = self.superres.as_mut() {
+                    let t = Instant::now();
+                    sr.add_frame(&self.var, &self.camera, &est.pose, &self.surface)?;
+                    timings.superres = t.elapsed();
+                }
 
                 let t = Instant::now();
                 self.front_detector
@@ -366,11 +397,21 @@ impl Pipeline {
                 self.average.fill(f32::NAN);
             }
         }
+        let superres = match self.superres.as_mut() {
+            Some((sr, img)) => {
+                if sr.average(img).is_err() {
+                    img.fill(f32::NAN);
+                }
+                Some((&*img, sr.grid()))
+            }
+            None => None,
+        };
         Some(BurstProducts {
             summary: &self.summary,
             average: &self.average,
             human: &self.human,
             front: &self.burst_front,
+            superres,
         })
     }
 }

@@ -163,6 +163,11 @@ pub struct ProcessingSpec {
     pub front_lowpass_mm: f64,
     /// A pose whose fiducial-corner reprojection RMS exceeds this is rejected. Default 1.5 px.
     pub max_reproj_rms_px: f64,
+    /// Super-resolved burst average (paper §7) on the grid refined by this factor (2 =
+    /// half the pitch); 0 = off. Default 0: it remaps every posed frame a second time,
+    /// onto factor² as many cells (about 4× the resample's time at 2), so it is meant
+    /// for post-flight `irfront replay`, not the aircraft's frame budget. 0..=4.
+    pub superres_factor: usize,
 }
 
 impl Default for ProcessingSpec {
@@ -173,6 +178,7 @@ impl Default for ProcessingSpec {
             lanczos_a: 3,
             front_lowpass_mm: 2.0,
             max_reproj_rms_px: 1.5,
+            superres_factor: 0,
         }
     }
 }
@@ -365,6 +371,12 @@ impl Rig {
         if !(p.max_reproj_rms_px.is_finite() && p.max_reproj_rms_px > 0.0) {
             return Err(invalid("processing.max_reproj_rms_px", "must be positive"));
         }
+        if p.superres_factor > 4 {
+            return Err(invalid(
+                "processing.superres_factor",
+                "must be 0 (off) or 1..=4",
+            ));
+        }
         Ok(())
     }
 
@@ -489,6 +501,18 @@ pitch_mm = 0.5
         assert_eq!(rig.fiducials.polarity, Polarity::Bright);
         assert_eq!(rig.detection.angles_deg, vec![10.0, -10.0]);
         assert_eq!(rig.camera.fy, 2800.0);
+    }
+
+    #[test]
+    fn superres_factor_parses_and_is_bounded() {
+        let rig: Rig =
+            toml::from_str(&format!("{EXAMPLE}\n[processing]\nsuperres_factor = 2\n")).unwrap();
+        rig.validate().unwrap();
+        assert_eq!(rig.processing.superres_factor, 2);
+        let bad: Rig =
+            toml::from_str(&format!("{EXAMPLE}\n[processing]\nsuperres_factor = 5\n")).unwrap();
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("processing.superres_factor"), "{e}");
     }
 
     #[test]

@@ -74,7 +74,23 @@ pub fn replay(
     csv: &CsvPaths,
     pace: Pace,
 ) -> Result<RunReport, RuntimeError> {
-    let b = Bundle::open(bundle)?;
+    replay_with(bundle, output, csv, pace, None)
+}
+
+/// [`replay`], with `superres` (when given) overriding the rig's
+/// `[processing] superres_factor`: the super-resolved burst average on the grid refined
+/// by that factor goes to the MCAP topic `/irfront/burst/superres` (0 = off).
+pub fn replay_with(
+    bundle: &Path,
+    output: &Path,
+    csv: &CsvPaths,
+    pace: Pace,
+    superres: Option<usize>,
+) -> Result<RunReport, RuntimeError> {
+    let mut b = Bundle::open(bundle)?;
+    if let Some(f) = superres {
+        b.rig.processing.superres_factor = f;
+    }
     let calib = rig_io::calibration_from_bundle(&b)?;
     let pipe = pipeline(&b.rig, &calib, &b.root.join("rig.toml"))?;
     let grid = pipe.grid();

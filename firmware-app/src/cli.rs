@@ -37,6 +37,11 @@ pub enum Command {
         /// Deliver frames at their recorded times, or as fast as processed.
         #[arg(long, value_enum, default_value_t = Pace::Fast)]
         pace: Pace,
+        /// Also write the super-resolved burst average, on the grid refined by this
+        /// factor (2 = half the pitch; 0 = off), to `/irfront/burst/superres`
+        /// (overrides the rig's `[processing] superres_factor`).
+        #[arg(long, value_name = "FACTOR")]
+        superres: Option<usize>,
     },
     /// Flies the built-in simulated flight through the aircraft code path.
     Demo {

@@ -15,7 +15,8 @@ fn main() {
             fronts,
             poses,
             pace,
-        } => app::replay(
+            superres,
+        } => app::replay_with(
             &bundle,
             &output,
             &CsvPaths {
@@ -24,6 +25,7 @@ fn main() {
                 poses,
             },
             pace,
+            superres,
         )
         .map(|r| {
             let d = r.diagnostics;

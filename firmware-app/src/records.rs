@@ -67,11 +67,19 @@ pub struct BurstRecord {
     pub average: Image<f32>,
     /// Human-readable 16-bit image.
     pub human: Image<u16>,
+    /// The super-resolved average and its refined grid (`[processing]
+    /// superres_factor` > 0), sized once like the rest.
+    pub superres: Option<(Image<f32>, Grid)>,
 }
 
 impl BurstRecord {
-    /// An empty record for `grid`.
+    /// An empty record for `grid`, without a super-resolved image.
     pub fn new(grid: &Grid) -> Self {
+        Self::with_superres(grid, None)
+    }
+
+    /// An empty record for `grid`, with room for a super-resolved average on `fine`.
+    pub fn with_superres(grid: &Grid, fine: Option<Grid>) -> Self {
         Self {
             summary: BurstSummary {
                 burst: 0,
@@ -88,6 +96,7 @@ impl BurstRecord {
             },
             average: Image::new(grid.width, grid.height, f32::NAN),
             human: Image::new(grid.width, grid.height, 0),
+            superres: fine.map(|g| (Image::new(g.width, g.height, f32::NAN), g)),
         }
     }
 
@@ -116,6 +125,12 @@ impl BurstRecord {
         }
         if self.human.copy_from(p.human).is_err() {
             self.human.fill(0);
+        }
+        if let Some((img, _)) = self.superres.as_mut() {
+            match p.superres {
+                Some((src, _)) if img.copy_from(src).is_ok() => {}
+                _ => img.fill(f32::NAN),
+            }
         }
     }
 }

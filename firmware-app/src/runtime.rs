@@ -165,7 +165,7 @@ pub fn run(
     }
     for _ in 0..2 {
         burst_free_tx
-            .send(BurstRecord::new(&grid))
+            .send(BurstRecord::with_superres(&grid, pipeline.superres_grid()))
             .map_err(|_| RuntimeError::Thread("records"))?;
     }
     let (out_tx, out_rx) = sync_channel::<WriterMsg>(nrec + 4);

@@ -83,3 +83,75 @@ fn an_unprocessable_bundle_is_a_one_line_error() {
     assert!(stderr.contains("missing"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn replay_superres_writes_the_refined_average_to_the_mcap() {
+    if !common::peers_or_skip(&["python3"]) {
+        return;
+    }
+    let dir = common::scratch("replay-superres");
+    let b = bundle(&dir);
+    let mcap = dir.join("run.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("replay")
+        .arg(&b)
+        .arg("--output")
+        .arg(&mcap)
+        .args(["--superres", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = Command::new("python3")
+        .arg(common::python_dir().join("read_mcap.py"))
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        read.status.success(),
+        "read_mcap.py: {}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let m: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let raw = m["raw"].as_array().unwrap();
+    let of =
+        |topic: &str| -> Vec<&serde_json::Value> { raw.iter().filter(|r| r[4] == topic).collect() };
+    let (avg, sr) = (of("/irfront/burst/average"), of("/irfront/burst/superres"));
+    assert_eq!(avg.len(), 2, "{m}");
+    assert_eq!(sr.len(), 2, "one super-resolved average per burst: {m}");
+    for (a, s) in avg.iter().zip(&sr) {
+        let (w, h) = (a[0].as_u64().unwrap(), a[1].as_u64().unwrap());
+        assert_eq!(s[0].as_u64().unwrap(), 2 * (w - 1) + 1, "{s}");
+        assert_eq!(s[1].as_u64().unwrap(), 2 * (h - 1) + 1, "{s}");
+        assert_eq!(s[2], "32FC1");
+        assert_eq!(s[5], "model_grid_superres");
+    }
+
+    // Without the flag (the rig's default): no super-resolved images.
+    let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("replay")
+        .arg(&b)
+        .arg("--output")
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let read = Command::new("python3")
+        .arg(common::python_dir().join("read_mcap.py"))
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    let m: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    assert!(
+        !m["raw"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|r| r[4] == "/irfront/burst/superres"),
+        "{m}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

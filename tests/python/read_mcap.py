@@ -2,8 +2,8 @@
 """Reads an irfront MCAP log with the reference Python `mcap` reader and prints a JSON
 summary: messages per topic, schema names/encodings, metadata names, attachments, every
 /irfront/diagnostics message (in order), foxglove.Log lines, and decoded image facts
-(PNG signature + IHDR size, foxglove.RawImage width/height/encoding via
-mcap-protobuf-support).
+(PNG signature + IHDR size, foxglove.RawImage width/height/encoding/step/topic/frame_id
+via mcap-protobuf-support).
 
 --truncated reads a file whose writer was killed (no summary/footer): it streams the
 records in order and stops at the first incomplete one (everything up to the last
@@ -52,7 +52,7 @@ def main():
                 out["png"].append(png_size(m.data) + [m.format])
             elif sch.name == "foxglove.RawImage":
                 assert len(m.data) == m.step * m.height
-                out["raw"].append([m.width, m.height, m.encoding, m.step])
+                out["raw"].append([m.width, m.height, m.encoding, m.step, ch.topic, m.frame_id])
             elif sch.name == "foxglove.Log":
                 out["logs"].append([m.level, m.message])
         elif ch.message_encoding == "json":

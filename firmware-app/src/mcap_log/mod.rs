@@ -34,6 +34,9 @@ pub const TOPIC_POSE: &str = "/irfront/pose";
 pub const TOPIC_SUMMARY: &str = "/irfront/burst/summary";
 /// Topic of the burst-averaged % variation image (`foxglove.RawImage`, 32FC1).
 pub const TOPIC_AVERAGE: &str = "/irfront/burst/average";
+/// Topic of the super-resolved burst average (`foxglove.RawImage`, 32FC1, on the grid
+/// refined by `[processing] superres_factor`; only when that is on).
+pub const TOPIC_SUPERRES: &str = "/irfront/burst/superres";
 /// Topic of the human-readable burst image (`foxglove.CompressedImage`, PNG).
 pub const TOPIC_HUMAN: &str = "/irfront/burst/image";
 /// Topic of the run counters.
@@ -95,6 +98,7 @@ struct Channels {
     pose: u16,
     summary: u16,
     average: u16,
+    superres: u16,
     human: u16,
     diagnostics: u16,
     log: u16,
@@ -235,6 +239,13 @@ impl McapSink {
                 TOPIC_AVERAGE,
             )
             .map_err(&e)?,
+            superres: proto(
+                &mut w,
+                "foxglove.RawImage",
+                foxglove::RAW_IMAGE_FDS,
+                TOPIC_SUPERRES,
+            )
+            .map_err(&e)?,
             human: proto(
                 &mut w,
                 "foxglove.CompressedImage",
@@ -348,6 +359,34 @@ impl McapSink {
         })
     }
 
+    /// `img` as a `foxglove.RawImage` (32FC1, little-endian) into `self.buf`.
+    fn raw_image(
+        &mut self,
+        img: &irfront_core::Image<f32>,
+        ns: u64,
+        frame_id: &str,
+    ) -> Result<(), RuntimeError> {
+        let (w, h) = img.size();
+        let mut data = Vec::with_capacity(w * h * 4);
+        for v in img.as_slice() {
+            data.extend_from_slice(&v.to_le_bytes());
+        }
+        let raw = foxglove::RawImage {
+            timestamp: Some(foxglove::Timestamp::from_ns(ns)),
+            frame_id: frame_id.into(),
+            width: w as u32,
+            height: h as u32,
+            encoding: "32FC1".into(),
+            step: (w * 4) as u32,
+            data,
+        };
+        self.buf.clear();
+        raw.encode(&mut self.buf).map_err(|e| RuntimeError::Mcap {
+            path: self.files.last().cloned().unwrap_or_default(),
+            source: ::mcap::McapError::Io(std::io::Error::other(e)),
+        })
+    }
+
     fn stamp(&mut self, t_s: f64) -> u64 {
         if t_s.is_finite() && t_s >= 0.0 {
             self.clock_ns = self.clock_ns.max((t_s * 1e9) as u64);
@@ -373,26 +412,12 @@ impl RecordSink for McapSink {
         let ns = self.stamp(rec.summary.t_end_s);
         self.json(&schemas::SummaryMsg::new(rec))?;
         self.write(|c| c.summary, ns)?;
-        let (w, h) = rec.average.size();
-        let mut data = Vec::with_capacity(w * h * 4);
-        for v in rec.average.as_slice() {
-            data.extend_from_slice(&v.to_le_bytes());
-        }
-        let raw = foxglove::RawImage {
-            timestamp: Some(foxglove::Timestamp::from_ns(ns)),
-            frame_id: "model_grid".into(),
-            width: w as u32,
-            height: h as u32,
-            encoding: "32FC1".into(),
-            step: (w * 4) as u32,
-            data,
-        };
-        self.buf.clear();
-        raw.encode(&mut self.buf).map_err(|e| RuntimeError::Mcap {
-            path: self.files.last().cloned().unwrap_or_default(),
-            source: ::mcap::McapError::Io(std::io::Error::other(e)),
-        })?;
+        self.raw_image(&rec.average, ns, "model_grid")?;
         self.write(|c| c.average, ns)?;
+        if let Some((img, _)) = &rec.superres {
+            self.raw_image(img, ns, "model_grid_superres")?;
+            self.write(|c| c.superres, ns)?;
+        }
         let mut png = std::mem::take(&mut self.png);
         let enc = png::encode_png16(&rec.human, &mut png);
         let img = foxglove::CompressedImage {
