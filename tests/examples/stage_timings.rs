@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use irfront_core::Image;
-use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_core::pipeline::Pipeline;
 use irfront_tools::sim::{SimCamera, SimOptions};
 
 fn main() {
@@ -33,12 +33,7 @@ fn main() {
     );
     for i in 0..cam.n_frames() {
         let info = cam.render_frame(i, &mut raw);
-        let meta = FrameMeta {
-            index: i as u64,
-            t_s: info.t_s,
-            burst: info.burst,
-            freestream_c: info.freestream_c,
-        };
+        let meta = info.meta(i);
         let t = std::time::Instant::now();
         let o = pipe.process_frame(&raw, meta).unwrap();
         let total = t.elapsed().as_secs_f64() * 1e3;

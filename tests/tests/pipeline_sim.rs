@@ -4,7 +4,7 @@
 //! `irfront_core::pipeline::Pipeline`, per-burst numbers compared with the true ones.
 
 use irfront_core::Image;
-use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_core::pipeline::Pipeline;
 use irfront_tools::sim::{SimCamera, SimOptions};
 
 /// Per-burst outcome.
@@ -45,12 +45,7 @@ fn run(scenario: &str, sensor: usize, bursts: usize, frames: usize, seed: u64) -
     let mut pose_errs: Vec<f64> = Vec::new();
     for i in 0..n {
         let info = cam.render_frame(i, &mut raw);
-        let meta = FrameMeta {
-            index: i as u64,
-            t_s: info.t_s,
-            burst: info.burst,
-            freestream_c: info.freestream_c,
-        };
+        let meta = info.meta(i);
         let truth_pose = cam.true_pose(i).unwrap();
         let bt = cam.burst_truth(info.burst as usize).unwrap().clone();
         let o = pipe.process_frame(&raw, meta).unwrap();

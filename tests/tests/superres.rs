@@ -6,7 +6,7 @@
 //! part of the model, and has its own samples in between.
 
 use irfront_core::Image;
-use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_core::pipeline::Pipeline;
 use irfront_tools::sim::{SimCamera, SimOptions};
 
 fn median(v: &mut [f64]) -> f64 {
@@ -44,12 +44,7 @@ fn superres_average_agrees_with_the_burst_average_on_the_shared_nodes() {
     let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
     for i in 0..cam.n_frames() {
         let info = cam.render_frame(i, &mut raw);
-        let meta = FrameMeta {
-            index: i as u64,
-            t_s: info.t_s,
-            burst: info.burst,
-            freestream_c: info.freestream_c,
-        };
+        let meta = info.meta(i);
         let o = pipe.process_frame(&raw, meta).unwrap();
         assert!(o.pose.is_ok(), "frame {i} posed");
         assert!(o.timings.superres > std::time::Duration::ZERO);

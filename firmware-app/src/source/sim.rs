@@ -63,12 +63,7 @@ impl FrameSource for SimSource {
         self.next += 1;
         let info = self.cam.render_frame(i, dst);
         self.pacer.wait_for(info.t_s);
-        Ok(Some(FrameMeta {
-            index: i as u64,
-            t_s: info.t_s,
-            burst: info.burst,
-            freestream_c: info.freestream_c,
-        }))
+        Ok(Some(info.meta(i)))
     }
 
     fn is_live(&self) -> bool {

@@ -57,6 +57,18 @@ pub struct SimFrameInfo {
     pub freestream_c: f64,
 }
 
+impl SimFrameInfo {
+    /// The pipeline's metadata for this frame, as frame number `index`.
+    pub fn meta(&self, index: usize) -> irfront_core::pipeline::FrameMeta {
+        irfront_core::pipeline::FrameMeta {
+            index: index as u64,
+            t_s: self.t_s,
+            burst: self.burst,
+            freestream_c: self.freestream_c,
+        }
+    }
+}
+
 /// Options of a simulated flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimOptions {
