@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use heapless::Vec as HVec;
 use irfront_core::Image;
-use irfront_core::burst::{BurstAverager, HumanImage};
+use irfront_core::burst::{BurstAverager, HumanImage, SuperResolver};
 use irfront_core::camera::CameraModel;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use irfront_core::front::FrontDetector;
@@ -37,7 +37,7 @@ use super::stats::Timing;
 /// the per-burst cost of a 20-frame burst with the unfused accumulation (upper bound).
 /// Not included: `BurstStats::finish` and the median front (< 0.1 ms; in
 /// `pipeline: finish_burst`).
-pub const KERNELS: [(&str, &str); 25] = [
+pub const KERNELS: [(&str, &str); 26] = [
     ("gauss_s2", "GaussianBlur σ2 (f32)"),
     ("gauss_s8", "GaussianBlur σ8 (f32)"),
     ("gauss_s24", "GaussianBlur σ24 (f32)"),
@@ -63,6 +63,7 @@ pub const KERNELS: [(&str, &str); 25] = [
     ("front_lowpass", "  front: low-pass"),
     ("front_gradient", "  front: gradient+projection"),
     ("front_select", "  front: selection"),
+    ("superres_x2", "superres ×2 remap+acc (opt.)"),
 ];
 
 /// Frames per burst of the `burst_products_20` row.
@@ -148,6 +149,9 @@ pub fn run_kernels(
     let mut grid_img = Image::new(g.width, g.height, f32::NAN);
     let mut grid_acc = Image::new(g.width, g.height, f32::NAN);
     let mut fused = BurstAverager::new(g.width, g.height);
+    // The optional super-resolver (`[processing] superres_factor = 2`): map build,
+    // Lanczos remap onto the 2× grid and accumulation, per frame.
+    let mut superres = SuperResolver::new(rig, 2)?;
     let mut alone = BurstAverager::new(g.width, g.height);
     let mut average = Image::new(g.width, g.height, f32::NAN);
     let mut human_img = Image::new(g.width, g.height, 0u16);
@@ -227,6 +231,11 @@ pub fn run_kernels(
                 alone.reset();
             }
             time(15, &mut || Ok(alone.add(&grid_img)?))?;
+            // Reset (outside the timing) so the sums never outgrow one burst.
+            superres.reset();
+            time(25, &mut || {
+                Ok(superres.add_frame(&var, &camera, &e.pose, &surface)?)
+            })?;
             if human.is_none() {
                 let sigma = HumanImage::sigma_grid_px(&map, rig.processing.lowpass_sigma_px);
                 human = sigma.and_then(|s| HumanImage::new(g, s).ok());
