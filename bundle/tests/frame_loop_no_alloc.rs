@@ -1,57 +1,15 @@
 //! The replay frame loop must not allocate: reading PGM frames through a
-//! [`FrameReader`] or [`read_frame_into`] into a caller-owned image is checked with a counting allocator that
-//! only counts on the test's own thread.
+//! [`FrameReader`] or [`read_frame_into`] into a caller-owned image is checked with a counting allocator, counting
+//! the test's own thread only (so that other tests' threads do not disturb it).
 
 #![allow(clippy::unwrap_used)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use irfront_bundle::{Bundle, BundleWriter, FrameReader, parse_rig, read_frame_into};
 use irfront_core::Image;
-
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if COUNTING.with(Cell::get) {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards every call unchanged to the system allocator; the only addition is
-// an atomic counter bump, which neither allocates nor touches the memory handed out.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as our caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use irfront_testkit::CountingAllocator;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 const RIG: &str = r#"
 [camera]
@@ -108,34 +66,30 @@ fn reading_pgm_frames_allocates_nothing() {
         .map(|i| bundle.frame_path(i))
         .collect();
 
-    ALLOCS.store(0, Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
     let mut sum = 0u64;
-    for _ in 0..3 {
-        for i in 0..bundle.frames.len() {
-            reader.read_frame(&bundle, i, &mut img).unwrap();
-            sum += u64::from(img.get(5, 7));
+    let ((), n) = A.count_in_thread(|| {
+        for _ in 0..3 {
+            for i in 0..bundle.frames.len() {
+                reader.read_frame(&bundle, i, &mut img).unwrap();
+                sum += u64::from(img.get(5, 7));
+            }
+            for i in 0..bundle.plates.len() {
+                reader.read_plate(&bundle, i, &mut img).unwrap();
+            }
+            // The stateless convenience streams through a stack buffer: no allocation either.
+            for p in &paths {
+                read_frame_into(p, &mut img).unwrap();
+                sum += u64::from(img.get(9, 3));
+            }
         }
-        for i in 0..bundle.plates.len() {
-            reader.read_plate(&bundle, i, &mut img).unwrap();
-        }
-        // The stateless convenience streams through a stack buffer: no allocation either.
-        for p in &paths {
-            read_frame_into(p, &mut img).unwrap();
-            sum += u64::from(img.get(9, 3));
-        }
-    }
-    COUNTING.with(|c| c.set(false));
-    let n = ALLOCS.load(Ordering::Relaxed);
+    });
     std::fs::remove_dir_all(&root).unwrap();
     assert!(sum > 0);
     assert_eq!(n, 0, "the frame loop allocated {n} times");
     assert_eq!(reader.scratch_bytes(), scratch);
 
     // The counter itself works: a deliberate allocation is seen.
-    COUNTING.with(|c| c.set(true));
-    let v = std::hint::black_box(vec![1u8; 64]);
-    COUNTING.with(|c| c.set(false));
+    let (v, n) = A.count_in_thread(|| std::hint::black_box(vec![1u8; 64]));
     assert_eq!(v.len(), 64);
-    assert!(ALLOCS.load(Ordering::Relaxed) >= 1);
+    assert_eq!(n, 1);
 }

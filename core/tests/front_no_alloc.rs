@@ -1,9 +1,6 @@
 //! The frame loop of the resample, front, statistics and burst stages must not
 //! allocate: a counting global allocator checks it after one warm-up frame.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use irfront_core::burst::{BurstAverager, HumanImage};
 use irfront_core::camera::CameraModel;
 use irfront_core::front::FrontDetector;
@@ -15,32 +12,10 @@ use irfront_core::resample::{GridMap, Lanczos};
 use irfront_core::stats::{BurstStats, FrameStats};
 use irfront_core::surface::Surface;
 use irfront_core::transform::Pose;
-
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call unchanged to the system allocator; only counts.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+use irfront_testkit::CountingAllocator;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 #[test]
 fn frame_loop_does_not_allocate() {
@@ -106,7 +81,7 @@ fn frame_loop_does_not_allocate() {
         .build()
         .expect("test");
     pool.install(|| frame(0));
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = A.allocations();
     pool.install(|| {
         for k in 1..4 {
             frame(k);
@@ -120,8 +95,8 @@ fn frame_loop_does_not_allocate() {
             .render(&avg_img, &median_front, None, &mut human_img)
             .expect("test");
     });
-    let after = ALLOCS.load(Ordering::SeqCst);
-    assert_eq!(after - before, 0, "allocations in the frame loop");
+    let n = A.allocations() - before;
+    assert_eq!(n, 0, "allocations in the frame loop");
     assert_eq!(det.scratch_bytes(), scratch0);
     assert_eq!(summary.n_used, 4);
     assert!(summary.dominant_xc.is_finite());

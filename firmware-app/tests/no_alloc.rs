@@ -13,9 +13,6 @@
 //! sensor (its renderer draws into the caller's slot).
 #![allow(clippy::unwrap_used)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
 use irfront::burst::BurstMode;
 use irfront::rig_io::identity_calibration;
 use irfront::runtime::{RunOptions, run};
@@ -26,62 +23,11 @@ use irfront::source::sim::SimSource;
 use irfront::source::{FrameSource, SourceError};
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_testkit::CountingAllocator;
 use irfront_tools::sim::SimOptions;
 
-struct Counting;
-static BT: AtomicBool = AtomicBool::new(false);
-thread_local! { static GUARD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) }; }
-
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-/// Sizes of the first allocations counted (to name the culprit in the failure message).
-static SIZES: [AtomicU64; 8] = [const { AtomicU64::new(0) }; 8];
-
-fn sizes() -> Vec<u64> {
-    SIZES.iter().map(|s| s.load(Ordering::Relaxed)).collect()
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            let i = ALLOCS.fetch_add(1, Ordering::Relaxed) as usize;
-            if i < SIZES.len() {
-                SIZES[i].store(l.size() as u64, Ordering::Relaxed);
-            }
-            if BT.load(Ordering::Relaxed) {
-                GUARD.with(|g| {
-                    if !g.get() {
-                        g.set(true);
-                        let was = COUNTING.swap(false, Ordering::SeqCst);
-                        let bt = std::backtrace::Backtrace::force_capture();
-                        let name = std::thread::current().name().map(|s| s.to_string());
-                        eprintln!("ALLOC {} in {:?}\n{bt}", l.size(), name);
-                        COUNTING.store(was, Ordering::SeqCst);
-                        g.set(false);
-                    }
-                });
-            }
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 const WARMUP: u64 = 25;
 const MEASURED: u64 = 40;
@@ -95,10 +41,10 @@ impl<S: FrameSource> FrameSource for Gate<S> {
     }
     fn next_frame(&mut self, dst: &mut Image<u16>) -> Result<Option<FrameMeta>, SourceError> {
         if self.1 == WARMUP {
-            COUNTING.store(true, Ordering::SeqCst);
+            A.start_recording();
         }
         if self.1 == WARMUP + MEASURED {
-            COUNTING.store(false, Ordering::SeqCst);
+            A.stop_recording();
         }
         self.1 += 1;
         self.0.next_frame(dst)
@@ -110,8 +56,8 @@ impl<S: FrameSource> FrameSource for Gate<S> {
 
 mod common;
 
-fn measure(src: Box<dyn FrameSource>, pipe: Pipeline) -> u64 {
-    ALLOCS.store(0, Ordering::SeqCst);
+/// Allocations (all threads) between frames `WARMUP` and `WARMUP + MEASURED`.
+fn measure(src: Box<dyn FrameSource>, pipe: Pipeline) -> usize {
     let opts = RunOptions {
         bursts: BurstMode::FramesPerBurst(10),
         report_to_stderr: false,
@@ -119,13 +65,14 @@ fn measure(src: Box<dyn FrameSource>, pipe: Pipeline) -> u64 {
         ..RunOptions::default()
     };
     let r = run(src, pipe, vec![Box::new(NullSink)], opts).unwrap();
-    COUNTING.store(false, Ordering::SeqCst);
+    A.stop_recording();
     assert!(r.diagnostics.processed >= WARMUP + MEASURED);
-    ALLOCS.load(Ordering::SeqCst)
+    A.recorded()
 }
 
 fn main() {
-    BT.store(std::env::var_os("NOALLOC_BT").is_some(), Ordering::SeqCst);
+    // NOALLOC_BT=1: print a backtrace of every allocation counted.
+    A.set_backtraces(std::env::var_os("NOALLOC_BT").is_some());
     // One test function: the counter is global, so the two sources run one after the
     // other.
     let (w, h) = (96, 64);
@@ -145,7 +92,7 @@ fn main() {
         n,
         0,
         "pattern source: {n} allocations in {MEASURED} steady-state frames, sizes {:?}",
-        sizes()
+        A.recorded_sizes()
     );
 
     let opts = SimOptions {
@@ -164,7 +111,7 @@ fn main() {
         n,
         0,
         "sim source: {n} allocations in {MEASURED} steady-state frames, sizes {:?}",
-        sizes()
+        A.recorded_sizes()
     );
     println!("1 passed, 0 failed");
 }

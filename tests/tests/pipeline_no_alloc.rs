@@ -7,38 +7,13 @@
 //! outside the pool would go through rayon's injector queue, which allocates blocks).
 #![allow(clippy::unwrap_used)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_testkit::CountingAllocator;
 use irfront_tools::sim::{SimCamera, SimOptions};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call unchanged to the system allocator; it only counts.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 #[test]
 fn steady_state_pipeline_does_not_allocate() {
@@ -88,14 +63,8 @@ fn steady_state_pipeline_does_not_allocate() {
         let b0 = frames[0].1.burst;
         let b1 = frames.last().unwrap().1.burst;
         assert_eq!(run_burst(b0), 3, "warm-up burst posed");
-        let before = ALLOCS.load(Ordering::SeqCst);
-        let posed = run_burst(b1);
-        let after = ALLOCS.load(Ordering::SeqCst);
+        let (posed, n) = A.count_in(|| run_burst(b1));
         assert_eq!(posed, 3);
-        assert_eq!(
-            after - before,
-            0,
-            "allocations in the steady-state frame loop"
-        );
+        assert_eq!(n, 0, "allocations in the steady-state frame loop");
     });
 }
