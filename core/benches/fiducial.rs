@@ -7,10 +7,7 @@
 //! It also writes the frame and its truth to `$IRFRONT_FIDUCIAL_DUMP` (default
 //! `/tmp/irfront_fiducial_1024`) `.f32` (raw little-endian, row-major) and `.json`,
 //! for `core/benches/opencv_fiducial.py` to run OpenCV on the same pixels.
-#![allow(unsafe_code)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use heapless::Vec as HVec;
@@ -26,38 +23,11 @@ use irfront_core::fiducial::{
 use irfront_core::kernels::{GaussianBlur, median3, sobel};
 use irfront_core::quad::Quad;
 use irfront_core::rig::Polarity;
+use irfront_testkit::CountingAllocator;
 
 /// Counts allocations made through the global allocator.
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged, so
-// `System`'s guarantees carry over; the counter is a relaxed atomic with no other effect.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded verbatim (see the impl's comment).
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded verbatim.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded verbatim.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded verbatim.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 fn corner_rms(found: &[Quad], truth: &[[[f64; 2]; 4]]) -> (usize, f64) {
     let (mut n, mut ss) = (0, 0.0);
@@ -215,15 +185,15 @@ fn timed(
     det.detect_tracked(img, &prev, out).expect("detect");
     let scratch = det.scratch_bytes();
 
-    let c0 = ALLOCS.load(Ordering::Relaxed);
+    let c0 = A.allocations();
     det.detect_full(img, out).expect("detect");
-    let c1 = ALLOCS.load(Ordering::Relaxed);
+    let c1 = A.allocations();
     det.detect_tracked(img, &prev, out).expect("detect");
-    let c2 = ALLOCS.load(Ordering::Relaxed);
+    let c2 = A.allocations();
     println!("allocations: full {}, tracked {}", c1 - c0, c2 - c1);
     let mut full = Vec::with_capacity(n_full);
     let mut tracked = Vec::with_capacity(n_tracked);
-    let a0 = ALLOCS.load(Ordering::Relaxed);
+    let a0 = A.allocations();
     for _ in 0..n_full {
         let t = Instant::now();
         det.detect_full(img, out).expect("detect");
@@ -239,7 +209,7 @@ fn timed(
         px_tracked = st.pixels_searched;
         tracked.push(t.elapsed());
     }
-    let allocs = ALLOCS.load(Ordering::Relaxed) - a0;
+    let allocs = A.allocations() - a0;
     let (n_tr_found, rms_tr) = corner_rms(out, truth);
     let (fmin, fmed) = stats(full);
     let (tmin, tmed) = stats(tracked);

@@ -6,9 +6,7 @@
 //! front-end, and heap allocations per call of each fast path (a counting allocator).
 //! The OpenCV side-by-side is `core/benches/opencv_kernels.py`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use irfront_core::Image;
@@ -19,32 +17,16 @@ use irfront_core::kernels::{
 use irfront_core::radiometry::lut::PlanckLut;
 use irfront_core::radiometry::{BadPixel, PlanckCurve, RadiometricCalibration, Radiometry};
 use irfront_core::rig::ProcessingSpec;
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call unchanged to the system allocator; only counts.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-}
+use irfront_testkit::CountingAllocator;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 const N: usize = 1024;
 
 fn time(mut f: impl FnMut()) -> (f64, f64) {
     f(); // warm-up
-    let a0 = ALLOCS.load(Ordering::Relaxed);
+    let a0 = A.allocations();
     let mut best = Duration::MAX;
     let start = Instant::now();
     let mut runs = 0usize;
@@ -54,7 +36,7 @@ fn time(mut f: impl FnMut()) -> (f64, f64) {
         best = best.min(t.elapsed());
         runs += 1;
     }
-    let allocs = (ALLOCS.load(Ordering::Relaxed) - a0) as f64 / runs as f64;
+    let allocs = (A.allocations() - a0) as f64 / runs as f64;
     (best.as_secs_f64() * 1e3, allocs)
 }
 

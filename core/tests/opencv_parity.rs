@@ -17,9 +17,6 @@
 //! The last test checks that [`PoseSolver::solve`] allocates nothing, with a counting
 //! global allocator (per thread, so other tests running in parallel do not count).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use irfront_core::camera::CameraModel;
 use irfront_core::pose::PoseSolver;
 use irfront_core::pose::pnp::{LmConfig, refine_pose_lm};
@@ -29,43 +26,12 @@ use irfront_core::rig::{
     Rig,
 };
 use irfront_core::transform::{Pose, RotationJacobian};
+use irfront_testkit::CountingAllocator;
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards every call unchanged to the system allocator; the only addition is a
-// thread-local counter bump (const-initialised `Cell`s, which never allocate), so every
-// pointer, layout and size contract is exactly the system allocator's.
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCS.with(|a| a.set(a.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCS.with(|a| a.set(a.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: CountingAllocator = CountingAllocator::new();
 
 #[derive(Deserialize)]
 struct Camera {
@@ -363,13 +329,13 @@ fn solve_allocates_nothing() {
     with_distractor.push(d);
     let two = q[..2].to_vec();
     assert!(solver.solve(&q).is_ok());
-    COUNTING.with(|f| f.set(true));
-    for _ in 0..10 {
-        let a = solver.solve(&q);
-        let b = solver.solve(&with_distractor);
-        let e = solver.solve(&two);
-        assert!(a.is_ok() && b.is_ok() && e.is_err());
-    }
-    COUNTING.with(|f| f.set(false));
-    assert_eq!(ALLOCS.with(Cell::get), 0, "solve allocated");
+    let ((), n) = A.count_in_thread(|| {
+        for _ in 0..10 {
+            let a = solver.solve(&q);
+            let b = solver.solve(&with_distractor);
+            let e = solver.solve(&two);
+            assert!(a.is_ok() && b.is_ok() && e.is_err());
+        }
+    });
+    assert_eq!(n, 0, "solve allocated");
 }
