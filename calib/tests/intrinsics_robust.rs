@@ -5,9 +5,12 @@
 
 use irfront_calib::intrinsics::synth::{BoardRender, render_board, true_corners};
 use irfront_calib::intrinsics::{IntrinsicsError, find_chessboard_corners};
+use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
-use nalgebra::{Rotation3, Vector3};
+
+mod common;
+use common::{assert_lattice_order, match_rms, pose};
 
 /// A small sensor keeps rendering fast.
 fn small_camera() -> CameraModel {
@@ -22,67 +25,52 @@ fn small_camera() -> CameraModel {
     }
 }
 
-fn pose(r: &BoardRender, roll: f64, ax: f64, ay: f64, at: [f64; 3]) -> Pose {
-    let rot = Rotation3::from_euler_angles(ax.to_radians(), ay.to_radians(), 0.0)
-        * Rotation3::from_axis_angle(&Vector3::z_axis(), roll.to_radians());
-    let c = Vector3::new(
-        0.5 * (r.cols - 1) as f64 * r.square_mm,
-        0.5 * (r.rows - 1) as f64 * r.square_mm,
-        0.0,
-    );
-    Pose::from_rt(rot.matrix(), Vector3::new(at[0], at[1], at[2]) - rot * c)
-}
-
 /// RMS against the truth after nearest matching, and that the order is a lattice
 /// labelling with corner 0 at the smallest u + v among the four board corners that
 /// are allowed (the orientation-preserving ones).
 fn check(det: &[[f64; 2]], truth: &[[f64; 2]], cols: usize, rows: usize) -> f64 {
-    let mut sum = 0.0;
-    let mut idx = Vec::new();
-    for d in det {
-        let (k, e) = truth
-            .iter()
-            .enumerate()
-            .map(|(k, t)| (k, (t[0] - d[0]).powi(2) + (t[1] - d[1]).powi(2)))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap();
-        sum += e;
-        idx.push(k);
-    }
-    let mut sorted = idx.clone();
-    sorted.sort_unstable();
-    sorted.dedup();
-    assert_eq!(sorted.len(), cols * rows, "a truth corner matched twice");
-    let cr = |k: usize| ((k % cols) as i64, (k / cols) as i64);
-    let (o, a, b) = (cr(idx[0]), cr(idx[1]), cr(idx[cols]));
-    let (ex, ey) = ((a.0 - o.0, a.1 - o.1), (b.0 - o.0, b.1 - o.1));
-    assert_eq!(ex.0 * ey.1 - ex.1 * ey.0, 1, "mirrored labelling");
-    for (k, &t) in idx.iter().enumerate() {
-        let (c, r) = ((k % cols) as i64, (k / cols) as i64);
-        assert_eq!(
-            cr(t),
-            (o.0 + c * ex.0 + r * ey.0, o.1 + c * ex.1 + r * ey.1)
-        );
-    }
+    let (rms, idx) = match_rms(det, truth);
+    assert_lattice_order(&idx, cols, rows);
     // Clockwise from first axis to second in the image.
     let d1 = [det[1][0] - det[0][0], det[1][1] - det[0][1]];
     let d2 = [det[cols][0] - det[0][0], det[cols][1] - det[0][1]];
     assert!(d1[0] * d2[1] - d1[1] * d2[0] > 0.0, "not clockwise");
-    (sum / det.len() as f64).sqrt()
+    rms
+}
+
+/// The 7 × 5 board of 20 mm squares most tests use: noise 0.01, 4× supersampling,
+/// blur `blur_sigma` px.
+fn board_7x5(blur_sigma: f64) -> BoardRender {
+    BoardRender {
+        cols: 7,
+        rows: 5,
+        square_mm: 20.0,
+        blur_sigma,
+        noise_sigma: 0.01,
+        supersample: 4,
+        ..BoardRender::default()
+    }
+}
+
+/// Detects board `r` in `img` (rendered at pose `p`), panicking with `what` if it is
+/// not found, and [`check`]s it against the truth; returns the detection and its RMS.
+fn detect(
+    cam: &CameraModel,
+    p: &Pose,
+    r: &BoardRender,
+    img: &Image<f32>,
+    what: &str,
+) -> (Vec<[f64; 2]>, f64) {
+    let det =
+        find_chessboard_corners(img, r.cols, r.rows).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let rms = check(&det, &true_corners(cam, p, r), r.cols, r.rows);
+    (det, rms)
 }
 
 #[test]
 fn every_in_plane_rotation_is_found_and_ordered() {
     let cam = small_camera();
-    let r = BoardRender {
-        cols: 7,
-        rows: 5,
-        square_mm: 20.0,
-        blur_sigma: 1.0,
-        noise_sigma: 0.01,
-        supersample: 4,
-        ..BoardRender::default()
-    };
+    let r = board_7x5(1.0);
     let mut worst: f64 = 0.0;
     for step in 0..12 {
         let roll = 30.0 * step as f64 + 7.0;
@@ -95,9 +83,7 @@ fn every_in_plane_rotation_is_found_and_ordered() {
                 ..r
             },
         );
-        let det = find_chessboard_corners(&img, r.cols, r.rows)
-            .unwrap_or_else(|e| panic!("roll {roll}: {e}"));
-        let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+        let (_, rms) = detect(&cam, &p, &r, &img, &format!("roll {roll}"));
         worst = worst.max(rms);
     }
     eprintln!("worst corner rms over 12 rolls: {worst:.4} px");
@@ -133,8 +119,7 @@ fn low_contrast_heavy_noise_and_blur() {
                 ..r
             },
         );
-        let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
-        let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+        let (_, rms) = detect(&cam, &p, &r, &img, &format!("low contrast view {k}"));
         eprintln!("low contrast view {k}: rms {rms:.4} px");
         // Measured 0.136–0.149 px (gradient orthogonality alone: 0.23–0.25).
         assert!(rms < 0.2, "{rms}");
@@ -158,8 +143,7 @@ fn inverted_polarity_and_square_board() {
     };
     let p = pose(&r, 123.0, 20.0, 15.0, [0.0, 0.0, 400.0]);
     let img = render_board(&cam, &p, &r);
-    let det = find_chessboard_corners(&img, 6, 6).unwrap();
-    let rms = check(&det, &true_corners(&cam, &p, &r), 6, 6);
+    let (det, rms) = detect(&cam, &p, &r, &img, "inverted 6 × 6");
     assert!(rms < 0.1, "{rms}");
     // Corner 0 is the allowed board corner with the smallest u + v.
     let s = |q: [f64; 2]| q[0] + q[1];
@@ -221,15 +205,7 @@ fn detection_time_on_640x512() {
 #[test]
 fn uneven_heating_gradient_and_hot_spot() {
     let cam = small_camera();
-    let r = BoardRender {
-        cols: 7,
-        rows: 5,
-        square_mm: 20.0,
-        blur_sigma: 1.2,
-        noise_sigma: 0.01,
-        supersample: 4,
-        ..BoardRender::default()
-    };
+    let r = board_7x5(1.2);
     let p = pose(&r, 63.0, 20.0, -15.0, [0.0, 0.0, 400.0]);
     let mut img = render_board(&cam, &p, &r);
     // A left-to-right ramp as large as the square contrast, and a warm blob.
@@ -241,8 +217,7 @@ fn uneven_heating_gradient_and_hot_spot() {
             img.set(x, y, img.get(x, y) + ramp + blob);
         }
     }
-    let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
-    let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
+    let (_, rms) = detect(&cam, &p, &r, &img, "uneven heating");
     eprintln!("uneven heating: rms {rms:.4} px");
     assert!(rms < 0.1, "{rms}");
 }
@@ -250,27 +225,14 @@ fn uneven_heating_gradient_and_hot_spot() {
 #[test]
 fn heavy_blur_and_steep_tilt() {
     let cam = small_camera();
-    let r = BoardRender {
-        cols: 7,
-        rows: 5,
-        square_mm: 20.0,
-        blur_sigma: 2.5,
-        noise_sigma: 0.01,
-        supersample: 4,
-        ..BoardRender::default()
-    };
+    let r = board_7x5(2.5);
     let p = pose(&r, 30.0, 10.0, 5.0, [0.0, 0.0, 380.0]);
     let img = render_board(&cam, &p, &r);
-    let det = find_chessboard_corners(&img, r.cols, r.rows).unwrap();
-    let blur_rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
-    let r2 = BoardRender {
-        blur_sigma: 1.0,
-        ..r
-    };
+    let (_, blur_rms) = detect(&cam, &p, &r, &img, "blur 2.5 px");
+    let r2 = board_7x5(1.0);
     let p = pose(&r2, -20.0, 50.0, 0.0, [0.0, 0.0, 330.0]);
     let img = render_board(&cam, &p, &r2);
-    let det = find_chessboard_corners(&img, r2.cols, r2.rows).unwrap();
-    let tilt_rms = check(&det, &true_corners(&cam, &p, &r2), r2.cols, r2.rows);
+    let (_, tilt_rms) = detect(&cam, &p, &r2, &img, "tilt 50°");
     eprintln!("blur 2.5 px: rms {blur_rms:.4} px; tilt 50°: rms {tilt_rms:.4} px");
     assert!(blur_rms < 0.1 && tilt_rms < 0.1);
 }
@@ -278,29 +240,16 @@ fn heavy_blur_and_steep_tilt() {
 #[test]
 fn small_squares_down_to_8_px() {
     let cam = small_camera();
-    let r = BoardRender {
-        cols: 7,
-        rows: 5,
-        square_mm: 20.0,
-        blur_sigma: 1.0,
-        noise_sigma: 0.01,
-        supersample: 4,
-        ..BoardRender::default()
-    };
+    let r = board_7x5(1.0);
     // Measured: 13.2 / 11.0 / 9.4 / 8.2 px squares → 0.030 / 0.030 / 0.036 / 0.039 px.
     let mut out = Vec::new();
     for z in [500.0, 600.0, 700.0, 800.0] {
         let p = pose(&r, 25.0, 15.0, 10.0, [0.0, 0.0, z]);
         let img = render_board(&cam, &p, &r);
         let sq_px = 20.0 * cam.fx / z;
-        match find_chessboard_corners(&img, r.cols, r.rows) {
-            Ok(det) => {
-                let rms = check(&det, &true_corners(&cam, &p, &r), r.cols, r.rows);
-                out.push(format!("{sq_px:.1} px squares: rms {rms:.4}"));
-                assert!(rms < 0.06, "{sq_px} px squares: {rms}");
-            }
-            Err(e) => panic!("{sq_px:.1} px squares: {e}"),
-        }
+        let (_, rms) = detect(&cam, &p, &r, &img, &format!("{sq_px:.1} px squares"));
+        out.push(format!("{sq_px:.1} px squares: rms {rms:.4}"));
+        assert!(rms < 0.06, "{sq_px} px squares: {rms}");
     }
     eprintln!("{out:#?}");
 }

@@ -11,8 +11,9 @@ use irfront_calib::intrinsics::{IntrinsicsError, load_image, run, write_camera_t
 use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::rig::CameraSpec;
-use irfront_core::transform::Pose;
-use nalgebra::{Rotation3, Vector3};
+
+mod common;
+use common::pose;
 
 fn tmp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("irfront-intrinsics-{tag}-{}", std::process::id()));
@@ -31,17 +32,6 @@ fn camera() -> CameraModel {
         width: 640,
         height: 512,
     }
-}
-
-fn pose(r: &BoardRender, roll: f64, ax: f64, ay: f64, at: [f64; 3]) -> Pose {
-    let rot = Rotation3::from_euler_angles(ax.to_radians(), ay.to_radians(), 0.0)
-        * Rotation3::from_axis_angle(&Vector3::z_axis(), roll.to_radians());
-    let c = Vector3::new(
-        0.5 * (r.cols - 1) as f64 * r.square_mm,
-        0.5 * (r.rows - 1) as f64 * r.square_mm,
-        0.0,
-    );
-    Pose::from_rt(rot.matrix(), Vector3::new(at[0], at[1], at[2]) - rot * c)
 }
 
 fn to_u8(img: &Image<f32>) -> Vec<u8> {
