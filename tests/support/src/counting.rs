@@ -181,8 +181,12 @@ fn trace(size: usize) {
         let printed = std::panic::catch_unwind(|| {
             let bt = Backtrace::force_capture();
             let name = std::thread::current().name().map(str::to_owned);
+            let mut err = std::io::stderr();
             // An unwritable stderr is not worth a failure here.
-            let _ = writeln!(std::io::stderr(), "irfront-testkit: allocation of {size} bytes on thread {name:?} (backtrace on):\n{bt}");
+            let _ = writeln!(
+                err,
+                "irfront-testkit: {size}-byte allocation on {name:?}:\n{bt}"
+            );
         });
         busy.set(false);
         if printed.is_err() {
@@ -366,7 +370,7 @@ mod tests {
             let stderr = String::from_utf8_lossy(&out.stderr);
             assert!(out.status.success(), "child failed:\n{stderr}");
             assert!(
-                stderr.contains("irfront-testkit: allocation of 12345 bytes"),
+                stderr.contains("irfront-testkit: 12345-byte allocation"),
                 "{stderr}"
             );
             return;
