@@ -1,6 +1,7 @@
 //! Fixed memory: after a warm-up burst, the whole pipeline — radiometry, fiducials,
 //! pose, grid map, Lanczos, front, statistics, burst average and human image — runs
-//! frames and closes bursts without a single heap allocation (counting allocator).
+//! frames and closes bursts without a single heap allocation (counting allocator); also
+//! with the optional super-resolved average on (`[processing] superres_factor = 2`).
 //!
 //! The frames are rendered by the simulator before counting starts; the pipeline runs
 //! inside a dedicated rayon pool, as the runtime's processing thread does (a thread
@@ -8,7 +9,7 @@
 #![allow(clippy::unwrap_used)]
 
 use irfront_core::Image;
-use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_core::pipeline::Pipeline;
 use irfront_testkit::CountingAllocator;
 use irfront_tools::sim::{SimCamera, SimOptions};
 
@@ -17,6 +18,15 @@ static A: CountingAllocator = CountingAllocator::new();
 
 #[test]
 fn steady_state_pipeline_does_not_allocate() {
+    steady_state(0);
+}
+
+#[test]
+fn steady_state_pipeline_with_superres_does_not_allocate() {
+    steady_state(2);
+}
+
+fn steady_state(superres_factor: usize) {
     let opts = SimOptions {
         seed: 5,
         bursts: 2,
@@ -25,21 +35,14 @@ fn steady_state_pipeline_does_not_allocate() {
         ..SimOptions::default()
     };
     let mut cam = SimCamera::new("flight", opts).unwrap();
-    let rig = cam.rig().clone();
+    let mut rig = cam.rig().clone();
+    rig.processing.superres_factor = superres_factor;
     let calib = cam.fitted_calibration().unwrap();
     let mut frames = Vec::new();
     for i in 0..cam.n_frames() {
         let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
         let info = cam.render_frame(i, &mut raw);
-        frames.push((
-            raw,
-            FrameMeta {
-                index: i as u64,
-                t_s: info.t_s,
-                burst: info.burst,
-                freestream_c: info.freestream_c,
-            },
-        ));
+        frames.push((raw, info.meta(i)));
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
@@ -58,6 +61,7 @@ fn steady_state_pipeline_does_not_allocate() {
             }
             let p = pipe.finish_burst().unwrap();
             assert!(p.summary.dominant_xc.is_finite());
+            assert_eq!(p.superres.is_some(), superres_factor > 0);
             posed
         };
         let b0 = frames[0].1.burst;
