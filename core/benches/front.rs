@@ -42,19 +42,7 @@ fn main() {
     let mut human = HumanImage::new(g, 48.0).expect("human");
     let mut human_img = Image::new(g.width, g.height, 0u16);
     let mut mf = FrontLine::new(g.height);
-    let mut summary = BurstSummary {
-        burst: 0,
-        n_frames: 0,
-        n_used: 0,
-        dominant_xc: f64::NAN,
-        uncertainty_xc: f64::NAN,
-        sem_xc: f64::NAN,
-        mean_xc: f64::NAN,
-        median_xc: f64::NAN,
-        t_start_s: f64::NAN,
-        t_end_s: f64::NAN,
-        frame_dominants_xc: Vec::with_capacity(MAX_FRAMES_PER_BURST),
-    };
+    let mut summary = BurstSummary::empty(MAX_FRAMES_PER_BURST);
     println!(
         "detector scratch: {:.1} MB",
         det.scratch_bytes() as f64 / 1e6

@@ -88,3 +88,24 @@ pub struct BurstSummary {
     /// Per-frame dominant x/c of the frames used.
     pub frame_dominants_xc: Vec<f64>,
 }
+
+impl BurstSummary {
+    /// An empty summary (burst 0, no frames, every number NaN) whose per-frame list
+    /// holds `capacity` dominants without reallocating (the pipeline uses
+    /// [`crate::pipeline::MAX_FRAMES_PER_BURST`]).
+    pub fn empty(capacity: usize) -> Self {
+        Self {
+            burst: 0,
+            n_frames: 0,
+            n_used: 0,
+            dominant_xc: f64::NAN,
+            uncertainty_xc: f64::NAN,
+            sem_xc: f64::NAN,
+            mean_xc: f64::NAN,
+            median_xc: f64::NAN,
+            t_start_s: f64::NAN,
+            t_end_s: f64::NAN,
+            frame_dominants_xc: Vec::with_capacity(capacity),
+        }
+    }
+}

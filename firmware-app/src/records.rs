@@ -81,19 +81,7 @@ impl BurstRecord {
     /// An empty record for `grid`, with room for a super-resolved average on `fine`.
     pub fn with_superres(grid: &Grid, fine: Option<Grid>) -> Self {
         Self {
-            summary: BurstSummary {
-                burst: 0,
-                n_frames: 0,
-                n_used: 0,
-                dominant_xc: f64::NAN,
-                uncertainty_xc: f64::NAN,
-                sem_xc: f64::NAN,
-                mean_xc: f64::NAN,
-                median_xc: f64::NAN,
-                t_start_s: f64::NAN,
-                t_end_s: f64::NAN,
-                frame_dominants_xc: Vec::with_capacity(MAX_FRAMES_PER_BURST),
-            },
+            summary: BurstSummary::empty(MAX_FRAMES_PER_BURST),
             average: Image::new(grid.width, grid.height, f32::NAN),
             human: Image::new(grid.width, grid.height, 0),
             superres: fine.map(|g| (Image::new(g.width, g.height, f32::NAN), g)),

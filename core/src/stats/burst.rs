@@ -217,19 +217,7 @@ mod tests {
     use super::*;
 
     fn summary() -> BurstSummary {
-        BurstSummary {
-            burst: 0,
-            n_frames: 0,
-            n_used: 0,
-            dominant_xc: f64::NAN,
-            uncertainty_xc: f64::NAN,
-            sem_xc: f64::NAN,
-            mean_xc: f64::NAN,
-            median_xc: f64::NAN,
-            t_start_s: f64::NAN,
-            t_end_s: f64::NAN,
-            frame_dominants_xc: Vec::with_capacity(MAX_FRAMES_PER_BURST),
-        }
+        BurstSummary::empty(MAX_FRAMES_PER_BURST)
     }
 
     #[test]
