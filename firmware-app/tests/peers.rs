@@ -5,10 +5,12 @@
 
 mod common;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+/// The `[bursts]` table of a burst every 5 frames.
+const FIVE_FRAME_BURSTS: &str = "mode = \"frames\"\nframes_per_burst = 5";
 
 struct Killed(Child);
 
@@ -19,22 +21,105 @@ impl Drop for Killed {
     }
 }
 
+/// Starts `socat` with two linked ptys at the paths `a` and `b` and waits for both.
+fn socat(a: &Path, b: &Path) -> Killed {
+    let child = Command::new("socat")
+        .arg(format!("pty,raw,echo=0,link={}", a.display()))
+        .arg(format!("pty,raw,echo=0,link={}", b.display()))
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("socat starts");
+    let child = Killed(child);
+    let t = Instant::now();
+    while !(a.exists() && b.exists()) {
+        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
 /// Starts `socat` with two linked ptys `dir/air` and `dir/ground`.
 fn pty_pair(dir: &Path) -> (Killed, PathBuf, PathBuf) {
     let air = dir.join("air");
     let ground = dir.join("ground");
-    let child = Command::new("socat")
-        .arg(format!("pty,raw,echo=0,link={}", air.display()))
-        .arg(format!("pty,raw,echo=0,link={}", ground.display()))
-        .stderr(Stdio::null())
+    (socat(&air, &ground), air, ground)
+}
+
+/// Writes the rig and `dir/flight.toml` for `irfront run`: the 64×48 pattern source at
+/// `fps`, identity calibration, MCAP files in `dir/mcap` flushed every 0.2 s, MAVLink
+/// on the pty `serial` if given, and `bursts` as the `[bursts]` table's lines.
+fn flight_config(dir: &Path, fps: u32, serial: Option<&Path>, bursts: &str) -> PathBuf {
+    let rig = common::write_rig(dir, &common::small_rig(64, 48));
+    let telemetry = serial
+        .map(|s| format!("[telemetry]\nserial = \"{}\"\n", s.display()))
+        .unwrap_or_default();
+    let cfg = dir.join("flight.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            r#"
+rig = "{rig}"
+[source]
+kind = "pattern"
+width = 64
+height = 48
+fps = {fps}
+[calibration]
+identity = true
+[mcap]
+dir = "{mcap}"
+flush_s = 0.2
+{telemetry}[bursts]
+{bursts}
+"#,
+            rig = rig.display(),
+            mcap = dir.join("mcap").display(),
+        ),
+    )
+    .unwrap();
+    cfg
+}
+
+/// Starts `irfront run --config cfg`, its stderr to `stderr`.
+fn irfront_run(cfg: &Path, stderr: impl Into<Stdio>) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("run")
+        .arg("--config")
+        .arg(cfg)
+        .stderr(stderr)
         .spawn()
-        .expect("socat starts");
-    let t = Instant::now();
-    while !(air.exists() && ground.exists()) {
-        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
-        std::thread::sleep(Duration::from_millis(20));
+        .expect("irfront run starts")
+}
+
+/// Sends SIGTERM (what systemd sends) to `child` and waits up to 10 s for it to exit.
+fn sigterm_and_wait(child: &mut Child) -> std::process::ExitStatus {
+    let k = Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "irfront did not stop on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(50));
     }
-    (Killed(child), air, ground)
+}
+
+/// The one MCAP file `irfront run` wrote into `dir/mcap`.
+fn only_mcap(dir: &Path) -> PathBuf {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    files.remove(0)
 }
 
 /// Starts the ground script and waits until it listens.
@@ -161,43 +246,8 @@ fn run_captures_on_command_and_survives_kill_9() {
     }
     let dir = common::scratch("run-command");
     let (_socat, air, gnd) = pty_pair(&dir);
-    let rig = common::write_rig(&dir, &common::small_rig(64, 48));
-    let cfg = dir.join("flight.toml");
-    let mut f = std::fs::File::create(&cfg).unwrap();
-    write!(
-        f,
-        r#"
-rig = "{rig}"
-[source]
-kind = "pattern"
-width = 64
-height = 48
-fps = 50
-[calibration]
-identity = true
-[mcap]
-dir = "{mcap}"
-flush_s = 0.2
-[telemetry]
-serial = "{air}"
-[bursts]
-mode = "command"
-"#,
-        rig = rig.display(),
-        mcap = dir.join("mcap").display(),
-        air = air.display()
-    )
-    .unwrap();
-    drop(f);
-    let irfront = Killed(
-        Command::new(env!("CARGO_BIN_EXE_irfront"))
-            .arg("run")
-            .arg("--config")
-            .arg(&cfg)
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("irfront run starts"),
-    );
+    let cfg = flight_config(&dir, 50, Some(&air), r#"mode = "command""#);
+    let irfront = Killed(irfront_run(&cfg, Stdio::piped()));
     let g = ground(
         &gnd,
         &["--bursts", "1", "--capture", "5", "--timeout", "20"],
@@ -212,12 +262,7 @@ mode = "command"
     let mut child = irfront;
     child.0.kill().expect("kill -9");
     let _ = child.0.wait();
-    let files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    assert_eq!(files.len(), 1, "{files:?}");
-    let m = read_mcap(&files[0], true);
+    let m = read_mcap(&only_mcap(&dir), true);
     assert_eq!(m["topics"]["/irfront/front"], 5, "{m}");
     assert_eq!(m["topics"]["/irfront/burst/summary"], 1, "{m}");
     assert_eq!(m["summary_burst"][0][1], 5, "{m}");
@@ -236,64 +281,12 @@ fn run_stops_cleanly_on_sigterm() {
         return;
     }
     let dir = common::scratch("run-sigterm");
-    let rig = common::write_rig(&dir, &common::small_rig(64, 48));
-    let cfg = dir.join("flight.toml");
-    std::fs::write(
-        &cfg,
-        format!(
-            r#"
-rig = "{rig}"
-[source]
-kind = "pattern"
-width = 64
-height = 48
-fps = 50
-[calibration]
-identity = true
-[mcap]
-dir = "{mcap}"
-flush_s = 0.2
-[bursts]
-mode = "frames"
-frames_per_burst = 5
-"#,
-            rig = rig.display(),
-            mcap = dir.join("mcap").display(),
-        ),
-    )
-    .unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_irfront"))
-        .arg("run")
-        .arg("--config")
-        .arg(&cfg)
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("irfront run starts");
+    let cfg = flight_config(&dir, 50, None, FIVE_FRAME_BURSTS);
+    let mut child = irfront_run(&cfg, Stdio::piped());
     std::thread::sleep(Duration::from_millis(1500));
-    let k = Command::new("kill")
-        .arg("-TERM")
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(k.success());
-    let t0 = std::time::Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(10),
-            "irfront did not stop on SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let status = sigterm_and_wait(&mut child);
     assert!(status.success(), "exit status {status:?}");
-    let files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    assert_eq!(files.len(), 1, "{files:?}");
-    let m = read_mcap(&files[0], false);
+    let m = read_mcap(&only_mcap(&dir), false);
     assert!(m["topics"]["/irfront/front"].as_u64().unwrap() >= 5, "{m}");
     assert!(
         m["topics"]["/irfront/burst/summary"].as_u64().unwrap() >= 1,
@@ -314,45 +307,12 @@ fn run_reopens_the_serial_link_after_the_pty_vanishes() {
     }
     let dir = common::scratch("link-loss");
     let (socat, air, gnd) = pty_pair(&dir);
-    let rig = common::write_rig(&dir, &common::small_rig(64, 48));
-    let cfg = dir.join("flight.toml");
-    std::fs::write(
-        &cfg,
-        format!(
-            r#"
-rig = "{rig}"
-[source]
-kind = "pattern"
-width = 64
-height = 48
-fps = 25
-[calibration]
-identity = true
-[mcap]
-dir = "{mcap}"
-flush_s = 0.2
-[telemetry]
-serial = "{air}"
-[bursts]
-mode = "frames"
-frames_per_burst = 5
-"#,
-            rig = rig.display(),
-            mcap = dir.join("mcap").display(),
-            air = air.display()
-        ),
-    )
-    .unwrap();
+    let cfg = flight_config(&dir, 25, Some(&air), FIVE_FRAME_BURSTS);
     let stderr_path = dir.join("irfront.stderr");
-    let mut irfront = Killed(
-        Command::new(env!("CARGO_BIN_EXE_irfront"))
-            .arg("run")
-            .arg("--config")
-            .arg(&cfg)
-            .stderr(std::fs::File::create(&stderr_path).unwrap())
-            .spawn()
-            .expect("irfront run starts"),
-    );
+    let mut irfront = Killed(irfront_run(
+        &cfg,
+        std::fs::File::create(&stderr_path).unwrap(),
+    ));
 
     // 1. The link works.
     let g = ground(&gnd, &["--bursts", "1", "--timeout", "20"]);
@@ -375,18 +335,7 @@ frames_per_burst = 5
     //    name and moved onto the link path only once the ground listens, so the
     //    ground cannot miss irfront's first messages after the reconnect.
     let staged = dir.join("air.new");
-    let socat2 = Command::new("socat")
-        .arg(format!("pty,raw,echo=0,link={}", staged.display()))
-        .arg(format!("pty,raw,echo=0,link={}", gnd.display()))
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("socat starts");
-    let _socat2 = Killed(socat2);
-    let t = Instant::now();
-    while !(staged.exists() && gnd.exists()) {
-        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let _socat2 = socat(&staged, &gnd);
     let g = ground(
         &gnd,
         &[
@@ -417,32 +366,11 @@ frames_per_burst = 5
     );
 
     // 4. Stop cleanly and read the counters back from the MCAP.
-    let k = Command::new("kill")
-        .arg("-TERM")
-        .arg(irfront.0.id().to_string())
-        .status()
-        .unwrap();
-    assert!(k.success());
-    let t0 = Instant::now();
-    let status = loop {
-        if let Some(s) = irfront.0.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(10),
-            "irfront did not stop on SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let status = sigterm_and_wait(&mut irfront.0);
     let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
     assert!(status.success(), "exit status {status:?}\n{stderr}");
     assert!(stderr.contains("lost; reopening"), "{stderr}");
-    let files: Vec<PathBuf> = std::fs::read_dir(dir.join("mcap"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    assert_eq!(files.len(), 1, "{files:?}");
-    let m = read_mcap(&files[0], false);
+    let m = read_mcap(&only_mcap(&dir), false);
     let last = m["diagnostics"].as_array().unwrap().last().unwrap().clone();
     let n = |k: &str| last[k].as_u64().unwrap();
     assert!(n("link_errors") >= 1, "{last}");

@@ -287,27 +287,9 @@ impl HumanImage {
         self.check_size("HumanImage::render average vs grid", average.size())?;
         self.check_size("HumanImage::render dst vs grid", dst.size())?;
         let d = level.unwrap_or_else(|| self.dc_level_from_jump(average, front));
-        let d = if d.is_finite() { d } else { 0.0 };
-        self.build_dc(front, d)?;
         let w = self.grid.width;
-        let (f, cx) = (self.factor, &self.coarse_x);
-        let range = self
-            .lp
-            .as_mut_slice()
-            .par_chunks_mut(w * ROWS_PER_TASK)
-            .enumerate()
-            .map(|(b, rows)| {
-                let mut r = EMPTY_RANGE;
-                for (k, lp) in rows.chunks_mut(w).enumerate() {
-                    let i = b * ROWS_PER_TASK + k;
-                    let (top, bot, t) = dc_rows(cx, f, i);
-                    r = merge(r, lp_row(average.row(i), top, bot, t, lp));
-                }
-                r
-            })
-            .reduce(|| EMPTY_RANGE, merge);
-        self.equalise(range, dst);
-        Ok(d)
+        let blocks = average.as_slice().par_chunks(w * ROWS_PER_TASK);
+        self.render_rows(front, d, blocks, |b, k, _| &b[k * w..][..w], dst)
     }
 
     /// [`Self::render`] straight from the burst's sums: writes the burst average into
@@ -338,6 +320,35 @@ impl HumanImage {
                 if k > 0 { s / k as f32 } else { f32::NAN }
             })
         });
+        let w = self.grid.width;
+        let blocks = average.as_mut_slice().par_chunks_mut(w * ROWS_PER_TASK);
+        self.render_rows(
+            front,
+            d,
+            blocks,
+            |b, k, i| {
+                let avg = &mut b[k * w..][..w];
+                acc.average_row(i, avg);
+                avg
+            },
+            dst,
+        )
+    }
+
+    /// What [`Self::render`] and [`Self::render_burst`] share once the level `d` is
+    /// known (non-finite: 0): the DC for `d`, then per row `lp = average + DC` and the
+    /// finite range of `lp` (pass 1 of the module docs), then the equalisation into
+    /// `dst`. The average rows come from `blocks`, one item per task of
+    /// [`ROWS_PER_TASK`] rows: `avg_row(block, k, i)` is row `k` of the block, grid row
+    /// `i` (for the burst, computed there from the sums). Returns the level used.
+    fn render_rows<B: Send>(
+        &mut self,
+        front: &FrontLine,
+        d: f32,
+        blocks: impl IndexedParallelIterator<Item = B>,
+        avg_row: impl Fn(&mut B, usize, usize) -> &[f32] + Sync,
+        dst: &mut Image<u16>,
+    ) -> Result<f32, CoreError> {
         let d = if d.is_finite() { d } else { 0.0 };
         self.build_dc(front, d)?;
         let w = self.grid.width;
@@ -346,15 +357,14 @@ impl HumanImage {
             .lp
             .as_mut_slice()
             .par_chunks_mut(w * ROWS_PER_TASK)
-            .zip(average.as_mut_slice().par_chunks_mut(w * ROWS_PER_TASK))
+            .zip(blocks)
             .enumerate()
-            .map(|(b, (rows, avg))| {
+            .map(|(b, (rows, mut block))| {
                 let mut r = EMPTY_RANGE;
-                for (k, (lp, avg)) in rows.chunks_mut(w).zip(avg.chunks_mut(w)).enumerate() {
+                for (k, lp) in rows.chunks_mut(w).enumerate() {
                     let i = b * ROWS_PER_TASK + k;
-                    acc.average_row(i, avg);
                     let (top, bot, t) = dc_rows(cx, f, i);
-                    r = merge(r, lp_row(avg, top, bot, t, lp));
+                    r = merge(r, lp_row(avg_row(&mut block, k, i), top, bot, t, lp));
                 }
                 r
             })

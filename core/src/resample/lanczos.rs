@@ -160,16 +160,7 @@ impl Lanczos {
         dst: &mut Image<f32>,
         acc: &mut BurstAverager,
     ) -> Result<(), CoreError> {
-        let g = map.grid();
-        if acc.size() != (g.width, g.height) {
-            return Err(CoreError::SizeMismatch {
-                what: "Lanczos::remap_accumulate sums vs grid",
-                expected_w: g.width,
-                expected_h: g.height,
-                got_w: acc.size().0,
-                got_h: acc.size().1,
-            });
-        }
+        check_grid_size("Lanczos::remap_accumulate sums vs grid", map, acc.size())?;
         self.remap_impl(src, map, dst, Some(acc))
     }
 
@@ -180,16 +171,7 @@ impl Lanczos {
         dst: &mut Image<f32>,
         acc: Option<&mut BurstAverager>,
     ) -> Result<(), CoreError> {
-        let g = map.grid();
-        if dst.size() != (g.width, g.height) {
-            return Err(CoreError::SizeMismatch {
-                what: "Lanczos::remap dst vs grid",
-                expected_w: g.width,
-                expected_h: g.height,
-                got_w: dst.width(),
-                got_h: dst.height(),
-            });
-        }
+        check_grid_size("Lanczos::remap dst vs grid", map, dst.size())?;
         let t = &self.table;
         match self.a {
             1 => remap_n::<2, 8>(t, src, map, dst, acc),
@@ -203,6 +185,25 @@ impl Lanczos {
         }
         Ok(())
     }
+}
+
+/// `CoreError::SizeMismatch` (`what`) unless `size` is the map's grid size.
+fn check_grid_size(
+    what: &'static str,
+    map: &GridMap,
+    size: (usize, usize),
+) -> Result<(), CoreError> {
+    let g = map.grid();
+    if size != (g.width, g.height) {
+        return Err(CoreError::SizeMismatch {
+            what,
+            expected_w: g.width,
+            expected_h: g.height,
+            got_w: size.0,
+            got_h: size.1,
+        });
+    }
+    Ok(())
 }
 
 fn remap_n<const T: usize, const L: usize>(
@@ -595,6 +596,11 @@ mod tests {
         assert!(nan > 100 && fin > 1500, "{nan} NaN, {fin} finite");
     }
 
+    /// The bit patterns of an image's cells (NaN-safe exact comparison).
+    fn bits(im: &Image<f32>) -> Vec<u32> {
+        im.as_slice().iter().map(|x| x.to_bits()).collect()
+    }
+
     #[test]
     fn parallel_remap_is_bit_identical_to_serial() {
         let src = src_image(128, 128);
@@ -613,12 +619,6 @@ mod tests {
             .expect("test");
         let mut b = Image::new(150, 130, 0.0);
         pool.install(|| l.remap(&src, &map, &mut b).expect("test"));
-        let bits = |im: &Image<f32>| {
-            im.as_slice()
-                .iter()
-                .map(|x| x.to_bits())
-                .collect::<Vec<_>>()
-        };
         assert_eq!(bits(&a), bits(&b));
     }
 
@@ -651,23 +651,11 @@ mod tests {
                 plain.add(&a).expect("test");
                 l.remap_accumulate(&src, &map, &mut b, &mut fused)
                     .expect("test");
-                let bits = |im: &Image<f32>| {
-                    im.as_slice()
-                        .iter()
-                        .map(|x| x.to_bits())
-                        .collect::<Vec<_>>()
-                };
                 assert_eq!(bits(&a), bits(&b));
             }
             let (mut ma, mut mb) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
             plain.average(&mut ma).expect("test");
             fused.average(&mut mb).expect("test");
-            let bits = |im: &Image<f32>| {
-                im.as_slice()
-                    .iter()
-                    .map(|x| x.to_bits())
-                    .collect::<Vec<_>>()
-            };
             assert_eq!(bits(&ma), bits(&mb));
             assert!(ma.as_slice().iter().any(|v| v.is_nan()));
             assert!(ma.as_slice().iter().filter(|v| v.is_finite()).count() > w * h / 2);
