@@ -22,7 +22,7 @@ impl Drop for Killed {
 }
 
 /// Starts `socat` with two linked ptys at the paths `a` and `b` and waits for both.
-fn socat(a: &Path, b: &Path) -> Killed {
+fn spawn_socat(a: &Path, b: &Path) -> Killed {
     let child = Command::new("socat")
         .arg(format!("pty,raw,echo=0,link={}", a.display()))
         .arg(format!("pty,raw,echo=0,link={}", b.display()))
@@ -42,7 +42,7 @@ fn socat(a: &Path, b: &Path) -> Killed {
 fn pty_pair(dir: &Path) -> (Killed, PathBuf, PathBuf) {
     let air = dir.join("air");
     let ground = dir.join("ground");
-    (socat(&air, &ground), air, ground)
+    (spawn_socat(&air, &ground), air, ground)
 }
 
 /// Writes the rig and `dir/flight.toml` for `irfront run`: the 64×48 pattern source at
@@ -335,7 +335,7 @@ fn run_reopens_the_serial_link_after_the_pty_vanishes() {
     //    name and moved onto the link path only once the ground listens, so the
     //    ground cannot miss irfront's first messages after the reconnect.
     let staged = dir.join("air.new");
-    let _socat2 = socat(&staged, &gnd);
+    let _socat2 = spawn_socat(&staged, &gnd);
     let g = ground(
         &gnd,
         &[
