@@ -22,7 +22,12 @@
 //! 64-cell blocks, coordinates first (−5…10 %, noisy); the kernel on explicit `[f32; 4]`
 //! groups (−15 %: LLVM had picked 2-lane ops for `[f32; 8]`). A per-output "window
 //! valid" flag was not needed: one `is_finite` on the result sends the rare window
-//! holding a flagged pixel to the exact path.
+//! holding a flagged pixel to the exact path. Session 3: the kernel's horizontal
+//! reduction moved out to a third pass over the block (four lane sums per cell stored,
+//! then reduced in the same order), which put the kernel back on full 4-lane SSE2
+//! vectors: Lanczos-3 31.4 → 22.1 ms, Lanczos-4 35.9 → 27.2 ms on one thread
+//! (15.9 → 10.4 and 17.2 → 12.4 ms per thread on two; same metric, loaded box), the
+//! output bit for bit the same (test `interior_fast_path_is_bit_identical_to_scalar_reference`).
 //!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums
@@ -267,23 +272,33 @@ fn remap_row<const T: usize, const L: usize>(
             (iu[k], iv[k]) = (uc as i32, vc as i32);
             (fu[k], fv[k]) = (uc - iu[k] as f32, vc - iv[k] as f32);
         }
-        // Pass 2: the taps.
-        for (k, (o, p)) in out.iter_mut().zip(pos).enumerate() {
+        // Pass 2: the taps, as four partial sums per cell (NaN: not interior). The
+        // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
+        // 4-lane vectors; reduced in the kernel it picked 2-lane ones (`perf annotate`).
+        let mut part = [[f32::NAN; 4]; BLOCK];
+        for (k, s) in part.iter_mut().enumerate().take(pos.len()) {
             if ok[k] {
-                let s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
-                if s.is_finite() {
-                    *o = s;
-                    continue;
-                }
+                *s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
             }
-            *o = sample::<T, L>(table, src, p[0], p[1]);
+        }
+        // Pass 3: the pairwise reduction; the rest goes to the exact path.
+        for ((o, p), s) in out.iter_mut().zip(pos).zip(&part) {
+            let v = (s[0] + s[2]) + (s[1] + s[3]);
+            *o = if v.is_finite() {
+                v
+            } else {
+                sample::<T, L>(table, src, p[0], p[1])
+            };
         }
     }
 }
 
 /// Four f32 lanes: one SSE2 / NEON register. The interior kernel is written on
 /// explicit `[f32; 4]` groups because on plain `[f32; 8]` loops LLVM's SLP
-/// vectoriser picked 2-lane (64-bit) operations (seen in `perf annotate`).
+/// vectoriser picked 2-lane (64-bit) operations (seen in `perf annotate`); and it
+/// returns its four lane sums, for [`remap_row`] to store and reduce, because with the
+/// horizontal reduction inside it LLVM (rustc 1.95) again built the whole kernel on
+/// 2-lane operations (twice the `mulps`, all loads `movsd`).
 type F4 = [f32; 4];
 
 #[inline(always)]
@@ -296,7 +311,8 @@ fn ld4(s: &[f32], at: usize) -> F4 {
 /// `iu + 1 − T/2 ≥ 0` and the L × T window on the sensor. Rows are combined first (T
 /// axpys of L contiguous lanes in 4-lane groups, two interleaved accumulators to halve
 /// the dependency chain), then one dot with `wx`, reduced pairwise. The table rows are
-/// normalised, so the weights already sum to 1. NaN if any tap is NaN.
+/// normalised, so the weights already sum to 1. Returns the four lane sums, which
+/// [`remap_row`] adds pairwise, `(s0 + s2) + (s1 + s3)`; NaN if any tap is NaN.
 #[inline(always)]
 fn interior<const T: usize, const L: usize>(
     table: &[f32],
@@ -306,7 +322,7 @@ fn interior<const T: usize, const L: usize>(
     iv: i32,
     fu: f32,
     fv: f32,
-) -> f32 {
+) -> F4 {
     let q = L / 4;
     let wx = weights::<L>(table, fu);
     let wy = weights::<L>(table, fv);
@@ -334,7 +350,7 @@ fn interior<const T: usize, const L: usize>(
             acc[i] += (even[c][i] + odd[c][i]) * w[i];
         }
     }
-    (acc[0] + acc[2]) + (acc[1] + acc[3])
+    acc
 }
 
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
@@ -549,6 +565,60 @@ mod tests {
             worst = worst.max((dst.as_slice()[n] as f64 - acc / ws).abs());
         }
         assert!(worst < 1e-5, "worst {worst}");
+    }
+
+    /// The interior kernel in plain scalar code, in the fast path's order of
+    /// operations: per column the even and the odd rows summed separately, then the
+    /// dot with the column weights into four lane sums, reduced `(s0 + s2) + (s1 + s3)`.
+    fn interior_reference<const T: usize, const L: usize>(
+        table: &[f32],
+        src: &Image<f32>,
+        u: f32,
+        v: f32,
+    ) -> f32 {
+        let (iu, iv) = (u as i32, v as i32);
+        let wx = weights::<L>(table, u - iu as f32);
+        let wy = weights::<L>(table, v - iv as f32);
+        let (c0, r0) = (iu as usize + 1 - T / 2, iv as usize + 1 - T / 2);
+        let mut lane = [0.0f32; 4];
+        for j in 0..L {
+            let (mut even, mut odd) = (0.0f32, 0.0f32);
+            for m in 0..T {
+                let x = wy[m] * src.get(c0 + j, r0 + m);
+                if m % 2 == 0 {
+                    even += x;
+                } else {
+                    odd += x;
+                }
+            }
+            lane[j % 4] += (even + odd) * wx[j];
+        }
+        (lane[0] + lane[2]) + (lane[1] + lane[3])
+    }
+
+    /// The vectorised interior path against [`interior_reference`], bit for bit, at
+    /// a = 3, 4 and 6 (L = 8, 8, 16 lanes).
+    #[test]
+    fn interior_fast_path_is_bit_identical_to_scalar_reference() {
+        let src = src_image(96, 80);
+        let mut st = 5u64;
+        let pts: Vec<[f32; 2]> = (0..4000)
+            .map(|_| [8.0 + 76.0 * lcg(&mut st), 8.0 + 60.0 * lcg(&mut st)])
+            .collect();
+        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        let check = |a: usize, reference: &dyn Fn(&[f32], [f32; 2]) -> f32| {
+            let l = Lanczos::new(a).expect("test");
+            let mut dst = Image::new(80, 50, 0.0);
+            l.remap(&src, &map, &mut dst).expect("test");
+            for (n, p) in pts.iter().enumerate() {
+                let want = reference(&l.table, *p);
+                let got = dst.as_slice()[n];
+                assert_eq!(got.to_bits(), want.to_bits(), "a={a} cell {n} at {p:?}");
+            }
+        };
+        check(3, &|t, p| interior_reference::<6, 8>(t, &src, p[0], p[1]));
+        check(4, &|t, p| interior_reference::<8, 8>(t, &src, p[0], p[1]));
+        check(6, &|t, p| interior_reference::<12, 16>(t, &src, p[0], p[1]));
     }
 
     #[test]
