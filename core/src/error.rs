@@ -46,3 +46,24 @@ pub enum CoreError {
         reason: &'static str,
     },
 }
+
+impl CoreError {
+    /// `Ok` if `got` (width, height) is `expected`, else [`CoreError::SizeMismatch`]
+    /// naming `what`.
+    pub fn check_size(
+        what: &'static str,
+        expected: (usize, usize),
+        got: (usize, usize),
+    ) -> Result<(), CoreError> {
+        if got == expected {
+            return Ok(());
+        }
+        Err(CoreError::SizeMismatch {
+            what,
+            expected_w: expected.0,
+            expected_h: expected.1,
+            got_w: got.0,
+            got_h: got.1,
+        })
+    }
+}

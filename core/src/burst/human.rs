@@ -261,17 +261,7 @@ impl HumanImage {
     }
 
     fn check_size(&self, what: &'static str, size: (usize, usize)) -> Result<(), CoreError> {
-        let g = self.grid;
-        if size != (g.width, g.height) {
-            return Err(CoreError::SizeMismatch {
-                what,
-                expected_w: g.width,
-                expected_h: g.height,
-                got_w: size.0,
-                got_h: size.1,
-            });
-        }
-        Ok(())
+        CoreError::check_size(what, (self.grid.width, self.grid.height), size)
     }
 
     /// Renders the human-readable image of `average` with `front` (e.g. the burst's

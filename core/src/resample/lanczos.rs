@@ -192,23 +192,14 @@ impl Lanczos {
     }
 }
 
-/// `CoreError::SizeMismatch` (`what`) unless `size` is the map's grid size.
+/// [`CoreError::SizeMismatch`] (`what`) unless `size` is the map's grid size.
 fn check_grid_size(
     what: &'static str,
     map: &GridMap,
     size: (usize, usize),
 ) -> Result<(), CoreError> {
     let g = map.grid();
-    if size != (g.width, g.height) {
-        return Err(CoreError::SizeMismatch {
-            what,
-            expected_w: g.width,
-            expected_h: g.height,
-            got_w: size.0,
-            got_h: size.1,
-        });
-    }
-    Ok(())
+    CoreError::check_size(what, (g.width, g.height), size)
 }
 
 fn remap_n<const T: usize, const L: usize>(
@@ -536,14 +527,26 @@ mod tests {
         (*state >> 40) as f32 / (1u64 << 24) as f32
     }
 
+    /// An 80 × 50 map of uniformly scattered positions in `lo + [0, span)` (seeded), and
+    /// the positions in cell order.
+    fn scattered_map(seed: u64, lo: [f32; 2], span: [f32; 2]) -> (Vec<[f32; 2]>, GridMap) {
+        let mut st = seed;
+        let pts: Vec<[f32; 2]> = (0..4000)
+            .map(|_| {
+                [
+                    lo[0] + span[0] * lcg(&mut st),
+                    lo[1] + span[1] * lcg(&mut st),
+                ]
+            })
+            .collect();
+        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        (pts, map)
+    }
+
     #[test]
     fn fast_path_matches_exact_f64_lanczos() {
         let src = src_image(96, 80);
-        let mut st = 7u64;
-        let pts: Vec<[f32; 2]> = (0..4000)
-            .map(|_| [3.0 + 89.0 * lcg(&mut st), 3.0 + 73.0 * lcg(&mut st)])
-            .collect();
-        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        let (pts, map) = scattered_map(7, [3.0, 3.0], [89.0, 73.0]);
         let mut dst = Image::new(80, 50, 0.0);
         Lanczos::new(3)
             .expect("test")
@@ -601,11 +604,7 @@ mod tests {
     #[test]
     fn interior_fast_path_is_bit_identical_to_scalar_reference() {
         let src = src_image(96, 80);
-        let mut st = 5u64;
-        let pts: Vec<[f32; 2]> = (0..4000)
-            .map(|_| [8.0 + 76.0 * lcg(&mut st), 8.0 + 60.0 * lcg(&mut st)])
-            .collect();
-        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        let (pts, map) = scattered_map(5, [8.0, 8.0], [76.0, 60.0]);
         let check = |a: usize, reference: &dyn Fn(&[f32], [f32; 2]) -> f32| {
             let l = Lanczos::new(a).expect("test");
             let mut dst = Image::new(80, 50, 0.0);
