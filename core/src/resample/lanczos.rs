@@ -584,17 +584,17 @@ mod tests {
         let wy = weights::<L>(table, v - iv as f32);
         let (c0, r0) = (iu as usize + 1 - T / 2, iv as usize + 1 - T / 2);
         let mut lane = [0.0f32; 4];
-        for j in 0..L {
+        for (j, &wxj) in wx.iter().enumerate() {
             let (mut even, mut odd) = (0.0f32, 0.0f32);
-            for m in 0..T {
-                let x = wy[m] * src.get(c0 + j, r0 + m);
+            for (m, &wym) in wy.iter().enumerate().take(T) {
+                let x = wym * src.get(c0 + j, r0 + m);
                 if m % 2 == 0 {
                     even += x;
                 } else {
                     odd += x;
                 }
             }
-            lane[j % 4] += (even + odd) * wx[j];
+            lane[j % 4] += (even + odd) * wxj;
         }
         (lane[0] + lane[2]) + (lane[1] + lane[3])
     }
