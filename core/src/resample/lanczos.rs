@@ -22,7 +22,12 @@
 //! 64-cell blocks, coordinates first (−5…10 %, noisy); the kernel on explicit `[f32; 4]`
 //! groups (−15 %: LLVM had picked 2-lane ops for `[f32; 8]`). A per-output "window
 //! valid" flag was not needed: one `is_finite` on the result sends the rare window
-//! holding a flagged pixel to the exact path.
+//! holding a flagged pixel to the exact path. Session 3: the kernel's horizontal
+//! reduction moved out to a third pass over the block (four lane sums per cell stored,
+//! then reduced in the same order), which put the kernel back on full 4-lane SSE2
+//! vectors: Lanczos-3 31.4 → 22.1 ms, Lanczos-4 35.9 → 27.2 ms on one thread
+//! (15.9 → 10.4 and 17.2 → 12.4 ms per thread on two; same metric, loaded box), the
+//! output bit for bit the same (test `interior_fast_path_is_bit_identical_to_scalar_reference`).
 //!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums
@@ -160,16 +165,7 @@ impl Lanczos {
         dst: &mut Image<f32>,
         acc: &mut BurstAverager,
     ) -> Result<(), CoreError> {
-        let g = map.grid();
-        if acc.size() != (g.width, g.height) {
-            return Err(CoreError::SizeMismatch {
-                what: "Lanczos::remap_accumulate sums vs grid",
-                expected_w: g.width,
-                expected_h: g.height,
-                got_w: acc.size().0,
-                got_h: acc.size().1,
-            });
-        }
+        check_grid_size("Lanczos::remap_accumulate sums vs grid", map, acc.size())?;
         self.remap_impl(src, map, dst, Some(acc))
     }
 
@@ -180,16 +176,7 @@ impl Lanczos {
         dst: &mut Image<f32>,
         acc: Option<&mut BurstAverager>,
     ) -> Result<(), CoreError> {
-        let g = map.grid();
-        if dst.size() != (g.width, g.height) {
-            return Err(CoreError::SizeMismatch {
-                what: "Lanczos::remap dst vs grid",
-                expected_w: g.width,
-                expected_h: g.height,
-                got_w: dst.width(),
-                got_h: dst.height(),
-            });
-        }
+        check_grid_size("Lanczos::remap dst vs grid", map, dst.size())?;
         let t = &self.table;
         match self.a {
             1 => remap_n::<2, 8>(t, src, map, dst, acc),
@@ -203,6 +190,16 @@ impl Lanczos {
         }
         Ok(())
     }
+}
+
+/// [`CoreError::SizeMismatch`] (`what`) unless `size` is the map's grid size.
+fn check_grid_size(
+    what: &'static str,
+    map: &GridMap,
+    size: (usize, usize),
+) -> Result<(), CoreError> {
+    let g = map.grid();
+    CoreError::check_size(what, (g.width, g.height), size)
 }
 
 fn remap_n<const T: usize, const L: usize>(
@@ -266,23 +263,33 @@ fn remap_row<const T: usize, const L: usize>(
             (iu[k], iv[k]) = (uc as i32, vc as i32);
             (fu[k], fv[k]) = (uc - iu[k] as f32, vc - iv[k] as f32);
         }
-        // Pass 2: the taps.
-        for (k, (o, p)) in out.iter_mut().zip(pos).enumerate() {
+        // Pass 2: the taps, as four partial sums per cell (NaN: not interior). The
+        // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
+        // 4-lane vectors; reduced in the kernel it picked 2-lane ones (`perf annotate`).
+        let mut part = [[f32::NAN; 4]; BLOCK];
+        for (k, s) in part.iter_mut().enumerate().take(pos.len()) {
             if ok[k] {
-                let s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
-                if s.is_finite() {
-                    *o = s;
-                    continue;
-                }
+                *s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
             }
-            *o = sample::<T, L>(table, src, p[0], p[1]);
+        }
+        // Pass 3: the pairwise reduction; the rest goes to the exact path.
+        for ((o, p), s) in out.iter_mut().zip(pos).zip(&part) {
+            let v = (s[0] + s[2]) + (s[1] + s[3]);
+            *o = if v.is_finite() {
+                v
+            } else {
+                sample::<T, L>(table, src, p[0], p[1])
+            };
         }
     }
 }
 
 /// Four f32 lanes: one SSE2 / NEON register. The interior kernel is written on
 /// explicit `[f32; 4]` groups because on plain `[f32; 8]` loops LLVM's SLP
-/// vectoriser picked 2-lane (64-bit) operations (seen in `perf annotate`).
+/// vectoriser picked 2-lane (64-bit) operations (seen in `perf annotate`); and it
+/// returns its four lane sums, for [`remap_row`] to store and reduce, because with the
+/// horizontal reduction inside it LLVM (rustc 1.95) again built the whole kernel on
+/// 2-lane operations (twice the `mulps`, all loads `movsd`).
 type F4 = [f32; 4];
 
 #[inline(always)]
@@ -295,7 +302,8 @@ fn ld4(s: &[f32], at: usize) -> F4 {
 /// `iu + 1 − T/2 ≥ 0` and the L × T window on the sensor. Rows are combined first (T
 /// axpys of L contiguous lanes in 4-lane groups, two interleaved accumulators to halve
 /// the dependency chain), then one dot with `wx`, reduced pairwise. The table rows are
-/// normalised, so the weights already sum to 1. NaN if any tap is NaN.
+/// normalised, so the weights already sum to 1. Returns the four lane sums, which
+/// [`remap_row`] adds pairwise, `(s0 + s2) + (s1 + s3)`; NaN if any tap is NaN.
 #[inline(always)]
 fn interior<const T: usize, const L: usize>(
     table: &[f32],
@@ -305,7 +313,7 @@ fn interior<const T: usize, const L: usize>(
     iv: i32,
     fu: f32,
     fv: f32,
-) -> f32 {
+) -> F4 {
     let q = L / 4;
     let wx = weights::<L>(table, fu);
     let wy = weights::<L>(table, fv);
@@ -333,7 +341,7 @@ fn interior<const T: usize, const L: usize>(
             acc[i] += (even[c][i] + odd[c][i]) * w[i];
         }
     }
-    (acc[0] + acc[2]) + (acc[1] + acc[3])
+    acc
 }
 
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
@@ -519,14 +527,26 @@ mod tests {
         (*state >> 40) as f32 / (1u64 << 24) as f32
     }
 
+    /// An 80 × 50 map of uniformly scattered positions in `lo + [0, span)` (seeded), and
+    /// the positions in cell order.
+    fn scattered_map(seed: u64, lo: [f32; 2], span: [f32; 2]) -> (Vec<[f32; 2]>, GridMap) {
+        let mut st = seed;
+        let pts: Vec<[f32; 2]> = (0..4000)
+            .map(|_| {
+                [
+                    lo[0] + span[0] * lcg(&mut st),
+                    lo[1] + span[1] * lcg(&mut st),
+                ]
+            })
+            .collect();
+        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        (pts, map)
+    }
+
     #[test]
     fn fast_path_matches_exact_f64_lanczos() {
         let src = src_image(96, 80);
-        let mut st = 7u64;
-        let pts: Vec<[f32; 2]> = (0..4000)
-            .map(|_| [3.0 + 89.0 * lcg(&mut st), 3.0 + 73.0 * lcg(&mut st)])
-            .collect();
-        let map = custom_map(80, 50, |j, i| pts[i * 80 + j]);
+        let (pts, map) = scattered_map(7, [3.0, 3.0], [89.0, 73.0]);
         let mut dst = Image::new(80, 50, 0.0);
         Lanczos::new(3)
             .expect("test")
@@ -548,6 +568,56 @@ mod tests {
             worst = worst.max((dst.as_slice()[n] as f64 - acc / ws).abs());
         }
         assert!(worst < 1e-5, "worst {worst}");
+    }
+
+    /// The interior kernel in plain scalar code, in the fast path's order of
+    /// operations: per column the even and the odd rows summed separately, then the
+    /// dot with the column weights into four lane sums, reduced `(s0 + s2) + (s1 + s3)`.
+    fn interior_reference<const T: usize, const L: usize>(
+        table: &[f32],
+        src: &Image<f32>,
+        u: f32,
+        v: f32,
+    ) -> f32 {
+        let (iu, iv) = (u as i32, v as i32);
+        let wx = weights::<L>(table, u - iu as f32);
+        let wy = weights::<L>(table, v - iv as f32);
+        let (c0, r0) = (iu as usize + 1 - T / 2, iv as usize + 1 - T / 2);
+        let mut lane = [0.0f32; 4];
+        for (j, &wxj) in wx.iter().enumerate() {
+            let (mut even, mut odd) = (0.0f32, 0.0f32);
+            for (m, &wym) in wy.iter().enumerate().take(T) {
+                let x = wym * src.get(c0 + j, r0 + m);
+                if m % 2 == 0 {
+                    even += x;
+                } else {
+                    odd += x;
+                }
+            }
+            lane[j % 4] += (even + odd) * wxj;
+        }
+        (lane[0] + lane[2]) + (lane[1] + lane[3])
+    }
+
+    /// The vectorised interior path against [`interior_reference`], bit for bit, at
+    /// a = 3, 4 and 6 (L = 8, 8, 16 lanes).
+    #[test]
+    fn interior_fast_path_is_bit_identical_to_scalar_reference() {
+        let src = src_image(96, 80);
+        let (pts, map) = scattered_map(5, [8.0, 8.0], [76.0, 60.0]);
+        let check = |a: usize, reference: &dyn Fn(&[f32], [f32; 2]) -> f32| {
+            let l = Lanczos::new(a).expect("test");
+            let mut dst = Image::new(80, 50, 0.0);
+            l.remap(&src, &map, &mut dst).expect("test");
+            for (n, p) in pts.iter().enumerate() {
+                let want = reference(&l.table, *p);
+                let got = dst.as_slice()[n];
+                assert_eq!(got.to_bits(), want.to_bits(), "a={a} cell {n} at {p:?}");
+            }
+        };
+        check(3, &|t, p| interior_reference::<6, 8>(t, &src, p[0], p[1]));
+        check(4, &|t, p| interior_reference::<8, 8>(t, &src, p[0], p[1]));
+        check(6, &|t, p| interior_reference::<12, 16>(t, &src, p[0], p[1]));
     }
 
     #[test]
@@ -595,6 +665,11 @@ mod tests {
         assert!(nan > 100 && fin > 1500, "{nan} NaN, {fin} finite");
     }
 
+    /// The bit patterns of an image's cells (NaN-safe exact comparison).
+    fn bits(im: &Image<f32>) -> Vec<u32> {
+        im.as_slice().iter().map(|x| x.to_bits()).collect()
+    }
+
     #[test]
     fn parallel_remap_is_bit_identical_to_serial() {
         let src = src_image(128, 128);
@@ -613,12 +688,6 @@ mod tests {
             .expect("test");
         let mut b = Image::new(150, 130, 0.0);
         pool.install(|| l.remap(&src, &map, &mut b).expect("test"));
-        let bits = |im: &Image<f32>| {
-            im.as_slice()
-                .iter()
-                .map(|x| x.to_bits())
-                .collect::<Vec<_>>()
-        };
         assert_eq!(bits(&a), bits(&b));
     }
 
@@ -651,23 +720,11 @@ mod tests {
                 plain.add(&a).expect("test");
                 l.remap_accumulate(&src, &map, &mut b, &mut fused)
                     .expect("test");
-                let bits = |im: &Image<f32>| {
-                    im.as_slice()
-                        .iter()
-                        .map(|x| x.to_bits())
-                        .collect::<Vec<_>>()
-                };
                 assert_eq!(bits(&a), bits(&b));
             }
             let (mut ma, mut mb) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
             plain.average(&mut ma).expect("test");
             fused.average(&mut mb).expect("test");
-            let bits = |im: &Image<f32>| {
-                im.as_slice()
-                    .iter()
-                    .map(|x| x.to_bits())
-                    .collect::<Vec<_>>()
-            };
             assert_eq!(bits(&ma), bits(&mb));
             assert!(ma.as_slice().iter().any(|v| v.is_nan()));
             assert!(ma.as_slice().iter().filter(|v| v.is_finite()).count() > w * h / 2);
