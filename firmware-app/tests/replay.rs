@@ -84,20 +84,19 @@ fn an_unprocessable_bundle_is_a_one_line_error() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn replay_superres_writes_the_refined_average_to_the_mcap() {
-    if !common::peers_or_skip(&["python3"]) {
-        return;
-    }
-    let dir = common::scratch("replay-superres");
-    let b = bundle(&dir);
-    let mcap = dir.join("run.mcap");
+/// `irfront replay BUNDLE --output MCAP ARGS…` (must succeed), then the MCAP read back
+/// by the Python reader (tests/python/read_mcap.py) as its JSON summary.
+fn replay_and_read(
+    bundle: &std::path::Path,
+    mcap: &std::path::Path,
+    args: &[&str],
+) -> serde_json::Value {
     let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
         .arg("replay")
-        .arg(&b)
+        .arg(bundle)
         .arg("--output")
-        .arg(&mcap)
-        .args(["--superres", "2"])
+        .arg(mcap)
+        .args(args)
         .output()
         .unwrap();
     assert!(
@@ -107,7 +106,7 @@ fn replay_superres_writes_the_refined_average_to_the_mcap() {
     );
     let read = Command::new("python3")
         .arg(common::python_dir().join("read_mcap.py"))
-        .arg(&mcap)
+        .arg(mcap)
         .output()
         .unwrap();
     assert!(
@@ -115,7 +114,17 @@ fn replay_superres_writes_the_refined_average_to_the_mcap() {
         "read_mcap.py: {}",
         String::from_utf8_lossy(&read.stderr)
     );
-    let m: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    serde_json::from_slice(&read.stdout).unwrap()
+}
+
+#[test]
+fn replay_superres_writes_the_refined_average_to_the_mcap() {
+    if !common::peers_or_skip(&["python3"]) {
+        return;
+    }
+    let dir = common::scratch("replay-superres");
+    let b = bundle(&dir);
+    let m = replay_and_read(&b, &dir.join("run.mcap"), &["--superres", "2"]);
     let raw = m["raw"].as_array().unwrap();
     let of =
         |topic: &str| -> Vec<&serde_json::Value> { raw.iter().filter(|r| r[4] == topic).collect() };
@@ -131,20 +140,7 @@ fn replay_superres_writes_the_refined_average_to_the_mcap() {
     }
 
     // Without the flag (the rig's default): no super-resolved images.
-    let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
-        .arg("replay")
-        .arg(&b)
-        .arg("--output")
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let read = Command::new("python3")
-        .arg(common::python_dir().join("read_mcap.py"))
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    let m: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let m = replay_and_read(&b, &dir.join("run.mcap"), &[]);
     assert!(
         !m["raw"]
             .as_array()
