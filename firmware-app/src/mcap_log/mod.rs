@@ -194,8 +194,13 @@ impl McapSink {
         let f = File::create(&path).map_err(|e| RuntimeError::io(&path, e))?;
         let path_for_err = path.clone();
         let e = mcap_err(&path_for_err);
+        // Single-threaded zstd, in this (the writer's) thread: mcap's default spawns
+        // one zstd worker per CPU with ~40 MB of job buffers (massif), which on the
+        // aircraft's two cores would compete with the pipeline for CPU and grow the
+        // resident set; the writer thread has time to spare between bursts.
         let mut w = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            .compression_threads(0)
             .chunk_size(None)
             .profile("")
             .library(concat!("irfront ", env!("CARGO_PKG_VERSION")))

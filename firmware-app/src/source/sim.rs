@@ -23,7 +23,13 @@ impl SimSource {
     /// A simulated flight of `scenario` with `opts`. With `pace = Recorded` the frames
     /// come at their simulated times and the source behaves like a live camera (a full
     /// ring drops the newest frame).
-    pub fn new(scenario: &str, opts: SimOptions, pace: Pace) -> Result<Self, RuntimeError> {
+    ///
+    /// A live simulated camera reports no per-pixel truth: `opts.truth_samples` is set
+    /// to 0 (the simulator would otherwise keep 256 samples per frame for the whole
+    /// flight, committed page by page as frames render — a resident set growing ~12 KB
+    /// per frame that is the simulator's, not the runtime's; found by the soak test).
+    pub fn new(scenario: &str, mut opts: SimOptions, pace: Pace) -> Result<Self, RuntimeError> {
+        opts.truth_samples = 0;
         let cam =
             SimCamera::new(scenario, opts).map_err(|e| RuntimeError::Simulator(e.to_string()))?;
         let c = &cam.rig().camera;
