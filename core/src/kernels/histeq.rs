@@ -12,9 +12,15 @@
 //!   Monotone in the input. Histogram built in [`PARTS`] halves in parallel. On the
 //!   rig's grid images (%-variation, ≤ 2 % of the pixels in any 1/1024 of the range) the
 //!   error is small: 3.5e-5 worst pixel against the exact rank on a flight grid image.
-//!   The per-pixel work is scalar (a scatter, then a gather): bin index by magic-number
-//!   rounding, clamps as selects. [`HistEq::process_fill`] writes a given value at the
-//!   holes (the front detector's median input, saving a pass).
+//!   Three passes, each a non-inlined lane kernel that LLVM vectorises (range; bins
+//!   in u32 lanes then the scalar scatter; bins and fractions in lanes, the two
+//!   neighbouring cumulative counts gathered, the interpolation in lanes): bin index
+//!   by magic-number rounding, clamps and finite tests as selects, tables of constant
+//!   length with masked indices (no bounds checks), 23 instructions per pixel
+//!   (callgrind; 72 when the same code was inlined into the rayon closures, scalar).
+//!   1649×813 grid image: 2.9 ms on 1 thread, 1.5 ms on 2 (docs/bench.md).
+//!   [`HistEq::process_fill`] writes a given value at the holes (the front detector's
+//!   median input, saving a pass).
 //!   (A two-level adaptive variant — coarse 1024-bin histogram, then ~16 k fine bins
 //!   in proportion to occupancy — bounded the error for any histogram shape, < 1e-4 on
 //!   the peaked test, but was 1.7–2.5× slower: one more pass and a dependent load per
