@@ -127,7 +127,7 @@ pub fn project(
 /// Pixels per block of the fused pass (gradients of a block live on the stack).
 const BLOCK: usize = 64;
 
-/// [`crate::kernels::sobel`] of `src` then [`project`], fused in one row-parallel pass
+/// [`crate::kernels::sobel()`] of `src` then [`project`], fused in one row-parallel pass
 /// without the two gradient images; identical results (same arithmetic in the same
 /// order). Measured (`benches/front.rs`, 1649×813, 2 threads, shared machine at load
 /// 5–8, A/B against the previous commit in the same minute): erosion + Sobel + project

@@ -2,7 +2,7 @@
 //! candidate quads to a [`PoseEstimate`] with its covariance, or a [`NoPoseReason`].
 //!
 //! [`PoseSolver::solve`] takes the `MAX_CANDIDATES` best-scoring candidates, tries
-//! every triple of them, identifies each triple ([`identify`]: fiducials by a
+//! every triple of them, identifies each triple ([`identify()`]: fiducials by a
 //! rigid-triangle test over the three cyclic orders, corners by the TRIAD rotation),
 //! fits each surviving identification by a closed-form start ([`homography`] for
 //! coplanar corners, [`dlt`] otherwise) refined by Levenberg–Marquardt ([`pnp`]), and
