@@ -19,6 +19,8 @@ if pkg-config --exists aravis-0.8 libusb-1.0 && ls /usr/lib/llvm-*/lib/libclang.
 else
   echo "== clippy --features aravis,v4l: skipped (libaravis-dev or libclang-dev missing)"
 fi
+echo "== rustdoc (every public item documented, no broken links)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
 echo "== tests"
 cargo test --workspace
 

@@ -24,6 +24,7 @@
 //! }
 //! ```
 
+#![deny(missing_docs)]
 mod counting;
 
 pub use counting::{CountingAllocator, RECORDED_SIZES};
