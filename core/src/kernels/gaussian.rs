@@ -14,11 +14,14 @@
 //!
 //! [`GaussianBlur::process_masked`] is the normalised convolution
 //! `blur(v·m) / blur(m)` with `m = 0` at non-finite pixels, for images with NaN outside
-//! the sensor or the model.
+//! the sensor or the model ([`GaussianBlur::process_masked_by`]: the mask from another
+//! image, optionally keeping valid output at the holes). For σ ≤ [`FIR_MAX_SIGMA`] it is
+//! the one-pass [`fir_masked`] (exact kernel; plain blur on rows far from holes), above
+//! it two recursive blurs and a division.
 
 use rayon::prelude::*;
 
-use super::gaussian_fir::{FIR_MAX_SIGMA, fir_horizontal, fir_vertical};
+use super::gaussian_fir::{FIR_MAX_SIGMA, fir_horizontal, fir_masked, fir_vertical, row_holes};
 use super::gaussian_reference::{gaussian_kernel, gaussian_reference};
 use super::recursive::RecursiveGaussian;
 use crate::CoreError;
@@ -43,8 +46,10 @@ pub struct GaussianBlur {
     /// Intermediate in column blocks (see `RecursiveGaussian::vertical_to_blocks`); the
     /// reference uses it as a plain `width × height` image.
     tmp: Image<f32>,
-    /// Mask weights for the masked variant.
+    /// Mask weights for the masked variant (large σ).
     mask: Image<f32>,
+    /// Per row, whether the mask holds a hole (masked variant, small σ).
+    holes: Vec<bool>,
 }
 
 impl GaussianBlur {
@@ -65,6 +70,7 @@ impl GaussianBlur {
             kernel: gaussian_kernel(sigma),
             tmp: Image::new(width, height, 0.0),
             mask: Image::new(width, height, 0.0),
+            holes: vec![false; height],
         })
     }
 
@@ -75,7 +81,7 @@ impl GaussianBlur {
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        self.tmp.bytes() + self.mask.bytes() + self.kernel.capacity() * 4
+        self.tmp.bytes() + self.mask.bytes() + self.kernel.capacity() * 4 + self.holes.capacity()
     }
 
     fn check(&self, what: &'static str, im: &Image<f32>) -> Result<(), CoreError> {
@@ -208,22 +214,62 @@ impl GaussianBlur {
         src: &Image<f32>,
         dst: &mut Image<f32>,
     ) -> Result<(), CoreError> {
+        self.process_masked_by(src, src, None, true, dst)
+    }
+
+    /// Normalised blur of `src` over the pixels where `mask` is finite:
+    /// `blur(v·m) / blur(m)`, `m` = finiteness of `mask`, `v` = `src` (read only where
+    /// `m`, so holes may hold any value, e.g. already filled). NaN where the weight is
+    /// below [`MASK_MIN_WEIGHT`] and, with `keep_holes`, where `mask` is not finite.
+    /// `holes`, if given, must say per row whether `mask` holds a non-finite pixel
+    /// ([`row_holes`]; small σ only: computed here when `None`).
+    pub fn process_masked_by(
+        &mut self,
+        src: &Image<f32>,
+        mask: &Image<f32>,
+        holes: Option<&[bool]>,
+        keep_holes: bool,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
         self.check("GaussianBlur::process_masked src", src)?;
+        self.check("GaussianBlur::process_masked mask", mask)?;
         self.check("GaussianBlur::process_masked dst", dst)?;
-        let w = self.width;
+        let (w, h) = (self.width, self.height);
+        if let Some(hs) = holes
+            && hs.len() != h
+        {
+            return Err(CoreError::SizeMismatch {
+                what: "GaussianBlur::process_masked holes/rows",
+                expected_w: 1,
+                expected_h: h,
+                got_w: 1,
+                got_h: hs.len(),
+            });
+        }
+        if self.sigma <= FIR_MAX_SIGMA {
+            let hs = match holes {
+                Some(hs) => hs,
+                None => {
+                    row_holes(mask, &mut self.holes);
+                    &self.holes
+                }
+            };
+            fir_masked(src, mask, hs, &self.kernel, keep_holes, dst);
+            return Ok(());
+        }
         let chunk = (w * ROWS_PER_TASK).max(1);
         dst.as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.mask.as_mut_slice().par_chunks_mut(chunk))
             .zip(src.as_slice().par_chunks(chunk))
-            .for_each(|((d, m), s)| {
-                for ((d, m), &s) in d.iter_mut().zip(m.iter_mut()).zip(s) {
-                    let ok = s.is_finite();
+            .zip(mask.as_slice().par_chunks(chunk))
+            .for_each(|(((d, m), s), g)| {
+                for (((d, m), &s), &g) in d.iter_mut().zip(m.iter_mut()).zip(s).zip(g) {
+                    let ok = g.is_finite();
                     *d = if ok { s } else { 0.0 };
                     *m = if ok { 1.0 } else { 0.0 };
                 }
             });
-        let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
         run_in_place(
             self.sigma,
@@ -246,13 +292,13 @@ impl GaussianBlur {
         dst.as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.mask.as_slice().par_chunks(chunk))
-            .zip(src.as_slice().par_chunks(chunk))
-            .for_each(|((d, m), s)| {
-                for ((d, &m), &s) in d.iter_mut().zip(m).zip(s) {
-                    *d = if s.is_finite() && m >= MASK_MIN_WEIGHT {
-                        *d / m
-                    } else {
+            .zip(mask.as_slice().par_chunks(chunk))
+            .for_each(|((d, m), g)| {
+                for ((d, &m), &g) in d.iter_mut().zip(m).zip(g) {
+                    *d = if m < MASK_MIN_WEIGHT || (keep_holes && !g.is_finite()) {
                         f32::NAN
+                    } else {
+                        *d / m
                     };
                 }
             });

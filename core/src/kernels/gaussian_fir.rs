@@ -2,8 +2,24 @@
 //! replicated, rows in parallel. Below [`FIR_MAX_SIGMA`] this is both exact and faster
 //! than the recursive filter (whose cost does not shrink with σ and whose error grows
 //! as σ falls: 3 % of the range at σ = 1).
+//!
+//! [`fir_masked`] is the small-σ normalised convolution `Σk·(v·m) / Σk·m` (the one
+//! implementation behind `GaussianBlur::process_masked` and `front::MaskedBlur`): **one**
+//! row-parallel pass, no scratch images. Per output row and per block of [`BLOCK`]
+//! columns on the stack: the vertical taps, then the horizontal taps, both as
+//! shifted-slice loops that vectorise. A row whose vertical window holds no hole
+//! (per-row flags, [`row_holes`]) is a plain blur of the values ([`Plain`]: one
+//! accumulator, symmetric taps paired); only rows near holes do the normalised
+//! convolution ([`Masked`]: value and weight accumulators, a division). Both go through
+//! one generic row function ([`direct_row`]), monomorphised per policy. Measured on the
+//! rig's grid image (1649×813, σ 1.2, `irfront-bench` row `front: low-pass`): 2.7 ms
+//! (1 thread) against four passes (mask split, H, V, divide) at ≈ 10× that.
 
 use rayon::prelude::*;
+
+use crate::image::Image;
+
+use super::gaussian::MASK_MIN_WEIGHT;
 
 /// Largest σ (px) served by the direct path.
 pub const FIR_MAX_SIGMA: f32 = 3.0;
@@ -88,5 +104,274 @@ fn horizontal_row(src: &[f32], kernel: &[f32], r: usize, out: &mut [f32]) {
     }
     for x in (0..r).chain(w - r..w) {
         out[x] = edge(x);
+    }
+}
+
+/// Column pixels per stack block of [`fir_masked`].
+const BLOCK: usize = 256;
+/// Largest kernel radius of [`fir_masked`] (`⌈3 · FIR_MAX_SIGMA⌉`).
+const MAX_R: usize = 9;
+/// Accumulator length of a block: the block and `MAX_R` edge columns each side.
+const ACC: usize = BLOCK + 2 * MAX_R;
+
+/// `true` where row `y` of `img` holds a non-finite pixel.
+pub fn row_holes(img: &Image<f32>, holes: &mut [bool]) {
+    let w = img.width();
+    if w == 0 {
+        holes.fill(false);
+        return;
+    }
+    holes
+        .par_chunks_mut(ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(c, hs)| {
+            for (k, hv) in hs.iter_mut().enumerate() {
+                *hv = !img
+                    .row(c * ROWS_PER_TASK + k)
+                    .iter()
+                    .fold(true, |a, v| a & v.is_finite());
+            }
+        });
+}
+
+/// Normalised convolution with the (odd, symmetric, unit-sum) `kernel` of radius ≤
+/// [`MAX_R`], edges replicated: `dst = Σk·(v·m) / Σk·m` with `m` = finiteness of `mask`
+/// and `v` = `src` (only read where `m`); NaN where the weight is below
+/// [`MASK_MIN_WEIGHT`] or (with `keep_holes`) where `mask` is not finite. `holes[y]`
+/// must be `true` where row `y` of `mask` holds a non-finite pixel ([`row_holes`]):
+/// rows whose whole vertical window is hole-free take the plain blur of `src`. All
+/// images `dst`'s size, `holes` its height (the caller checks).
+pub fn fir_masked(
+    src: &Image<f32>,
+    mask: &Image<f32>,
+    holes: &[bool],
+    kernel: &[f32],
+    keep_holes: bool,
+    dst: &mut Image<f32>,
+) {
+    let (w, h) = dst.size();
+    if w == 0 || h == 0 {
+        return;
+    }
+    let k = kernel;
+    let r = k.len() / 2;
+    debug_assert!(r <= MAX_R);
+    dst.as_mut_slice()
+        .par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(c, rows)| {
+            for (j, o) in rows.chunks_mut(w).enumerate() {
+                let y = c * ROWS_PER_TASK + j;
+                let win = &holes[y.saturating_sub(r)..(y + r + 1).min(h)];
+                if win.iter().any(|&b| b) {
+                    let taps = Masked {
+                        src,
+                        mask,
+                        y,
+                        k,
+                        keep_holes,
+                    };
+                    direct_row(&taps, r, o);
+                } else {
+                    let rows = std::array::from_fn(|t| {
+                        src.row((y + t.min(2 * r)).saturating_sub(r).min(h - 1))
+                    });
+                    direct_row(&Plain { rows, k }, r, o);
+                }
+            }
+        });
+}
+
+/// What one output row of [`fir_masked`] reads and sums, per column block: the
+/// vertical taps into the block's accumulators, then the horizontal taps into the
+/// output. [`direct_row`] owns the block geometry and the edge replication.
+trait RowTaps {
+    /// The accumulators of one block (each [`ACC`] long, edge columns included).
+    type Acc;
+    /// Fresh accumulators.
+    fn acc() -> Self::Acc;
+    /// Vertical taps of columns `a..b` into `acc[lead..lead + b - a]` of each lane.
+    fn vertical(&self, a: usize, b: usize, lead: usize, acc: &mut Self::Acc);
+    /// Edge replication of each lane ([`replicate`]).
+    fn replicate(acc: &mut Self::Acc, lead: usize, n: usize, len: usize);
+    /// Horizontal taps of the block at `x0` from `acc` into `o` (the block's output).
+    fn horizontal(&self, acc: &mut Self::Acc, x0: usize, o: &mut [f32]);
+}
+
+/// One output row of [`fir_masked`]: per block of [`BLOCK`] columns, the vertical
+/// taps over the block and `r` columns each side (fewer at the image edges, which are
+/// then replicated), then the horizontal taps.
+fn direct_row<T: RowTaps>(taps: &T, r: usize, o: &mut [f32]) {
+    let w = o.len();
+    let mut acc = T::acc();
+    let mut x0 = 0;
+    while x0 < w {
+        let nb = BLOCK.min(w - x0);
+        let a = x0.saturating_sub(r);
+        let b = (x0 + nb + r).min(w);
+        let lead = r - (x0 - a);
+        taps.vertical(a, b, lead, &mut acc);
+        T::replicate(&mut acc, lead, b - a, nb + 2 * r);
+        taps.horizontal(&mut acc, x0, &mut o[x0..x0 + nb]);
+        x0 += nb;
+    }
+}
+
+/// Edge replication inside a block: `acc[..lead]` and `acc[lead + n..len]` copy the
+/// nearest computed column (the image edge).
+#[inline]
+fn replicate(acc: &mut [f32], lead: usize, n: usize, len: usize) {
+    let (first, last) = (acc[lead], acc[lead + n - 1]);
+    acc[..lead].fill(first);
+    acc[lead + n..len].fill(last);
+}
+
+/// `d = k[r]·s(r) + Σ_{t<r} k[t]·(s(t) + s(2r − t))`: the symmetric kernel with
+/// mirrored taps added first (half the multiplies and passes over `d`).
+#[inline(always)]
+fn symmetric_taps<'a>(d: &mut [f32], k: &[f32], s: impl Fn(usize) -> &'a [f32]) {
+    let r = k.len() / 2;
+    for (d, &m) in d.iter_mut().zip(s(r)) {
+        *d = k[r] * m;
+    }
+    for t in 0..r {
+        let (p, q) = (s(t), s(2 * r - t));
+        for ((d, &p), &q) in d.iter_mut().zip(p).zip(q) {
+            *d += k[t] * (p + q);
+        }
+    }
+}
+
+/// `(dv, dm) = Σ_t f(k[t], s(t))` tap by tap, `f` giving one tap's (value, weight)
+/// terms from its two source columns.
+#[inline(always)]
+fn weighted_taps<'a>(
+    dv: &mut [f32],
+    dm: &mut [f32],
+    k: &[f32],
+    s: impl Fn(usize) -> (&'a [f32], &'a [f32]),
+    f: impl Fn(f32, f32, f32) -> (f32, f32),
+) {
+    dv.fill(0.0);
+    dm.fill(0.0);
+    for (t, &kt) in k.iter().enumerate() {
+        let (sv, sm) = s(t);
+        for (((dv, dm), &v), &m) in dv.iter_mut().zip(dm.iter_mut()).zip(sv).zip(sm) {
+            let (tv, tm) = f(kt, v, m);
+            *dv += tv;
+            *dm += tm;
+        }
+    }
+}
+
+/// A row whose vertical window holds no hole: the plain separable blur of `rows` (the
+/// window, clamped at the image edges).
+struct Plain<'a> {
+    rows: [&'a [f32]; 2 * MAX_R + 1],
+    k: &'a [f32],
+}
+
+impl RowTaps for Plain<'_> {
+    type Acc = [f32; ACC];
+
+    fn acc() -> Self::Acc {
+        [0.0; ACC]
+    }
+
+    #[inline(always)]
+    fn vertical(&self, a: usize, b: usize, lead: usize, acc: &mut Self::Acc) {
+        symmetric_taps(&mut acc[lead..lead + b - a], self.k, |t| {
+            &self.rows[t][a..b]
+        });
+    }
+
+    #[inline(always)]
+    fn replicate(acc: &mut Self::Acc, lead: usize, n: usize, len: usize) {
+        replicate(acc, lead, n, len);
+    }
+
+    #[inline(always)]
+    fn horizontal(&self, acc: &mut Self::Acc, _x0: usize, o: &mut [f32]) {
+        let (nb, acc): (usize, &[f32; ACC]) = (o.len(), acc);
+        symmetric_taps(o, self.k, |t| &acc[t..t + nb]);
+    }
+}
+
+/// A row near holes: the normalised convolution of row `y`.
+struct Masked<'a> {
+    src: &'a Image<f32>,
+    mask: &'a Image<f32>,
+    y: usize,
+    k: &'a [f32],
+    keep_holes: bool,
+}
+
+/// The accumulators of a [`Masked`] block: vertical (value, weight) with edge columns,
+/// horizontal (value, weight).
+struct MaskedAcc {
+    v: [f32; ACC],
+    m: [f32; ACC],
+    hv: [f32; BLOCK],
+    hm: [f32; BLOCK],
+}
+
+impl RowTaps for Masked<'_> {
+    type Acc = MaskedAcc;
+
+    fn acc() -> Self::Acc {
+        MaskedAcc {
+            v: [0.0; ACC],
+            m: [0.0; ACC],
+            hv: [0.0; BLOCK],
+            hm: [0.0; BLOCK],
+        }
+    }
+
+    #[inline(always)]
+    fn vertical(&self, a: usize, b: usize, lead: usize, acc: &mut Self::Acc) {
+        let (y, k, r) = (self.y, self.k, self.k.len() / 2);
+        let h = self.src.height();
+        let n = b - a;
+        weighted_taps(
+            &mut acc.v[lead..lead + n],
+            &mut acc.m[lead..lead + n],
+            k,
+            |t| {
+                let yy = (y + t).saturating_sub(r).min(h - 1);
+                (&self.src.row(yy)[a..b], &self.mask.row(yy)[a..b])
+            },
+            |kt, v, m| {
+                let ok = m.is_finite();
+                (if ok { kt * v } else { 0.0 }, if ok { kt } else { 0.0 })
+            },
+        );
+    }
+
+    #[inline(always)]
+    fn replicate(acc: &mut Self::Acc, lead: usize, n: usize, len: usize) {
+        replicate(&mut acc.v, lead, n, len);
+        replicate(&mut acc.m, lead, n, len);
+    }
+
+    #[inline(always)]
+    fn horizontal(&self, acc: &mut Self::Acc, x0: usize, o: &mut [f32]) {
+        let nb = o.len();
+        let (v, m) = (&acc.v, &acc.m);
+        let (hv, hm) = (&mut acc.hv[..nb], &mut acc.hm[..nb]);
+        weighted_taps(
+            hv,
+            hm,
+            self.k,
+            |t| (&v[t..t + nb], &m[t..t + nb]),
+            |kt, p, q| (kt * p, kt * q),
+        );
+        let g = &self.mask.row(self.y)[x0..x0 + nb];
+        for (((d, &v), &m), &g) in o.iter_mut().zip(hv.iter()).zip(hm.iter()).zip(g) {
+            *d = if m < MASK_MIN_WEIGHT || (self.keep_holes && !g.is_finite()) {
+                f32::NAN
+            } else {
+                v / m
+            };
+        }
     }
 }
