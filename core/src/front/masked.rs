@@ -168,7 +168,12 @@ mod tests {
     /// against the scalar reference, through `process` and `process_filled`.
     #[test]
     fn direct_matches_scalar_reference() {
-        for &(w, h, sigma) in &[(600usize, 40usize, 0.75f32), (300, 31, 1.6), (5, 9, 2.0)] {
+        for &(w, h, sigma) in &[
+            (600usize, 40usize, 0.75f32),
+            (300, 31, 1.6),
+            (5, 9, 2.0),
+            (270, 33, 3.0),
+        ] {
             let mut src = Image::new(w, h, 0.0f32);
             for y in 0..h {
                 for x in 0..w {

@@ -521,4 +521,134 @@ pub(crate) mod tests {
         assert!((dst.get(41, 30) - 5.0).abs() < 1e-4);
         assert!(dst.get(40, 30).is_nan());
     }
+
+    /// `test_image` with NaN holes: a band at the left, a block at the top right and
+    /// single pixels (so some rows are hole-free and take the plain rows).
+    fn holed_image(w: usize, h: usize) -> Image<f32> {
+        let mut src = test_image(w, h, 9);
+        for y in 0..h {
+            for x in 0..w {
+                if (x < 3 && y > h / 2) || (x > w - 10 && y < 4) || (x * 7 + y * 3) % 97 == 0 {
+                    src.set(x, y, f32::NAN);
+                }
+            }
+        }
+        src
+    }
+
+    /// The masked blur as it was before the one-pass path (and still is for large σ):
+    /// mask split, two plain blurs, division; NaN at `mask`'s holes with `keep_holes`.
+    fn two_blurs(
+        g: &mut GaussianBlur,
+        src: &Image<f32>,
+        mask: &Image<f32>,
+        keep_holes: bool,
+    ) -> Image<f32> {
+        let (w, h) = src.size();
+        let (mut vm, mut m) = (src.clone(), Image::new(w, h, 0.0));
+        for ((v, m), &g) in vm
+            .as_mut_slice()
+            .iter_mut()
+            .zip(m.as_mut_slice())
+            .zip(mask.as_slice())
+        {
+            let ok = g.is_finite();
+            *v = if ok { *v } else { 0.0 };
+            *m = if ok { 1.0 } else { 0.0 };
+        }
+        let (mut bv, mut bm) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        g.process(&vm, &mut bv).unwrap();
+        g.process(&m, &mut bm).unwrap();
+        for ((d, &m), &g) in bv
+            .as_mut_slice()
+            .iter_mut()
+            .zip(bm.as_slice())
+            .zip(mask.as_slice())
+        {
+            *d = if m < MASK_MIN_WEIGHT || (keep_holes && !g.is_finite()) {
+                f32::NAN
+            } else {
+                *d / m
+            };
+        }
+        bv
+    }
+
+    /// Small σ: the one-pass `fir_masked` path of `process_masked` (vertical first,
+    /// plain rows far from holes) agrees with the former two FIR blurs and a division
+    /// (horizontal first) to f32 rounding, NaN pattern included; the given row flags
+    /// give the same output as computed ones.
+    #[test]
+    fn masked_small_sigma_matches_two_blurs() {
+        for sigma in [0.75f32, 1.2, 2.0, 2.5, 3.0] {
+            let (w, h) = (300, 47);
+            let src = holed_image(w, h);
+            let mut g = GaussianBlur::new(w, h, sigma).unwrap();
+            for keep in [true, false] {
+                let mut dst = Image::new(w, h, 0.0);
+                g.process_masked_by(&src, &src, None, keep, &mut dst)
+                    .unwrap();
+                let want = two_blurs(&mut g, &src, &src, keep);
+                for (i, (a, b)) in dst.as_slice().iter().zip(want.as_slice()).enumerate() {
+                    assert_eq!(a.is_nan(), b.is_nan(), "sigma {sigma} {i}");
+                    if !a.is_nan() {
+                        assert!((a - b).abs() < 1e-4, "sigma {sigma} {i}: {a} vs {b}");
+                    }
+                }
+                if keep {
+                    let mut m = Image::new(w, h, 0.0);
+                    g.process_masked(&src, &mut m).unwrap();
+                    assert!(bits_eq(&m, &dst), "process_masked vs _by, sigma {sigma}");
+                }
+            }
+            // Holes filled, mask from the holed image, row flags given.
+            let mut filled = src.clone();
+            filled
+                .as_mut_slice()
+                .iter_mut()
+                .filter(|v| !v.is_finite())
+                .for_each(|v| *v = -7.0);
+            let mut holes = vec![false; h];
+            row_holes(&src, &mut holes);
+            let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            g.process_masked(&src, &mut a).unwrap();
+            g.process_masked_by(&filled, &src, Some(&holes), true, &mut b)
+                .unwrap();
+            assert!(bits_eq(&a, &b), "filled, sigma {sigma}");
+        }
+    }
+
+    /// Large σ: `process_masked_by` is exactly the two blurs and the division.
+    #[test]
+    fn masked_large_sigma_is_two_blurs() {
+        let (w, h) = (120, 70);
+        let src = holed_image(w, h);
+        let mut filled = src.clone();
+        filled
+            .as_mut_slice()
+            .iter_mut()
+            .filter(|v| !v.is_finite())
+            .for_each(|v| *v = 3.0);
+        let mut g = GaussianBlur::new(w, h, 6.0).unwrap();
+        for keep in [true, false] {
+            let mut dst = Image::new(w, h, 0.0);
+            g.process_masked_by(&filled, &src, None, keep, &mut dst)
+                .unwrap();
+            assert!(bits_eq(&dst, &two_blurs(&mut g, &src, &src, keep)));
+        }
+        let mut dst = Image::new(w, h, 0.0);
+        let short = vec![false; h - 1];
+        assert!(
+            g.process_masked_by(&src, &src, Some(&short), true, &mut dst)
+                .is_err()
+        );
+    }
+
+    /// Equal bit for bit (NaN equal to NaN).
+    fn bits_eq(a: &Image<f32>, b: &Image<f32>) -> bool {
+        a.as_slice()
+            .iter()
+            .zip(b.as_slice())
+            .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    }
 }

@@ -5,15 +5,17 @@
 //!
 //! [`fir_masked`] is the small-σ normalised convolution `Σk·(v·m) / Σk·m` (the one
 //! implementation behind `GaussianBlur::process_masked` and `front::MaskedBlur`): **one**
-//! row-parallel pass, no scratch images. Per output row and per block of [`BLOCK`]
-//! columns on the stack: the vertical taps, then the horizontal taps, both as
-//! shifted-slice loops that vectorise. A row whose vertical window holds no hole
-//! (per-row flags, [`row_holes`]) is a plain blur of the values ([`Plain`]: one
-//! accumulator, symmetric taps paired); only rows near holes do the normalised
-//! convolution ([`Masked`]: value and weight accumulators, a division). Both go through
-//! one generic row function ([`direct_row`]), monomorphised per policy. Measured on the
-//! rig's grid image (1649×813, σ 1.2, `irfront-bench` row `front: low-pass`): 2.7 ms
-//! (1 thread) against four passes (mask split, H, V, divide) at ≈ 10× that.
+//! row-parallel pass, no scratch images. Per output row and per block of 256 columns
+//! on the stack: the vertical taps, then the horizontal taps, both as shifted-slice
+//! loops that vectorise. A row whose vertical window holds no hole (per-row flags,
+//! [`row_holes`]) is a plain blur of the values (`Plain`: one accumulator, symmetric
+//! taps paired); only rows near holes do the normalised convolution (`Masked`: value
+//! and weight accumulators, a division). Both are one generic row function
+//! (`direct_row`) over a per-row tap policy (`RowTaps`), monomorphised per policy.
+//! Measured on the rig's grid image (1649×813, σ 1.2, `irfront-bench` row `front:
+//! low-pass`, idle machine): 2.7 ms on 1 thread (26 ms as four passes: mask split, H,
+//! V, divide). Rows near holes: 1.5–1.9× fewer instructions than the former separate
+//! row function (callgrind, same results bit for bit).
 
 use rayon::prelude::*;
 
@@ -160,8 +162,7 @@ pub fn fir_masked(
         .par_chunks_mut(w * ROWS_PER_TASK)
         .enumerate()
         .for_each(|(c, rows)| {
-            for (j, o) in rows.chunks_mut(w).enumerate() {
-                let y = c * ROWS_PER_TASK + j;
+            for (y, o) in (c * ROWS_PER_TASK..).zip(rows.chunks_mut(w)) {
                 let win = &holes[y.saturating_sub(r)..(y + r + 1).min(h)];
                 if win.iter().any(|&b| b) {
                     let taps = Masked {
@@ -173,9 +174,11 @@ pub fn fir_masked(
                     };
                     direct_row(&taps, r, o);
                 } else {
-                    let rows = std::array::from_fn(|t| {
-                        src.row((y + t.min(2 * r)).saturating_sub(r).min(h - 1))
-                    });
+                    // The window's 2r + 1 rows, clamped (the rest unused).
+                    let mut rows: [&[f32]; 2 * MAX_R + 1] = [&[]; 2 * MAX_R + 1];
+                    for (t, row) in rows[..=2 * r].iter_mut().enumerate() {
+                        *row = src.row((y + t).saturating_sub(r).min(h - 1));
+                    }
                     direct_row(&Plain { rows, k }, r, o);
                 }
             }
@@ -234,10 +237,10 @@ fn symmetric_taps<'a>(d: &mut [f32], k: &[f32], s: impl Fn(usize) -> &'a [f32]) 
     for (d, &m) in d.iter_mut().zip(s(r)) {
         *d = k[r] * m;
     }
-    for t in 0..r {
+    for (t, &kt) in k[..r].iter().enumerate() {
         let (p, q) = (s(t), s(2 * r - t));
         for ((d, &p), &q) in d.iter_mut().zip(p).zip(q) {
-            *d += k[t] * (p + q);
+            *d += kt * (p + q);
         }
     }
 }
