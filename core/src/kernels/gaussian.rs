@@ -14,11 +14,14 @@
 //!
 //! [`GaussianBlur::process_masked`] is the normalised convolution
 //! `blur(v·m) / blur(m)` with `m = 0` at non-finite pixels, for images with NaN outside
-//! the sensor or the model.
+//! the sensor or the model ([`GaussianBlur::process_masked_by`]: the mask from another
+//! image, optionally keeping valid output at the holes). For σ ≤ [`FIR_MAX_SIGMA`] it is
+//! the one-pass [`fir_masked`] (exact kernel; plain blur on rows far from holes), above
+//! it two recursive blurs and a division.
 
 use rayon::prelude::*;
 
-use super::gaussian_fir::{FIR_MAX_SIGMA, fir_horizontal, fir_vertical};
+use super::gaussian_fir::{FIR_MAX_SIGMA, fir_horizontal, fir_masked, fir_vertical, row_holes};
 use super::gaussian_reference::{gaussian_kernel, gaussian_reference};
 use super::recursive::RecursiveGaussian;
 use crate::CoreError;
@@ -43,8 +46,10 @@ pub struct GaussianBlur {
     /// Intermediate in column blocks (see `RecursiveGaussian::vertical_to_blocks`); the
     /// reference uses it as a plain `width × height` image.
     tmp: Image<f32>,
-    /// Mask weights for the masked variant.
+    /// Mask weights for the masked variant (large σ).
     mask: Image<f32>,
+    /// Per row, whether the mask holds a hole (masked variant, small σ).
+    holes: Vec<bool>,
 }
 
 impl GaussianBlur {
@@ -65,6 +70,7 @@ impl GaussianBlur {
             kernel: gaussian_kernel(sigma),
             tmp: Image::new(width, height, 0.0),
             mask: Image::new(width, height, 0.0),
+            holes: vec![false; height],
         })
     }
 
@@ -75,7 +81,7 @@ impl GaussianBlur {
 
     /// Bytes of scratch held.
     pub fn scratch_bytes(&self) -> usize {
-        self.tmp.bytes() + self.mask.bytes() + self.kernel.capacity() * 4
+        self.tmp.bytes() + self.mask.bytes() + self.kernel.capacity() * 4 + self.holes.capacity()
     }
 
     fn check(&self, what: &'static str, im: &Image<f32>) -> Result<(), CoreError> {
@@ -208,22 +214,62 @@ impl GaussianBlur {
         src: &Image<f32>,
         dst: &mut Image<f32>,
     ) -> Result<(), CoreError> {
+        self.process_masked_by(src, src, None, true, dst)
+    }
+
+    /// Normalised blur of `src` over the pixels where `mask` is finite:
+    /// `blur(v·m) / blur(m)`, `m` = finiteness of `mask`, `v` = `src` (read only where
+    /// `m`, so holes may hold any value, e.g. already filled). NaN where the weight is
+    /// below [`MASK_MIN_WEIGHT`] and, with `keep_holes`, where `mask` is not finite.
+    /// `holes`, if given, must say per row whether `mask` holds a non-finite pixel
+    /// ([`row_holes`]; small σ only: computed here when `None`).
+    pub fn process_masked_by(
+        &mut self,
+        src: &Image<f32>,
+        mask: &Image<f32>,
+        holes: Option<&[bool]>,
+        keep_holes: bool,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
         self.check("GaussianBlur::process_masked src", src)?;
+        self.check("GaussianBlur::process_masked mask", mask)?;
         self.check("GaussianBlur::process_masked dst", dst)?;
-        let w = self.width;
+        let (w, h) = (self.width, self.height);
+        if let Some(hs) = holes
+            && hs.len() != h
+        {
+            return Err(CoreError::SizeMismatch {
+                what: "GaussianBlur::process_masked holes/rows",
+                expected_w: 1,
+                expected_h: h,
+                got_w: 1,
+                got_h: hs.len(),
+            });
+        }
+        if self.sigma <= FIR_MAX_SIGMA {
+            let hs = match holes {
+                Some(hs) => hs,
+                None => {
+                    row_holes(mask, &mut self.holes);
+                    &self.holes
+                }
+            };
+            fir_masked(src, mask, hs, &self.kernel, keep_holes, dst);
+            return Ok(());
+        }
         let chunk = (w * ROWS_PER_TASK).max(1);
         dst.as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.mask.as_mut_slice().par_chunks_mut(chunk))
             .zip(src.as_slice().par_chunks(chunk))
-            .for_each(|((d, m), s)| {
-                for ((d, m), &s) in d.iter_mut().zip(m.iter_mut()).zip(s) {
-                    let ok = s.is_finite();
+            .zip(mask.as_slice().par_chunks(chunk))
+            .for_each(|(((d, m), s), g)| {
+                for (((d, m), &s), &g) in d.iter_mut().zip(m.iter_mut()).zip(s).zip(g) {
+                    let ok = g.is_finite();
                     *d = if ok { s } else { 0.0 };
                     *m = if ok { 1.0 } else { 0.0 };
                 }
             });
-        let (w, h) = (self.width, self.height);
         let tmp = self.tmp.as_mut_slice();
         run_in_place(
             self.sigma,
@@ -246,13 +292,13 @@ impl GaussianBlur {
         dst.as_mut_slice()
             .par_chunks_mut(chunk)
             .zip(self.mask.as_slice().par_chunks(chunk))
-            .zip(src.as_slice().par_chunks(chunk))
-            .for_each(|((d, m), s)| {
-                for ((d, &m), &s) in d.iter_mut().zip(m).zip(s) {
-                    *d = if s.is_finite() && m >= MASK_MIN_WEIGHT {
-                        *d / m
-                    } else {
+            .zip(mask.as_slice().par_chunks(chunk))
+            .for_each(|((d, m), g)| {
+                for ((d, &m), &g) in d.iter_mut().zip(m).zip(g) {
+                    *d = if m < MASK_MIN_WEIGHT || (keep_holes && !g.is_finite()) {
                         f32::NAN
+                    } else {
+                        *d / m
                     };
                 }
             });
@@ -474,5 +520,135 @@ pub(crate) mod tests {
         g.process_masked(&c, &mut dst).unwrap();
         assert!((dst.get(41, 30) - 5.0).abs() < 1e-4);
         assert!(dst.get(40, 30).is_nan());
+    }
+
+    /// `test_image` with NaN holes: a band at the left, a block at the top right and
+    /// single pixels (so some rows are hole-free and take the plain rows).
+    fn holed_image(w: usize, h: usize) -> Image<f32> {
+        let mut src = test_image(w, h, 9);
+        for y in 0..h {
+            for x in 0..w {
+                if (x < 3 && y > h / 2) || (x > w - 10 && y < 4) || (x * 7 + y * 3) % 97 == 0 {
+                    src.set(x, y, f32::NAN);
+                }
+            }
+        }
+        src
+    }
+
+    /// The masked blur as it was before the one-pass path (and still is for large σ):
+    /// mask split, two plain blurs, division; NaN at `mask`'s holes with `keep_holes`.
+    fn two_blurs(
+        g: &mut GaussianBlur,
+        src: &Image<f32>,
+        mask: &Image<f32>,
+        keep_holes: bool,
+    ) -> Image<f32> {
+        let (w, h) = src.size();
+        let (mut vm, mut m) = (src.clone(), Image::new(w, h, 0.0));
+        for ((v, m), &g) in vm
+            .as_mut_slice()
+            .iter_mut()
+            .zip(m.as_mut_slice())
+            .zip(mask.as_slice())
+        {
+            let ok = g.is_finite();
+            *v = if ok { *v } else { 0.0 };
+            *m = if ok { 1.0 } else { 0.0 };
+        }
+        let (mut bv, mut bm) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+        g.process(&vm, &mut bv).unwrap();
+        g.process(&m, &mut bm).unwrap();
+        for ((d, &m), &g) in bv
+            .as_mut_slice()
+            .iter_mut()
+            .zip(bm.as_slice())
+            .zip(mask.as_slice())
+        {
+            *d = if m < MASK_MIN_WEIGHT || (keep_holes && !g.is_finite()) {
+                f32::NAN
+            } else {
+                *d / m
+            };
+        }
+        bv
+    }
+
+    /// Small σ: the one-pass `fir_masked` path of `process_masked` (vertical first,
+    /// plain rows far from holes) agrees with the former two FIR blurs and a division
+    /// (horizontal first) to f32 rounding, NaN pattern included; the given row flags
+    /// give the same output as computed ones.
+    #[test]
+    fn masked_small_sigma_matches_two_blurs() {
+        for sigma in [0.75f32, 1.2, 2.0, 2.5, 3.0] {
+            let (w, h) = (300, 47);
+            let src = holed_image(w, h);
+            let mut g = GaussianBlur::new(w, h, sigma).unwrap();
+            for keep in [true, false] {
+                let mut dst = Image::new(w, h, 0.0);
+                g.process_masked_by(&src, &src, None, keep, &mut dst)
+                    .unwrap();
+                let want = two_blurs(&mut g, &src, &src, keep);
+                for (i, (a, b)) in dst.as_slice().iter().zip(want.as_slice()).enumerate() {
+                    assert_eq!(a.is_nan(), b.is_nan(), "sigma {sigma} {i}");
+                    if !a.is_nan() {
+                        assert!((a - b).abs() < 1e-4, "sigma {sigma} {i}: {a} vs {b}");
+                    }
+                }
+                if keep {
+                    let mut m = Image::new(w, h, 0.0);
+                    g.process_masked(&src, &mut m).unwrap();
+                    assert!(bits_eq(&m, &dst), "process_masked vs _by, sigma {sigma}");
+                }
+            }
+            // Holes filled, mask from the holed image, row flags given.
+            let mut filled = src.clone();
+            filled
+                .as_mut_slice()
+                .iter_mut()
+                .filter(|v| !v.is_finite())
+                .for_each(|v| *v = -7.0);
+            let mut holes = vec![false; h];
+            row_holes(&src, &mut holes);
+            let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            g.process_masked(&src, &mut a).unwrap();
+            g.process_masked_by(&filled, &src, Some(&holes), true, &mut b)
+                .unwrap();
+            assert!(bits_eq(&a, &b), "filled, sigma {sigma}");
+        }
+    }
+
+    /// Large σ: `process_masked_by` is exactly the two blurs and the division.
+    #[test]
+    fn masked_large_sigma_is_two_blurs() {
+        let (w, h) = (120, 70);
+        let src = holed_image(w, h);
+        let mut filled = src.clone();
+        filled
+            .as_mut_slice()
+            .iter_mut()
+            .filter(|v| !v.is_finite())
+            .for_each(|v| *v = 3.0);
+        let mut g = GaussianBlur::new(w, h, 6.0).unwrap();
+        for keep in [true, false] {
+            let mut dst = Image::new(w, h, 0.0);
+            g.process_masked_by(&filled, &src, None, keep, &mut dst)
+                .unwrap();
+            assert!(bits_eq(&dst, &two_blurs(&mut g, &src, &src, keep)));
+        }
+        let mut dst = Image::new(w, h, 0.0);
+        let short = vec![false; h - 1];
+        assert!(
+            g.process_masked_by(&src, &src, Some(&short), true, &mut dst)
+                .is_err()
+        );
+    }
+
+    /// Equal bit for bit (NaN equal to NaN).
+    fn bits_eq(a: &Image<f32>, b: &Image<f32>) -> bool {
+        a.as_slice()
+            .iter()
+            .zip(b.as_slice())
+            .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
     }
 }
