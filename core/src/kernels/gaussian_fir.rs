@@ -137,7 +137,7 @@ pub fn row_holes(img: &Image<f32>, holes: &mut [bool]) {
 }
 
 /// Normalised convolution with the (odd, symmetric, unit-sum) `kernel` of radius ≤
-/// [`MAX_R`], edges replicated: `dst = Σk·(v·m) / Σk·m` with `m` = finiteness of `mask`
+/// `MAX_R` (9), edges replicated: `dst = Σk·(v·m) / Σk·m` with `m` = finiteness of `mask`
 /// and `v` = `src` (only read where `m`); NaN where the weight is below
 /// [`MASK_MIN_WEIGHT`] or (with `keep_holes`) where `mask` is not finite. `holes[y]`
 /// must be `true` where row `y` of `mask` holds a non-finite pixel ([`row_holes`]):
