@@ -89,14 +89,36 @@ fn kernel(x: f64, a: f64) -> f64 {
 fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     let p = f * PHASES as f32;
     // `as i32` is one instruction; `as usize` from f32 is a branchy sequence on x86.
-    // p ∈ [0, PHASES) for f ∈ [0, 1); the min only guards the slice bounds.
+    // p ∈ [0, PHASES) for f ∈ [0, 1); the min guards f rounded up to 1 (slow path).
     let i = (p as i32 as usize).min(PHASES - 1);
     let t = p - i as f32;
     // One bounds check for both phases; LLVM then knows both halves hold N lanes.
     let both = &table[i * N..][..2 * N];
     let (lo, hi) = both.split_at(N);
+    lerp4(lo, hi, t)
+}
+
+/// The weight table as `PHASES + 1` rows of `N` lanes, so that indexing it with a
+/// phase `≤ PHASES − 1` and the next one needs no bounds check. `None` if `table` is
+/// not that size (never: [`Lanczos::new`] builds it so).
+fn table_rows<const N: usize>(table: &[f32]) -> Option<&[[f32; N]; PHASES + 1]> {
+    table.as_chunks::<N>().0.try_into().ok()
+}
+
+/// [`weights`] from a phase index `i` (already clamped to `≤ PHASES − 1` and converted
+/// by the caller, see [`remap_row`]'s pass 1) and its interpolation fraction `t`: the
+/// same operations, without the float → int conversion or a bounds check.
+#[inline(always)]
+fn weights_at<const N: usize>(rows: &[[f32; N]; PHASES + 1], i: u32, t: f32) -> [f32; N] {
+    let i = (i as usize).min(PHASES - 1);
+    lerp4(&rows[i], &rows[i + 1], t)
+}
+
+/// `lo + t·(hi − lo)` lane by lane, in 4-lane groups (N is 8 or 16), so LLVM emits
+/// full-width vector ops.
+#[inline(always)]
+fn lerp4<const N: usize>(lo: &[f32], hi: &[f32], t: f32) -> [f32; N] {
     let mut w = [0.0f32; N];
-    // In 4-lane groups (N is 8 or 16), so LLVM emits full-width vector ops.
     for c in 0..N / 4 {
         let (l, h) = (ld4(lo, 4 * c), ld4(hi, 4 * c));
         for k in 0..4 {
@@ -243,33 +265,63 @@ fn remap_row<const T: usize, const L: usize>(
 ) {
     let half = T / 2;
     let (sw, sh) = (src.width(), src.height());
+    // The table as fixed rows: no bounds check on the phase lookups. Never `None`
+    // (`Lanczos::new` builds it so), and sensors are far below `split_floor`'s range;
+    // the exact path otherwise.
+    let Some(rows) = table_rows::<L>(table) else {
+        return exact_row::<T, L>(table, src, pos, out);
+    };
+    if sw.max(sh) >= SPLIT_FLOOR_MAX {
+        return exact_row::<T, L>(table, src, pos, out);
+    }
     // floor(u) + 1 − half ≥ 0 and floor(u) + 1 − half + L ≤ sw (all L lanes readable),
     // floor(v) + 1 − half ≥ 0 and floor(v) + 1 − half + T ≤ sh.
     let (u_lo, v_lo) = ((half - 1) as f32, (half - 1) as f32);
     let u_hi = (sw + half) as f32 - L as f32;
     let v_hi = (sh + half) as f32 - T as f32;
     let data = src.as_slice();
+    let phases = PHASES as f32;
     for (pos, out) in pos.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-        // Pass 1 (vectorises over cells): interior flag, integer corner, fractions.
+        // Pass 1 (vectorises over cells): interior flag, window corner, and the table
+        // phase + interpolation fraction of both axes (what `weights` computes, here
+        // on vectors: no per-cell saturating float → int conversions in pass 2).
         let mut ok = [false; BLOCK];
         let mut iu = [0i32; BLOCK];
         let mut iv = [0i32; BLOCK];
-        let mut fu = [0.0f32; BLOCK];
-        let mut fv = [0.0f32; BLOCK];
+        let mut ju = [0u32; BLOCK];
+        let mut jv = [0u32; BLOCK];
+        let mut tu = [0.0f32; BLOCK];
+        let mut tv = [0.0f32; BLOCK];
         for (k, p) in pos.iter().enumerate() {
             let (u, v) = (p[0], p[1]);
             ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
             let (uc, vc) = if ok[k] { (u, v) } else { (u_lo, v_lo) };
-            (iu[k], iv[k]) = (uc as i32, vc as i32);
-            (fu[k], fv[k]) = (uc - iu[k] as f32, vc - iv[k] as f32);
+            // uc, vc ∈ [0, 2²²): `split_floor` is `(x as i32, x − (x as i32) as f32)`.
+            let ((iuk, fu), (ivk, fv)) = (split_floor(uc), split_floor(vc));
+            (iu[k], iv[k]) = (iuk, ivk);
+            // As in `weights`: p = f · PHASES ∈ [0, PHASES) since f ∈ [0, 1), so its
+            // floor is the table phase (the `min` there never binds) and the rest t.
+            let ((jut, tut), (jvt, tvt)) = (split_floor(fu * phases), split_floor(fv * phases));
+            (ju[k], jv[k]) = (jut as u32, jvt as u32);
+            (tu[k], tv[k]) = (tut, tvt);
         }
-        // Pass 2: the taps, as four partial sums per cell (NaN: not interior). The
+        // Pass 2a: the weights of both axes of every cell into block arrays (in the
+        // kernel, LLVM built the row weights from scalar loads and ops, since it uses
+        // them as broadcast scalars; here they are vector lerps and stores).
+        let mut wx = [[0.0f32; L]; BLOCK];
+        let mut wy = [[0.0f32; L]; BLOCK];
+        for k in 0..BLOCK {
+            wx[k] = weights_at::<L>(rows, ju[k], tu[k]);
+            wy[k] = weights_at::<L>(rows, jv[k], tv[k]);
+        }
+        // Pass 2b: the taps, as four partial sums per cell (NaN: not interior). The
         // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
         // 4-lane vectors; reduced in the kernel it picked 2-lane ones (`perf annotate`).
         let mut part = [[f32::NAN; 4]; BLOCK];
         for (k, s) in part.iter_mut().enumerate().take(pos.len()) {
             if ok[k] {
-                *s = interior::<T, L>(table, data, sw, iu[k], iv[k], fu[k], fv[k]);
+                let off = (iv[k] as usize + 1 - half) * sw + (iu[k] as usize + 1 - half);
+                *s = interior::<T, L>(data, sw, off, &wx[k], &wy[k]);
             }
         }
         // Pass 3: the pairwise reduction; the rest goes to the exact path.
@@ -281,6 +333,40 @@ fn remap_row<const T: usize, const L: usize>(
                 sample::<T, L>(table, src, p[0], p[1])
             };
         }
+    }
+}
+
+/// Positions below this are in [`split_floor`]'s exact range.
+const SPLIT_FLOOR_MAX: usize = 1 << 22;
+
+/// `(⌊x⌋ as i32, x − ⌊x⌋)` for `0 ≤ x < 2²²`, bit for bit what `x as i32` and
+/// `x − (x as i32) as f32` give there, but in plain float and integer lane operations
+/// that vectorise on SSE2 (`x as i32` is a saturating conversion that LLVM emits as a
+/// scalar `cvttss2si` + NaN and overflow fix-ups per lane): `x + 2²³` rounds x to the
+/// nearest integer in the low mantissa bits, exactly; one compare steps that down to
+/// the floor; `x − ⌊x⌋` is exact.
+#[inline(always)]
+fn split_floor(x: f32) -> (i32, f32) {
+    const MAGIC: f32 = 8_388_608.0; // 2^23
+    let m = x + MAGIC;
+    let r = m - MAGIC;
+    let down = r > x;
+    let i = (m.to_bits() as i32 - MAGIC.to_bits() as i32) - down as i32;
+    let fl = if down { r - 1.0 } else { r };
+    (i, x - fl)
+}
+
+/// Every cell of a row by the exact [`sample`] (the fallback of [`remap_row`] outside
+/// its fast path's preconditions).
+#[cold]
+fn exact_row<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    for (o, p) in out.iter_mut().zip(pos) {
+        *o = sample::<T, L>(table, src, p[0], p[1]);
     }
 }
 
@@ -298,28 +384,22 @@ fn ld4(s: &[f32], at: usize) -> F4 {
     [c[0], c[1], c[2], c[3]]
 }
 
-/// The all-on-sensor sample at integer corner (iu, iv) + fractions (fu, fv), with
-/// `iu + 1 − T/2 ≥ 0` and the L × T window on the sensor. Rows are combined first (T
-/// axpys of L contiguous lanes in 4-lane groups, two interleaved accumulators to halve
-/// the dependency chain), then one dot with `wx`, reduced pairwise. The table rows are
-/// normalised, so the weights already sum to 1. Returns the four lane sums, which
-/// [`remap_row`] adds pairwise, `(s0 + s2) + (s1 + s3)`; NaN if any tap is NaN.
+/// The all-on-sensor sample of the L × T window at `data[off..]` (row stride `sw`)
+/// with the column and row weights `wx`, `wy`. Rows are combined first (T axpys of L
+/// contiguous lanes in 4-lane groups, two interleaved accumulators to halve the
+/// dependency chain), then one dot with `wx`. The table rows are normalised, so the
+/// weights already sum to 1. Returns the four lane sums, which [`remap_row`] adds
+/// pairwise, `(s0 + s2) + (s1 + s3)`; NaN if any tap is NaN.
 #[inline(always)]
 fn interior<const T: usize, const L: usize>(
-    table: &[f32],
     data: &[f32],
     sw: usize,
-    iu: i32,
-    iv: i32,
-    fu: f32,
-    fv: f32,
+    off: usize,
+    wx: &[f32; L],
+    wy: &[f32; L],
 ) -> F4 {
     let q = L / 4;
-    let wx = weights::<L>(table, fu);
-    let wy = weights::<L>(table, fv);
-    let c0 = iu as usize + 1 - T / 2;
-    let r0 = iv as usize + 1 - T / 2;
-    let win = &data[r0 * sw + c0..][..(T - 1) * sw + L];
+    let win = &data[off..][..(T - 1) * sw + L];
     let mut even = [[0.0f32; 4]; 4];
     let mut odd = [[0.0f32; 4]; 4];
     for m in (0..T).step_by(2) {
@@ -336,7 +416,7 @@ fn interior<const T: usize, const L: usize>(
     }
     let mut acc = [0.0f32; 4];
     for c in 0..q {
-        let w = ld4(&wx, 4 * c);
+        let w = ld4(wx, 4 * c);
         for i in 0..4 {
             acc[i] += (even[c][i] + odd[c][i]) * w[i];
         }
