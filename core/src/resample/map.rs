@@ -172,11 +172,18 @@ impl GridMap {
 /// the result (the behind-camera and off-sensor tests become masks), which let LLVM
 /// schedule the two divisions of neighbouring cells together. Same formulas in the
 /// same order as the camera model, so results agree to f64 rounding (tested).
+///
+/// Without the rational terms (k4 = k5 = k6 = 0: the 5-coefficient model, the flight
+/// camera's) the radial denominator is `1 + 0·r² + 0·r⁴ + 0·r⁶ = 1` exactly for every
+/// finite r², and `num / 1 = num` exactly, so that division (one of the two per cell)
+/// is skipped: the same bits. (A non-finite r² makes the result non-finite, hence
+/// invalid, both ways.)
 struct RowProjector {
     d: [f64; 8],
     f: [f64; 2],
     c: [f64; 2],
     hi: [f64; 2],
+    rational: bool,
 }
 
 impl RowProjector {
@@ -186,6 +193,7 @@ impl RowProjector {
             f: [cam.fx, cam.fy],
             c: [cam.cx, cam.cy],
             hi: [cam.width as f64 - 0.5, cam.height as f64 - 0.5],
+            rational: cam.dist[5..].iter().any(|&k| k != 0.0),
         }
     }
 
@@ -195,6 +203,20 @@ impl RowProjector {
     /// arithmetic, vectorises over cells (2 f64 lanes on SSE2 / NEON).
     #[inline(always)]
     fn row(&self, row: &mut [[f32; 2]], pc: impl Fn(usize) -> Vector3<f64>) -> usize {
+        if self.rational {
+            self.row_impl::<true>(row, pc)
+        } else {
+            self.row_impl::<false>(row, pc)
+        }
+    }
+
+    /// [`Self::row`] with (`RATIONAL`) or without the rational denominator.
+    #[inline(always)]
+    fn row_impl<const RATIONAL: bool>(
+        &self,
+        row: &mut [[f32; 2]],
+        pc: impl Fn(usize) -> Vector3<f64>,
+    ) -> usize {
         let [k1, k2, p1, p2, k3, k4, k5, k6] = self.d;
         let mut n = 0usize;
         for (b, out) in row.chunks_mut(BLOCK).enumerate() {
@@ -214,8 +236,12 @@ impl RowProjector {
                 let r2 = x * x + y * y;
                 let r4 = r2 * r2;
                 let r6 = r4 * r2;
-                let radial =
-                    (1.0 + k1 * r2 + k2 * r4 + k3 * r6) / (1.0 + k4 * r2 + k5 * r4 + k6 * r6);
+                let num = 1.0 + k1 * r2 + k2 * r4 + k3 * r6;
+                let radial = if RATIONAL {
+                    num / (1.0 + k4 * r2 + k5 * r4 + k6 * r6)
+                } else {
+                    num
+                };
                 let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
                 let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
                 us[k] = self.f[0] * xd + self.c[0];
@@ -397,6 +423,47 @@ mod tests {
         });
         let w = worst_vs_exact(&cam, &Pose::from_rt(&r, t), &surface, grid);
         assert!(w < 1e-4, "worst {w}");
+    }
+
+    /// The path without the rational denominator (k4 = k5 = k6 = 0) gives the same bits
+    /// and the same valid count as the general one on the same camera, over rows that
+    /// run partly off the sensor and behind the camera.
+    #[test]
+    fn non_rational_path_is_bit_identical_to_general_path() {
+        let cam = CameraModel {
+            fx: 900.0,
+            fy: 880.0,
+            cx: 320.0,
+            cy: 250.0,
+            dist: [-0.2, 0.05, 0.001, -0.002, 0.01, 0.0, 0.0, 0.0],
+            width: 640,
+            height: 512,
+        };
+        let fast = RowProjector::new(&cam);
+        assert!(!fast.rational);
+        let general = RowProjector {
+            rational: true,
+            ..RowProjector::new(&cam)
+        };
+        let bits = |r: &[[f32; 2]]| -> Vec<u64> {
+            r.iter()
+                .map(|p| (p[0].to_bits() as u64) << 32 | p[1].to_bits() as u64)
+                .collect()
+        };
+        let (mut a, mut b) = (vec![[0.0f32; 2]; 203], vec![[0.0f32; 2]; 203]);
+        let mut valid = 0;
+        for i in 0..40 {
+            let z = -0.25 + 0.0125 * i as f64;
+            let pc = |j: usize| {
+                let j = j as f64;
+                Vector3::new(-0.35 + 0.0035 * j, z, 1.0 - 0.0055 * j)
+            };
+            let (na, nb) = (fast.row(&mut a, pc), general.row(&mut b, pc));
+            assert_eq!(na, nb, "row {i}");
+            assert_eq!(bits(&a), bits(&b), "row {i}");
+            valid += na;
+        }
+        assert!(valid > 2000 && valid < 40 * 180, "{valid}");
     }
 
     #[test]
