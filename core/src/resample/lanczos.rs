@@ -271,7 +271,11 @@ fn remap_row<const T: usize, const L: usize>(
     let Some(rows) = table_rows::<L>(table) else {
         return exact_row::<T, L>(table, src, pos, out);
     };
-    if sw.max(sh) >= SPLIT_FLOOR_MAX {
+    // The window's row slices in `interior` (`win[m·sw..][..L]` of a window of `n`
+    // lanes) are in bounds for every cell or for none: testing that here, in the
+    // same terms, lets LLVM drop those per-row tests from the cell loop.
+    let n = (T - 1) * sw + L;
+    if sw.max(sh) >= SPLIT_FLOOR_MAX || (0..T).any(|m| m * sw > n || n - m * sw < L) {
         return exact_row::<T, L>(table, src, pos, out);
     }
     // floor(u) + 1 − half ≥ 0 and floor(u) + 1 − half + L ≤ sw (all L lanes readable),
@@ -308,12 +312,8 @@ fn remap_row<const T: usize, const L: usize>(
         // Pass 2a: the weights of both axes of every cell into block arrays (in the
         // kernel, LLVM built the row weights from scalar loads and ops, since it uses
         // them as broadcast scalars; here they are vector lerps and stores).
-        let mut wx = [[0.0f32; L]; BLOCK];
-        let mut wy = [[0.0f32; L]; BLOCK];
-        for k in 0..BLOCK {
-            wx[k] = weights_at::<L>(rows, ju[k], tu[k]);
-            wy[k] = weights_at::<L>(rows, jv[k], tv[k]);
-        }
+        let wx: [[f32; L]; BLOCK] = std::array::from_fn(|k| weights_at::<L>(rows, ju[k], tu[k]));
+        let wy: [[f32; L]; BLOCK] = std::array::from_fn(|k| weights_at::<L>(rows, jv[k], tv[k]));
         // Pass 2b: the taps, as four partial sums per cell (NaN: not interior). The
         // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
         // 4-lane vectors; reduced in the kernel it picked 2-lane ones (`perf annotate`).
@@ -409,8 +409,17 @@ fn interior<const T: usize, const L: usize>(
         for c in 0..q {
             let (xa, xb) = (ld4(a, 4 * c), ld4(b, 4 * c));
             for i in 0..4 {
-                even[c][i] += wa * xa[i];
-                odd[c][i] += wb * xb[i];
+                // The first row pair is stored, not added to 0: `0 + x` differs from x
+                // only for x = −0, and the sign of a zero here never reaches the
+                // output (`acc` starts at +0 and can never become −0, and ±0 + y = y
+                // for y ≠ 0), so the result bits are the scalar reference's.
+                if m == 0 {
+                    even[c][i] = wa * xa[i];
+                    odd[c][i] = wb * xb[i];
+                } else {
+                    even[c][i] += wa * xa[i];
+                    odd[c][i] += wb * xb[i];
+                }
             }
         }
     }
