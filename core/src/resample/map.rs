@@ -218,6 +218,7 @@ impl RowProjector {
         pc: impl Fn(usize) -> Vector3<f64>,
     ) -> usize {
         let [k1, k2, p1, p2, k3, k4, k5, k6] = self.d;
+        let [hu, hv] = self.hi;
         let mut n = 0usize;
         for (b, out) in row.chunks_mut(BLOCK).enumerate() {
             let mut px = [0.0f64; BLOCK];
@@ -249,8 +250,9 @@ impl RowProjector {
             }
             for (k, o) in out.iter_mut().enumerate() {
                 let (u, v) = (us[k], vs[k]);
-                let ok =
-                    pz[k] > 1e-9 && u >= -0.5 && v >= -0.5 && u <= self.hi[0] && v <= self.hi[1];
+                // `&`, not `&&`: five compares and a select on vectors rather than five
+                // early-exit branches per cell (seen in `perf annotate`); same result.
+                let ok = (pz[k] > 1e-9) & (u >= -0.5) & (v >= -0.5) & (u <= hu) & (v <= hv);
                 n += ok as usize;
                 *o = if ok {
                     [u as f32, v as f32]
