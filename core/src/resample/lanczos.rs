@@ -98,20 +98,16 @@ fn weights<const N: usize>(table: &[f32], f: f32) -> [f32; N] {
     lerp4(lo, hi, t)
 }
 
-/// The weight table as `PHASES + 1` rows of `N` lanes, so that indexing it with a
-/// phase `≤ PHASES − 1` and the next one needs no bounds check. `None` if `table` is
-/// not that size (never: [`Lanczos::new`] builds it so).
-fn table_rows<const N: usize>(table: &[f32]) -> Option<&[[f32; N]; PHASES + 1]> {
-    table.as_chunks::<N>().0.try_into().ok()
-}
-
-/// [`weights`] from a phase index `i` (already clamped to `≤ PHASES − 1` and converted
-/// by the caller, see [`remap_row`]'s pass 1) and its interpolation fraction `t`: the
-/// same operations, without the float → int conversion or a bounds check.
+/// [`weights`] from a phase index `i` (clamped to `≤ PHASES − 1` and converted by the
+/// caller, see [`remap_row`]'s pass 1) and its interpolation fraction `t`: the same
+/// operations, without the float → int conversion. With `table.len()` tested once by
+/// the caller, LLVM can prove the slice in bounds from the `min`.
 #[inline(always)]
-fn weights_at<const N: usize>(rows: &[[f32; N]; PHASES + 1], i: u32, t: f32) -> [f32; N] {
+fn weights_at<const N: usize>(table: &[f32], i: u32, t: f32) -> [f32; N] {
     let i = (i as usize).min(PHASES - 1);
-    lerp4(&rows[i], &rows[i + 1], t)
+    let both = &table[i * N..][..2 * N];
+    let (lo, hi) = both.split_at(N);
+    lerp4(lo, hi, t)
 }
 
 /// `lo + t·(hi − lo)` lane by lane, in 4-lane groups (N is 8 or 16), so LLVM emits
@@ -265,12 +261,11 @@ fn remap_row<const T: usize, const L: usize>(
 ) {
     let half = T / 2;
     let (sw, sh) = (src.width(), src.height());
-    // The table as fixed rows: no bounds check on the phase lookups. Never `None`
-    // (`Lanczos::new` builds it so), and sensors are far below `split_floor`'s range;
-    // the exact path otherwise.
-    let Some(rows) = table_rows::<L>(table) else {
+    // The table's size (never otherwise: `Lanczos::new` builds it so) and sensors far
+    // below `split_floor`'s range: the exact path otherwise.
+    if table.len() != (PHASES + 1) * L {
         return exact_row::<T, L>(table, src, pos, out);
-    };
+    }
     // The window's row slices in `interior` (`win[m·sw..][..L]` of a window of `n`
     // lanes) are in bounds for every cell or for none: testing that here, in the
     // same terms, lets LLVM drop those per-row tests from the cell loop.
@@ -285,17 +280,22 @@ fn remap_row<const T: usize, const L: usize>(
     let v_hi = (sh + half) as f32 - T as f32;
     let data = src.as_slice();
     let phases = PHASES as f32;
+    // Block arrays, on the stack, filled afresh for each block (initialised once per
+    // row: a tail block reads stale but valid entries past its end in pass 2a only).
+    let mut ok = [false; BLOCK];
+    let mut iu = [0i32; BLOCK];
+    let mut iv = [0i32; BLOCK];
+    let mut ju = [0u32; BLOCK];
+    let mut jv = [0u32; BLOCK];
+    let mut tu = [0.0f32; BLOCK];
+    let mut tv = [0.0f32; BLOCK];
+    let mut wx = [[0.0f32; L]; BLOCK];
+    let mut wy = [[0.0f32; L]; BLOCK];
+    let mut part = [[0.0f32; 4]; BLOCK];
     for (pos, out) in pos.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
         // Pass 1 (vectorises over cells): interior flag, window corner, and the table
         // phase + interpolation fraction of both axes (what `weights` computes, here
         // on vectors: no per-cell saturating float → int conversions in pass 2).
-        let mut ok = [false; BLOCK];
-        let mut iu = [0i32; BLOCK];
-        let mut iv = [0i32; BLOCK];
-        let mut ju = [0u32; BLOCK];
-        let mut jv = [0u32; BLOCK];
-        let mut tu = [0.0f32; BLOCK];
-        let mut tv = [0.0f32; BLOCK];
         for (k, p) in pos.iter().enumerate() {
             let (u, v) = (p[0], p[1]);
             ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
@@ -312,17 +312,20 @@ fn remap_row<const T: usize, const L: usize>(
         // Pass 2a: the weights of both axes of every cell into block arrays (in the
         // kernel, LLVM built the row weights from scalar loads and ops, since it uses
         // them as broadcast scalars; here they are vector lerps and stores).
-        let wx: [[f32; L]; BLOCK] = std::array::from_fn(|k| weights_at::<L>(rows, ju[k], tu[k]));
-        let wy: [[f32; L]; BLOCK] = std::array::from_fn(|k| weights_at::<L>(rows, jv[k], tv[k]));
+        for k in 0..BLOCK {
+            wx[k] = weights_at::<L>(table, ju[k], tu[k]);
+            wy[k] = weights_at::<L>(table, jv[k], tv[k]);
+        }
         // Pass 2b: the taps, as four partial sums per cell (NaN: not interior). The
         // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
         // 4-lane vectors; reduced in the kernel it picked 2-lane ones (`perf annotate`).
-        let mut part = [[f32::NAN; 4]; BLOCK];
         for (k, s) in part.iter_mut().enumerate().take(pos.len()) {
-            if ok[k] {
+            *s = if ok[k] {
                 let off = (iv[k] as usize + 1 - half) * sw + (iu[k] as usize + 1 - half);
-                *s = interior::<T, L>(data, sw, off, &wx[k], &wy[k]);
-            }
+                interior::<T, L>(data, sw, off, &wx[k], &wy[k])
+            } else {
+                [f32::NAN; 4]
+            };
         }
         // Pass 3: the pairwise reduction; the rest goes to the exact path.
         for ((o, p), s) in out.iter_mut().zip(pos).zip(&part) {
