@@ -28,6 +28,14 @@
 //! vectors: Lanczos-3 31.4 → 22.1 ms, Lanczos-4 35.9 → 27.2 ms on one thread
 //! (15.9 → 10.4 and 17.2 → 12.4 ms per thread on two; same metric, loaded box), the
 //! output bit for bit the same (test `interior_fast_path_is_bit_identical_to_scalar_reference`).
+//! Then the per-cell scalar work around the kernel went: pass 1 also computes the table
+//! phase and fraction of both axes, with an exact magic-number floor that vectorises
+//! (`split_floor`; `as i32` had been four saturating scalar conversions per cell), the
+//! weights of both axes get their own vector pass (LLVM had built the row weights from
+//! scalar ops), the per-row window bounds tests are hoisted to one test per output row,
+//! and the block arrays are initialised once per row: Lanczos-3 23.3 → 19.1 ms,
+//! Lanczos-4 28.2 → 22.1 ms min wall on one thread (loaded box; instruction counts in
+//! the commit log), the output again bit for bit the same.
 //!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums

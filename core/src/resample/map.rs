@@ -5,7 +5,10 @@
 //! the camera-frame point is affine in the column, so each cell costs one step add, one
 //! division for the perspective and one for the rational distortion. Speed (bench
 //! `resample`, 1649×813 cells, minimum per-call CPU): 14.2 → 5.8 ms on one thread, from
-//! the block-wise branch-free projection in `RowProjector` that vectorises.
+//! the block-wise branch-free projection in `RowProjector` that vectorises. Session 3:
+//! the validity mask on `&` instead of `&&` (it had compiled to five branches per cell)
+//! and no radial-denominator division without rational distortion terms: 9.3 → 6.9 ms
+//! min wall on one thread (loaded box), same bits.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
