@@ -53,39 +53,40 @@ fn frame_loop_does_not_allocate() {
     let scratch0 = det.scratch_bytes();
     bs.reset(0);
 
-    let mut frame = |k: usize| {
-        map.build(&cam, &pose, &surface);
-        lanczos.remap(&sensor, &map, &mut remapped).expect("test");
-        det.detect(&img, &mut front).expect("test");
-        let f = fs.compute(&front);
-        bs.add_frame(k as f64, Some((&front, &f)), 1.0);
-        avg.add(&img).expect("test");
-    };
-    // Inside a dedicated pool, as the runtime's processing thread runs the pipeline: a
-    // caller outside the pool goes through rayon's injector queue, which allocates a
-    // block now and then (seen as a rare failure under load). Warm-up frame first.
+    // Inside a dedicated pool, as the runtime's processing thread runs the pipeline, and
+    // inside one `install`: a caller outside the pool goes through rayon's injector
+    // queue, which allocates a block now and then (seen as a rare failure under load).
+    // Two warm-up frames first, so the workers' deques reach their working capacity.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .expect("test");
-    pool.install(|| frame(0));
-    let before = A.allocations();
-    pool.install(|| {
-        for k in 1..4 {
+    let (before, after) = pool.install(|| {
+        let mut frame = |k: usize| {
+            map.build(&cam, &pose, &surface);
+            lanczos.remap(&sensor, &map, &mut remapped).expect("test");
+            det.detect(&img, &mut front).expect("test");
+            let f = fs.compute(&front);
+            bs.add_frame(k as f64, Some((&front, &f)), 1.0);
+            avg.add(&img).expect("test");
+        };
+        frame(0);
+        frame(1);
+        let before = A.allocations();
+        for k in 2..5 {
             frame(k);
         }
-    });
-    pool.install(|| {
         avg.average(&mut avg_img).expect("test");
         bs.median_front(&mut median_front);
         bs.finish(&mut summary);
         human
             .render(&avg_img, &median_front, None, &mut human_img)
             .expect("test");
+        (before, A.allocations())
     });
-    let n = A.allocations() - before;
+    let n = after - before;
     assert_eq!(n, 0, "allocations in the frame loop");
     assert_eq!(det.scratch_bytes(), scratch0);
-    assert_eq!(summary.n_used, 4);
+    assert_eq!(summary.n_used, 5);
     assert!(summary.dominant_xc.is_finite());
 }

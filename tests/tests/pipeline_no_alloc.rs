@@ -16,13 +16,11 @@ use irfront_tools::sim::{SimCamera, SimOptions};
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();
 
+/// One test for both configurations, run one after the other: the allocator counts
+/// every thread of the process, and libtest would run two tests side by side.
 #[test]
 fn steady_state_pipeline_does_not_allocate() {
     steady_state(0);
-}
-
-#[test]
-fn steady_state_pipeline_with_superres_does_not_allocate() {
     steady_state(2);
 }
 
