@@ -229,7 +229,9 @@ mod tests {
         let t = std::time::Instant::now();
         let back = parse_frames_csv(&text, p()).unwrap();
         assert_eq!(back.len(), 100_000);
-        assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
+        // A guard against super-linear parsing, not a timing target (this also runs under
+        // qemu and on loaded machines): 100 000 rows in well under 20 s.
+        assert!(t.elapsed().as_secs_f64() < 20.0, "{:?}", t.elapsed());
     }
 
     #[test]

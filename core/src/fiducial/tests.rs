@@ -283,30 +283,19 @@ fn tracking_locks_follows_and_is_cheaper() {
         assert_eq!(out.len(), 3);
     }
     assert_eq!(det.scratch_bytes(), bytes, "scratch grew");
-    // Wall time: tracked vs full on the same frame (best of three each).
+    // Cheaper in work, not wall time (wall-time asserts fail under load; the bench's
+    // "fiducials tracked" and "fiducials full frame" rows give the times): on the same
+    // frame, tracking searches under a quarter of the pixels a full search does.
     let img = scene.render();
     let prev: Vec<Quad> = out.iter().copied().collect();
-    let best = |f: &mut dyn FnMut()| {
-        (0..3)
-            .map(|_| {
-                let t = std::time::Instant::now();
-                f();
-                t.elapsed()
-            })
-            .min()
-            .unwrap()
-    };
-    let full = best(&mut || {
-        det.detect_full(&img, &mut out).unwrap();
-    });
-    let tracked = best(&mut || {
-        det.detect_tracked(&img, &prev, &mut out).unwrap();
-    });
-    eprintln!("512²: full {full:?}, tracked {tracked:?}, per-frame tracked {times:?}");
+    let full = det.detect_full(&img, &mut out).unwrap();
+    let tracked = det.detect_tracked(&img, &prev, &mut out).unwrap();
+    assert_eq!(out.len(), 3);
     assert!(
-        tracked < full,
-        "tracked {tracked:?} not faster than full {full:?}"
+        tracked.pixels_searched * 4 < full.pixels_searched,
+        "{tracked:?} vs {full:?}"
     );
+    eprintln!("512²: per-frame tracked wall times {times:?}");
 }
 
 #[test]

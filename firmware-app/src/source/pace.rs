@@ -55,6 +55,7 @@ mod tests {
         let t = Instant::now();
         f.wait_for(0.0);
         f.wait_for(100.0);
-        assert!(t.elapsed() < Duration::from_millis(20));
+        // Fast never sleeps (it would wait 100 s here); 1 s of slack for a loaded machine.
+        assert!(t.elapsed() < Duration::from_secs(1));
     }
 }
