@@ -151,21 +151,6 @@ fn json_of(out: &std::process::Output) -> serde_json::Value {
     serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
 
-fn read_mcap(path: &Path, truncated: bool) -> serde_json::Value {
-    let mut c = Command::new("python3");
-    c.arg(common::python_dir().join("read_mcap.py")).arg(path);
-    if truncated {
-        c.arg("--truncated");
-    }
-    let out = c.output().expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "read_mcap.py failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    json_of(&out)
-}
-
 #[test]
 fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
     if !common::peers_or_skip(&["socat", "python3"]) {
@@ -214,7 +199,7 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
         assert_eq!(pair[0][2], pair[1][2], "one time_boot_ms per burst");
     }
 
-    let m = read_mcap(&mcap, false);
+    let m = common::read_mcap(&mcap, false);
     assert_eq!(m["topics"]["/irfront/front"], 30, "{m}");
     assert_eq!(m["topics"]["/irfront/pose"], 30, "{m}");
     assert_eq!(m["topics"]["/irfront/burst/summary"], 3, "{m}");
@@ -262,7 +247,7 @@ fn run_captures_on_command_and_survives_kill_9() {
     let mut child = irfront;
     child.0.kill().expect("kill -9");
     let _ = child.0.wait();
-    let m = read_mcap(&only_mcap(&dir), true);
+    let m = common::read_mcap(&only_mcap(&dir), true);
     assert_eq!(m["topics"]["/irfront/front"], 5, "{m}");
     assert_eq!(m["topics"]["/irfront/burst/summary"], 1, "{m}");
     assert_eq!(m["summary_burst"][0][1], 5, "{m}");
@@ -286,7 +271,7 @@ fn run_stops_cleanly_on_sigterm() {
     std::thread::sleep(Duration::from_millis(1500));
     let status = sigterm_and_wait(&mut child);
     assert!(status.success(), "exit status {status:?}");
-    let m = read_mcap(&only_mcap(&dir), false);
+    let m = common::read_mcap(&only_mcap(&dir), false);
     assert!(m["topics"]["/irfront/front"].as_u64().unwrap() >= 5, "{m}");
     assert!(
         m["topics"]["/irfront/burst/summary"].as_u64().unwrap() >= 1,
@@ -370,7 +355,7 @@ fn run_reopens_the_serial_link_after_the_pty_vanishes() {
     let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
     assert!(status.success(), "exit status {status:?}\n{stderr}");
     assert!(stderr.contains("lost; reopening"), "{stderr}");
-    let m = read_mcap(&only_mcap(&dir), false);
+    let m = common::read_mcap(&only_mcap(&dir), false);
     let last = m["diagnostics"].as_array().unwrap().last().unwrap().clone();
     let n = |k: &str| last[k].as_u64().unwrap();
     assert!(n("link_errors") >= 1, "{last}");

@@ -104,17 +104,7 @@ fn replay_and_read(
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let read = Command::new("python3")
-        .arg(common::python_dir().join("read_mcap.py"))
-        .arg(mcap)
-        .output()
-        .unwrap();
-    assert!(
-        read.status.success(),
-        "read_mcap.py: {}",
-        String::from_utf8_lossy(&read.stderr)
-    );
-    serde_json::from_slice(&read.stdout).unwrap()
+    common::read_mcap(mcap, false)
 }
 
 #[test]

@@ -100,17 +100,7 @@ fn demo_resident_set_stays_flat_over_many_bursts() {
 
     // The log is complete: every front and every burst summary.
     if common::peers_or_skip(&["python3"]) {
-        let out = Command::new("python3")
-            .arg(common::python_dir().join("read_mcap.py"))
-            .arg(&mcap)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let m: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let m = common::read_mcap(&mcap, false);
         assert_eq!(
             m["topics"]["/irfront/front"],
             bursts * 10,

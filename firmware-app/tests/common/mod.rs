@@ -95,3 +95,22 @@ pub fn peers_or_skip(tools: &[&str]) -> bool {
 pub fn python_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/python")
 }
+
+/// The MCAP at `path` read back by the reference Python `mcap` reader
+/// (tests/python/read_mcap.py; `truncated` for a file whose writer was killed), as its
+/// JSON summary. Panics with the reader's stderr if it fails.
+pub fn read_mcap(path: &Path, truncated: bool) -> serde_json::Value {
+    let mut c = std::process::Command::new("python3");
+    c.arg(python_dir().join("read_mcap.py")).arg(path);
+    if truncated {
+        c.arg("--truncated");
+    }
+    let out = c.output().expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "read_mcap.py failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
