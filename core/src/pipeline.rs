@@ -103,6 +103,9 @@ pub struct BurstProducts<'a> {
     pub human: &'a Image<u16>,
     /// The burst's median front (the one the human image was built from).
     pub front: &'a FrontLine,
+    /// The aggregate transition PDF over x/c: `(x/c of bin 0, bin step, densities)`,
+    /// integrating to 1 (all zeros when the burst had no front point).
+    pub pdf: (f64, f64, &'a [f64]),
     /// The super-resolved average and its (refined) grid, when
     /// `[processing] superres_factor` > 0 (NaN where no frame saw the cell).
     pub superres: Option<(&'a Image<f32>, Grid)>,
@@ -399,6 +402,7 @@ impl Pipeline {
             average: &self.average,
             human: &self.human,
             front: &self.burst_front,
+            pdf: self.burst_stats.kde().pdf(),
             superres,
         })
     }

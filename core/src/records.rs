@@ -87,6 +87,43 @@ pub struct BurstSummary {
     pub t_end_s: f64,
     /// Per-frame dominant x/c of the frames used.
     pub frame_dominants_xc: Vec<f64>,
+    /// Signal-quality and contamination figures (FORMAT.md §3 quality columns).
+    pub quality: BurstQuality,
+}
+
+/// Signal-quality and contamination figures of one burst: the quality columns of
+/// FORMAT.md §3 `summary.csv` (`rows_decided, contrast_k, cnr, wedges, span_lost`).
+/// NaN where the burst gives no basis for a figure (no used frame, no decided row).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BurstQuality {
+    /// Fraction of grid rows whose front was decided, mean over the used frames.
+    pub rows_decided: f64,
+    /// |laminar − turbulent| wall temperature just either side of the front, K (median
+    /// over the burst's decided rows).
+    pub contrast_k: f64,
+    /// `contrast_k` over the temporal noise of one sensor pixel (K) measured on the frames.
+    pub cnr: f64,
+    /// Turbulent wedges (bugstrikes, roughness) located in the burst.
+    pub wedges: u32,
+    /// Fraction of the grid's span whose front is cut short by those wedges.
+    pub span_lost: f64,
+}
+
+impl BurstQuality {
+    /// No figures yet: every number NaN, no wedges.
+    pub const UNKNOWN: Self = Self {
+        rows_decided: f64::NAN,
+        contrast_k: f64::NAN,
+        cnr: f64::NAN,
+        wedges: 0,
+        span_lost: f64::NAN,
+    };
+}
+
+impl Default for BurstQuality {
+    fn default() -> Self {
+        Self::UNKNOWN
+    }
 }
 
 impl BurstSummary {
@@ -106,6 +143,7 @@ impl BurstSummary {
             t_start_s: f64::NAN,
             t_end_s: f64::NAN,
             frame_dominants_xc: Vec::with_capacity(capacity),
+            quality: BurstQuality::UNKNOWN,
         }
     }
 }

@@ -15,7 +15,7 @@ use crate::sink::RecordSink;
 
 /// Header of `summary.csv`.
 pub const SUMMARY_HEADER: &str =
-    "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s";
+    "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s,rows_decided,contrast_k,cnr,wedges,span_lost";
 /// Header of `fronts.csv`.
 pub const FRONTS_HEADER: &str = "frame,burst,z_mm,x_mm,xc";
 /// Header of `poses.csv`.
@@ -116,7 +116,7 @@ impl RecordSink for CsvSink {
             let s = &rec.summary;
             writeln!(
                 f.w,
-                "{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 s.burst,
                 s.n_frames,
                 s.n_used,
@@ -126,7 +126,12 @@ impl RecordSink for CsvSink {
                 s.mean_xc,
                 s.median_xc,
                 s.t_start_s,
-                s.t_end_s
+                s.t_end_s,
+                s.quality.rows_decided,
+                s.quality.contrast_k,
+                s.quality.cnr,
+                s.quality.wedges,
+                s.quality.span_lost
             )
             .map_err(|e| f.err(e))?;
         }

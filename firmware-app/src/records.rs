@@ -103,6 +103,7 @@ impl BurstRecord {
         d.median_xc = s.median_xc;
         d.t_start_s = s.t_start_s;
         d.t_end_s = s.t_end_s;
+        d.quality = s.quality;
         d.frame_dominants_xc.clear();
         let cap = d.frame_dominants_xc.capacity();
         let n = s.frame_dominants_xc.len().min(cap);

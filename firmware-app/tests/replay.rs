@@ -47,7 +47,7 @@ fn replay_writes_csvs_and_skips_a_corrupt_frame() {
     let lines: Vec<&str> = s.lines().collect();
     assert_eq!(
         lines[0],
-        "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s"
+        "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s,rows_decided,contrast_k,cnr,wedges,span_lost"
     );
     assert_eq!(lines.len(), 3, "{s}");
     assert!(lines[1].starts_with("0,2,"), "{s}");

@@ -70,7 +70,7 @@ fn replay(
     let (h, rows) = read_csv(&dir.join("summary.csv"));
     assert_eq!(
         h.join(","),
-        "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s"
+        "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s,rows_decided,contrast_k,cnr,wedges,span_lost"
     );
     let summary = rows
         .into_iter()

@@ -45,9 +45,14 @@ pub fn summary_schema() -> String {
         "median_xc",
         "t_start_s",
         "t_end_s",
+        "rows_decided",
+        "contrast_k",
+        "cnr",
+        "span_lost",
     ] {
         props.push_str(&format!(r#""{k}":{NUM_OR_NULL},"#));
     }
+    props.push_str(r#""wedges":{"type":"integer","minimum":0},"#);
     format!(
         r#"{{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"irfront.BurstSummary","description":"Per-burst summary (the summary.csv row of FORMAT.md plus the per-frame dominant x/c).","type":"object","properties":{{"burst":{{"type":"integer"}},"n_frames":{{"type":"integer"}},"n_used":{{"type":"integer"}},{props}"frame_dominants_xc":{{"type":"array","items":{NUM_OR_NULL}}}}},"required":["burst","n_frames","n_used","dominant_xc","uncertainty_xc"]}}"#
     )
@@ -196,6 +201,11 @@ pub struct SummaryMsg<'a> {
     median_xc: f64,
     t_start_s: f64,
     t_end_s: f64,
+    rows_decided: f64,
+    contrast_k: f64,
+    cnr: f64,
+    wedges: u32,
+    span_lost: f64,
     frame_dominants_xc: &'a [f64],
 }
 
@@ -214,6 +224,11 @@ impl<'a> SummaryMsg<'a> {
             median_xc: s.median_xc,
             t_start_s: s.t_start_s,
             t_end_s: s.t_end_s,
+            rows_decided: s.quality.rows_decided,
+            contrast_k: s.quality.contrast_k,
+            cnr: s.quality.cnr,
+            wedges: s.quality.wedges,
+            span_lost: s.quality.span_lost,
             frame_dominants_xc: &s.frame_dominants_xc,
         }
     }
