@@ -38,7 +38,7 @@ use crate::radiometry::{RadiometricCalibration, Radiometry, RadiometryStats};
 use crate::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
 use crate::resample::{GridMap, Lanczos};
 use crate::rig::Rig;
-use crate::stats::{BurstStats, FrameStats, FrameSummary};
+use crate::stats::{BurstStats, FrameStats, FrameSummary, QualityStats};
 use crate::surface::Surface;
 
 /// What the source knows about a frame.
@@ -133,6 +133,7 @@ pub struct Pipeline {
     front_matched: bool,
     frame_stats: FrameStats,
     burst_stats: BurstStats,
+    quality: QualityStats,
     averager: BurstAverager,
     human_stage: Option<HumanImage>,
     /// The super-resolver and its average image (`superres_factor` > 0).
@@ -183,6 +184,7 @@ impl Pipeline {
             front_matched: false,
             frame_stats: FrameStats::for_rig(rig)?,
             burst_stats: BurstStats::for_rig(rig)?,
+            quality: QualityStats::new(grid, rig.model.chord_mm, MAX_FRAMES_PER_BURST),
             averager: BurstAverager::new(grid.width, grid.height),
             human_stage: None,
             superres: match rig.processing.superres_factor {
@@ -248,6 +250,7 @@ impl Pipeline {
         }
         if self.frames_in_burst == 0 {
             self.burst_stats.reset(meta.burst);
+            self.quality.reset();
             self.averager.reset();
             if let Some((sr, _)) = self.superres.as_mut() {
                 sr.reset();
@@ -325,6 +328,9 @@ impl Pipeline {
                 self.front_detector
                     .detect(&self.grid_image, &mut self.front)?;
                 stats = self.frame_stats.compute(&self.front);
+                if stats.n > 0 {
+                    self.quality.add_frame(&self.temp, &self.map, &self.front);
+                }
                 timings.front = t.elapsed();
                 self.burst_stats.add_frame(
                     meta.t_s,
@@ -360,6 +366,7 @@ impl Pipeline {
         self.burst_stats.finish(&mut self.summary);
         self.burst_front.clear();
         self.burst_stats.median_front(&mut self.burst_front);
+        self.summary.quality = self.quality.finish(&self.burst_front);
         if self.human_stage.is_none()
             && let Some(scale) = self.last_scale
         {

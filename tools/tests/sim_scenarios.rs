@@ -17,6 +17,7 @@ fn opts(px: usize) -> SimOptions {
         sensor_px: Some(px),
         occlude_fiducial: None,
         truth_samples: 64,
+        ..SimOptions::default()
     }
 }
 

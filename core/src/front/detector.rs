@@ -27,9 +27,13 @@ use crate::kernels::{HistEq, median3, median5};
 use crate::records::FrontLine;
 use crate::rig::Rig;
 
+use super::coarse::{
+    COARSE_SIGMA_MM, CONFIDENT_RATIO, FINE_ALONE_RATIO, MIN_ROWS_DECIDED, WINDOW_MM, decimate2,
+    feature_at, row_means, supported, window_peak,
+};
 use super::feature::{Directions, eroded_finite_mask, sobel_project};
 use super::masked::MaskedBlur;
-use super::select::{SelectConfig, SelectOutcome, Selector};
+use super::select::{SelectConfig, SelectOutcome, Selector, span_median};
 
 /// σ = this × cutoff wavelength (half-amplitude cutoff of a Gaussian).
 pub const SIGMA_PER_CUTOFF_WAVELENGTH: f64 = 0.187_390_625;
@@ -66,8 +70,22 @@ pub struct FrontStats {
     pub rows_with_front: usize,
     /// Rows of the grid.
     pub rows: usize,
+    /// Rows with data whose front could not be told from noise (left undecided).
+    pub undecided: usize,
+    /// Rows decided at the coarse pass's precision (the fine point was not confident).
+    pub coarse_rows: usize,
     /// Details of the selection.
     pub selection: SelectOutcome,
+}
+
+/// The coarse pass: the same chain on the 2 × 2-decimated grid (module [`super::coarse`]).
+#[derive(Debug, Clone)]
+struct Coarse {
+    det: FrontDetector,
+    img: Image<f32>,
+    noise: Vec<f32>,
+    /// Confident coarse points (coarse columns, NaN = none) before the support test.
+    conf: Vec<f32>,
 }
 
 /// The front detector: every buffer sized once for the rig's grid.
@@ -90,6 +108,11 @@ pub struct FrontDetector {
     valid_tmp: Vec<u8>,
     holes: Vec<bool>,
     erode_r: usize,
+    coarse: Option<Box<Coarse>>,
+    noise: Vec<f32>,
+    fused: Vec<f32>,
+    fused_tmp: Vec<f32>,
+    median_half: usize,
 }
 
 /// The wedge half-angle α from the configured angles: the smallest |θ| in (0°, 45°),
@@ -133,6 +156,32 @@ impl FrontDetector {
 
     /// Builds the detector with an explicit low-pass σ in grid pixels.
     pub fn with_lowpass_sigma(rig: &Rig, sigma: f64) -> Result<Self, CoreError> {
+        let mut d = Self::single(rig, sigma)?;
+        let g = d.grid;
+        let (w2, h2) = (g.width / 2, g.height / 2);
+        if w2 >= 16 && h2 >= 4 {
+            // The decimated grid: cell (j, i) is the mean of fine cells 2j..2j+1,
+            // 2i..2i+1, centred half a fine pitch in.
+            let mut r = rig.clone();
+            let p2 = 2.0 * g.pitch;
+            r.grid.pitch_mm = p2;
+            r.grid.x_min_mm = g.x_min + 0.5 * g.pitch;
+            r.grid.x_max_mm = r.grid.x_min_mm + (w2 - 1) as f64 * p2;
+            r.grid.z_max_mm = g.z_max - 0.5 * g.pitch;
+            r.grid.z_min_mm = r.grid.z_max_mm - (h2 - 1) as f64 * p2;
+            let det = Self::single(&r, COARSE_SIGMA_MM / p2)?;
+            d.coarse = Some(Box::new(Coarse {
+                det,
+                img: Image::new(w2, h2, f32::NAN),
+                noise: vec![0.0; h2],
+                conf: vec![f32::NAN; h2],
+            }));
+        }
+        Ok(d)
+    }
+
+    /// One scale of the chain, without the coarse pass.
+    fn single(rig: &Rig, sigma: f64) -> Result<Self, CoreError> {
         rig.validate()?;
         let grid = Grid::from(&rig.grid);
         let (w, h) = (grid.width, grid.height);
@@ -165,6 +214,11 @@ impl FrontDetector {
             valid_tmp: vec![0; w * h],
             holes: vec![false; h],
             erode_r,
+            coarse: None,
+            noise: vec![0.0; h],
+            fused: vec![f32::NAN; h],
+            fused_tmp: vec![f32::NAN; h],
+            median_half: cfg.median_half,
         })
     }
 
@@ -192,6 +246,10 @@ impl FrontDetector {
             + self.valid.capacity()
             + self.valid_tmp.capacity()
             + self.holes.capacity()
+            + 4 * (self.noise.capacity() + self.fused.capacity() + self.fused_tmp.capacity())
+            + self.coarse.as_ref().map_or(0, |c| {
+                c.det.scratch_bytes() + c.img.bytes() + 4 * (c.noise.capacity() + c.conf.capacity())
+            })
     }
 
     /// Detects the front on `grid_img` (%-variation on the grid, NaN = no data) into
@@ -211,6 +269,36 @@ impl FrontDetector {
                 got_h: grid_img.height().min(out.x_mm.len()),
             });
         }
+        let (selection, mut timings) = self.chain(grid_img)?;
+        let t4 = Instant::now();
+        let (undecided, coarse_rows) = self.decide(grid_img);
+        timings.select += t4.elapsed();
+        let mut n = 0;
+        for (i, &col) in self.fused.iter().enumerate() {
+            if col.is_finite() {
+                let x = self.grid.x_min + col as f64 * self.grid.pitch;
+                let z = self.grid.z(i);
+                out.x_mm[i] = x as f32;
+                out.xc[i] = ((x - (self.le_x0 + self.le_dxdz * z)) / self.chord) as f32;
+                n += 1;
+            } else {
+                out.x_mm[i] = f32::NAN;
+                out.xc[i] = f32::NAN;
+            }
+        }
+        Ok(FrontStats {
+            timings,
+            rows_with_front: n,
+            rows: h,
+            undecided,
+            coarse_rows,
+            selection,
+        })
+    }
+
+    /// One scale of the chain on `grid_img`: equalise → median → low-pass → Sobel
+    /// projection into `self.a` → selection. Allocation-free.
+    fn chain(&mut self, grid_img: &Image<f32>) -> Result<(SelectOutcome, FrontTimings), CoreError> {
         let t0 = Instant::now();
         // Equalised, with holes mid-grey for the median (which is not NaN-aware); the
         // low-pass puts them back from `grid_img`.
@@ -244,30 +332,116 @@ impl FrontDetector {
         let t4 = Instant::now();
         let selection = self.select.run(&self.a);
         let t5 = Instant::now();
-        let mut n = 0;
-        for (i, &col) in self.select.front_columns().iter().enumerate() {
-            if col.is_finite() {
-                let x = self.grid.x_min + col as f64 * self.grid.pitch;
-                let z = self.grid.z(i);
-                out.x_mm[i] = x as f32;
-                out.xc[i] = ((x - (self.le_x0 + self.le_dxdz * z)) / self.chord) as f32;
-                n += 1;
-            } else {
-                out.x_mm[i] = f32::NAN;
-                out.xc[i] = f32::NAN;
-            }
-        }
-        Ok(FrontStats {
-            timings: FrontTimings {
+        Ok((
+            selection,
+            FrontTimings {
                 equalise: t1 - t0,
                 median: t2 - t1,
                 lowpass: t3 - t2e,
                 gradient: (t4 - t3) + (t2e - t2),
                 select: t5 - t4,
             },
-            rows_with_front: n,
-            rows: h,
-            selection,
-        })
+        ))
+    }
+
+    /// The per-row decision of [`super::coarse`] into `self.fused` (fine grid columns,
+    /// NaN = undecided): runs the coarse pass, then fuses. Returns (rows with data left
+    /// undecided, rows decided at coarse precision).
+    fn decide(&mut self, grid_img: &Image<f32>) -> (usize, usize) {
+        let h = self.grid.height;
+        let fine = self.select.front_columns();
+        let Some(c) = self.coarse.as_deref_mut() else {
+            // A single-scale detector (a grid too small to decimate): the selection's
+            // own front, gated by its confidence.
+            row_means(&self.a, &mut self.noise);
+            let mut undecided = 0;
+            for i in 0..h {
+                let f = fine[i];
+                let conf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
+                self.fused[i] = if f.is_finite() && conf >= CONFIDENT_RATIO {
+                    f
+                } else {
+                    if self.noise[i] > 0.0 {
+                        undecided += 1;
+                    }
+                    f32::NAN
+                };
+            }
+            return (undecided, 0);
+        };
+        decimate2(grid_img, &mut c.img);
+        // The coarse detector's own chain and selection (its `fused` unused).
+        if c.det.chain(&c.img).is_err() {
+            c.det.select.clear();
+        }
+        row_means(&c.det.a, &mut c.noise);
+        row_means(&self.a, &mut self.noise);
+        let h2 = c.img.height();
+        let win = (WINDOW_MM / self.grid.pitch) as f32;
+        let (cr, fr) = (CONFIDENT_RATIO, FINE_ALONE_RATIO);
+        let (mut undecided, mut coarse_rows) = (0, 0);
+        let cfront = c.det.select.front_columns();
+        for (k, v) in c.conf.iter_mut().enumerate() {
+            let cc = cfront[k];
+            let r = feature_at(&c.det.a, cc, k) / c.noise[k].max(f32::MIN_POSITIVE);
+            *v = if cc.is_finite() && r >= cr {
+                cc
+            } else {
+                f32::NAN
+            };
+        }
+        let (slope, margin) = (
+            self.select.config().slope_limit,
+            self.select.config().margin_px,
+        );
+        // Fine points confident enough to stand alone (before their support test).
+        for i in 0..h {
+            let f = fine[i];
+            let r = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
+            self.fused_tmp[i] = if f.is_finite() && r >= fr {
+                f
+            } else {
+                f32::NAN
+            };
+        }
+        for i in 0..h {
+            // The coarse row holding fine row i, and the coarse point in fine columns.
+            let k = (i / 2).min(h2 - 1);
+            let cc = c.conf[k];
+            let cx = 2.0 * cc + 0.5;
+            let f = fine[i];
+            let fconf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
+            let has_data = self.noise[i] > 0.0;
+            self.fused[i] = if supported(&c.conf, k, slope, 1.0) {
+                if f.is_finite() && (f - cx).abs() <= win && fconf >= cr {
+                    f
+                } else {
+                    match window_peak(&self.a, i, cx - win, cx + win) {
+                        Some((x, s)) if s / self.noise[i].max(f32::MIN_POSITIVE) >= cr => x,
+                        _ => {
+                            coarse_rows += 1;
+                            cx
+                        }
+                    }
+                }
+            } else if supported(&self.fused_tmp, i, slope, margin) {
+                f
+            } else {
+                if has_data {
+                    undecided += 1;
+                }
+                f32::NAN
+            };
+        }
+        span_median(&mut self.fused, &mut self.fused_tmp, self.median_half);
+        // A frame in which almost no row could be decided shows no front: the few
+        // points that passed are not a basis for a location.
+        let with_data = self.noise.iter().filter(|&&n| n > 0.0).count();
+        let decided = self.fused.iter().filter(|v| v.is_finite()).count();
+        if (decided as f64) < MIN_ROWS_DECIDED * with_data as f64 {
+            self.fused.fill(f32::NAN);
+            return (with_data, 0);
+        }
+        (undecided, coarse_rows)
     }
 }

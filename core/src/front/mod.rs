@@ -5,6 +5,7 @@
 //! onto the characteristic directions ([`feature`]) → iterative selection with
 //! turbulent-wedge suppression and a span-wise median ([`select`]).
 
+pub mod coarse;
 pub mod detector;
 pub mod feature;
 pub mod masked;

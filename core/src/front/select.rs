@@ -336,33 +336,48 @@ impl Selector {
         }
     }
 
-    /// Median over finite neighbours within ±`median_half` rows; rows without a front
-    /// stay without one.
+    /// Median over finite neighbours within ±`median_half` rows (see [`span_median`]).
     fn span_median(&mut self) {
-        let rows = self.front.len();
-        let h = self.cfg.median_half.min(MAX_MEDIAN_WINDOW / 2);
-        self.tmp.copy_from_slice(&self.front);
-        let mut win = [0.0f32; MAX_MEDIAN_WINDOW];
-        for i in 0..rows {
-            if !self.tmp[i].is_finite() {
-                continue;
-            }
-            let mut n = 0;
-            for k in i.saturating_sub(h)..(i + h + 1).min(rows) {
-                let v = self.tmp[k];
-                if v.is_finite() {
-                    win[n] = v;
-                    n += 1;
-                }
-            }
-            let s = &mut win[..n];
-            s.sort_unstable_by(f32::total_cmp);
-            self.front[i] = if n % 2 == 1 {
-                s[n / 2]
-            } else {
-                0.5 * (s[n / 2 - 1] + s[n / 2])
-            };
+        span_median(&mut self.front, &mut self.tmp, self.cfg.median_half);
+    }
+
+    /// The selection parameters.
+    pub fn config(&self) -> &SelectConfig {
+        &self.cfg
+    }
+
+    /// Forgets the last front (every row without one).
+    pub fn clear(&mut self) {
+        self.front.fill(f32::NAN);
+    }
+}
+
+/// Median of `front` over the finite neighbours within ±`half` rows (at most
+/// [`MAX_MEDIAN_WINDOW`]), in place; rows without a front stay without one. `tmp` is
+/// scratch of the same length.
+pub fn span_median(front: &mut [f32], tmp: &mut [f32], half: usize) {
+    let rows = front.len().min(tmp.len());
+    let h = half.min(MAX_MEDIAN_WINDOW / 2);
+    tmp[..rows].copy_from_slice(&front[..rows]);
+    let mut win = [0.0f32; MAX_MEDIAN_WINDOW];
+    for i in 0..rows {
+        if !tmp[i].is_finite() {
+            continue;
         }
+        let mut n = 0;
+        for &v in &tmp[i.saturating_sub(h)..(i + h + 1).min(rows)] {
+            if v.is_finite() {
+                win[n] = v;
+                n += 1;
+            }
+        }
+        let s = &mut win[..n];
+        s.sort_unstable_by(f32::total_cmp);
+        front[i] = if n % 2 == 1 {
+            s[n / 2]
+        } else {
+            0.5 * (s[n / 2 - 1] + s[n / 2])
+        };
     }
 }
 

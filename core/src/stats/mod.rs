@@ -12,10 +12,17 @@
 pub mod burst;
 pub mod frame;
 pub mod kde;
+pub mod quality;
 
 pub use burst::BurstStats;
 pub use frame::{FrameStats, FrameSummary};
 pub use kde::Kde;
+pub use quality::QualityStats;
+
+/// How far either side of the front the contrast is read, mm: ΔT at `x_tr − d` minus
+/// ΔT at `x_tr + d` (past the transitional ramp and the conduction blur, inside the
+/// turbulent overshoot). The simulator's truth reads it at the same offset.
+pub const CONTRAST_OFFSET_MM: f64 = 6.0;
 
 /// Default KDE bandwidth, chord fractions.
 pub const DEFAULT_BANDWIDTH_XC: f64 = 0.005;

@@ -7,6 +7,7 @@ use anyhow::Context;
 use clap::Parser;
 use irfront_core::Image;
 use irfront_tools::preview::{corrected, write_equalized_png, write_preview_png};
+use irfront_tools::sim::scenario::Nuisance;
 use irfront_tools::sim::{SimCamera, SimOptions, write::write_camera_bundle};
 
 /// Renders a simulated flight-data bundle with its truth.
@@ -35,6 +36,14 @@ struct Args {
     /// True-temperature sample pixels per frame in truth.json.
     #[arg(long, default_value_t = 256)]
     truth_samples: usize,
+    /// Set the heating for this contrast-to-noise ratio (front step / NETD); the
+    /// scenario's own heating otherwise.
+    #[arg(long)]
+    cnr: Option<f64>,
+    /// The wing's nuisances: `flight` (heater ripple, spars, overshoot, 0.8 mm
+    /// conduction; the flight scenarios' default), `mild` or `none`.
+    #[arg(long)]
+    nuisance: Option<String>,
     /// Also write contrast-stretched 8-bit PNG previews (first frame of each burst,
     /// the same after a perfect two-point correction and noise-free, both
     /// histogram-equalised, and a mid plate) to OUTDIR/preview/.
@@ -51,6 +60,14 @@ fn main() -> anyhow::Result<()> {
         sensor_px: a.sensor,
         occlude_fiducial: a.occlude_fiducial,
         truth_samples: a.truth_samples,
+        cnr: a.cnr,
+        nuisance: match a.nuisance.as_deref() {
+            None => None,
+            Some("flight") => Some(Nuisance::FLIGHT),
+            Some("mild") => Some(Nuisance::MILD),
+            Some("none") => Some(Nuisance::NONE),
+            Some(other) => anyhow::bail!("--nuisance {other}: expected flight, mild or none"),
+        },
     };
     let t0 = Instant::now();
     let mut cam = SimCamera::new(&a.scenario, opts).context("building the simulated camera")?;

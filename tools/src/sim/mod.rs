@@ -84,6 +84,11 @@ pub struct SimOptions {
     pub occlude_fiducial: Option<usize>,
     /// True-temperature sample pixels recorded per rendered frame (0: none).
     pub truth_samples: usize,
+    /// Heating set for this contrast-to-noise ratio (front step / NETD, the step as
+    /// [`BurstScene::contrast_k`] measures it); `None` keeps the scenario's heating.
+    pub cnr: Option<f64>,
+    /// The wing's nuisances; `None` keeps the scenario's.
+    pub nuisance: Option<scenario::Nuisance>,
 }
 
 impl Default for SimOptions {
@@ -95,6 +100,8 @@ impl Default for SimOptions {
             sensor_px: None,
             occlude_fiducial: None,
             truth_samples: 256,
+            cnr: None,
+            nuisance: None,
         }
     }
 }
@@ -205,7 +212,13 @@ impl SimCamera {
                 reason: format!("fiducial {i} does not exist (0, 1 or 2)"),
             });
         }
-        let scenario = Scenario::new(kind, opts.sensor_px)?;
+        let mut scenario = Scenario::new(kind, opts.sensor_px)?;
+        if let Some(n) = opts.nuisance {
+            scenario.nuisance = n;
+        }
+        if let Some(cnr) = opts.cnr {
+            scenario.set_cnr(cnr, opts.seed)?;
+        }
         let rig = scenario.rig.clone();
         let cam = CameraModel::from(&rig.camera);
         let lattice = RayLattice::new(&cam);
@@ -288,7 +301,7 @@ impl SimCamera {
             bad_pixels,
         };
         let (bounds, pitch) = raster_layout(&scenario, &cam, &lattice);
-        let raster = WallRaster::new(bounds, pitch);
+        let raster = WallRaster::new(bounds, pitch, scenario.nuisance.conduction_mm);
         Ok(Self {
             rig,
             ideal: vec![0f32; cam.width * cam.height],

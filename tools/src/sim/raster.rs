@@ -6,9 +6,6 @@ use super::rows::for_rows;
 use super::scene::BurstScene;
 use super::sensor::CURVE;
 
-/// Lateral-conduction blur, mm (Gaussian sigma in model space).
-pub const CONDUCTION_SIGMA_MM: f64 = 1.5;
-
 /// Model-space bounds `[x_min, x_max, z_min, z_max]`, mm.
 pub type Bounds = [f64; 4];
 
@@ -40,8 +37,9 @@ fn gaussian_taps(sigma_cells: f64) -> Vec<f32> {
 }
 
 impl WallRaster {
-    /// An empty raster over `bounds` at `pitch` mm (allocates all its memory once).
-    pub fn new(bounds: Bounds, pitch: f64) -> Self {
+    /// An empty raster over `bounds` at `pitch` mm with a lateral-conduction blur of
+    /// Gaussian σ `conduction_mm` (allocates all its memory once).
+    pub fn new(bounds: Bounds, pitch: f64, conduction_mm: f64) -> Self {
         let nx = ((bounds[1] - bounds[0]) / pitch).ceil() as usize + 1;
         let nz = ((bounds[3] - bounds[2]) / pitch).ceil() as usize + 1;
         Self {
@@ -52,15 +50,15 @@ impl WallRaster {
             nz,
             data: vec![0f32; nx * nz],
             tmp: vec![0f32; nx * nz],
-            taps: gaussian_taps(CONDUCTION_SIGMA_MM / pitch),
+            taps: gaussian_taps((conduction_mm / pitch).max(0.3)),
             freestream_k: f64::NAN,
             burst: usize::MAX,
         }
     }
 
     /// Samples `scene` over `bounds` at `pitch` mm and applies the conduction blur.
-    pub fn build(scene: &BurstScene, bounds: Bounds, pitch: f64) -> Self {
-        let mut r = Self::new(bounds, pitch);
+    pub fn build(scene: &BurstScene, bounds: Bounds, pitch: f64, conduction_mm: f64) -> Self {
+        let mut r = Self::new(bounds, pitch, conduction_mm);
         r.rebuild(scene, true);
         r
     }
@@ -153,7 +151,7 @@ mod tests {
         let sc = Scenario::new(ScenarioKind::Ts, Some(256)).unwrap();
         let b = BurstScene::new(&sc, 2, 0);
         let xf = b.front_x(0.0);
-        let r = WallRaster::build(&b, [xf - 60.0, xf + 60.0, -30.0, 30.0], 0.5);
+        let r = WallRaster::build(&b, [xf - 60.0, xf + 60.0, -30.0, 30.0], 0.5, 1.5);
         let far = b.delta_t_at(xf - 50.0, 0.0);
         assert!((r.delta_t(xf - 50.0, 0.0) - far).abs() < 0.02 * far);
         // The blurred ramp still crosses its midpoint at the front.

@@ -117,6 +117,76 @@ pub struct Scenario {
     pub jitter_rot_deg: f64,
     /// Vibration jitter: translation sigma, mm (clamped at 2.5 sigma).
     pub jitter_t_mm: f64,
+    /// The heated wing's nuisances (heater ripple, spars, overshoot, conduction).
+    pub nuisance: Nuisance,
+}
+
+/// The physics of a real heated wing that makes the front hard to see, each a knob.
+/// [`Nuisance::FLIGHT`] is what the flight scenarios fly with (issue 11's values);
+/// [`Nuisance::MILD`] the earlier, gentler wing (kept for the tunnel scenario).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nuisance {
+    /// Heater-element ripple: relative amplitude of the heat-flux variation.
+    pub ripple_amp: f64,
+    /// Heater-element ripple period, mm.
+    pub ripple_period_mm: f64,
+    /// Direction of the ripple stripes, degrees off the span (0: stripes along z).
+    pub ripple_angle_deg: f64,
+    /// Structural members under the skin: relative heating drop over a band.
+    pub spar_drop: f64,
+    /// Width of each structural band (spanwise bands at fixed x/c), mm.
+    pub spar_width_mm: f64,
+    /// x/c of the bands' centres.
+    pub spar_xc: [f64; 2],
+    /// Peak turbulent overshoot of h just after the front (relative).
+    pub overshoot: f64,
+    /// Length over which the overshoot relaxes, mm.
+    pub overshoot_mm: f64,
+    /// Lateral-conduction blur of the wall temperature (Gaussian σ), mm.
+    pub conduction_mm: f64,
+}
+
+impl Nuisance {
+    /// Issue 11's flight wing: ±4 % ripple, 25 mm period, stripes 30° off the span;
+    /// 40 mm bands with 15 % less heating; overshoot relaxing over 30 mm; 0.8 mm
+    /// conduction blur.
+    pub const FLIGHT: Self = Self {
+        ripple_amp: 0.04,
+        ripple_period_mm: 25.0,
+        ripple_angle_deg: 30.0,
+        spar_drop: 0.15,
+        spar_width_mm: 40.0,
+        spar_xc: [0.22, 0.55],
+        overshoot: 0.25,
+        overshoot_mm: 30.0,
+        conduction_mm: 0.8,
+    };
+    /// The gentler wing of the first simulator (±1.5 % ripple along the span, 5–6 %
+    /// spars, 12 mm overshoot, 1.5 mm conduction).
+    pub const MILD: Self = Self {
+        ripple_amp: 0.015,
+        ripple_period_mm: 25.0,
+        ripple_angle_deg: 0.0,
+        spar_drop: 0.055,
+        spar_width_mm: 60.0,
+        spar_xc: [0.12, 0.62],
+        overshoot: 0.25,
+        overshoot_mm: 12.0,
+        conduction_mm: 1.5,
+    };
+    /// No nuisance at all: uniform heating, no overshoot, no conduction blur beyond
+    /// one raster cell.
+    pub const NONE: Self = Self {
+        ripple_amp: 0.0,
+        ripple_period_mm: 25.0,
+        ripple_angle_deg: 0.0,
+        spar_drop: 0.0,
+        spar_width_mm: 40.0,
+        spar_xc: [0.22, 0.55],
+        overshoot: 0.0,
+        overshoot_mm: 30.0,
+        conduction_mm: 0.3,
+    };
 }
 
 /// A camera pose looking from `centre` at `target` with image-up close to model +Z,
@@ -247,11 +317,12 @@ impl Scenario {
             },
             streak_deg: 9.0,
             streak_lambda_mm: 7.0,
-            streak_amp: if kind == ScenarioKind::Ts { 0.0 } else { 0.08 },
+            streak_amp: if kind == ScenarioKind::Ts { 0.0 } else { 0.04 },
             fid_emissivity: 0.1,
             fid_env_c: freestream_c + 15.0,
             jitter_rot_deg: 0.08,
             jitter_t_mm: 0.6,
+            nuisance: Nuisance::FLIGHT,
         }
     }
 
@@ -330,7 +401,30 @@ impl Scenario {
             fid_env_c: -40.0,
             jitter_rot_deg: 0.05,
             jitter_t_mm: 0.3,
+            nuisance: Nuisance::MILD,
         }
+    }
+
+    /// Sets the heating so that the front's contrast (laminar minus turbulent wall
+    /// temperature either side of the front, median over the span, as the truth reports
+    /// it) is `cnr` × NETD. The contrast is linear in the heating.
+    pub fn set_cnr(&mut self, cnr: f64, seed: u64) -> Result<(), SimError> {
+        if !(cnr.is_finite() && cnr > 0.0 && cnr <= 1000.0) {
+            return Err(SimError::InvalidOption {
+                name: "cnr",
+                reason: format!("{cnr} is outside (0, 1000]"),
+            });
+        }
+        self.heating_k = 1.0;
+        let unit = super::scene::BurstScene::new(self, seed, 0).median_contrast_k(&self.rig);
+        if !(unit.is_finite() && unit > 0.0) {
+            return Err(SimError::InvalidOption {
+                name: "cnr",
+                reason: "the scenario's front has no contrast".into(),
+            });
+        }
+        self.heating_k = cnr * self.netd_k / unit;
+        Ok(())
     }
 
     /// The reflected environment temperature the fiducials show at freestream `fs_c`, °C.

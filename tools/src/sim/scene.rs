@@ -9,14 +9,10 @@
 use std::f64::consts::TAU;
 
 use super::rng::{Rng, Stream};
-use super::scenario::{FrontShape, Scenario};
+use super::scenario::{FrontShape, Nuisance, Scenario};
 
 /// Length of the transitional ramp (intermittency 0 → 1), mm.
 pub const RAMP_MM: f64 = 4.0;
-/// Length over which the turbulent overshoot of h decays, mm.
-const OVERSHOOT_MM: f64 = 12.0;
-/// Peak turbulent overshoot of h just after transition (relative).
-const OVERSHOOT: f64 = 0.25;
 /// e-folding length of the streak amplitude growth toward the front, mm.
 const STREAK_GROWTH_MM: f64 = 80.0;
 
@@ -80,6 +76,10 @@ pub struct BurstScene {
     streak_amp: f64,
     streak_phase: f64,
     rib_z: f64,
+    nuisance: Nuisance,
+    ripple_kx: f64,
+    ripple_kz: f64,
+    ripple_phase: f64,
 }
 
 fn smoothstep(t: f64) -> f64 {
@@ -178,7 +178,45 @@ impl BurstScene {
             streak_amp: sc.streak_amp,
             streak_phase: rng.range(0.0, TAU),
             rib_z: rng.range(-0.6, -0.4) * zmax,
+            nuisance: sc.nuisance,
+            // Stripes at `ripple_angle_deg` off the span: the phase advances along
+            // the stripes' normal.
+            ripple_kx: TAU / sc.nuisance.ripple_period_mm
+                * sc.nuisance.ripple_angle_deg.to_radians().sin(),
+            ripple_kz: TAU / sc.nuisance.ripple_period_mm
+                * sc.nuisance.ripple_angle_deg.to_radians().cos(),
+            ripple_phase: rng.range(0.0, TAU),
         }
+    }
+
+    /// The median of [`Self::contrast_k`] over the grid rows whose front is on the
+    /// grid and outside every wedge, K (NaN if there is none).
+    pub fn median_contrast_k(&self, rig: &irfront_core::Rig) -> f64 {
+        let grid = irfront_core::grid::Grid::from(&rig.grid);
+        let x_max = grid.x(grid.width - 1);
+        let mut v: Vec<f64> = (0..grid.height)
+            .map(|i| grid.z(i))
+            .filter(|&z| {
+                let x = self.front_x(z);
+                self.in_wedge(x, z).is_none() && x >= grid.x_min && x <= x_max
+            })
+            .map(|z| self.contrast_k(z))
+            .collect();
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    }
+
+    /// The laminar-minus-turbulent wall temperature step just either side of the
+    /// front at span station `z` (before conduction), K: ΔT at `x_tr − d` minus ΔT
+    /// at `x_tr + d` with `d` = [`irfront_core::stats::CONTRAST_OFFSET_MM`], the same
+    /// offset the processor measures at.
+    pub fn contrast_k(&self, z: f64) -> f64 {
+        let row = self.row(z);
+        let d = irfront_core::stats::CONTRAST_OFFSET_MM;
+        self.delta_t(row.x_front - d, &row) - self.delta_t(row.x_front + d, &row)
     }
 
     #[inline]
@@ -225,8 +263,7 @@ impl BurstScene {
             z,
             x_front: self.front_x(z),
             le: self.le_x(z),
-            q_z: 1.0 + 0.015 * (z * TAU / 25.0).cos()
-                - 0.05 * (-0.5 * ((z - self.rib_z) / 15.0).powi(2)).exp(),
+            q_z: 1.0 - 0.05 * (-0.5 * ((z - self.rib_z) / 15.0).powi(2)).exp(),
         }
     }
 
@@ -241,11 +278,20 @@ impl BurstScene {
         let (z, le, x_front) = (row.z, row.le, row.x_front);
         let s = (x - le).max(10.0);
         let sn = s / self.s_ref;
-        // Flux: wire ripple (25 mm wire spacing, wires chordwise) and structure
-        // (a spanwise rib in `row.q_z`, two chordwise spars here).
-        let xc = (x - le) / self.chord;
-        let spar = |c: f64, w: f64| (-0.5 * ((xc - c) * self.chord / w).powi(2)).exp();
-        let q = row.q_z - 0.06 * spar(0.12, 25.0) - 0.05 * spar(0.62, 30.0);
+        // Flux: heater-wire ripple (stripes at an angle off the span) and structure
+        // (a chordwise rib in `row.q_z`, two spanwise spar bands here: flat bands of
+        // `spar_width_mm` with 4 mm soft edges).
+        let n = &self.nuisance;
+        let ripple =
+            n.ripple_amp * (x * self.ripple_kx + z * self.ripple_kz + self.ripple_phase).cos();
+        let mut q = row.q_z + ripple;
+        if n.spar_drop > 0.0 {
+            let hw = 0.5 * n.spar_width_mm;
+            for c in n.spar_xc {
+                let d = x - (le + c * self.chord);
+                q -= n.spar_drop * 0.5 * (((d + hw) / 4.0).tanh() - ((d - hw) / 4.0).tanh());
+            }
+        }
         // Intermittency: front ramp and wedges.
         let g_front = smoothstep((x - x_front) / RAMP_MM + 0.5);
         let mut g_wedge: f64 = 0.0;
@@ -262,7 +308,7 @@ impl BurstScene {
         };
         let h = if gamma > 0.0 {
             let overshoot =
-                1.0 + OVERSHOOT * g_front * (-(x - x_front).max(0.0) / OVERSHOOT_MM).exp();
+                1.0 + n.overshoot * g_front * (-(x - x_front).max(0.0) / n.overshoot_mm).exp();
             let h_turb = self.ratio * h_lam * sn.powf(0.3) * overshoot;
             (1.0 - gamma) * h_lam * streak + gamma * h_turb
         } else {

@@ -100,6 +100,16 @@ pub struct BurstTruth {
     pub wedge_z_intervals: Vec<[f64; 2]>,
     /// The wedges.
     pub wedges: Vec<WedgeTruth>,
+    /// Laminar minus turbulent wall temperature either side of the front, K (median
+    /// over the rows outside wedges; `BurstScene::contrast_k`).
+    #[serde(default)]
+    pub contrast_k: f64,
+    /// `contrast_k` over the sensor's NETD.
+    #[serde(default)]
+    pub cnr: f64,
+    /// Fraction of the grid's span whose front lies in a wedge.
+    #[serde(default)]
+    pub span_lost: f64,
 }
 
 /// A true temperature at one pixel.
@@ -194,7 +204,11 @@ pub fn burst_truth(scene: &BurstScene, sc: &Scenario) -> BurstTruth {
         .iter()
         .enumerate()
         .filter_map(|(i, x)| x.map(|x| (x - (le_x0 + le_dxdz * grid.z(i))) / chord));
+    let contrast_k = scene.median_contrast_k(&sc.rig);
     BurstTruth {
+        contrast_k,
+        cnr: contrast_k / sc.netd_k,
+        span_lost: in_wedge_rows.len() as f64 / grid.height as f64,
         burst: scene.burst as i64,
         freestream_c: scene.freestream_c,
         xc_set: scene.xc_set,
