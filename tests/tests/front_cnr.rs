@@ -33,6 +33,9 @@ struct Sweep {
     cnr_measured: f64,
     truth_cnr: f64,
     wedges: u32,
+    truth_wedges: u32,
+    span_lost: f64,
+    truth_span_lost: f64,
     rows_decided: f64,
 }
 
@@ -129,16 +132,20 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn sweep_one(cnr: f64, sensor: usize, frames: usize, seed: u64) -> Sweep {
+    run_burst("weak-heating", Some(cnr), sensor, frames, seed)
+}
+
+fn run_burst(scenario: &str, cnr: Option<f64>, sensor: usize, frames: usize, seed: u64) -> Sweep {
     let opts = SimOptions {
         seed,
         bursts: 1,
         frames_per_burst: frames,
         sensor_px: Some(sensor),
         truth_samples: 0,
-        cnr: Some(cnr),
+        cnr,
         ..SimOptions::default()
     };
-    let mut cam = SimCamera::new("weak-heating", opts).unwrap();
+    let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
     let calib = cam.fitted_calibration().unwrap();
     let mut pipe = Pipeline::new(&rig, &calib).unwrap();
@@ -153,7 +160,7 @@ fn sweep_one(cnr: f64, sensor: usize, frames: usize, seed: u64) -> Sweep {
         let o = pipe.process_frame(&raw, info.meta(i)).unwrap();
         baseline_front(o.grid_image, &mut bl);
         if i == 0 && std::env::var("IRFRONT_DEBUG_PNG").is_ok() {
-            debug_png(o.grid_image, &o.front.x_mm, &bt.front_x_mm, grid, cnr);
+            debug_png(o.grid_image, &o.front.x_mm, &bt.front_x_mm, grid, bt.cnr);
         }
         for (r, t) in bt.front_x_mm.iter().enumerate() {
             let Some(tx) = t else { continue };
@@ -172,7 +179,10 @@ fn sweep_one(cnr: f64, sensor: usize, frames: usize, seed: u64) -> Sweep {
     let p = pipe.finish_burst().unwrap();
     let s = p.summary;
     Sweep {
-        cnr,
+        cnr: bt.cnr,
+        truth_wedges: bt.wedges.len() as u32,
+        span_lost: s.quality.span_lost,
+        truth_span_lost: bt.span_lost,
         irfront_err_mm: median(&mut e_ir),
         irfront_rows: n_ir as f64 / eligible.max(1) as f64,
         baseline_err_mm: median(&mut e_bl),
@@ -273,4 +283,31 @@ fn cnr_sweep_irfront_vs_baseline() {
         .collect();
     print_table(&rows);
     check(&rows);
+}
+
+/// Wedges on the bugstrike scenario: the count exact and the span they cut off within
+/// 0.05 of the truth, over three seeds; the contrast figures hold there too.
+#[test]
+fn bugstrike_wedges_are_located() {
+    for seed in [19u64, 29, 31] {
+        let r = run_burst("bugstrike", None, 1024, 4, seed);
+        eprintln!(
+            "seed {seed}: wedges {} (truth {}), span lost {:.3} (truth {:.3}), contrast {:.3} K (truth {:.3}), CNR {:.1} (truth {:.1})",
+            r.wedges,
+            r.truth_wedges,
+            r.span_lost,
+            r.truth_span_lost,
+            r.contrast_k,
+            r.truth_contrast_k,
+            r.cnr_measured,
+            r.truth_cnr
+        );
+        assert_eq!(r.wedges, r.truth_wedges, "{r:?}");
+        assert!((r.span_lost - r.truth_span_lost).abs() <= 0.05, "{r:?}");
+        assert!(
+            (r.contrast_k / r.truth_contrast_k - 1.0).abs() <= 0.2,
+            "{r:?}"
+        );
+        assert!((r.cnr_measured / r.truth_cnr - 1.0).abs() <= 0.2, "{r:?}");
+    }
 }
