@@ -142,8 +142,8 @@ fn read_file(
     }
 }
 
-/// Reads the whole file `path` into `buf`.
-fn load(path: &Path, buf: &mut Vec<u8>) -> Result<(), BundleError> {
+/// Reads the whole file `path` into `buf` (at most 1 GiB).
+pub(crate) fn load(path: &Path, buf: &mut Vec<u8>) -> Result<(), BundleError> {
     let f = File::open(path).map_err(|e| io_err(path, e))?;
     buf.clear();
     f.take(MAX_FILE_BYTES)

@@ -7,6 +7,8 @@
 //! - [`frames_csv`], [`plates_csv`]: the two CSVs.
 //! - [`pgm`], [`tiff`]: 16-bit frame codecs on byte slices; [`frame_reader`] reads
 //!   files into caller-owned images (magic bytes decide the format).
+//! - [`model_image`]: images already on the model (8/16-bit PGM, PNG, TIFF, grey or
+//!   colour) as grey levels, for `irfront detect`.
 //! - [`bundle`]: [`Bundle::open`]; [`bundle_writer`]: [`BundleWriter`].
 //!
 //! ```
@@ -33,6 +35,7 @@ mod csv;
 pub mod error;
 pub mod frame_reader;
 pub mod frames_csv;
+pub mod model_image;
 pub mod pgm;
 mod pgm_stream;
 pub mod plates_csv;
@@ -50,6 +53,7 @@ pub use bundle::{
 pub use bundle_writer::BundleWriter;
 pub use error::BundleError;
 pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into};
+pub use model_image::{decode_model_image, read_model_image};
 pub use frames_csv::{FrameRow, parse_frames_csv, read_frames_csv, write_frames_csv};
 pub use pgm::{decode_pgm16_into, encode_pgm16, parse_pgm_header, write_pgm16};
 pub use plates_csv::{PlateRow, parse_plates_csv, read_plates_csv, write_plates_csv};

@@ -36,6 +36,11 @@ impl PgmHeader {
     pub fn sample_bytes(&self) -> usize {
         self.width * self.height * 2
     }
+
+    /// Bytes per sample: 1 when maxval is below 256 (Netpbm), else 2.
+    pub fn bytes_per_sample(&self) -> usize {
+        if self.maxval < 256 { 1 } else { 2 }
+    }
 }
 
 fn is_ws(b: u8) -> bool {
@@ -102,6 +107,17 @@ fn number(
 
 /// Parses the header of a 16-bit binary PGM. `path` is only used in error messages.
 pub fn parse_pgm_header(bytes: &[u8], path: &Path) -> Result<PgmHeader, BundleError> {
+    parse_header(bytes, path, false)
+}
+
+/// Parses the header of a binary PGM of any depth (maxval 1..=65535: one byte per
+/// sample below 256, two from 256), for images that are not sensor frames
+/// ([`crate::model_image`]). `path` is only used in error messages.
+pub fn parse_pgm_header_any_depth(bytes: &[u8], path: &Path) -> Result<PgmHeader, BundleError> {
+    parse_header(bytes, path, true)
+}
+
+fn parse_header(bytes: &[u8], path: &Path, any_depth: bool) -> Result<PgmHeader, BundleError> {
     let unsupported = |reason: &str| BundleError::UnsupportedImage {
         path: path.to_path_buf(),
         reason: reason.into(),
@@ -151,7 +167,7 @@ pub fn parse_pgm_header(bytes: &[u8], path: &Path) -> Result<PgmHeader, BundleEr
     if maxval > 65535 {
         return Err(header_err(path, format!("maxval {maxval} is above 65535")));
     }
-    if maxval < 256 {
+    if maxval < 256 && !any_depth {
         return Err(BundleError::EightBitPgm {
             path: path.to_path_buf(),
             maxval,

@@ -409,3 +409,11 @@ pub fn calib_intrinsics(
     intrinsics::write_camera_toml(output, &result.camera)?;
     Ok(result)
 }
+
+/// `irfront detect`: the front detection and statistics on images already on the model
+/// ([`crate::detect`]), then the CSVs asked for.
+pub fn detect(
+    opts: &crate::detect::DetectOptions,
+) -> Result<crate::detect::DetectReport, RuntimeError> {
+    crate::detect::run(opts)
+}

@@ -70,6 +70,34 @@ pub enum Command {
         #[arg(long)]
         config: PathBuf,
     },
+    /// Front detection and statistics on images already on the model (a wind
+    /// tunnel's perspective-corrected images); the images are one burst.
+    Detect {
+        /// The images: 8- or 16-bit PGM, PNG or TIFF, grey or colour; columns
+        /// streamwise (flow left to right), rows spanwise.
+        #[arg(required = true)]
+        images: Vec<PathBuf>,
+        /// `px,xc` CSV: column position → x/c, piecewise linear; only columns inside
+        /// its knots are searched.
+        #[arg(long = "xc-map", value_name = "MAP.csv")]
+        xc_map: PathBuf,
+        /// Search only rows R0..R1-1.
+        #[arg(long, value_name = "R0:R1", value_parser = crate::detect::parse_rows)]
+        rows: Option<(usize, usize)>,
+        /// Characteristic transition angles, degrees from +x toward the top row
+        /// (default 10,-10).
+        #[arg(long, value_name = "DEG,...", value_delimiter = ',', allow_negative_numbers = true)]
+        angles: Option<Vec<f64>>,
+        /// Front low-pass σ, image pixels (irfront extension; default 1.5).
+        #[arg(long = "lowpass-px", value_name = "SIGMA")]
+        lowpass_px: Option<f64>,
+        /// summary.csv to write (one row, burst 1).
+        #[arg(long)]
+        summary: Option<PathBuf>,
+        /// fronts.csv to write (`frame,row,x_px,xc`).
+        #[arg(long)]
+        fronts: Option<PathBuf>,
+    },
     /// Ground calibrations.
     Calib {
         /// Which calibration.
@@ -128,5 +156,25 @@ mod tests {
         }
         assert!(Cli::try_parse_from(["irfront", "demo", "--baud", "9600"]).is_err());
         assert!(Cli::try_parse_from(["irfront", "demo", "--serial", "/dev/x"]).is_ok());
+        let c = Cli::try_parse_from([
+            "irfront", "detect", "a.tiff", "b.png", "--xc-map", "m.csv", "--rows", "100:560",
+            "--angles", "-10,10,90",
+        ])
+        .unwrap();
+        match c.command {
+            Command::Detect {
+                images,
+                rows,
+                angles,
+                ..
+            } => {
+                assert_eq!(images.len(), 2);
+                assert_eq!(rows, Some((100, 560)));
+                assert_eq!(angles, Some(vec![-10.0, 10.0, 90.0]));
+            }
+            _ => unreachable!(),
+        }
+        assert!(Cli::try_parse_from(["irfront", "detect", "--xc-map", "m.csv"]).is_err());
+        assert!(Cli::try_parse_from(["irfront", "detect", "a", "--xc-map", "m", "--rows", "5:2"]).is_err());
     }
 }

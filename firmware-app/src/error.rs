@@ -66,6 +66,9 @@ pub enum RuntimeError {
     /// The telemetry link could not be set up.
     #[error("telemetry: {0}")]
     Telemetry(String),
+    /// `irfront detect` could not run.
+    #[error("{0}")]
+    Detect(#[from] crate::detect::DetectError),
     /// A worker thread panicked or could not be spawned.
     #[error("thread {0} failed")]
     Thread(&'static str),

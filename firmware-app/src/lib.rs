@@ -23,6 +23,7 @@ pub mod burst;
 pub mod cli;
 pub mod config;
 pub mod csv_out;
+pub mod detect;
 pub mod diagnostics;
 pub mod error;
 pub mod mcap_log;

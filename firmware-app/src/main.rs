@@ -4,6 +4,7 @@ use clap::Parser;
 use irfront::app::{self, DemoOptions};
 use irfront::cli::{CalibCommand, Cli, Command};
 use irfront::csv_out::CsvPaths;
+use irfront::detect::DetectOptions;
 
 fn main() {
     let cli = Cli::parse();
@@ -63,6 +64,27 @@ fn main() {
                 r.wall_s,
                 path.display()
             );
+        }),
+        Command::Detect {
+            images,
+            xc_map,
+            rows,
+            angles,
+            lowpass_px,
+            summary,
+            fronts,
+        } => app::detect(&DetectOptions {
+            images,
+            xc_map,
+            rows,
+            angles_deg: angles,
+            lowpass_sigma_px: lowpass_px,
+            summary,
+            fronts,
+        })
+        .map(|r| {
+            println!("dominant_xc = {}", r.summary.dominant_xc);
+            println!("{}", r.describe());
         }),
         Command::Run { config } => app::run_flight(&config).map(|_| ()),
         Command::Calib {
