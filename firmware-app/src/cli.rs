@@ -86,11 +86,15 @@ pub enum Command {
         rows: Option<(usize, usize)>,
         /// Characteristic transition angles, degrees from +x toward the top row
         /// (default 10,-10).
-        #[arg(long, value_name = "DEG,...", value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_name = "DEG,...", value_delimiter = ',', allow_hyphen_values = true)]
         angles: Option<Vec<f64>>,
         /// Front low-pass σ, image pixels (irfront extension; default 1.5).
         #[arg(long = "lowpass-px", value_name = "SIGMA")]
         lowpass_px: Option<f64>,
+        /// Which side of the front is brighter (irfront extension; default bright,
+        /// a heated model; dark for a cooled one).
+        #[arg(long, value_enum, default_value_t = crate::detect::Laminar::Bright)]
+        laminar: crate::detect::Laminar,
         /// summary.csv to write (one row, burst 1).
         #[arg(long)]
         summary: Option<PathBuf>,

@@ -71,6 +71,7 @@ fn main() {
             rows,
             angles,
             lowpass_px,
+            laminar,
             summary,
             fronts,
         } => app::detect(&DetectOptions {
@@ -79,6 +80,7 @@ fn main() {
             rows,
             angles_deg: angles,
             lowpass_sigma_px: lowpass_px,
+            laminar,
             summary,
             fronts,
         })

@@ -29,6 +29,17 @@ pub const DEFAULT_LOWPASS_SIGMA_PX: f64 = 1.5;
 /// Default characteristic angles when `--angles` is not given (the rig default).
 pub const DEFAULT_ANGLES_DEG: [f64; 2] = [10.0, -10.0];
 
+/// Which side of the front is the brighter one in the images.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Laminar {
+    /// The laminar region is brighter (warmer), as on a heated model. The default.
+    #[default]
+    Bright,
+    /// The laminar region is darker (colder), as on a cooled model: the grey levels
+    /// are negated before the detection.
+    Dark,
+}
+
 /// What to run.
 #[derive(Debug, Clone, Default)]
 pub struct DetectOptions {
@@ -42,6 +53,8 @@ pub struct DetectOptions {
     pub angles_deg: Option<Vec<f64>>,
     /// Front low-pass σ in image pixels; [`DEFAULT_LOWPASS_SIGMA_PX`] when `None`.
     pub lowpass_sigma_px: Option<f64>,
+    /// Which side is brighter (`--laminar`).
+    pub laminar: Laminar,
     /// `summary.csv` to write.
     pub summary: Option<PathBuf>,
     /// `fronts.csv` to write.
@@ -175,11 +188,16 @@ fn window(
     Ok(win)
 }
 
-/// Copies the window of `img` into `dst` (window-sized).
-fn crop(img: &Image<f32>, win: Window, dst: &mut Image<f32>) {
+/// Copies the window of `img` into `dst` (window-sized), negated for a dark laminar
+/// side (the detector looks for the drop from the laminar to the turbulent side).
+fn crop(img: &Image<f32>, win: Window, laminar: Laminar, dst: &mut Image<f32>) {
     for i in 0..win.height() {
-        dst.row_mut(i)
-            .copy_from_slice(&img.row(win.r0 + i)[win.c0..=win.c1]);
+        let src = &img.row(win.r0 + i)[win.c0..=win.c1];
+        let row = dst.row_mut(i);
+        match laminar {
+            Laminar::Bright => row.copy_from_slice(src),
+            Laminar::Dark => row.iter_mut().zip(src).for_each(|(d, &s)| *d = -s),
+        }
     }
 }
 
@@ -221,7 +239,7 @@ pub fn detect(opts: &DetectOptions) -> Result<DetectReport, DetectError> {
     let mut fronts = Vec::with_capacity(images.len());
     let mut decided_sum = 0.0;
     for img in &images {
-        crop(img, win, &mut grid_img);
+        crop(img, win, opts.laminar, &mut grid_img);
         let mut front = FrontLine::new(rows);
         let stats = detector
             .detect(&grid_img, &mut front)

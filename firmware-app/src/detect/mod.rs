@@ -9,8 +9,8 @@
 //! [`BurstStats`](irfront_core::stats::BurstStats) run unchanged ([`burst`]); each front
 //! point's x/c comes from the map. The images of one call are one burst (burst 1).
 //! Grey levels replace the %-variation image: the detector equalises its input, so only
-//! their order matters, and the laminar side must be the brighter (warmer) one, as on
-//! a heated model. `docs/detect.md` has the details and the measured accuracy.
+//! their order matters; the laminar side is taken to be the brighter (warmer) one, as on
+//! a heated model, unless `--laminar dark` says otherwise. `docs/detect.md` has the details and the measured accuracy.
 
 pub mod burst;
 pub mod csv;
@@ -19,7 +19,7 @@ pub mod rig;
 pub mod xc_map;
 
 pub use burst::{
-    DEFAULT_ANGLES_DEG, DEFAULT_LOWPASS_SIGMA_PX, DETECT_BURST, DetectOptions, DetectReport,
+    DEFAULT_ANGLES_DEG, DEFAULT_LOWPASS_SIGMA_PX, DETECT_BURST, DetectOptions, DetectReport, Laminar,
     detect,
 };
 pub use csv::DETECT_FRONTS_HEADER;
