@@ -53,8 +53,8 @@ pub use bundle::{
 pub use bundle_writer::BundleWriter;
 pub use error::BundleError;
 pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into};
-pub use model_image::{decode_model_image, read_model_image};
 pub use frames_csv::{FrameRow, parse_frames_csv, read_frames_csv, write_frames_csv};
+pub use model_image::{decode_model_image, read_model_image};
 pub use pgm::{decode_pgm16_into, encode_pgm16, parse_pgm_header, write_pgm16};
 pub use plates_csv::{PlateRow, parse_plates_csv, read_plates_csv, write_plates_csv};
 pub use rig_toml::{parse_rig, read_rig, rig_to_toml, write_rig};

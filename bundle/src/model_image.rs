@@ -219,7 +219,9 @@ fn decode_tiff(bytes: &[u8], path: &Path) -> Result<Image<f32>, BundleError> {
         DecodingResult::F32(s) => to_grey(&s, w, h, channels, colour, path),
         _ => Err(unsupported(
             path,
-            format!("{ct:?} TIFF with signed or 64-bit samples; irfront reads unsigned 8/16-bit or 32-bit float"),
+            format!(
+                "{ct:?} TIFF with signed or 64-bit samples; irfront reads unsigned 8/16-bit or 32-bit float"
+            ),
         )),
     }
 }
@@ -266,8 +268,17 @@ mod tests {
 
     #[test]
     fn png_grey_colour_palette_and_16_bit() {
-        let g = png_bytes(2, 1, png::ColorType::Grayscale, png::BitDepth::Eight, &[7, 200]);
-        assert_eq!(decode_model_image(&g, &p("g.png")).unwrap().as_slice(), &[7.0, 200.0]);
+        let g = png_bytes(
+            2,
+            1,
+            png::ColorType::Grayscale,
+            png::BitDepth::Eight,
+            &[7, 200],
+        );
+        assert_eq!(
+            decode_model_image(&g, &p("g.png")).unwrap().as_slice(),
+            &[7.0, 200.0]
+        );
         let rgb = png_bytes(
             2,
             1,
@@ -308,7 +319,10 @@ mod tests {
             let mut wr = e.write_header().unwrap();
             wr.write_image_data(&[1, 0]).unwrap();
         }
-        assert_eq!(decode_model_image(&out, &p("i.png")).unwrap().as_slice(), &[50.0, 10.0]);
+        assert_eq!(
+            decode_model_image(&out, &p("i.png")).unwrap().as_slice(),
+            &[50.0, 10.0]
+        );
         let e = decode_model_image(&g[..g.len() - 20], &p("t.png"))
             .unwrap_err()
             .to_string();
@@ -334,7 +348,10 @@ mod tests {
             .write_image::<colortype::Gray16>(1, 2, &[3, 60000])
             .unwrap();
         let img = decode_model_image(cur.get_ref(), &p("g.tif")).unwrap();
-        assert_eq!((img.size(), img.as_slice()), ((1, 2), &[3.0f32, 60000.0][..]));
+        assert_eq!(
+            (img.size(), img.as_slice()),
+            ((1, 2), &[3.0f32, 60000.0][..])
+        );
         let mut cur = Cursor::new(Vec::new());
         TiffEncoder::new(&mut cur)
             .unwrap()
@@ -351,7 +368,9 @@ mod tests {
             (&b"P5\n0 1\n255\n"[..], "width is 0"),
             (&b"II*\0\x08\0\0\0"[..], "TIFF"),
         ] {
-            let e = decode_model_image(bytes, &p("x.img")).unwrap_err().to_string();
+            let e = decode_model_image(bytes, &p("x.img"))
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with("x.img: ") && e.contains(what), "{e}");
             assert!(!e.contains('\n'));
         }

@@ -86,7 +86,12 @@ pub enum Command {
         rows: Option<(usize, usize)>,
         /// Characteristic transition angles, degrees from +x toward the top row
         /// (default 10,-10).
-        #[arg(long, value_name = "DEG,...", value_delimiter = ',', allow_hyphen_values = true)]
+        #[arg(
+            long,
+            value_name = "DEG,...",
+            value_delimiter = ',',
+            allow_hyphen_values = true
+        )]
         angles: Option<Vec<f64>>,
         /// Front low-pass σ, image pixels (irfront extension; default 1.5).
         #[arg(long = "lowpass-px", value_name = "SIGMA")]
@@ -161,8 +166,16 @@ mod tests {
         assert!(Cli::try_parse_from(["irfront", "demo", "--baud", "9600"]).is_err());
         assert!(Cli::try_parse_from(["irfront", "demo", "--serial", "/dev/x"]).is_ok());
         let c = Cli::try_parse_from([
-            "irfront", "detect", "a.tiff", "b.png", "--xc-map", "m.csv", "--rows", "100:560",
-            "--angles", "-10,10,90",
+            "irfront",
+            "detect",
+            "a.tiff",
+            "b.png",
+            "--xc-map",
+            "m.csv",
+            "--rows",
+            "100:560",
+            "--angles",
+            "-10,10,90",
         ])
         .unwrap();
         match c.command {
@@ -179,6 +192,9 @@ mod tests {
             _ => unreachable!(),
         }
         assert!(Cli::try_parse_from(["irfront", "detect", "--xc-map", "m.csv"]).is_err());
-        assert!(Cli::try_parse_from(["irfront", "detect", "a", "--xc-map", "m", "--rows", "5:2"]).is_err());
+        assert!(
+            Cli::try_parse_from(["irfront", "detect", "a", "--xc-map", "m", "--rows", "5:2"])
+                .is_err()
+        );
     }
 }

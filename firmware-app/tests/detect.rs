@@ -143,14 +143,21 @@ fn real_infradet_image_front_within_0_01_of_the_steepest_descent_reading() {
     // One image: no SEM, so no uncertainty (core's BurstStats, documented).
     assert_eq!((r[4].as_str(), r[5].as_str()), ("NaN", "NaN"));
     let median: f64 = r[7].parse().unwrap();
-    assert!((median - REAL_READING_XC).abs() < REAL_TOLERANCE_XC, "{median}");
+    assert!(
+        (median - REAL_READING_XC).abs() < REAL_TOLERANCE_XC,
+        "{median}"
+    );
     let decided: f64 = r[10].parse().unwrap();
     assert!(decided > 0.85 && decided <= 1.0, "rows_decided {decided}");
 
     // fronts.csv: rows of the model only, columns inside the knots, x/c = map(x_px).
     let m = Map::read(&map);
     let pts = csv_rows(&fr, FRONTS_HEADER);
-    assert_eq!(pts.len() as f64, (decided * 460.0).round(), "one point per decided row");
+    assert_eq!(
+        pts.len() as f64,
+        (decided * 460.0).round(),
+        "one point per decided row"
+    );
     let mut rows_seen = std::collections::BTreeSet::new();
     let mut near = 0;
     for p in &pts {
@@ -163,7 +170,11 @@ fn real_infradet_image_front_within_0_01_of_the_steepest_descent_reading() {
         assert!((xc - m.xc(x)).abs() < 1e-5, "{x} -> {xc} vs {}", m.xc(x));
         near += usize::from((xc - d).abs() < 0.02);
     }
-    assert!(near * 10 >= pts.len() * 8, "{near} of {} near the dominant", pts.len());
+    assert!(
+        near * 10 >= pts.len() * 8,
+        "{near} of {} near the dominant",
+        pts.len()
+    );
 
     // OpenCV's steepest drop of the same image, row by row (tests/python).
     if common::peers_or_skip(&[]) {
@@ -199,7 +210,11 @@ fn real_infradet_image_front_within_0_01_of_the_steepest_descent_reading() {
             diffs.len(),
             v["median_xc"].as_f64().unwrap()
         );
-        assert!(diffs[diffs.len() / 2] <= 0.5, "median |Δx| {}", diffs[diffs.len() / 2]);
+        assert!(
+            diffs[diffs.len() / 2] <= 0.5,
+            "median |Δx| {}",
+            diffs[diffs.len() / 2]
+        );
         assert!(within_1px * 10 >= diffs.len() * 8);
     }
 }
@@ -217,7 +232,10 @@ fn real_image_dominant_is_stable_over_the_lowpass_and_angles() {
         args.extend_from_slice(extra);
         let d = dominant(&irfront(&args));
         println!("{extra:?}: dominant x/c {d:.4}");
-        assert!((d - REAL_READING_XC).abs() <= REAL_TOLERANCE_XC, "{extra:?}: {d}");
+        assert!(
+            (d - REAL_READING_XC).abs() <= REAL_TOLERANCE_XC,
+            "{extra:?}: {d}"
+        );
     }
 }
 
@@ -251,7 +269,9 @@ fn steepest_drop(xf: f64) -> f64 {
 /// A `w × h` rendering, row `r`'s front at `front_px(r)`, with uniform noise of
 /// ±`noise` (values in 0..=1, scaled by the writers).
 fn render(w: usize, h: usize, front_px: impl Fn(usize) -> f64, noise: f64, seed: u64) -> Vec<f64> {
-    let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut rnd = || {
         state = state
             .wrapping_mul(6364136223846793005)
@@ -288,7 +308,14 @@ fn write_pgm16(path: &Path, w: usize, h: usize, v: &[f64]) {
     std::fs::write(path, b).unwrap();
 }
 
-fn write_png(path: &Path, w: usize, h: usize, ct: png::ColorType, depth: png::BitDepth, data: &[u8]) {
+fn write_png(
+    path: &Path,
+    w: usize,
+    h: usize,
+    ct: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+) {
     let f = std::fs::File::create(path).unwrap();
     let mut e = png::Encoder::new(std::io::BufWriter::new(f), w as u32, h as u32);
     e.set_color(ct);
@@ -311,9 +338,23 @@ fn all_kinds(dir: &Path, w: usize, h: usize, v: &[f64]) -> Vec<(PathBuf, Vec<&'s
     let p = |n: &str| dir.join(n);
     write_pgm8(&p("g8.pgm"), w, h, v);
     write_pgm16(&p("g16.pgm"), w, h, v);
-    write_png(&p("rgb8.png"), w, h, png::ColorType::Rgb, png::BitDepth::Eight, &colour8(v));
+    write_png(
+        &p("rgb8.png"),
+        w,
+        h,
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+        &colour8(v),
+    );
     let g16: Vec<u8> = v.iter().flat_map(|&x| q16(x).to_be_bytes()).collect();
-    write_png(&p("g16.png"), w, h, png::ColorType::Grayscale, png::BitDepth::Sixteen, &g16);
+    write_png(
+        &p("g16.png"),
+        w,
+        h,
+        png::ColorType::Grayscale,
+        png::BitDepth::Sixteen,
+        &g16,
+    );
     let t16: Vec<u16> = v.iter().map(|&x| q16(x)).collect();
     let f = std::fs::File::create(p("g16.tiff")).unwrap();
     TiffEncoder::new(f)
@@ -327,10 +368,17 @@ fn all_kinds(dir: &Path, w: usize, h: usize, v: &[f64]) -> Vec<(PathBuf, Vec<&'s
         .unwrap();
     let dark: Vec<f64> = v.iter().map(|&x| 1.0 - x).collect();
     write_pgm8(&p("dark8.pgm"), w, h, &dark);
-    let mut out: Vec<(PathBuf, Vec<&'static str>)> = ["g8.pgm", "g16.pgm", "rgb8.png", "g16.png", "g16.tiff", "rgb8.tiff"]
-        .iter()
-        .map(|n| (p(n), vec![]))
-        .collect();
+    let mut out: Vec<(PathBuf, Vec<&'static str>)> = [
+        "g8.pgm",
+        "g16.pgm",
+        "rgb8.png",
+        "g16.png",
+        "g16.tiff",
+        "rgb8.tiff",
+    ]
+    .iter()
+    .map(|n| (p(n), vec![]))
+    .collect();
     out.push((p("dark8.pgm"), vec!["--laminar", "dark"]));
     out
 }
@@ -364,7 +412,14 @@ fn synthetic_step_on_a_curved_map_in_every_image_kind() {
     let tol = 0.5 * (map.xc(xf + 1.0) - map.xc(xf));
     for (file, extra) in all_kinds(&dir, w, h, &v) {
         let fr = dir.join("fronts.csv");
-        let mut args = vec!["detect", s(&file), "--xc-map", s(&map_path), "--fronts", s(&fr)];
+        let mut args = vec![
+            "detect",
+            s(&file),
+            "--xc-map",
+            s(&map_path),
+            "--fronts",
+            s(&fr),
+        ];
         args.extend_from_slice(&extra);
         let d = dominant(&irfront(&args));
         assert!(
@@ -373,10 +428,20 @@ fn synthetic_step_on_a_curved_map_in_every_image_kind() {
             file.display()
         );
         let pts = csv_rows(&fr, FRONTS_HEADER);
-        assert!(pts.len() >= h * 9 / 10, "{}: {} points", file.display(), pts.len());
+        assert!(
+            pts.len() >= h * 9 / 10,
+            "{}: {} points",
+            file.display(),
+            pts.len()
+        );
         for p in &pts {
             let (x, xc): (f64, f64) = (p[2].parse().unwrap(), p[3].parse().unwrap());
-            assert!((x - true_px).abs() < 0.5, "{}: row {} at {x}", file.display(), p[1]);
+            assert!(
+                (x - true_px).abs() < 0.5,
+                "{}: row {} at {x}",
+                file.display(),
+                p[1]
+            );
             assert!((xc - map.xc(x)).abs() < 1e-5);
         }
     }
@@ -388,7 +453,13 @@ fn synthetic_rows_option_searches_only_those_rows() {
     let (w, h) = (170, 64);
     // Rows 20..44 hold the model's front at 70.3; the "end plates" above and below a
     // stronger step at 120.
-    let v = render(w, h, |r| if (20..44).contains(&r) { 70.3 } else { 120.0 }, 0.01, 2);
+    let v = render(
+        w,
+        h,
+        |r| if (20..44).contains(&r) { 70.3 } else { 120.0 },
+        0.01,
+        2,
+    );
     let img = dir.join("plates.pgm");
     write_pgm16(&img, w, h, &v);
     let map = curved_map();
@@ -396,17 +467,39 @@ fn synthetic_rows_option_searches_only_those_rows() {
     map.write(&mp);
     let (sum, fr) = (dir.join("s.csv"), dir.join("f.csv"));
     let d = dominant(&irfront(&[
-        "detect", s(&img), "--xc-map", s(&mp), "--rows", "20:44", "--summary", s(&sum), "--fronts", s(&fr),
+        "detect",
+        s(&img),
+        "--xc-map",
+        s(&mp),
+        "--rows",
+        "20:44",
+        "--summary",
+        s(&sum),
+        "--fronts",
+        s(&fr),
     ]));
     assert!((d - map.xc(70.3)).abs() < 0.003, "{d}");
     let pts = csv_rows(&fr, FRONTS_HEADER);
     assert!(pts.len() >= 22);
-    assert!(pts.iter().all(|p| (20..44).contains(&p[1].parse::<usize>().unwrap())));
+    assert!(
+        pts.iter()
+            .all(|p| (20..44).contains(&p[1].parse::<usize>().unwrap()))
+    );
     let r = summary_fields(&sum, 1);
     let decided: f64 = r[10].parse().unwrap();
-    assert!((decided - pts.len() as f64 / 24.0).abs() < 1e-9, "{decided}");
+    assert!(
+        (decided - pts.len() as f64 / 24.0).abs() < 1e-9,
+        "{decided}"
+    );
     // Without --rows the plates' step (40 rows of 64) is found too.
-    let d_all = dominant(&irfront(&["detect", s(&img), "--xc-map", s(&mp), "--fronts", s(&fr)]));
+    let d_all = dominant(&irfront(&[
+        "detect",
+        s(&img),
+        "--xc-map",
+        s(&mp),
+        "--fronts",
+        s(&fr),
+    ]));
     let at_plates = csv_rows(&fr, FRONTS_HEADER)
         .iter()
         .filter(|p| (p[2].parse::<f64>().unwrap() - 120.0).abs() < 1.0)
@@ -429,7 +522,14 @@ fn synthetic_burst_of_three_images_has_sem_and_uncertainty() {
             let f = dir.join(format!("f{k}.png"));
             let v = render(w, h, |_| xf, 0.01, 10 + k as u64);
             let g: Vec<u8> = v.iter().map(|&x| q8(x)).collect();
-            write_png(&f, w, h, png::ColorType::Grayscale, png::BitDepth::Eight, &g);
+            write_png(
+                &f,
+                w,
+                h,
+                png::ColorType::Grayscale,
+                png::BitDepth::Eight,
+                &g,
+            );
             f
         })
         .collect();
@@ -445,12 +545,18 @@ fn synthetic_burst_of_three_images_has_sem_and_uncertainty() {
     let sd = (truths.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
     let sem: f64 = r[5].parse().unwrap();
     let unc: f64 = r[4].parse().unwrap();
-    assert!((sem - sd / 3f64.sqrt()).abs() < 0.3 * sd / 3f64.sqrt(), "sem {sem}");
+    assert!(
+        (sem - sd / 3f64.sqrt()).abs() < 0.3 * sd / 3f64.sqrt(),
+        "sem {sem}"
+    );
     assert!(unc >= sem && unc.is_finite());
     for (k, p) in csv_rows(&fr, FRONTS_HEADER).iter().enumerate() {
         let f: usize = p[0].parse().unwrap();
         let x: f64 = p[2].parse().unwrap();
-        assert!((x - fronts_px[f]).abs() < 0.75, "point {k}: frame {f} at {x}");
+        assert!(
+            (x - fronts_px[f]).abs() < 0.75,
+            "point {k}: frame {f} at {x}"
+        );
     }
 }
 
@@ -461,7 +567,10 @@ fn refused(args: &[&str], want: &str) {
     assert!(!out.status.success(), "{args:?} succeeded");
     assert!(!err.contains("panicked"), "{args:?}: {err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-    assert!(err.starts_with("irfront: ") && err.contains(want), "{args:?}: {err:?} lacks {want:?}");
+    assert!(
+        err.starts_with("irfront: ") && err.contains(want),
+        "{args:?}: {err:?} lacks {want:?}"
+    );
 }
 
 #[test]
@@ -496,7 +605,10 @@ fn bad_inputs_give_one_line_errors() {
     let (g, m) = (s(&good), s(&mp));
     let missing = dir.join("missing.tiff");
     refused(&["detect", s(&missing), "--xc-map", m], "missing.tiff");
-    refused(&["detect", s(&text), "--xc-map", m], "not a PGM, PNG or TIFF");
+    refused(
+        &["detect", s(&text), "--xc-map", m],
+        "not a PGM, PNG or TIFF",
+    );
     refused(&["detect", s(&trunc), "--xc-map", m], "truncated");
     refused(&["detect", s(&huge), "--xc-map", m], "larger than");
     refused(&["detect", s(&ascii), "--xc-map", m], "ASCII PGM");
@@ -504,18 +616,45 @@ fn bad_inputs_give_one_line_errors() {
     refused(&["detect", s(&badtiff), "--xc-map", m], "bad.tiff");
     refused(&["detect", s(&dir), "--xc-map", m], "detect-bad");
     refused(&["detect", g, s(&small), "--xc-map", m], "differs from");
-    refused(&["detect", g, "--xc-map", s(&map_bad)], "m1.csv line 3: field xc");
-    refused(&["detect", g, "--xc-map", s(&map_head)], "m2.csv line 1: header");
-    refused(&["detect", g, "--xc-map", s(&map_out)], "--xc-map: its knots");
+    refused(
+        &["detect", g, "--xc-map", s(&map_bad)],
+        "m1.csv line 3: field xc",
+    );
+    refused(
+        &["detect", g, "--xc-map", s(&map_head)],
+        "m2.csv line 1: header",
+    );
+    refused(
+        &["detect", g, "--xc-map", s(&map_out)],
+        "--xc-map: its knots",
+    );
     refused(&["detect", g, "--xc-map", s(&map_narrow)], "at least 8");
-    refused(&["detect", g, "--xc-map", s(&map_desc)], "m5.csv line 4: field px");
-    refused(&["detect", g, "--xc-map", s(&dir.join("nomap.csv"))], "nomap.csv");
-    refused(&["detect", g, "--xc-map", m, "--rows", "0:49"], "--rows: 0:49");
-    refused(&["detect", g, "--xc-map", m, "--rows", "0:4"], "--rows: 0:4 holds 4 rows");
+    refused(
+        &["detect", g, "--xc-map", s(&map_desc)],
+        "m5.csv line 4: field px",
+    );
+    refused(
+        &["detect", g, "--xc-map", s(&dir.join("nomap.csv"))],
+        "nomap.csv",
+    );
+    refused(
+        &["detect", g, "--xc-map", m, "--rows", "0:49"],
+        "--rows: 0:49",
+    );
+    refused(
+        &["detect", g, "--xc-map", m, "--rows", "0:4"],
+        "--rows: 0:4 holds 4 rows",
+    );
     refused(&["detect", g, "--xc-map", m, "--angles", "120"], "--angles");
-    refused(&["detect", g, "--xc-map", m, "--lowpass-px", "0"], "--lowpass-px");
+    refused(
+        &["detect", g, "--xc-map", m, "--lowpass-px", "0"],
+        "--lowpass-px",
+    );
     let unwritable = dir.join("no/such/dir/s.csv");
-    refused(&["detect", g, "--xc-map", m, "--summary", s(&unwritable)], "s.csv");
+    refused(
+        &["detect", g, "--xc-map", m, "--summary", s(&unwritable)],
+        "s.csv",
+    );
     // Malformed command lines are clap's (usage on stderr), never a panic.
     for args in [
         &["detect", g][..],
@@ -531,7 +670,14 @@ fn bad_inputs_give_one_line_errors() {
     let flat = dir.join("flat.pgm");
     write_pgm8(&flat, w, h, &vec![0.5; w * h]);
     let sum = dir.join("flat.csv");
-    let d = dominant(&irfront(&["detect", s(&flat), "--xc-map", m, "--summary", s(&sum)]));
+    let d = dominant(&irfront(&[
+        "detect",
+        s(&flat),
+        "--xc-map",
+        m,
+        "--summary",
+        s(&sum),
+    ]));
     assert!(d.is_nan(), "{d}");
     let r = summary_fields(&sum, 1);
     assert_eq!(r[2], "0");

@@ -229,11 +229,11 @@ pub fn detect(opts: &DetectOptions) -> Result<DetectReport, DetectError> {
         FrontDetector::with_lowpass_sigma(&rig, sigma).map_err(core_err("front detector"))?;
     let (lo, hi) = map.xc_range();
     let rows = win.height();
-    let mut frame_stats =
-        FrameStats::new(rows, lo, hi, DEFAULT_BANDWIDTH_XC).map_err(core_err("MAP.csv x/c range"))?;
+    let mut frame_stats = FrameStats::new(rows, lo, hi, DEFAULT_BANDWIDTH_XC)
+        .map_err(core_err("MAP.csv x/c range"))?;
     // Chord 1: the map term of the uncertainty is zero (no pose, mapping σ 0).
-    let mut burst =
-        BurstStats::new(rows, lo, hi, DEFAULT_BANDWIDTH_XC, 1.0).map_err(core_err("burst statistics"))?;
+    let mut burst = BurstStats::new(rows, lo, hi, DEFAULT_BANDWIDTH_XC, 1.0)
+        .map_err(core_err("burst statistics"))?;
     burst.reset(DETECT_BURST);
     let mut grid_img = Image::new(win.width(), rows, 0.0f32);
     let mut fronts = Vec::with_capacity(images.len());
@@ -246,9 +246,7 @@ pub fn detect(opts: &DetectOptions) -> Result<DetectReport, DetectError> {
             .map_err(core_err("front detector"))?;
         // x_mm is the image column (grid x = column at pitch 1); x/c from the map.
         for (x, xc) in front.x_mm.iter().zip(front.xc.iter_mut()) {
-            *xc = map
-                .xc_at(f64::from(*x))
-                .map_or(f32::NAN, |v| v as f32);
+            *xc = map.xc_at(f64::from(*x)).map_or(f32::NAN, |v| v as f32);
         }
         let fs = frame_stats.compute(&front);
         if fs.n > 0 && fs.dominant_xc.is_finite() {

@@ -19,8 +19,8 @@ pub mod rig;
 pub mod xc_map;
 
 pub use burst::{
-    DEFAULT_ANGLES_DEG, DEFAULT_LOWPASS_SIGMA_PX, DETECT_BURST, DetectOptions, DetectReport, Laminar,
-    detect,
+    DEFAULT_ANGLES_DEG, DEFAULT_LOWPASS_SIGMA_PX, DETECT_BURST, DetectOptions, DetectReport,
+    Laminar, detect,
 };
 pub use csv::DETECT_FRONTS_HEADER;
 pub use error::DetectError;

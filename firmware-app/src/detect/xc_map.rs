@@ -33,8 +33,7 @@ impl XcMap {
     /// Reads and validates `path`.
     pub fn read(path: &Path) -> Result<Self, DetectError> {
         let text = std::fs::read(path).map_err(|e| map_err(path, None, e.to_string()))?;
-        let text = std::str::from_utf8(&text)
-            .map_err(|_| map_err(path, None, "not UTF-8 text"))?;
+        let text = std::str::from_utf8(&text).map_err(|_| map_err(path, None, "not UTF-8 text"))?;
         Self::parse(text, path)
     }
 
@@ -135,7 +134,10 @@ impl XcMap {
         }
         // First knot strictly above px (at least 1: px >= px[0]); the last knot itself
         // falls in the last segment.
-        let k = self.px.partition_point(|&p| p <= px).clamp(1, self.px.len() - 1);
+        let k = self
+            .px
+            .partition_point(|&p| p <= px)
+            .clamp(1, self.px.len() - 1);
         let (p0, p1) = (self.px[k - 1], self.px[k]);
         let (x0, x1) = (self.xc[k - 1], self.xc[k]);
         Some(x0 + (x1 - x0) * (px - p0) / (p1 - p0))
@@ -148,7 +150,7 @@ impl XcMap {
         let (lo, hi) = self.px_range();
         let first = lo.ceil().max(0.0);
         let last = hi.floor().min(width as f64 - 1.0);
-        (width > 0 && first <= last).then(|| (first as usize, last as usize))
+        (width > 0 && first <= last).then_some((first as usize, last as usize))
     }
 }
 
@@ -197,16 +199,27 @@ mod tests {
             ("x,y\n1,2\n", "m.csv line 1: header must be"),
             ("px,xc\n1,0.1\n", "m.csv: needs at least two knots, found 1"),
             ("px,xc\n1,0.1\n2\n", "m.csv line 3: expected 2 fields"),
-            ("px,xc\n1,0.1\n2,abc\n", "m.csv line 3: field xc: \"abc\" is not a finite"),
+            (
+                "px,xc\n1,0.1\n2,abc\n",
+                "m.csv line 3: field xc: \"abc\" is not a finite",
+            ),
             ("px,xc\nNaN,0.1\n2,0.2\n", "m.csv line 2: field px"),
-            ("px,xc\n1,0.1\n1,0.2\n", "m.csv line 3: field px: 1 does not increase"),
-            ("px,xc\n1,0.1\n2,0.2,3\n", "m.csv line 3: expected 2 fields (px,xc), found 3"),
+            (
+                "px,xc\n1,0.1\n1,0.2\n",
+                "m.csv line 3: field px: 1 does not increase",
+            ),
+            (
+                "px,xc\n1,0.1\n2,0.2,3\n",
+                "m.csv line 3: expected 2 fields (px,xc), found 3",
+            ),
         ] {
             let e = parse(text).unwrap_err().to_string();
             assert!(e.starts_with(want), "{e:?} should start with {want:?}");
             assert!(!e.contains('\n'));
         }
-        let e = XcMap::read(Path::new("/nonexistent/m.csv")).unwrap_err().to_string();
+        let e = XcMap::read(Path::new("/nonexistent/m.csv"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("/nonexistent/m.csv: "), "{e}");
     }
 }
