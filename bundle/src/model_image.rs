@@ -26,9 +26,14 @@ use tiff::decoder::{Decoder, DecodingResult};
 use tiff::tags::Tag;
 
 use crate::error::{BundleError, one_line};
-use crate::frame_reader::{MAX_PIXELS, load};
+use crate::frame_reader::load;
 use crate::pgm::parse_pgm_header_any_depth;
 use crate::tiff::is_tiff;
+
+/// The largest image read: 2^26 pixels (8192 × 8192), 256 MB as `f32`. The PGM
+/// path allocates only for samples the file holds; the PNG and TIFF decoders keep their
+/// own default limits (64 MiB and 256 MiB of decoded bytes) besides this.
+pub const MAX_MODEL_PIXELS: usize = 1 << 26;
 
 /// ITU-R BT.601 luma weights (R, G, B), OpenCV's `COLOR_RGB2GRAY`.
 pub const LUMA_BT601: [f32; 3] = [0.299, 0.587, 0.114];
@@ -67,10 +72,10 @@ fn check_pixels(path: &Path, w: usize, h: usize) -> Result<(), BundleError> {
     if w == 0 || h == 0 {
         return Err(unsupported(path, format!("empty image ({w}x{h})")));
     }
-    if w.saturating_mul(h) > MAX_PIXELS {
+    if w.saturating_mul(h) > MAX_MODEL_PIXELS {
         return Err(unsupported(
             path,
-            format!("{w}x{h} pixels is larger than {MAX_PIXELS}"),
+            format!("{w}x{h} pixels is larger than {MAX_MODEL_PIXELS}"),
         ));
     }
     Ok(())
@@ -376,6 +381,83 @@ mod tests {
         }
         let e = read_model_image(&dir.path().join("missing.png")).unwrap_err();
         assert!(matches!(e, BundleError::Io { .. }));
+    }
+
+    /// No random corruption of a valid PGM (8 and 16 bit), PNG (grey, RGB 16-bit) or
+    /// TIFF (RGB8, Gray16) makes the reader panic; errors stay on one line.
+    #[test]
+    fn corrupted_images_never_panic() {
+        let mut state = 7u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state >> 17
+        };
+        let (w, h) = (11u32, 7u32);
+        let px: Vec<u8> = (0..w * h * 6).map(|i| (i * 37 % 251) as u8).collect();
+        let mut pgm8 = format!("P5\n{w} {h}\n255\n").into_bytes();
+        pgm8.extend_from_slice(&px[..(w * h) as usize]);
+        let mut pgm16 = format!("P5\n{w} {h}\n65535\n").into_bytes();
+        pgm16.extend_from_slice(&px[..(w * h * 2) as usize]);
+        let png_g = png_bytes(
+            w,
+            h,
+            png::ColorType::Grayscale,
+            png::BitDepth::Eight,
+            &px[..(w * h) as usize],
+        );
+        let png_c = png_bytes(
+            w,
+            h,
+            png::ColorType::Rgb,
+            png::BitDepth::Sixteen,
+            &px[..(w * h * 6) as usize],
+        );
+        let mut tif_c = Cursor::new(Vec::new());
+        TiffEncoder::new(&mut tif_c)
+            .unwrap()
+            .write_image::<colortype::RGB8>(w, h, &px[..(w * h * 3) as usize])
+            .unwrap();
+        let g16: Vec<u16> = (0..w * h).map(|i| (i * 977) as u16).collect();
+        let mut tif_g = Cursor::new(Vec::new());
+        TiffEncoder::new(&mut tif_g)
+            .unwrap()
+            .write_image::<colortype::Gray16>(w, h, &g16)
+            .unwrap();
+        let valid = [
+            pgm8,
+            pgm16,
+            png_g,
+            png_c,
+            tif_c.into_inner(),
+            tif_g.into_inner(),
+        ];
+        for v in &valid {
+            assert_eq!(decode_model_image(v, &p("ok")).unwrap().size(), (11, 7));
+        }
+        for _ in 0..1500 {
+            for v in &valid {
+                let mut b = v.clone();
+                match next() % 3 {
+                    0 => b.truncate((next() % b.len() as u64) as usize),
+                    1 => {
+                        for _ in 0..1 + next() % 4 {
+                            let i = (next() % b.len().min(64) as u64) as usize;
+                            b[i] = next() as u8;
+                        }
+                    }
+                    _ => {
+                        let i = (next() % b.len() as u64) as usize;
+                        b[i] ^= 1 << (next() % 8);
+                    }
+                }
+                if let Err(e) = decode_model_image(&b, &p("x.img")) {
+                    let e = e.to_string();
+                    assert!(e.starts_with("x.img: ") && !e.contains('\n'), "{e}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -111,8 +111,8 @@ fn core_err(what: &'static str) -> impl FnOnce(irfront_core::CoreError) -> Detec
     move |source| DetectError::Core { what, source }
 }
 
-/// Reads the images, checking they share one size.
-fn read_images(paths: &[PathBuf]) -> Result<Vec<Image<f32>>, DetectError> {
+/// Checks the number of images (one burst).
+fn check_count(paths: &[PathBuf]) -> Result<(), DetectError> {
     if paths.is_empty() {
         return Err(DetectError::option("IMAGE", "at least one image is needed"));
     }
@@ -125,24 +125,29 @@ fn read_images(paths: &[PathBuf]) -> Result<Vec<Image<f32>>, DetectError> {
             ),
         ));
     }
-    let mut out: Vec<Image<f32>> = Vec::with_capacity(paths.len());
-    for p in paths {
-        let img = irfront_bundle::read_model_image(p)?;
-        if let Some(first) = out.first()
-            && first.size() != img.size()
-        {
-            return Err(DetectError::SizeMismatch {
-                path: p.clone(),
-                width: img.width(),
-                height: img.height(),
-                first: paths[0].clone(),
-                first_width: first.width(),
-                first_height: first.height(),
-            });
-        }
-        out.push(img);
+    Ok(())
+}
+
+/// Reads image `k`, checking it has the first image's size `first`.
+fn read_image(
+    paths: &[PathBuf],
+    k: usize,
+    first: Option<(usize, usize)>,
+) -> Result<Image<f32>, DetectError> {
+    let img = irfront_bundle::read_model_image(&paths[k])?;
+    if let Some((fw, fh)) = first
+        && (fw, fh) != img.size()
+    {
+        return Err(DetectError::SizeMismatch {
+            path: paths[k].clone(),
+            width: img.width(),
+            height: img.height(),
+            first: paths[0].clone(),
+            first_width: fw,
+            first_height: fh,
+        });
     }
-    Ok(out)
+    Ok(img)
 }
 
 /// The searched window: the columns inside the map's knots, the rows of `--rows`.
@@ -221,8 +226,10 @@ pub fn detect(opts: &DetectOptions) -> Result<DetectReport, DetectError> {
             format!("σ must lie in 0.3..=32 px, got {sigma}"),
         ));
     }
-    let images = read_images(&opts.images)?;
-    let (w, h) = images[0].size();
+    check_count(&opts.images)?;
+    // One image in memory at a time: the first sets the size and the window.
+    let mut img = read_image(&opts.images, 0, None)?;
+    let (w, h) = img.size();
     let win = window(&map, opts.rows, w, h)?;
     let rig = window_rig(win, w, h, &angles);
     let mut detector =
@@ -236,10 +243,13 @@ pub fn detect(opts: &DetectOptions) -> Result<DetectReport, DetectError> {
         .map_err(core_err("burst statistics"))?;
     burst.reset(DETECT_BURST);
     let mut grid_img = Image::new(win.width(), rows, 0.0f32);
-    let mut fronts = Vec::with_capacity(images.len());
+    let mut fronts = Vec::with_capacity(opts.images.len());
     let mut decided_sum = 0.0;
-    for img in &images {
-        crop(img, win, opts.laminar, &mut grid_img);
+    for k in 0..opts.images.len() {
+        if k > 0 {
+            img = read_image(&opts.images, k, Some((w, h)))?;
+        }
+        crop(&img, win, opts.laminar, &mut grid_img);
         let mut front = FrontLine::new(rows);
         let stats = detector
             .detect(&grid_img, &mut front)
