@@ -68,12 +68,14 @@ fn main() {
                 let t = st.timings;
                 let f = |d: std::time::Duration| d.as_secs_f64() * 1e3;
                 println!(
-                    "  steps (last frame): equalise {:.2}, median {:.2}, low-pass {:.2}, gradient+projection {:.2}, selection {:.2} ms",
+                    "  steps (last frame): equalise {:.2}, median {:.2}, low-pass {:.2}, gradient+projection {:.2}, selection {:.2}, coarse pass + decision {:.2} ms (the paper's chain alone {:.2} ms)",
                     f(t.equalise),
                     f(t.median),
                     f(t.lowpass),
                     f(t.gradient),
-                    f(t.select)
+                    f(t.select),
+                    f(t.coarse),
+                    f(t.equalise + t.median + t.lowpass + t.gradient + t.select)
                 );
             }
             let t = Instant::now();

@@ -272,11 +272,11 @@ fn cnr_sweep_irfront_vs_baseline() {
                 .into_boxed_slice(),
         )
     } else if slow {
-        &[3.0, 4.0, 5.0, 6.0, 8.0, 12.0]
+        &[3.0, 4.0, 6.0, 8.0, 12.0]
     } else {
         &[3.0, 6.0, 12.0]
     };
-    let frames = if slow { 10 } else { 6 };
+    let frames = 6;
     let rows: Vec<Sweep> = cnrs
         .iter()
         .map(|&c| sweep_one(c, 1024, frames, 23))

@@ -59,6 +59,8 @@ pub struct FrontTimings {
     pub gradient: Duration,
     /// Candidates, selection and span median.
     pub select: Duration,
+    /// The coarse pass and the per-row decision ([`super::coarse`]; not in the others).
+    pub coarse: Duration,
 }
 
 /// What the detector did on one frame.
@@ -272,7 +274,7 @@ impl FrontDetector {
         let (selection, mut timings) = self.chain(grid_img)?;
         let t4 = Instant::now();
         let (undecided, coarse_rows) = self.decide(grid_img);
-        timings.select += t4.elapsed();
+        timings.coarse = t4.elapsed();
         let mut n = 0;
         for (i, &col) in self.fused.iter().enumerate() {
             if col.is_finite() {
@@ -340,6 +342,7 @@ impl FrontDetector {
                 lowpass: t3 - t2e,
                 gradient: (t4 - t3) + (t2e - t2),
                 select: t5 - t4,
+                coarse: Duration::ZERO,
             },
         ))
     }
