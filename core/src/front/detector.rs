@@ -408,18 +408,39 @@ impl FrontDetector {
             };
         }
         for i in 0..h {
-            // The coarse row holding fine row i, and the coarse point in fine columns.
-            let k = (i / 2).min(h2 - 1);
-            let cc = c.conf[k];
-            let cx = 2.0 * cc + 0.5;
+            // The two coarse rows either side of fine row i (coarse row k sits at fine
+            // row 2k + ½), their supported points in fine columns, and the coarse front
+            // interpolated at row i. Along a steep tooth edge the two differ by several
+            // mm: the fine point is judged against the interval they span.
+            let t = (i as f32 - 0.5) * 0.5;
+            let k0 = (t.floor().max(0.0) as usize).min(h2 - 1);
+            let k1 = (k0 + 1).min(h2 - 1);
+            let u = (t - k0 as f32).clamp(0.0, 1.0);
+            let at = |k: usize| {
+                if supported(&c.conf, k, slope, 1.0) {
+                    2.0 * c.conf[k] + 0.5
+                } else {
+                    f32::NAN
+                }
+            };
+            let (a, b) = (at(k0), at(k1));
+            let (lo, hi, cx) = match (a.is_finite(), b.is_finite()) {
+                (true, true) => (a.min(b), a.max(b), a + (b - a) * u),
+                (true, false) => (a, a, a),
+                (false, true) => (b, b, b),
+                (false, false) => (f32::NAN, f32::NAN, f32::NAN),
+            };
             let f = fine[i];
             let fconf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
             let has_data = self.noise[i] > 0.0;
-            self.fused[i] = if supported(&c.conf, k, slope, 1.0) {
-                if f.is_finite() && (f - cx).abs() <= win && fconf >= cr {
+            let fine_alone = supported(&self.fused_tmp, i, slope, margin);
+            self.fused[i] = if fine_alone {
+                f
+            } else if cx.is_finite() {
+                if f.is_finite() && f >= lo - win && f <= hi + win && fconf >= cr {
                     f
                 } else {
-                    match window_peak(&self.a, i, cx - win, cx + win) {
+                    match window_peak(&self.a, i, lo - win, hi + win) {
                         Some((x, s)) if s / self.noise[i].max(f32::MIN_POSITIVE) >= cr => x,
                         _ => {
                             coarse_rows += 1;
@@ -427,8 +448,6 @@ impl FrontDetector {
                         }
                     }
                 }
-            } else if supported(&self.fused_tmp, i, slope, margin) {
-                f
             } else {
                 if has_data {
                     undecided += 1;
