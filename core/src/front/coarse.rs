@@ -23,13 +23,19 @@
 //! support test below). The ratio is compressed by the equalisation (median 5 at CNR 3,
 //! 8 at CNR 12 on the coarse pass), so it is a gate, not a measure of the CNR.
 //!
+//! "Confident" also needs support along the span ([`supported`]): a front is a line,
+//! noise maxima are not.
+//!
 //! **Decision per grid row.**
-//! 1. coarse confident and the fine point within [`WINDOW_MM`] of it and itself
-//!    confident → the fine point (full resolution, teeth kept);
-//! 2. coarse confident otherwise → the strongest fine local maximum within the window
-//!    if it is confident, else the coarse point (coarse precision, still the front);
-//! 3. coarse not confident → the fine point only if it is confident *and* distinctly so
-//!    ([`FINE_ALONE_RATIO`]), else **undecided**: no point, counted, never a guess.
+//! 1. the fine point confident at [`FINE_ALONE_RATIO`] with support → the fine point,
+//!    whatever the coarse pass says (narrow teeth the coarse pass cannot resolve);
+//! 2. coarse point confident, the fine point within [`WINDOW_MM`] of the coarse front
+//!    (of the interval between the two coarse rows either side: along a steep tooth edge
+//!    they differ by several mm) and confident → the fine point;
+//! 3. coarse point confident otherwise → the strongest fine local maximum within that
+//!    window if it is confident, else the coarse front interpolated at the row (coarse
+//!    precision, still the front);
+//! 4. otherwise the row is **undecided**: no point, counted, never a guess.
 //!
 //! A span-wise median of the decided points then removes isolated outliers, as the
 //! selection's own. A frame with fewer than [`MIN_ROWS_DECIDED`] of its rows decided
@@ -44,7 +50,7 @@ pub const COARSE_SIGMA_MM: f64 = 1.5;
 pub const CONFIDENT_RATIO: f32 = 4.5;
 
 /// A fine point without a confident coarse point must reach this ratio.
-pub const FINE_ALONE_RATIO: f32 = 7.0;
+pub const FINE_ALONE_RATIO: f32 = 5.0;
 
 /// A frame with fewer of its rows (with data) decided than this fraction shows no
 /// front at all: a handful of points is no basis for a location (on pure noise the
