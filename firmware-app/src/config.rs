@@ -185,6 +185,50 @@ pub struct TelemetryToml {
     /// Echo downlinked numbers on stdout. Default false.
     #[serde(default)]
     pub echo: bool,
+    /// `[telemetry.warnings]`: when a burst earns the crew a `STATUSTEXT` WARNING.
+    #[serde(default)]
+    pub warnings: WarningsToml,
+}
+
+/// `[telemetry.warnings]`: thresholds of the per-burst quality warnings (FORMAT.md §4).
+/// A burst whose figure is NaN (not measured) never warns.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WarningsToml {
+    /// Warn "CNR too low, raise heating" below this contrast-to-noise ratio (front
+    /// contrast over one pixel's temporal noise). Default 3.0.
+    #[serde(default = "default_min_cnr")]
+    pub min_cnr: f64,
+    /// Warn "wedges cut N% of span, clean wing" above this fraction of the span cut
+    /// off by turbulent wedges, 0..1. Default 0.25.
+    #[serde(default = "default_max_span_lost")]
+    pub max_span_lost: f64,
+}
+
+impl Default for WarningsToml {
+    fn default() -> Self {
+        Self {
+            min_cnr: default_min_cnr(),
+            max_span_lost: default_max_span_lost(),
+        }
+    }
+}
+
+impl From<WarningsToml> for crate::telemetry::QualityWarnings {
+    fn from(w: WarningsToml) -> Self {
+        Self {
+            min_cnr: w.min_cnr,
+            max_span_lost: w.max_span_lost,
+        }
+    }
+}
+
+fn default_min_cnr() -> f64 {
+    crate::telemetry::burst_group::DEFAULT_MIN_CNR
+}
+
+fn default_max_span_lost() -> f64 {
+    crate::telemetry::burst_group::DEFAULT_MAX_SPAN_LOST
 }
 
 /// `[bursts]`.
@@ -554,6 +598,18 @@ impl FlightConfig {
                 if t.system_id == 0 {
                     return Err(bad("telemetry.system_id", "must be 1..=255".into()));
                 }
+                if !(t.warnings.min_cnr.is_finite() && t.warnings.min_cnr >= 0.0) {
+                    return Err(bad(
+                        "telemetry.warnings.min_cnr",
+                        "must be a number ≥ 0".into(),
+                    ));
+                }
+                if !(0.0..=1.0).contains(&t.warnings.max_span_lost) {
+                    return Err(bad(
+                        "telemetry.warnings.max_span_lost",
+                        "must be a fraction 0..=1".into(),
+                    ));
+                }
                 let key = match &t.signing_key {
                     None => None,
                     Some(h) => Some(parse_key(h).map_err(|r| bad("telemetry.signing_key", r))?),
@@ -650,6 +706,27 @@ mod tests {
             ))
             .is_ok()
         );
+    }
+
+    #[test]
+    fn warning_thresholds_default_and_parse() {
+        let (c, _) = parse(EXAMPLE).unwrap();
+        let w = c.telemetry.unwrap().warnings;
+        assert_eq!((w.min_cnr, w.max_span_lost), (4.0, 0.2), "deploy example");
+        let base = "[source]\nkind = \"sim\"\n[mcap]\ndir = \"/tmp\"\n[telemetry]\nserial = \"/dev/x\"\n";
+        let (c, _) = parse(base).unwrap();
+        assert_eq!(
+            crate::telemetry::QualityWarnings::from(c.telemetry.unwrap().warnings),
+            crate::telemetry::QualityWarnings::default()
+        );
+        let e = parse(&format!("{base}[telemetry.warnings]\nmax_span_lost = 1.5\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("telemetry.warnings.max_span_lost"), "{e}");
+        let e = parse(&format!("{base}[telemetry.warnings]\nmin_cn = 2\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("min_cn"), "{e}");
     }
 
     #[test]

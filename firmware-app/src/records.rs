@@ -70,6 +70,27 @@ pub struct BurstRecord {
     /// The super-resolved average and its refined grid (`[processing]
     /// superres_factor` > 0), sized once like the rest.
     pub superres: Option<(Image<f32>, Grid)>,
+    /// The burst's median front on the grid rows (the one the human image was built
+    /// from; preallocated, grid height).
+    pub front: FrontLine,
+    /// The aggregate transition PDF over x/c.
+    pub pdf: BurstPdf,
+}
+
+/// Most PDF bins a [`BurstRecord`] holds (the KDE's bin is 0.0005 c: 16384 bins cover
+/// 8 chords, far more than any grid spans); a longer PDF is cut.
+pub const MAX_PDF_BINS: usize = 16_384;
+
+/// The aggregate transition PDF of a burst: bin `k` is at `x/c = xc0 + k·step_xc`.
+#[derive(Debug, Clone)]
+pub struct BurstPdf {
+    /// x/c of bin 0.
+    pub xc0: f64,
+    /// Bin step, x/c.
+    pub step_xc: f64,
+    /// Densities (integrating to 1; all zero when the burst had no front point);
+    /// capacity [`MAX_PDF_BINS`], allocated once.
+    pub density: Vec<f64>,
 }
 
 impl BurstRecord {
@@ -85,6 +106,12 @@ impl BurstRecord {
             average: Image::new(grid.width, grid.height, f32::NAN),
             human: Image::new(grid.width, grid.height, 0),
             superres: fine.map(|g| (Image::new(g.width, g.height, f32::NAN), g)),
+            front: FrontLine::new(grid.height),
+            pdf: BurstPdf {
+                xc0: f64::NAN,
+                step_xc: f64::NAN,
+                density: Vec::with_capacity(MAX_PDF_BINS),
+            },
         }
     }
 
@@ -115,6 +142,14 @@ impl BurstRecord {
         if self.human.copy_from(p.human).is_err() {
             self.human.fill(0);
         }
+        copy_rows(&mut self.front.x_mm, &p.front.x_mm);
+        copy_rows(&mut self.front.xc, &p.front.xc);
+        let (xc0, step, density) = p.pdf;
+        self.pdf.xc0 = xc0;
+        self.pdf.step_xc = step;
+        self.pdf.density.clear();
+        let n = density.len().min(self.pdf.density.capacity());
+        self.pdf.density.extend_from_slice(&density[..n]);
         if let Some((img, _)) = self.superres.as_mut() {
             match p.superres {
                 Some((src, _)) if img.copy_from(src).is_ok() => {}

@@ -183,21 +183,41 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
     assert_eq!(seen["heartbeat_src"][0], 1);
     assert_eq!(seen["heartbeat_src"][1], 100);
     assert_eq!(seen["heartbeat_src"][2], 30, "MAV_TYPE_CAMERA");
-    let names: Vec<&str> = seen["named"]
+    let named = seen["named"].as_array().unwrap();
+    let names: Vec<&str> = named.iter().map(|n| n[0].as_str().unwrap()).collect();
+    let group = [
+        "XTR_BURST", "XTR_CNR", "XTR_WDG", "XTR_LOST", "XTR_UNC", "XTR_XC",
+    ];
+    assert_eq!(names, group.repeat(3), "FORMAT.md §4 group order");
+    for (b, g) in named.chunks(6).enumerate() {
+        assert!(
+            g.iter().all(|n| n[2] == g[0][2]),
+            "one time_boot_ms per burst: {g:?}"
+        );
+        assert_eq!(g[0][1].as_f64(), Some(b as f64), "XTR_BURST is the burst id");
+        // Quality figures: NaN (JSON null) until measured, else plausible.
+        for n in &g[1..4] {
+            assert!(n[1].is_null() || n[1].as_f64().unwrap() >= 0.0, "{n:?}");
+        }
+        let xc = g[5][1].as_f64().unwrap();
+        assert!((0.2..0.5).contains(&xc), "XTR_XC {xc}");
+    }
+    // Without quality figures past the thresholds, no warning is sent.
+    let warned = seen["statustext"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|n| n[0].as_str().unwrap())
-        .collect();
-    assert_eq!(
-        names,
-        [
-            "XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC", "XTR_XC", "XTR_UNC"
-        ]
+        .filter(|t| t.as_str().unwrap_or("").contains("raise heating"))
+        .count();
+    let low_cnr = named
+        .chunks(6)
+        .filter(|g| g[1][1].as_f64().is_some_and(|c| c < 3.0))
+        .count();
+    // (the script may stop at the last XTR_XC, before that burst's warning)
+    assert!(
+        warned <= low_cnr && warned + 1 >= low_cnr,
+        "{warned} warnings for {low_cnr} low-CNR bursts: {seen}"
     );
-    for pair in seen["named"].as_array().unwrap().chunks(2) {
-        assert_eq!(pair[0][2], pair[1][2], "one time_boot_ms per burst");
-    }
 
     let m = common::read_mcap(&mcap, false);
     assert_eq!(m["topics"]["/irfront/front"], 30, "{m}");

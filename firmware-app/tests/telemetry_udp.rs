@@ -61,6 +61,7 @@ fn start(key: Option<[u8; 32]>) -> (Telemetry, UdpSocket, Arc<Stats>, std::net::
             command_mode: false,
             freestream_name: None,
             echo: false,
+            warnings: Default::default(),
         },
         stats.clone(),
         CaptureControl::new(),

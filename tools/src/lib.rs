@@ -5,5 +5,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod bench;
+pub mod ground;
+pub mod log;
 pub mod preview;
 pub mod sim;

@@ -6,6 +6,7 @@
 //! open chunk. Files rotate by size and age (`irfront run`); each file is
 //! self-contained (schemas, channels, rig metadata and attachment repeated).
 
+pub mod burst_extra;
 pub mod foxglove;
 pub mod png;
 pub mod schemas;
@@ -102,6 +103,8 @@ struct Channels {
     human: u16,
     diagnostics: u16,
     log: u16,
+    burst_front: u16,
+    burst_pdf: u16,
 }
 
 struct OpenFile {
@@ -266,6 +269,20 @@ impl McapSink {
             )
             .map_err(&e)?,
             log: proto(&mut w, "foxglove.Log", foxglove::LOG_FDS, TOPIC_LOG).map_err(&e)?,
+            burst_front: json(
+                &mut w,
+                burst_extra::BURST_FRONT_SCHEMA_NAME,
+                burst_extra::burst_front_schema(),
+                burst_extra::TOPIC_BURST_FRONT,
+            )
+            .map_err(&e)?,
+            burst_pdf: json(
+                &mut w,
+                burst_extra::BURST_PDF_SCHEMA_NAME,
+                burst_extra::burst_pdf_schema(),
+                burst_extra::TOPIC_BURST_PDF,
+            )
+            .map_err(&e)?,
         };
         let mut rig = BTreeMap::new();
         rig.insert("rig.toml".to_string(), self.info.rig_toml.clone());
@@ -441,6 +458,13 @@ impl RecordSink for McapSink {
             source: ::mcap::McapError::Io(std::io::Error::other(e)),
         })?;
         self.write(|c| c.human, ns)?;
+        let z = std::mem::take(&mut self.z_mm);
+        let r = self.json(&burst_extra::BurstFrontMsg::new(rec, &z));
+        self.z_mm = z;
+        r?;
+        self.write(|c| c.burst_front, ns)?;
+        self.json(&burst_extra::BurstPdfMsg::new(rec))?;
+        self.write(|c| c.burst_pdf, ns)?;
         self.maybe_flush(true)
     }
 

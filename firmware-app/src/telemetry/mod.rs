@@ -1,5 +1,6 @@
-//! MAVLink telemetry (FORMAT.md §4): `HEARTBEAT` at 1 Hz, per burst `NAMED_VALUE_FLOAT`
-//! `XTR_XC` then `XTR_UNC`, `STATUSTEXT` for faults, the camera capture protocol
+//! MAVLink telemetry (FORMAT.md §4): `HEARTBEAT` at 1 Hz, per burst the
+//! `NAMED_VALUE_FLOAT` group of [`burst_group`] (`XTR_BURST` … `XTR_XC`, one
+//! `time_boot_ms`) and its quality warnings, `STATUSTEXT` for faults, the camera capture protocol
 //! (`MAV_CMD_IMAGE_START_CAPTURE` → `COMMAND_ACK`, `CAMERA_IMAGE_CAPTURED` per frame,
 //! `CAMERA_CAPTURE_STATUS`), answers to `MAV_CMD_REQUEST_MESSAGE`, optional MAVLink 2
 //! signing (unsigned or badly signed frames rejected and counted).
@@ -9,6 +10,7 @@
 //! [`Telemetry::send`]; while the link is down messages are dropped and counted, and the
 //! run goes on.
 
+pub mod burst_group;
 pub mod commands;
 pub mod frames;
 pub mod link;
@@ -31,6 +33,7 @@ use crate::diagnostics::{Diagnostics, Stats};
 use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::{LogLevel, RecordSink};
 use frames::{MAX_FRAME, MavFramer};
+pub use burst_group::QualityWarnings;
 pub use link::LinkSpec;
 
 /// Telemetry settings.
@@ -53,6 +56,8 @@ pub struct TelemetryConfig {
     pub freestream_name: Option<String>,
     /// Echo what is downlinked on stdout.
     pub echo: bool,
+    /// When a burst earns the crew a `STATUSTEXT` warning.
+    pub warnings: QualityWarnings,
 }
 
 struct Shared {
@@ -380,16 +385,12 @@ impl RecordSink for TelemetrySink {
     fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
         let s = &rec.summary;
         let t = self.shared.time_boot_ms();
-        self.shared.send(&frames::named_value_float(
-            "XTR_XC",
-            s.dominant_xc as f32,
-            t,
-        ));
-        self.shared.send(&frames::named_value_float(
-            "XTR_UNC",
-            s.uncertainty_xc as f32,
-            t,
-        ));
+        for m in &burst_group::group(s, t) {
+            self.shared.send(m);
+        }
+        for text in burst_group::warnings(s, &self.shared.cfg.warnings) {
+            self.shared.send(&burst_group::warning_message(&text));
+        }
         if self.shared.cfg.command_mode {
             self.shared.send(&frames::camera_capture_status(
                 t,
@@ -398,8 +399,8 @@ impl RecordSink for TelemetrySink {
         }
         if self.shared.cfg.echo {
             println!(
-                "mavlink: NAMED_VALUE_FLOAT XTR_XC={:.4} XTR_UNC={:.4} time_boot_ms={t}",
-                s.dominant_xc as f32, s.uncertainty_xc as f32
+                "mavlink: NAMED_VALUE_FLOAT XTR_BURST={} XTR_XC={:.4} XTR_UNC={:.4} time_boot_ms={t}",
+                s.burst, s.dominant_xc as f32, s.uncertainty_xc as f32
             );
         }
         Ok(())

@@ -1,0 +1,153 @@
+//! `irfront-ground`: the ground crew's live receiver (FORMAT.md §3–4).
+//!
+//! ```text
+//! irfront-ground (--serial DEVICE [--baud N] | --udp ADDR:PORT) [--csv OUT.csv] [--bursts N]
+//! ```
+//!
+//! Shows the latest bursts (dominant x/c ± uncertainty, CNR, wedges, span lost, age,
+//! warnings) and the link's health in the terminal, and appends one CSV row per burst.
+//! Without a terminal on stdout it prints one line per burst instead.
+
+use std::io::IsTerminal;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::Parser;
+use crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use irfront_tools::ground::csv::BurstCsv;
+use irfront_tools::ground::link::{self, LinkEvent, LinkSpec};
+use irfront_tools::ground::state::{GroundState, Received};
+use irfront_tools::ground::ui::{self, ViewInfo};
+
+/// The ground crew's live receiver of irfront telemetry.
+#[derive(Debug, Parser)]
+#[command(name = "irfront-ground", version, about)]
+struct Args {
+    /// Serial device of the telemetry radio.
+    #[arg(long, conflicts_with = "udp", required_unless_present = "udp")]
+    serial: Option<PathBuf>,
+    /// Baud rate of `--serial`.
+    #[arg(long, default_value_t = 57600)]
+    baud: u32,
+    /// UDP address to listen on (e.g. 0.0.0.0:14550).
+    #[arg(long)]
+    udp: Option<SocketAddr>,
+    /// Append one row per burst to this CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Exit after this many bursts.
+    #[arg(long)]
+    bursts: Option<u64>,
+}
+
+/// How often the view is redrawn.
+const FRAME: Duration = Duration::from_millis(250);
+
+fn plain_line(r: &Received) -> String {
+    let b = &r.row;
+    let f = |v: Option<f32>| v.map_or("lost".to_string(), |v| format!("{v}"));
+    let mut s = format!(
+        "burst {}: x/c {:.4} ± {} CNR {} wedges {} span lost {} (time_boot_ms {})",
+        b.burst,
+        b.dominant_xc,
+        f(b.uncertainty_xc),
+        f(b.cnr),
+        f(b.wedges),
+        f(b.span_lost),
+        b.time_boot_ms
+    );
+    for w in &r.warnings {
+        s.push_str(&format!(" WARNING: {w}"));
+    }
+    s
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let spec = match (&args.serial, args.udp) {
+        (Some(p), _) => LinkSpec::Serial {
+            path: p.clone(),
+            baud: args.baud,
+        },
+        (None, Some(a)) => LinkSpec::Udp(a),
+        (None, None) => anyhow::bail!("give --serial DEVICE or --udp ADDR:PORT"),
+    };
+    let mut csv = match &args.csv {
+        Some(p) => Some(BurstCsv::open(p).with_context(|| format!("opening {}", p.display()))?),
+        None => None,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = mpsc::channel();
+    let reader = {
+        let (spec, stop) = (spec.clone(), stop.clone());
+        std::thread::Builder::new()
+            .name("irfront-ground-link".into())
+            .spawn(move || link::run(&spec, &stop, &tx))
+            .context("starting the link thread")?
+    };
+    let info = ViewInfo {
+        link: spec.to_string(),
+        csv: args.csv.as_ref().map(|p| p.display().to_string()),
+    };
+    let tty = std::io::stdout().is_terminal();
+    let mut term = if tty { Some(ratatui::init()) } else { None };
+    let mut st = GroundState::new();
+    let mut last_draw = Instant::now() - FRAME;
+    let result = (|| -> anyhow::Result<()> {
+        loop {
+            match rx.recv_timeout(Duration::from_millis(50)) {
+                Ok(ev) => {
+                    let down = match &ev {
+                        LinkEvent::Down(why) => Some(why.clone()),
+                        _ => None,
+                    };
+                    if let Some(r) = st.on_event(ev) {
+                        if let Some(c) = csv.as_mut() {
+                            c.append(&r.row, r.unix_s)
+                                .with_context(|| format!("writing {}", c.path().display()))?;
+                        }
+                        if term.is_none() {
+                            println!("{}", plain_line(&r));
+                        }
+                    }
+                    if let (None, Some(why)) = (&term, down) {
+                        eprintln!("irfront-ground: link down: {why}; retrying");
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the link thread ended"),
+            }
+            if let Some(t) = term.as_mut() {
+                while event::poll(Duration::ZERO)? {
+                    if let Event::Key(k) = event::read()? {
+                        let ctrl_c = k.code == KeyCode::Char('c')
+                            && k.modifiers.contains(KeyModifiers::CONTROL);
+                        if k.kind == KeyEventKind::Press
+                            && (matches!(k.code, KeyCode::Char('q') | KeyCode::Esc) || ctrl_c)
+                        {
+                            return Ok(());
+                        }
+                    }
+                }
+                if last_draw.elapsed() >= FRAME {
+                    t.draw(|f| ui::draw(f, &st, &info))?;
+                    last_draw = Instant::now();
+                }
+            }
+            if args.bursts.is_some_and(|n| st.bursts_total >= n) {
+                return Ok(());
+            }
+        }
+    })();
+    if term.take().is_some() {
+        ratatui::restore();
+    }
+    stop.store(true, Ordering::Relaxed);
+    let _ = reader.join();
+    result
+}

@@ -1,0 +1,163 @@
+//! The receiving end of the telemetry link: a serial device (telemetry radio) or a UDP
+//! port, read on a thread of its own that parses MAVLink and reopens the link with
+//! backoff whenever it fails (radio unplugged, pty gone). It never stops on bad bytes:
+//! the `mavlink` parser skips garbage and frames with a bad CRC.
+
+use std::io::{self, Read};
+use std::net::{SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Sender;
+use std::time::Duration;
+
+use mavlink::dialects::common::MavMessage;
+use mavlink::error::MessageReadError;
+use mavlink::{MavHeader, MavlinkReader};
+
+/// Read timeout (the thread checks for a stop this often).
+pub const READ_TIMEOUT: Duration = Duration::from_millis(100);
+const BACKOFF_MIN: Duration = Duration::from_millis(100);
+const BACKOFF_MAX: Duration = Duration::from_secs(2);
+
+/// Where the telemetry arrives.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkSpec {
+    /// A serial device.
+    Serial {
+        /// Device path.
+        path: PathBuf,
+        /// Baud rate.
+        baud: u32,
+    },
+    /// A UDP address to listen on.
+    Udp(SocketAddr),
+}
+
+impl std::fmt::Display for LinkSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Serial { path, baud } => write!(f, "{} @ {baud} baud", path.display()),
+            Self::Udp(a) => write!(f, "udp {a}"),
+        }
+    }
+}
+
+/// What the reader thread reports.
+#[derive(Debug, Clone)]
+pub enum LinkEvent {
+    /// The link opened.
+    Up,
+    /// The link failed or could not be opened; it is retried.
+    Down(String),
+    /// A valid MAVLink message.
+    Message(MavHeader, Box<MavMessage>),
+}
+
+/// Datagrams as a byte stream.
+struct UdpReader {
+    s: UdpSocket,
+    buf: Vec<u8>,
+    start: usize,
+    end: usize,
+}
+
+impl Read for UdpReader {
+    fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
+        if self.start == self.end {
+            let n = self.s.recv(&mut self.buf)?;
+            self.start = 0;
+            self.end = n;
+        }
+        let n = out.len().min(self.end - self.start);
+        out[..n].copy_from_slice(&self.buf[self.start..self.start + n]);
+        self.start += n;
+        Ok(n)
+    }
+}
+
+/// Opens the link for reading.
+pub fn open(spec: &LinkSpec) -> io::Result<Box<dyn Read + Send>> {
+    match spec {
+        LinkSpec::Serial { path, baud } => {
+            let port = serialport::new(path.to_string_lossy(), *baud)
+                .timeout(READ_TIMEOUT)
+                .open_native()
+                .map_err(io::Error::other)?;
+            Ok(Box::new(port))
+        }
+        LinkSpec::Udp(addr) => {
+            let s = UdpSocket::bind(addr)?;
+            s.set_read_timeout(Some(READ_TIMEOUT))?;
+            Ok(Box::new(UdpReader {
+                s,
+                buf: vec![0; 65_536],
+                start: 0,
+                end: 0,
+            }))
+        }
+    }
+}
+
+fn is_timeout(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
+    )
+}
+
+fn sleep_unless(stop: &AtomicBool, d: Duration) {
+    let t = std::time::Instant::now();
+    while t.elapsed() < d && !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Reads `spec` until `stop`, sending every event to `tx`; returns when `stop` is set or
+/// the receiver is gone.
+pub fn run(spec: &LinkSpec, stop: &Arc<AtomicBool>, tx: &Sender<LinkEvent>) {
+    let mut backoff = BACKOFF_MIN;
+    let mut last_down: Option<String> = None;
+    while !stop.load(Ordering::Relaxed) {
+        let port = match open(spec) {
+            Ok(p) => p,
+            Err(e) => {
+                let why = format!("{spec}: {e}");
+                if last_down.as_deref() != Some(&why) {
+                    if tx.send(LinkEvent::Down(why.clone())).is_err() {
+                        return;
+                    }
+                    last_down = Some(why);
+                }
+                sleep_unless(stop, backoff);
+                backoff = (backoff * 2).min(BACKOFF_MAX);
+                continue;
+            }
+        };
+        backoff = BACKOFF_MIN;
+        last_down = None;
+        if tx.send(LinkEvent::Up).is_err() {
+            return;
+        }
+        let mut rd = MavlinkReader::new(port);
+        let why = loop {
+            if stop.load(Ordering::Relaxed) {
+                return;
+            }
+            match rd.read_any_message::<MavMessage>() {
+                Ok((h, m)) => {
+                    if tx.send(LinkEvent::Message(h, Box::new(m))).is_err() {
+                        return;
+                    }
+                }
+                Err(MessageReadError::Io(e)) if is_timeout(&e) => {}
+                Err(MessageReadError::Io(e)) => break format!("{spec}: {e}"),
+                Err(MessageReadError::Parse(_)) => {}
+            }
+        };
+        if tx.send(LinkEvent::Down(why)).is_err() {
+            return;
+        }
+        sleep_unless(stop, backoff);
+    }
+}

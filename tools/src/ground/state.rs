@@ -1,0 +1,201 @@
+//! What the receiver knows: the latest bursts, the crew's warnings and the link's
+//! health (heartbeat age, packets lost from the MAVLink sequence numbers).
+
+use std::collections::{HashMap, VecDeque};
+use std::time::Instant;
+
+use mavlink::MavHeader;
+use mavlink::dialects::common::MavMessage;
+
+use super::group::{BurstRow, GroupAssembler};
+use super::link::LinkEvent;
+
+/// Bursts kept for the view.
+pub const KEEP_BURSTS: usize = 200;
+/// Warnings kept for the view.
+pub const KEEP_WARNINGS: usize = 50;
+
+/// A received burst and when it arrived.
+#[derive(Debug, Clone)]
+pub struct Received {
+    /// The numbers.
+    pub row: BurstRow,
+    /// Arrival (for the age column).
+    pub at: Instant,
+    /// Arrival, Unix seconds.
+    pub unix_s: f64,
+    /// STATUSTEXT warnings that followed this burst.
+    pub warnings: Vec<String>,
+}
+
+/// A `STATUSTEXT` received.
+#[derive(Debug, Clone)]
+pub struct Warning {
+    /// MAVLink severity (0 emergency … 7 debug).
+    pub severity: u8,
+    /// The text.
+    pub text: String,
+    /// Arrival.
+    pub at: Instant,
+}
+
+/// Per-source sequence tracking.
+#[derive(Debug, Default, Clone, Copy)]
+struct Seq {
+    last: u8,
+}
+
+/// The receiver's state.
+#[derive(Debug)]
+pub struct GroundState {
+    /// Latest bursts, newest last.
+    pub bursts: VecDeque<Received>,
+    /// Latest warnings, newest last.
+    pub warnings: VecDeque<Warning>,
+    /// Bursts received in all.
+    pub bursts_total: u64,
+    /// Last heartbeat from the processor (component 100) or anyone if none.
+    pub last_heartbeat: Option<Instant>,
+    /// Valid messages received.
+    pub received: u64,
+    /// Messages missing from the sequence numbers (lost or corrupted on the link).
+    pub lost: u64,
+    /// Link up?
+    pub link_up: bool,
+    /// Last link failure, in words.
+    pub link_error: Option<String>,
+    /// Link drops seen.
+    pub link_drops: u64,
+    /// The group assembler.
+    pub groups: GroupAssembler,
+    seqs: HashMap<(u32, u8), Seq>,
+    started: Instant,
+}
+
+impl Default for GroundState {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+impl GroundState {
+    /// Nothing received yet.
+    pub fn new() -> Self {
+        Self {
+            bursts: VecDeque::new(),
+            warnings: VecDeque::new(),
+            bursts_total: 0,
+            last_heartbeat: None,
+            received: 0,
+            lost: 0,
+            link_up: false,
+            link_error: None,
+            link_drops: 0,
+            groups: GroupAssembler::default(),
+            seqs: HashMap::new(),
+            started: Instant::now(),
+        }
+    }
+
+    /// When the receiver started.
+    pub fn started(&self) -> Instant {
+        self.started
+    }
+
+    /// Packet loss as a fraction of what was sent (received + lost).
+    pub fn loss_fraction(&self) -> f64 {
+        let n = self.received + self.lost;
+        if n == 0 {
+            0.0
+        } else {
+            self.lost as f64 / n as f64
+        }
+    }
+
+    /// Takes one event in; returns the burst it completed, if any.
+    pub fn on_event(&mut self, ev: LinkEvent) -> Option<Received> {
+        match ev {
+            LinkEvent::Up => {
+                self.link_up = true;
+                None
+            }
+            LinkEvent::Down(why) => {
+                if self.link_up {
+                    self.link_drops += 1;
+                }
+                self.link_up = false;
+                self.link_error = Some(why);
+                None
+            }
+            LinkEvent::Message(h, m) => self.on_message(&h, &m),
+        }
+    }
+
+    fn on_message(&mut self, h: &MavHeader, m: &MavMessage) -> Option<Received> {
+        self.received += 1;
+        self.link_up = true;
+        let key = (u32::from(h.system_id), h.component_id);
+        match self.seqs.get_mut(&key) {
+            Some(s) => {
+                self.lost += u64::from(h.sequence.wrapping_sub(s.last).wrapping_sub(1));
+                s.last = h.sequence;
+            }
+            None => {
+                self.seqs.insert(key, Seq { last: h.sequence });
+            }
+        }
+        match m {
+            MavMessage::HEARTBEAT(_) => {
+                self.last_heartbeat = Some(Instant::now());
+                None
+            }
+            MavMessage::STATUSTEXT(d) => {
+                let text = String::from_utf8_lossy(d.text.as_slice())
+                    .trim_end_matches('\0')
+                    .to_string();
+                let w = Warning {
+                    severity: d.severity as u8,
+                    text: text.clone(),
+                    at: Instant::now(),
+                };
+                if let Some(b) = self.bursts.back_mut() {
+                    // A quality warning names its burst; it follows the burst's group.
+                    if text.starts_with(&format!("burst {}:", b.row.burst)) {
+                        b.warnings.push(text);
+                    }
+                }
+                self.warnings.push_back(w);
+                while self.warnings.len() > KEEP_WARNINGS {
+                    self.warnings.pop_front();
+                }
+                None
+            }
+            MavMessage::NAMED_VALUE_FLOAT(d) => {
+                let name = String::from_utf8_lossy(d.name.as_slice())
+                    .trim_end_matches('\0')
+                    .to_string();
+                let row = self.groups.push(&name, d.value, d.time_boot_ms)?;
+                let r = Received {
+                    row,
+                    at: Instant::now(),
+                    unix_s: unix_now(),
+                    warnings: Vec::new(),
+                };
+                self.bursts_total += 1;
+                self.bursts.push_back(r.clone());
+                while self.bursts.len() > KEEP_BURSTS {
+                    self.bursts.pop_front();
+                }
+                Some(r)
+            }
+            _ => None,
+        }
+    }
+}
