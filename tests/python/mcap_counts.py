@@ -3,8 +3,11 @@
 `irfront-log recover` test. For every PATH prints one JSON line:
 {"path", "streamed": messages read front to back until the first incomplete or broken
 record (what a cut file still holds), "indexed": messages read through the summary and
-indexes with make_reader (null when that fails), "error": the first error or null}.
+indexes with make_reader in file order (null when that fails), "digests": a short
+hash of each of those messages (topic + data), "metadata": metadata names, "error": the
+first error of the front-to-back read, or null}.
 """
+import hashlib
 import json
 import sys
 
@@ -18,7 +21,8 @@ def streamed(path):
     err = None
     try:
         with open(path, "rb") as f:
-            for rec in StreamReader(f, skip_magic=False, emit_chunks=False):
+            for rec in StreamReader(f, skip_magic=False, emit_chunks=False,
+                                    validate_crcs=True).records:
                 if isinstance(rec, Message):
                     n += 1
     except Exception as e:  # noqa: BLE001 - a cut file ends in some error
@@ -30,8 +34,9 @@ def indexed(path):
     try:
         with open(path, "rb") as f:
             r = make_reader(f)
-            return sum(1 for _ in r.iter_messages()), sorted(
-                m.name for m in r.iter_metadata())
+            digests = [hashlib.sha1(c.topic.encode() + m.data).hexdigest()[:12]
+                       for _, c, m in r.iter_messages(log_time_order=False)]
+            return digests, sorted(m.name for m in r.iter_metadata())
     except Exception:  # noqa: BLE001
         return None, None
 
@@ -39,9 +44,10 @@ def indexed(path):
 def main():
     for p in sys.argv[1:]:
         n, err = streamed(p)
-        idx, meta = indexed(p)
-        print(json.dumps({"path": p, "streamed": n, "indexed": idx, "metadata": meta,
-                          "error": err}))
+        digests, meta = indexed(p)
+        print(json.dumps({"path": p, "streamed": n,
+                          "indexed": None if digests is None else len(digests),
+                          "digests": digests, "metadata": meta, "error": err}))
 
 
 if __name__ == "__main__":

@@ -181,14 +181,23 @@ pub fn read_flight(
             source,
         })?;
         let mut since_progress = 0u64;
+        let mut n_records = 0u64;
         for rec in stream {
             let rec = match rec {
                 Ok(r) => r,
+                Err(source) if n_records == 0 => {
+                    // Not even a header: not an MCAP log (or cut before anything).
+                    return Err(LogError::Mcap {
+                        path: path.clone(),
+                        source,
+                    });
+                }
                 Err(e) => {
                     file.cut = Some(e.to_string());
                     break;
                 }
             };
+            n_records += 1;
             match rec {
                 Record::Channel(c) => {
                     topics.insert(c.id, c.topic);
@@ -204,11 +213,14 @@ pub fn read_flight(
                         continue;
                     };
                     *facts.topics.entry(topic.clone()).or_insert(0) += 1;
-                    let t = header.log_time;
-                    facts.span_ns = Some(match facts.span_ns {
-                        None => (t, t),
-                        Some((a, b)) => (a.min(t), b.max(t)),
-                    });
+                    if topic == TOPIC_FRONT || topic == TOPIC_SUMMARY {
+                        // The frames' span (diagnostics before the first frame say 0).
+                        let t = header.log_time;
+                        facts.span_ns = Some(match facts.span_ns {
+                            None => (t, t),
+                            Some((a, b)) => (a.min(t), b.max(t)),
+                        });
+                    }
                     since_progress += data.len() as u64;
                     if file.messages % 64 == 0 {
                         // Message bytes are about the (compressed) file bytes' order.
