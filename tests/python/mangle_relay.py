@@ -7,13 +7,14 @@ Every --every-th byte (counting from a seeded random start) is mangled: alternat
 dropped, or XORed with a non-zero value, or replaced by a burst of garbage bytes
 (including 0xFD, the MAVLink 2 start byte). With --every 0 the bytes pass unchanged.
 Prints one JSON object at the end (bytes in/out, dropped, flipped, garbage inserted)
-and exits after --timeout seconds or when IN hangs up.
+and exits after --timeout seconds, on SIGTERM or when IN hangs up.
 """
 import argparse
 import json
 import os
 import random
 import select
+import signal
 import sys
 import termios
 import time
@@ -47,8 +48,13 @@ def main():
     countdown = rng.randint(1, a.every) if a.every else -1
     kind = 0
     t0 = time.time()
-    while time.time() - t0 < a.timeout:
-        r, _, _ = select.select([fi], [], [], 0.2)
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    while time.time() - t0 < a.timeout and not stop:
+        try:
+            r, _, _ = select.select([fi], [], [], 0.2)
+        except InterruptedError:
+            continue
         if not r:
             continue
         try:

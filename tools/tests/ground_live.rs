@@ -1,0 +1,232 @@
+//! `irfront-ground` against the real aircraft side: `irfront demo --serial` into one end
+//! of a `socat` pty pair, the receiver on the other end inside `tmux` (its screen read
+//! with `tmux capture-pane`), and through a relay that drops and corrupts bytes. The
+//! CSV must hold exactly the numbers the aircraft sent: the log's burst summaries as
+//! the 32-bit floats MAVLink carries.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::{Killed, csv_rows, pty_pair, run_ok, scratch, wait_for};
+
+fn ground_bin() -> &'static str {
+    env!("CARGO_BIN_EXE_irfront-ground")
+}
+
+/// The burst summaries of `mcap` as `irfront-log summary --csv` prints them.
+fn sent(mcap: &Path) -> Vec<Vec<String>> {
+    let out = run_ok(
+        Command::new(env!("CARGO_BIN_EXE_irfront-log"))
+            .args(["summary", "--csv"])
+            .arg(mcap),
+    );
+    csv_rows(&String::from_utf8_lossy(&out.stdout)).1
+}
+
+fn same_f32(csv_cell: &str, sent_f64: &str) -> bool {
+    let a: f32 = csv_cell.parse().unwrap();
+    let b = sent_f64.parse::<f64>().unwrap() as f32;
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+/// Every received row equals the sent burst of its id, field by field (an empty cell
+/// is a value lost on the link); returns how many rows were complete.
+fn assert_rows_are_what_was_sent(csv: &str, sent: &[Vec<String>]) -> usize {
+    let (header, rows) = csv_rows(csv);
+    assert_eq!(
+        header.join(","),
+        "burst,dominant_xc,uncertainty_xc,cnr,wedges,span_lost,time_boot_ms,received_unix_s"
+    );
+    let mut complete = 0;
+    let mut last_t = 0u64;
+    for r in &rows {
+        let s = sent
+            .iter()
+            .find(|s| s[0] == r[0])
+            .unwrap_or_else(|| panic!("burst {} was never sent: {r:?}", r[0]));
+        // (csv column, summary.csv column): xc, unc, cnr, wedges, span_lost
+        for (c, k) in [(1, 3), (2, 4), (3, 12), (4, 13), (5, 14)] {
+            if !r[c].is_empty() {
+                assert!(same_f32(&r[c], &s[k]), "burst {}: column {c} {} vs sent {}", r[0], r[c], s[k]);
+            }
+        }
+        if r[1..6].iter().all(|c| !c.is_empty()) {
+            complete += 1;
+        }
+        let t: u64 = r[6].parse().unwrap();
+        assert!(t >= last_t, "time_boot_ms goes forward");
+        last_t = t;
+        let unix: f64 = r[7].parse().unwrap();
+        assert!(unix > 1.0e9, "received_unix_s {unix}");
+    }
+    complete
+}
+
+/// A private tmux server, killed when dropped.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn new() -> Self {
+        Self {
+            socket: format!("irfront-gt-{}", std::process::id()),
+        }
+    }
+
+    fn cmd(&self) -> Command {
+        let mut c = Command::new("tmux");
+        c.arg("-L").arg(&self.socket);
+        c
+    }
+
+    fn screen(&self) -> String {
+        let out = self.cmd().args(["capture-pane", "-p", "-t", "g"]).output().unwrap();
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn alive(&self) -> bool {
+        self.cmd()
+            .args(["has-session", "-t", "g"])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = self.cmd().arg("kill-server").stderr(Stdio::null()).status();
+    }
+}
+
+#[test]
+fn crew_sees_each_burst_on_screen_and_the_csv_holds_what_was_sent() {
+    if !common::peers_or_skip(&["socat", "tmux"]) {
+        return;
+    }
+    let dir = scratch("ground-tmux");
+    let (air, gnd) = (dir.join("air"), dir.join("ground"));
+    let _socat = pty_pair(&air, &gnd);
+    let csv = dir.join("bursts.csv");
+    let tmux = Tmux::new();
+    let st = tmux
+        .cmd()
+        .args(["new-session", "-d", "-s", "g", "-x", "140", "-y", "40"])
+        .arg(format!(
+            "{} --serial {} --csv {}",
+            ground_bin(),
+            gnd.display(),
+            csv.display()
+        ))
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let mcap = dir.join("demo.mcap");
+    common::demo(&mcap, 3, Some(&air));
+    let sent = sent(&mcap);
+    assert_eq!(sent.len(), 3);
+    let rows = || {
+        std::fs::read_to_string(&csv)
+            .map(|t| csv_rows(&t).1.len())
+            .unwrap_or(0)
+    };
+    wait_for(Duration::from_secs(15), || rows() >= 3, "3 CSV rows");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(assert_rows_are_what_was_sent(&text, &sent), 3, "{text}");
+    // The screen: every burst with its x/c ± uncertainty, the link healthy.
+    let want: Vec<String> = sent
+        .iter()
+        .map(|s| {
+            let xc = s[3].parse::<f64>().unwrap() as f32;
+            let unc = s[4].parse::<f64>().unwrap() as f32;
+            format!("{}      {xc:.4}  {unc:.4}", s[0])
+        })
+        .collect();
+    let mut screen = String::new();
+    wait_for(
+        Duration::from_secs(5),
+        || {
+            screen = tmux.screen();
+            want.iter().all(|w| screen.contains(w.as_str()))
+        },
+        "the bursts on screen",
+    );
+    assert!(screen.contains("link UP"), "{screen}");
+    assert!(screen.contains("heartbeat"), "{screen}");
+    assert!(screen.contains(" 0 lost"), "{screen}");
+    assert!(screen.contains("bursts: 3 received"), "{screen}");
+    // Newest first.
+    let at = |w: &String| screen.find(w.as_str()).unwrap();
+    assert!(at(&want[2]) < at(&want[1]) && at(&want[1]) < at(&want[0]), "{screen}");
+    std::fs::write(dir.join("screen.txt"), &screen).unwrap();
+    run_ok(tmux.cmd().args(["send-keys", "-t", "g", "q"]));
+    wait_for(Duration::from_secs(5), || !tmux.alive(), "irfront-ground to quit on q");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn csv_holds_exactly_what_was_sent_through_a_link_that_drops_and_corrupts_bytes() {
+    if !common::peers_or_skip(&["socat", "python3"]) {
+        return;
+    }
+    let dir = scratch("ground-mangled");
+    let (air, relay_in) = (dir.join("air"), dir.join("relay_in"));
+    let (relay_out, gnd) = (dir.join("relay_out"), dir.join("ground"));
+    let csv = dir.join("bursts.csv");
+    // The receiver starts before its radio exists: it must wait for it, not give up.
+    let ground = Killed(
+        Command::new(ground_bin())
+            .arg("--serial")
+            .arg(&gnd)
+            .arg("--csv")
+            .arg(&csv)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let _a = pty_pair(&air, &relay_in);
+    let _b = pty_pair(&relay_out, &gnd);
+    let ready = dir.join("relay.ready");
+    let relay = Command::new("python3")
+        .arg(common::python_dir().join("mangle_relay.py"))
+        .arg(&relay_in)
+        .arg(&relay_out)
+        .args(["--every", "200", "--seed", "7", "--timeout", "60"])
+        .arg("--ready")
+        .arg(&ready)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let relay = Killed(relay);
+    wait_for(Duration::from_secs(10), || ready.exists(), "the relay");
+    let mcap = dir.join("demo.mcap");
+    common::demo(&mcap, 6, Some(&air));
+    let sent = sent(&mcap);
+    assert_eq!(sent.len(), 6);
+    std::thread::sleep(Duration::from_secs(1));
+    let mut relay = relay;
+    run_ok(Command::new("kill").arg("-TERM").arg(relay.0.id().to_string()));
+    let mut out = String::new();
+    std::io::Read::read_to_string(relay.0.stdout.as_mut().unwrap(), &mut out).unwrap();
+    let stats: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    for k in ["dropped", "flipped", "garbage"] {
+        assert!(stats[k].as_u64().unwrap() > 0, "the link really mangled: {stats}");
+    }
+    let text = std::fs::read_to_string(&csv).unwrap_or_default();
+    let complete = assert_rows_are_what_was_sent(&text, &sent);
+    let (_, rows) = csv_rows(&text);
+    assert!(!rows.is_empty(), "no burst came through: {text}");
+    assert!(rows.len() <= 6, "{text}");
+    eprintln!(
+        "{} of 6 bursts received ({complete} complete) through the mangling link {stats}",
+        rows.len()
+    );
+    drop(ground);
+}
