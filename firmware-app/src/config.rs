@@ -713,15 +713,18 @@ mod tests {
         let (c, _) = parse(EXAMPLE).unwrap();
         let w = c.telemetry.unwrap().warnings;
         assert_eq!((w.min_cnr, w.max_span_lost), (4.0, 0.2), "deploy example");
-        let base = "[source]\nkind = \"sim\"\n[mcap]\ndir = \"/tmp\"\n[telemetry]\nserial = \"/dev/x\"\n";
+        let base =
+            "[source]\nkind = \"sim\"\n[mcap]\ndir = \"/tmp\"\n[telemetry]\nserial = \"/dev/x\"\n";
         let (c, _) = parse(base).unwrap();
         assert_eq!(
             crate::telemetry::QualityWarnings::from(c.telemetry.unwrap().warnings),
             crate::telemetry::QualityWarnings::default()
         );
-        let e = parse(&format!("{base}[telemetry.warnings]\nmax_span_lost = 1.5\n"))
-            .unwrap_err()
-            .to_string();
+        let e = parse(&format!(
+            "{base}[telemetry.warnings]\nmax_span_lost = 1.5\n"
+        ))
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("telemetry.warnings.max_span_lost"), "{e}");
         let e = parse(&format!("{base}[telemetry.warnings]\nmin_cn = 2\n"))
             .unwrap_err()

@@ -186,7 +186,12 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
     let named = seen["named"].as_array().unwrap();
     let names: Vec<&str> = named.iter().map(|n| n[0].as_str().unwrap()).collect();
     let group = [
-        "XTR_BURST", "XTR_CNR", "XTR_WDG", "XTR_LOST", "XTR_UNC", "XTR_XC",
+        "XTR_BURST",
+        "XTR_CNR",
+        "XTR_WDG",
+        "XTR_LOST",
+        "XTR_UNC",
+        "XTR_XC",
     ];
     assert_eq!(names, group.repeat(3), "FORMAT.md §4 group order");
     for (b, g) in named.chunks(6).enumerate() {
@@ -194,7 +199,11 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
             g.iter().all(|n| n[2] == g[0][2]),
             "one time_boot_ms per burst: {g:?}"
         );
-        assert_eq!(g[0][1].as_f64(), Some(b as f64), "XTR_BURST is the burst id");
+        assert_eq!(
+            g[0][1].as_f64(),
+            Some(b as f64),
+            "XTR_BURST is the burst id"
+        );
         // Quality figures: NaN (JSON null) until measured, else plausible.
         for n in &g[1..4] {
             assert!(n[1].is_null() || n[1].as_f64().unwrap() >= 0.0, "{n:?}");

@@ -51,7 +51,13 @@ fn assert_rows_are_what_was_sent(csv: &str, sent: &[Vec<String>]) -> usize {
         // (csv column, summary.csv column): xc, unc, cnr, wedges, span_lost
         for (c, k) in [(1, 3), (2, 4), (3, 12), (4, 13), (5, 14)] {
             if !r[c].is_empty() {
-                assert!(same_f32(&r[c], &s[k]), "burst {}: column {c} {} vs sent {}", r[0], r[c], s[k]);
+                assert!(
+                    same_f32(&r[c], &s[k]),
+                    "burst {}: column {c} {} vs sent {}",
+                    r[0],
+                    r[c],
+                    s[k]
+                );
             }
         }
         if r[1..6].iter().all(|c| !c.is_empty()) {
@@ -85,7 +91,11 @@ impl Tmux {
     }
 
     fn screen(&self) -> String {
-        let out = self.cmd().args(["capture-pane", "-p", "-t", "g"]).output().unwrap();
+        let out = self
+            .cmd()
+            .args(["capture-pane", "-p", "-t", "g"])
+            .output()
+            .unwrap();
         String::from_utf8_lossy(&out.stdout).into_owned()
     }
 
@@ -162,10 +172,17 @@ fn crew_sees_each_burst_on_screen_and_the_csv_holds_what_was_sent() {
     assert!(screen.contains("bursts: 3 received"), "{screen}");
     // Newest first.
     let at = |w: &String| screen.find(w.as_str()).unwrap();
-    assert!(at(&want[2]) < at(&want[1]) && at(&want[1]) < at(&want[0]), "{screen}");
+    assert!(
+        at(&want[2]) < at(&want[1]) && at(&want[1]) < at(&want[0]),
+        "{screen}"
+    );
     std::fs::write(dir.join("screen.txt"), &screen).unwrap();
     run_ok(tmux.cmd().args(["send-keys", "-t", "g", "q"]));
-    wait_for(Duration::from_secs(5), || !tmux.alive(), "irfront-ground to quit on q");
+    wait_for(
+        Duration::from_secs(5),
+        || !tmux.alive(),
+        "irfront-ground to quit on q",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -212,12 +229,19 @@ fn csv_holds_exactly_what_was_sent_through_a_link_that_drops_and_corrupts_bytes(
     assert_eq!(sent.len(), 6);
     std::thread::sleep(Duration::from_secs(1));
     let mut relay = relay;
-    run_ok(Command::new("kill").arg("-TERM").arg(relay.0.id().to_string()));
+    run_ok(
+        Command::new("kill")
+            .arg("-TERM")
+            .arg(relay.0.id().to_string()),
+    );
     let mut out = String::new();
     std::io::Read::read_to_string(relay.0.stdout.as_mut().unwrap(), &mut out).unwrap();
     let stats: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     for k in ["dropped", "flipped", "garbage"] {
-        assert!(stats[k].as_u64().unwrap() > 0, "the link really mangled: {stats}");
+        assert!(
+            stats[k].as_u64().unwrap() > 0,
+            "the link really mangled: {stats}"
+        );
     }
     let text = std::fs::read_to_string(&csv).unwrap_or_default();
     let complete = assert_rows_are_what_was_sent(&text, &sent);

@@ -27,7 +27,14 @@ fn flight() -> &'static Flight {
             Command::new(env!("CARGO_BIN_EXE_irfront-sim"))
                 .args(["flight"])
                 .arg(&bundle)
-                .args(["--bursts", "3", "--frames-per-burst", "3", "--sensor", "256"])
+                .args([
+                    "--bursts",
+                    "3",
+                    "--frames-per-burst",
+                    "3",
+                    "--sensor",
+                    "256",
+                ])
                 .args(["--truth-samples", "4"]),
         );
         let mcap = dir.join("run.mcap");
@@ -92,7 +99,13 @@ fn export_has_the_grid_size_the_logs_values_and_a_pdf_at_the_dominant_xc() {
     }
     let f = flight();
     let out_dir = f.dir.join("export");
-    run_ok(log_cmd().arg("export").arg("--out").arg(&out_dir).arg(&f.mcap));
+    run_ok(
+        log_cmd()
+            .arg("export")
+            .arg("--out")
+            .arg(&out_dir)
+            .arg(&f.mcap),
+    );
     let v = &python_json(
         "mcap_images.py",
         &[&f.mcap],
@@ -106,7 +119,10 @@ fn export_has_the_grid_size_the_logs_values_and_a_pdf_at_the_dominant_xc() {
         assert_eq!(e[1], avg[0], "TIFF width = grid width");
         assert_eq!(e[2], avg[1], "TIFF height = grid height");
         assert_eq!(e[3], "float32");
-        assert_eq!(e[4], avg[2], "TIFF values = the MCAP's 32FC1 average, bit for bit");
+        assert_eq!(
+            e[4], avg[2],
+            "TIFF values = the MCAP's 32FC1 average, bit for bit"
+        );
         assert_eq!((&e[5], &e[6]), (&avg[0], &avg[1]), "PNG on the grid");
         assert_eq!(e[7], "uint16", "16-bit PNG");
         assert_eq!(e[8], v["image"][k][0], "PNG = the MCAP's image bytes");
@@ -121,7 +137,10 @@ fn export_has_the_grid_size_the_logs_values_and_a_pdf_at_the_dominant_xc() {
             .map(|b| (b[0].parse().unwrap(), b[1].parse().unwrap()))
             .collect();
         let step = pts[1].0 - pts[0].0;
-        let peak = pts.iter().copied().fold((f64::NAN, -1.0), |a, p| if p.1 > a.1 { p } else { a });
+        let peak = pts
+            .iter()
+            .copied()
+            .fold((f64::NAN, -1.0), |a, p| if p.1 > a.1 { p } else { a });
         let dominant: f64 = rows[k][3].parse().unwrap();
         assert!(
             (peak.0 - dominant).abs() <= step,
@@ -131,8 +150,7 @@ fn export_has_the_grid_size_the_logs_values_and_a_pdf_at_the_dominant_xc() {
         let area: f64 = pts.iter().map(|p| p.1 * step).sum();
         assert!((area - 1.0).abs() < 1e-3, "PDF integrates to {area}");
         // The front: one point per decided row, at the x of its x/c.
-        let front =
-            std::fs::read_to_string(out_dir.join(format!("burst_{id}_front.csv"))).unwrap();
+        let front = std::fs::read_to_string(out_dir.join(format!("burst_{id}_front.csv"))).unwrap();
         let (h, pts) = csv_rows(&front);
         assert_eq!(h, ["z_mm", "x_mm", "xc"]);
         assert!(pts.len() > 100, "{} front rows", pts.len());
@@ -140,7 +158,10 @@ fn export_has_the_grid_size_the_logs_values_and_a_pdf_at_the_dominant_xc() {
         let mut xcs: Vec<f64> = pts.iter().map(|p| p[2].parse().unwrap()).collect();
         xcs.sort_by(f64::total_cmp);
         let mid = xcs[xcs.len() / 2];
-        assert!((mid - median).abs() < 0.01, "front median x/c {mid} vs {median}");
+        assert!(
+            (mid - median).abs() < 0.01,
+            "front median x/c {mid} vs {median}"
+        );
     }
 }
 
@@ -172,8 +193,13 @@ fn plots_are_non_blank_pngs_of_the_stated_size() {
         let id = &r[0];
         let (w, h, px) = png_of(&dir.join(format!("burst_{id}.png")));
         assert_eq!((w, h), (1200, 800));
-        let grey = count(&px, |p| p[0] == p[1] && p[1] == p[2] && p[0] > 20 && p[0] < 235);
-        assert!(grey > 200_000, "the image fills the plot: {grey} grey pixels");
+        let grey = count(&px, |p| {
+            p[0] == p[1] && p[1] == p[2] && p[0] > 20 && p[0] < 235
+        });
+        assert!(
+            grey > 200_000,
+            "the image fills the plot: {grey} grey pixels"
+        );
         assert!(count(&px, red) > 500, "the front is drawn");
         let yellow = count(&px, |p| p[0] > 200 && p[1] > 200 && p[2] < 60);
         assert!(yellow > 300, "the dominant line is drawn: {yellow}");
@@ -186,7 +212,10 @@ fn plots_are_non_blank_pngs_of_the_stated_size() {
     }
     let (w, h, px) = png_of(&dir.join("timeline.png"));
     assert_eq!((w, h), (1200, 600));
-    assert!(count(&px, |p| p == &[30, 90, 220]) > 3 * 40, "three bursts plotted");
+    assert!(
+        count(&px, |p| p == &[30, 90, 220]) > 3 * 40,
+        "three bursts plotted"
+    );
 }
 
 /// A small log with every topic: the demo on the 128 px camera (no poses: NaN images
@@ -195,7 +224,15 @@ fn small_log(dir: &Path) -> PathBuf {
     let mcap = dir.join("small.mcap");
     run_ok(
         Command::new(common::irfront_bin())
-            .args(["demo", "--sensor-px", "128", "--bursts", "3", "--frames-per-burst", "3"])
+            .args([
+                "demo",
+                "--sensor-px",
+                "128",
+                "--bursts",
+                "3",
+                "--frames-per-burst",
+                "3",
+            ])
             .arg("--output")
             .arg(&mcap),
     );
@@ -226,7 +263,11 @@ fn recover_keeps_every_message_before_the_cut_at_50_offsets() {
             assert!(!out.status.success() || text.contains("kept 0"), "{text}");
             continue;
         }
-        assert!(out.status.success(), "cut at {at}: {text} {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "cut at {at}: {text} {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         assert!(text.contains("kept "), "{text}");
         cut.push(c);
         fixed.push(r);
@@ -260,7 +301,10 @@ fn recover_keeps_every_message_before_the_cut_at_50_offsets() {
             assert!(meta.iter().any(|m| m == "irfront.rig"), "{r}");
         }
     }
-    assert!(last > total / 2, "late cuts keep most of the log: {last} of {total}");
+    assert!(
+        last > total / 2,
+        "late cuts keep most of the log: {last} of {total}"
+    );
     // info on a cut file says so instead of failing.
     let out = run_ok(log_cmd().arg("info").arg(&cut[cut.len() / 2]));
     assert!(String::from_utf8_lossy(&out.stdout).contains("CUT SHORT"));
@@ -272,25 +316,29 @@ fn recover_keeps_every_message_before_the_cut_at_50_offsets() {
 fn without_topics(src: &Path, dst: &Path, drop: &[&str]) {
     use mcap::records::Record;
     let buf = std::fs::read(src).unwrap();
-    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap()))
-        .unwrap();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
     let mut schemas = std::collections::HashMap::new();
     let mut channels = std::collections::HashMap::new();
     for r in mcap::read::ChunkFlattener::new(&buf).unwrap() {
         match r.unwrap() {
             Record::Schema { header, data } => {
-                if !schemas.contains_key(&header.id) {
-                    let id = w.add_schema(&header.name, &header.encoding, &data).unwrap();
-                    schemas.insert(header.id, id);
-                }
+                schemas.entry(header.id).or_insert_with(|| {
+                    w.add_schema(&header.name, &header.encoding, &data).unwrap()
+                });
             }
-            Record::Channel(c) => {
-                if !channels.contains_key(&c.id) && !drop.contains(&c.topic.as_str()) {
-                    let id = w
-                        .add_channel(schemas[&c.schema_id], &c.topic, &c.message_encoding, &c.metadata)
-                        .unwrap();
-                    channels.insert(c.id, id);
-                }
+            Record::Channel(c)
+                if !channels.contains_key(&c.id) && !drop.contains(&c.topic.as_str()) =>
+            {
+                let id = w
+                    .add_channel(
+                        schemas[&c.schema_id],
+                        &c.topic,
+                        &c.message_encoding,
+                        &c.metadata,
+                    )
+                    .unwrap();
+                channels.insert(c.id, id);
             }
             Record::Message { header, data } => {
                 if let Some(&id) = channels.get(&header.channel_id) {
@@ -312,7 +360,11 @@ fn without_topics(src: &Path, dst: &Path, drop: &[&str]) {
 fn logs_without_the_burst_front_and_pdf_still_export_with_a_clear_message() {
     let f = flight();
     let old = f.dir.join("old.mcap");
-    without_topics(&f.mcap, &old, &["/irfront/burst/front", "/irfront/burst/pdf"]);
+    without_topics(
+        &f.mcap,
+        &old,
+        &["/irfront/burst/front", "/irfront/burst/pdf"],
+    );
     let out_dir = f.dir.join("old-export");
     let out = run_ok(log_cmd().arg("export").arg("--out").arg(&out_dir).arg(&old));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -322,7 +374,13 @@ fn logs_without_the_burst_front_and_pdf_still_export_with_a_clear_message() {
     assert!(!out_dir.join("burst_0_pdf.csv").exists());
     let s = run_ok(log_cmd().args(["summary", "--csv"]).arg(&old));
     assert_eq!(String::from_utf8_lossy(&s.stdout), f.summary_csv);
-    let out = run_ok(log_cmd().arg("plot").arg("--out").arg(f.dir.join("old-figs")).arg(&old));
+    let out = run_ok(
+        log_cmd()
+            .arg("plot")
+            .arg("--out")
+            .arg(f.dir.join("old-figs"))
+            .arg(&old),
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("no transition PDF"));
     assert!(f.dir.join("old-figs/timeline.png").exists());
     // Not an MCAP at all: one line, non-zero, no panic.

@@ -32,8 +32,8 @@ use crate::burst::CaptureControl;
 use crate::diagnostics::{Diagnostics, Stats};
 use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::{LogLevel, RecordSink};
-use frames::{MAX_FRAME, MavFramer};
 pub use burst_group::QualityWarnings;
+use frames::{MAX_FRAME, MavFramer};
 pub use link::LinkSpec;
 
 /// Telemetry settings.

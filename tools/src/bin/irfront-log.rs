@@ -175,9 +175,9 @@ fn main() -> anyhow::Result<()> {
                             Err(e) => return Err(e),
                         }
                     }
-                    Some(Err(e)) => {
-                        missing.push(format!("burst {id}: the log's rig does not parse ({e}): no image figure"))
-                    }
+                    Some(Err(e)) => missing.push(format!(
+                        "burst {id}: the log's rig does not parse ({e}): no image figure"
+                    )),
                     None => missing.push(format!("burst {id}: no rig in the log: no image figure")),
                 }
                 let p = out.join(format!("burst_{id}_pdf.png"));

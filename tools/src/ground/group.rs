@@ -65,7 +65,11 @@ impl GroupAssembler {
         if !is_group {
             return None;
         }
-        let Some(open) = self.open.as_mut().filter(|o| o.time_boot_ms == time_boot_ms) else {
+        let Some(open) = self
+            .open
+            .as_mut()
+            .filter(|o| o.time_boot_ms == time_boot_ms)
+        else {
             if name == "XTR_XC" {
                 self.incomplete += 1; // its XTR_BURST was lost
                 self.open = None;

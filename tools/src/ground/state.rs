@@ -141,7 +141,7 @@ impl GroundState {
     fn on_message(&mut self, h: &MavHeader, m: &MavMessage) -> Option<Received> {
         self.received += 1;
         self.link_up = true;
-        let key = (u32::from(h.system_id), h.component_id);
+        let key = (h.system_id, h.component_id);
         match self.seqs.get_mut(&key) {
             Some(s) => {
                 self.lost += u64::from(h.sequence.wrapping_sub(s.last).wrapping_sub(1));

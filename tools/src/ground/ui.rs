@@ -89,7 +89,14 @@ pub fn draw(f: &mut Frame<'_>, st: &GroundState, info: &ViewInfo) {
         top,
     );
     let header = Row::new([
-        "burst", "x/c", "± unc", "CNR", "wedges", "span lost", "age", "warning",
+        "burst",
+        "x/c",
+        "± unc",
+        "CNR",
+        "wedges",
+        "span lost",
+        "age",
+        "warning",
     ])
     .style(Style::default().add_modifier(Modifier::BOLD));
     let rows: Vec<Row> = st

@@ -102,7 +102,10 @@ pub fn plot_burst_image(path: &Path, b: &Burst, geo: &Geometry) -> Result<(), Lo
     register_font();
     let err = draw_err(path);
     let png = b.human_png.as_ref().ok_or_else(|| LogError::Missing {
-        what: format!("burst {}: no human-readable image in the log", b.summary.burst),
+        what: format!(
+            "burst {}: no human-readable image in the log",
+            b.summary.burst
+        ),
     })?;
     let (w, h, px) = decode_png16(png).map_err(&err)?;
     let g = &geo.grid;
@@ -278,7 +281,10 @@ pub fn plot_burst_pdf(path: &Path, b: &Burst) -> Result<(), LogError> {
     root.fill(&WHITE).map_err(de).map_err(&err)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("Burst {}: transition PDF ({} frames used)", s.burst, s.n_used),
+            format!(
+                "Burst {}: transition PDF ({} frames used)",
+                s.burst, s.n_used
+            ),
             ("sans-serif", 24),
         )
         .margin(15)
@@ -322,7 +328,14 @@ pub fn plot_burst_pdf(path: &Path, b: &Burst) -> Result<(), LogError> {
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     let blue = RGBColor(30, 90, 220);
     let green = RGBColor(20, 150, 60);
-    vline(&mut chart, s.mean_xc, top, blue, format!("mean {:.4}", s.mean_xc)).map_err(&err)?;
+    vline(
+        &mut chart,
+        s.mean_xc,
+        top,
+        blue,
+        format!("mean {:.4}", s.mean_xc),
+    )
+    .map_err(&err)?;
     vline(
         &mut chart,
         s.median_xc,

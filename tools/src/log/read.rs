@@ -181,8 +181,7 @@ pub fn read_flight(
             source,
         })?;
         let mut since_progress = 0u64;
-        let mut n_records = 0u64;
-        for rec in stream {
+        for (n_records, rec) in stream.enumerate() {
             let rec = match rec {
                 Ok(r) => r,
                 Err(source) if n_records == 0 => {
@@ -197,7 +196,6 @@ pub fn read_flight(
                     break;
                 }
             };
-            n_records += 1;
             match rec {
                 Record::Channel(c) => {
                     topics.insert(c.id, c.topic);
@@ -322,14 +320,20 @@ fn on_message(
         TOPIC_BURST_FRONT if want.products => {
             let f: BurstFront =
                 serde_json::from_slice(data).map_err(|e| decode_err(path, topic, e))?;
-            if let Some(p) = pending.as_mut().filter(|p| p.burst.summary.burst == f.burst) {
+            if let Some(p) = pending
+                .as_mut()
+                .filter(|p| p.burst.summary.burst == f.burst)
+            {
                 p.burst.front = Some(f);
             }
         }
         TOPIC_BURST_PDF if want.products => {
             let f: BurstPdf =
                 serde_json::from_slice(data).map_err(|e| decode_err(path, topic, e))?;
-            if let Some(p) = pending.as_mut().filter(|p| p.burst.summary.burst == f.burst) {
+            if let Some(p) = pending
+                .as_mut()
+                .filter(|p| p.burst.summary.burst == f.burst)
+            {
                 p.burst.pdf = Some(f);
             }
         }
@@ -338,12 +342,10 @@ fn on_message(
                 facts.diagnostics = Some(v);
             }
         }
-        TOPIC_LOG => {
-            match Log::decode(data) {
-                Ok(m) if m.level >= 3 => facts.faults.push((m.level, m.message)),
-                _ => {}
-            }
-        }
+        TOPIC_LOG => match Log::decode(data) {
+            Ok(m) if m.level >= 3 => facts.faults.push((m.level, m.message)),
+            _ => {}
+        },
         _ => {}
     }
     Ok(())

@@ -37,9 +37,11 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
             source,
         }
     };
-    let stream =
-        ChunkFlattener::new_with_options(&buf, Options::IgnoreEndMagic | Options::ValidateChunkCrcs)
-            .map_err(merr(input))?;
+    let stream = ChunkFlattener::new_with_options(
+        &buf,
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
+    .map_err(merr(input))?;
     let f = File::create(output).map_err(|e| LogError::io(output, e))?;
     let mut w = WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))

@@ -26,11 +26,7 @@ pub fn python_dir() -> PathBuf {
 pub fn irfront_bin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     // target/<profile>/deps/<test> → target/<profile>/irfront
-    let bin = exe
-        .parent()
-        .and_then(Path::parent)
-        .unwrap()
-        .join("irfront");
+    let bin = exe.parent().and_then(Path::parent).unwrap().join("irfront");
     assert!(
         bin.exists(),
         "{} missing: run `cargo build -p irfront` first (cargo test --workspace does)",
@@ -107,7 +103,11 @@ pub fn pty_pair(a: &Path, b: &Path) -> Killed {
         .spawn()
         .unwrap();
     let k = Killed(child);
-    wait_for(Duration::from_secs(5), || a.exists() && b.exists(), "socat ptys");
+    wait_for(
+        Duration::from_secs(5),
+        || a.exists() && b.exists(),
+        "socat ptys",
+    );
     k
 }
 
