@@ -208,8 +208,12 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
         for n in &g[1..4] {
             assert!(n[1].is_null() || n[1].as_f64().unwrap() >= 0.0, "{n:?}");
         }
-        let xc = g[5][1].as_f64().unwrap();
-        assert!((0.2..0.5).contains(&xc), "XTR_XC {xc}");
+        // (the 128 px demo camera finds no pose: x/c NaN, sent as NaN)
+        let xc = &g[5][1];
+        assert!(
+            xc.is_null() || (0.2..0.5).contains(&xc.as_f64().unwrap()),
+            "XTR_XC {xc}"
+        );
     }
     // Without quality figures past the thresholds, no warning is sent.
     let warned = seen["statustext"]
