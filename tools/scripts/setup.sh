@@ -4,6 +4,8 @@
 set -euo pipefail
 
 APT_PKGS=(socat iproute2 pkg-config protobuf-compiler python3-pip)
+# The ground receiver's screen test (irfront-ground inside tmux, read with capture-pane).
+APT_PKGS+=(tmux)
 # Camera back-ends (cargo features `aravis`, `v4l`) and the Aravis fake camera.
 APT_PKGS+=(aravis-tools aravis-tools-cli libaravis-dev libusb-1.0-0-dev libclang-dev)
 # The aircraft computer: aarch64 cross build and qemu user emulation.

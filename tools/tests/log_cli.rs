@@ -390,3 +390,92 @@ fn logs_without_the_burst_front_and_pdf_still_export_with_a_clear_message() {
     assert!(!out.status.success());
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
+
+/// Every `/irfront/...` path of the Foxglove layout, split into (topic, field).
+fn layout_paths(v: &serde_json::Value, out: &mut Vec<(String, Option<String>)>) {
+    match v {
+        serde_json::Value::String(s) if s.starts_with("/irfront/") => {
+            let (topic, field) = match s.find('.') {
+                Some(i) => (
+                    &s[..i],
+                    Some(s[i + 1..].trim_end_matches("[:]").to_string()),
+                ),
+                None => (s.as_str(), None),
+            };
+            out.push((topic.to_string(), field));
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| layout_paths(x, out)),
+        serde_json::Value::Object(o) => o.values().for_each(|x| layout_paths(x, out)),
+        _ => {}
+    }
+}
+
+fn layout_panels(v: &serde_json::Value, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::String(s) => out.push(s.clone()),
+        serde_json::Value::Object(o) => {
+            for k in ["first", "second"] {
+                if let Some(x) = o.get(k) {
+                    layout_panels(x, out);
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn foxglove_layout_shows_topics_and_fields_the_log_has() {
+    let f = flight();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("foxglove/irfront-layout.json"),
+    )
+    .unwrap();
+    let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut panels = Vec::new();
+    layout_panels(&layout["layout"], &mut panels);
+    assert!(panels.len() >= 6, "{panels:?}");
+    for p in &panels {
+        assert!(
+            layout["configById"].get(p).is_some(),
+            "panel {p} has no config"
+        );
+    }
+    let mut paths = Vec::new();
+    layout_paths(&layout["configById"], &mut paths);
+    // One JSON message of every JSON topic, and the topics the log has.
+    let buf = std::fs::read(&f.mcap).unwrap();
+    let mut first: std::collections::HashMap<String, Option<serde_json::Value>> =
+        std::collections::HashMap::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        first.entry(m.channel.topic.clone()).or_insert_with(|| {
+            (m.channel.message_encoding == "json").then(|| serde_json::from_slice(&m.data).unwrap())
+        });
+    }
+    for topic in [
+        "/irfront/burst/image",
+        "/irfront/burst/average",
+        "/irfront/burst/front",
+    ] {
+        assert!(
+            paths.iter().any(|p| p.0 == topic),
+            "the layout shows {topic}"
+        );
+    }
+    let summary = mcap::Summary::read(&buf).unwrap().unwrap();
+    let channels: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    for (topic, field) in &paths {
+        assert!(
+            channels.contains(&topic.as_str()),
+            "the layout names {topic}, the log has no such channel"
+        );
+        if let (Some(field), Some(Some(msg))) = (field, first.get(topic)) {
+            assert!(msg.get(field).is_some(), "{topic} has no field {field}");
+        }
+    }
+}
