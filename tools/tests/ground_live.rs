@@ -78,9 +78,9 @@ struct Tmux {
 }
 
 impl Tmux {
-    fn new() -> Self {
+    fn new(name: &str) -> Self {
         Self {
-            socket: format!("irfront-gt-{}", std::process::id()),
+            socket: format!("irfront-gt-{name}-{}", std::process::id()),
         }
     }
 
@@ -123,7 +123,7 @@ fn crew_sees_each_burst_on_screen_and_the_csv_holds_what_was_sent() {
     let (air, gnd) = (dir.join("air"), dir.join("ground"));
     let _socat = pty_pair(&air, &gnd);
     let csv = dir.join("bursts.csv");
-    let tmux = Tmux::new();
+    let tmux = Tmux::new("screen");
     let st = tmux
         .cmd()
         .args(["new-session", "-d", "-s", "g", "-x", "140", "-y", "40"])
@@ -253,4 +253,102 @@ fn csv_holds_exactly_what_was_sent_through_a_link_that_drops_and_corrupts_bytes(
         rows.len()
     );
     drop(ground);
+}
+
+fn send_group(dev: &Path, groups: &[&str], warns: &[&str], t0: u32) {
+    let mut c = Command::new("python3");
+    c.arg(common::python_dir().join("send_group.py")).arg(dev);
+    for g in groups {
+        c.arg("--group").arg(g);
+    }
+    for w in warns {
+        c.arg("--warn").arg(w);
+    }
+    run_ok(c.args(["--time-boot-ms", &t0.to_string()]));
+}
+
+#[test]
+fn warnings_are_highlighted_and_the_receiver_survives_a_link_drop() {
+    if !common::peers_or_skip(&["socat", "tmux", "python3"]) {
+        return;
+    }
+    let dir = scratch("ground-warn");
+    let (air, gnd) = (dir.join("air"), dir.join("ground"));
+    let socat = pty_pair(&air, &gnd);
+    let csv = dir.join("bursts.csv");
+    let tmux = Tmux::new("warn");
+    run_ok(
+        tmux.cmd()
+            .args(["new-session", "-d", "-s", "g", "-x", "150", "-y", "40"])
+            .arg(format!(
+                "{} --serial {} --csv {}",
+                ground_bin(),
+                gnd.display(),
+                csv.display()
+            )),
+    );
+    let rows = || {
+        std::fs::read_to_string(&csv)
+            .map(|t| csv_rows(&t).1)
+            .unwrap_or_default()
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let warn = [
+        "burst 9: CNR 1.5 too low, raise heating",
+        "burst 9: wedges cut 40% of span, clean wing",
+    ];
+    send_group(&air, &["9,0.41,0.003,1.5,2,0.4"], &warn, 5000);
+    wait_for(
+        Duration::from_secs(10),
+        || rows().len() >= 1,
+        "burst 9 in the CSV",
+    );
+    let mut screen = String::new();
+    wait_for(
+        Duration::from_secs(5),
+        || {
+            let out = tmux
+                .cmd()
+                .args(["capture-pane", "-e", "-p", "-t", "g"])
+                .output()
+                .unwrap();
+            screen = String::from_utf8_lossy(&out.stdout).into_owned();
+            screen.contains("clean wing")
+        },
+        "the warning on screen",
+    );
+    let line = screen
+        .lines()
+        .find(|l| l.contains("0.4100") && l.contains("raise heating"))
+        .unwrap_or_else(|| panic!("no burst row with its warning:\n{screen}"));
+    assert!(line.contains("0.0030") && line.contains("1.5"), "{line}");
+    assert!(
+        line.contains("\u{1b}[33m") || line.contains("38;5;3m") || line.contains(";33m"),
+        "the warned burst is highlighted (yellow): {line:?}"
+    );
+    // The radio goes away and comes back (same device path): the receiver reopens it.
+    drop(socat);
+    wait_for(Duration::from_secs(5), || !air.exists(), "socat gone");
+    std::thread::sleep(Duration::from_millis(500));
+    let _socat = pty_pair(&air, &gnd);
+    wait_for(
+        Duration::from_secs(10),
+        || tmux.screen().contains("link UP"),
+        "link UP again",
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    send_group(&air, &["10,0.38,0.002,7.25,0,0"], &[], 9000);
+    wait_for(
+        Duration::from_secs(10),
+        || rows().len() >= 2,
+        "burst 10 after the drop",
+    );
+    let r = rows();
+    assert_eq!(r[0][..7], ["9", "0.41", "0.003", "1.5", "2", "0.4", "5000"]);
+    assert_eq!(r[1][..7], ["10", "0.38", "0.002", "7.25", "0", "0", "9000"]);
+    let s = tmux.screen();
+    assert!(s.contains("1 drops") || s.contains("2 drops"), "{s}");
+    run_ok(tmux.cmd().args(["send-keys", "-t", "g", "q"]));
+    wait_for(Duration::from_secs(5), || !tmux.alive(), "quit on q");
+    let _ = std::fs::remove_dir_all(&dir);
 }
