@@ -300,7 +300,7 @@ fn warnings_are_highlighted_and_the_receiver_survives_a_link_drop() {
     send_group(&air, &["9,0.41,0.003,1.5,2,0.4"], &warn, 5000);
     wait_for(
         Duration::from_secs(10),
-        || rows().len() >= 1,
+        || !rows().is_empty(),
         "burst 9 in the CSV",
     );
     let mut screen = String::new();
