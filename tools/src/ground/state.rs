@@ -39,6 +39,9 @@ pub struct Warning {
     pub at: Instant,
 }
 
+/// Sequence gaps at least this large are taken for a restarted sender, not losses.
+pub const SEQ_RESET_GAP: u8 = 128;
+
 /// Per-source sequence tracking.
 #[derive(Debug, Default, Clone, Copy)]
 struct Seq {
@@ -58,7 +61,8 @@ pub struct GroundState {
     pub last_heartbeat: Option<Instant>,
     /// Valid messages received.
     pub received: u64,
-    /// Messages missing from the sequence numbers (lost or corrupted on the link).
+    /// Messages missing from the sequence numbers (lost or corrupted on the link; a
+    /// jump of [`SEQ_RESET_GAP`] or more is a restarted sender and not counted).
     pub lost: u64,
     /// Link up?
     pub link_up: bool,
@@ -144,7 +148,12 @@ impl GroundState {
         let key = (h.system_id, h.component_id);
         match self.seqs.get_mut(&key) {
             Some(s) => {
-                self.lost += u64::from(h.sequence.wrapping_sub(s.last).wrapping_sub(1));
+                let gap = h.sequence.wrapping_sub(s.last).wrapping_sub(1);
+                // A gap of half the sequence space or more is a sender that restarted
+                // (its sequence begins at 0 again) or a duplicate, not 128+ lost frames.
+                if gap < SEQ_RESET_GAP {
+                    self.lost += u64::from(gap);
+                }
                 s.last = h.sequence;
             }
             None => {
@@ -197,5 +206,38 @@ impl GroundState {
             }
             _ => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::HEARTBEAT_DATA;
+
+    fn hb(seq: u8) -> LinkEvent {
+        LinkEvent::Message(
+            MavHeader {
+                system_id: 1,
+                component_id: 100,
+                sequence: seq,
+            },
+            Box::new(MavMessage::HEARTBEAT(HEARTBEAT_DATA::default())),
+        )
+    }
+
+    #[test]
+    fn losses_from_sequence_gaps_with_wraparound_and_restarts() {
+        let mut st = GroundState::new();
+        for s in [250, 251, 254, 1, 2] {
+            st.on_event(hb(s));
+        }
+        assert_eq!(st.lost, 2 + 2, "252, 253 and 255, 0 lost across the wrap");
+        st.on_event(hb(200)); // the sender restarted elsewhere in its sequence
+        st.on_event(hb(0));
+        assert_eq!(st.lost, 4 + 55);
+        st.on_event(hb(0)); // a duplicate: gap 255
+        assert_eq!(st.lost, 59);
+        assert_eq!(st.received, 8);
+        assert!(st.last_heartbeat.is_some());
     }
 }
