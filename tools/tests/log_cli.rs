@@ -314,6 +314,12 @@ fn recover_keeps_every_message_before_the_cut_at_50_offsets() {
 /// Copies `src` to `dst` without the topics in `drop` (an older log's shape), keeping
 /// schemas, channels and metadata.
 fn without_topics(src: &Path, dst: &Path, drop: &[&str]) {
+    copy_filtered(src, dst, |topic, _| !drop.contains(&topic));
+}
+
+/// Copies the messages of `src` for which `keep(topic, log_time)` holds into `dst`, with
+/// every schema, channel and metadata record (a rotated file's shape).
+fn copy_filtered(src: &Path, dst: &Path, keep: impl Fn(&str, u64) -> bool) {
     use mcap::records::Record;
     let buf = std::fs::read(src).unwrap();
     let mut w =
@@ -327,9 +333,7 @@ fn without_topics(src: &Path, dst: &Path, drop: &[&str]) {
                     w.add_schema(&header.name, &header.encoding, &data).unwrap()
                 });
             }
-            Record::Channel(c)
-                if !channels.contains_key(&c.id) && !drop.contains(&c.topic.as_str()) =>
-            {
+            Record::Channel(c) if !channels.contains_key(&c.id) => {
                 let id = w
                     .add_channel(
                         schemas[&c.schema_id],
@@ -338,10 +342,14 @@ fn without_topics(src: &Path, dst: &Path, drop: &[&str]) {
                         &c.metadata,
                     )
                     .unwrap();
-                channels.insert(c.id, id);
+                channels.insert(c.id, (id, c.topic.clone()));
             }
             Record::Message { header, data } => {
-                if let Some(&id) = channels.get(&header.channel_id) {
+                let id = channels
+                    .get(&header.channel_id)
+                    .filter(|(_, topic)| keep(topic, header.log_time))
+                    .map(|(id, _)| *id);
+                if let Some(id) = id {
                     let h = mcap::records::MessageHeader {
                         channel_id: id,
                         ..header
@@ -478,4 +486,30 @@ fn foxglove_layout_shows_topics_and_fields_the_log_has() {
             assert!(msg.get(field).is_some(), "{topic} has no field {field}");
         }
     }
+}
+
+#[test]
+fn rotated_files_are_read_in_time_order_whatever_order_they_are_given() {
+    let f = flight();
+    // Split the log after the first burst's records, as rotation does.
+    let (_, rows) = csv_rows(&f.summary_csv);
+    let t_split = (rows[0][9].parse::<f64>().unwrap() * 1e9) as u64;
+    let first = f.dir.join("rot-0000.mcap");
+    let second = f.dir.join("rot-0001.mcap");
+    copy_filtered(&f.mcap, &first, |_, t| t <= t_split);
+    copy_filtered(&f.mcap, &second, |_, t| t > t_split);
+    // Named so that the shell would sort them the wrong way round.
+    let (a, b) = (f.dir.join("z-early.mcap"), f.dir.join("a-late.mcap"));
+    std::fs::rename(&first, &a).unwrap();
+    std::fs::rename(&second, &b).unwrap();
+    let out = run_ok(log_cmd().args(["summary", "--csv"]).arg(&b).arg(&a));
+    assert_eq!(String::from_utf8_lossy(&out.stdout), f.summary_csv);
+    let out = run_ok(log_cmd().arg("info").arg(&b).arg(&a));
+    let info = String::from_utf8_lossy(&out.stdout);
+    let (ia, ib) = (
+        info.find("z-early.mcap").unwrap(),
+        info.find("a-late.mcap").unwrap(),
+    );
+    assert!(ia < ib, "files listed in time order: {info}");
+    assert!(info.contains("frames: 9 processed"), "{info}");
 }
