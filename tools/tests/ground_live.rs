@@ -352,3 +352,51 @@ fn warnings_are_highlighted_and_the_receiver_survives_a_link_drop() {
     wait_for(Duration::from_secs(5), || !tmux.alive(), "quit on q");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn udp_receiver_records_a_burst_and_exits_after_bursts_n() {
+    if !common::peers_or_skip(&["python3"]) {
+        return;
+    }
+    let dir = scratch("ground-udp");
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let csv = dir.join("bursts.csv");
+    let mut ground = Killed(
+        Command::new(ground_bin())
+            .args(["--udp", &format!("127.0.0.1:{port}"), "--bursts", "1"])
+            .arg("--csv")
+            .arg(&csv)
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    send_group(
+        Path::new(&format!("udpout:127.0.0.1:{port}")),
+        &["4,0.3125,0.001,12.5,0,0.05"],
+        &[],
+        700,
+    );
+    wait_for(
+        Duration::from_secs(10),
+        || ground.0.try_wait().unwrap().is_some(),
+        "irfront-ground to exit after --bursts 1",
+    );
+    let mut out = String::new();
+    std::io::Read::read_to_string(ground.0.stdout.as_mut().unwrap(), &mut out).unwrap();
+    assert!(
+        out.contains("burst 4: x/c 0.3125"),
+        "plain line without a terminal: {out}"
+    );
+    let (_, rows) = csv_rows(&std::fs::read_to_string(&csv).unwrap());
+    assert_eq!(rows.len(), 1);
+    assert_eq!(
+        rows[0][..7],
+        ["4", "0.3125", "0.001", "12.5", "0", "0.05", "700"]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
