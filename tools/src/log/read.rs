@@ -127,11 +127,19 @@ fn first_log_time(buf: &[u8]) -> Option<u64> {
     None
 }
 
+/// Bytes read from the start of each file to find its first message (the header,
+/// metadata and first chunk; a chunk cut by the limit still yields its first messages).
+const ORDER_PREFIX: u64 = 8 << 20;
+
 /// The files in time order: first message's log time, then name.
 pub fn time_order(paths: &[PathBuf]) -> Result<Vec<PathBuf>, LogError> {
+    use std::io::Read as _;
     let mut keyed = Vec::with_capacity(paths.len());
     for p in paths {
-        let buf = read_file(p)?;
+        let mut buf = Vec::new();
+        std::fs::File::open(p)
+            .and_then(|f| f.take(ORDER_PREFIX).read_to_end(&mut buf))
+            .map_err(|e| LogError::io(p, e))?;
         keyed.push((first_log_time(&buf).unwrap_or(u64::MAX), p.clone()));
     }
     keyed.sort();
