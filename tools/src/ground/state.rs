@@ -5,7 +5,7 @@ use std::collections::{HashMap, VecDeque};
 use std::time::Instant;
 
 use mavlink::MavHeader;
-use mavlink::dialects::common::MavMessage;
+use mavlink::dialects::common::{MavMessage, MavType};
 
 use super::group::{BurstRow, GroupAssembler};
 use super::link::LinkEvent;
@@ -57,7 +57,7 @@ pub struct GroundState {
     pub warnings: VecDeque<Warning>,
     /// Bursts received in all.
     pub bursts_total: u64,
-    /// Last heartbeat from the processor (component 100) or anyone if none.
+    /// Last heartbeat from the processor (`MAV_TYPE_CAMERA`).
     pub last_heartbeat: Option<Instant>,
     /// Valid messages received.
     pub received: u64,
@@ -161,7 +161,9 @@ impl GroundState {
             }
         }
         match m {
-            MavMessage::HEARTBEAT(_) => {
+            MavMessage::HEARTBEAT(d) if d.mavtype == MavType::MAV_TYPE_CAMERA => {
+                // The processor's (a camera component); an autopilot sharing the radio
+                // does not make a dead processor look alive.
                 self.last_heartbeat = Some(Instant::now());
                 None
             }
@@ -221,7 +223,10 @@ mod tests {
                 component_id: 100,
                 sequence: seq,
             },
-            Box::new(MavMessage::HEARTBEAT(HEARTBEAT_DATA::default())),
+            Box::new(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                mavtype: MavType::MAV_TYPE_CAMERA,
+                ..HEARTBEAT_DATA::default()
+            })),
         )
     }
 

@@ -443,11 +443,12 @@ pub fn plot_timeline(path: &Path, bursts: &[Summary]) -> Result<(), LogError> {
     if pts.len() <= 40 {
         chart
             .draw_series(pts.iter().map(|&(t, y, u, id)| {
-                Text::new(
-                    format!("{id}"),
-                    (t, y + u),
-                    ("sans-serif", 14).into_font().color(&BLACK),
-                )
+                EmptyElement::at((t, y + u))
+                    + Text::new(
+                        format!("burst {id}"),
+                        (6, -18),
+                        ("sans-serif", 14).into_font().color(&BLACK),
+                    )
             }))
             .map_err(de)
             .map_err(&err)?;
