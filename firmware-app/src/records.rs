@@ -158,3 +158,52 @@ impl BurstRecord {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn burst_fill_copies_the_front_and_the_pdf_into_preallocated_room() {
+        let grid = Grid {
+            x_min: 0.0,
+            z_max: 10.0,
+            pitch: 1.0,
+            width: 4,
+            height: 3,
+        };
+        let mut rec = BurstRecord::new(&grid);
+        let cap = rec.pdf.density.capacity();
+        assert!(cap >= MAX_PDF_BINS);
+        let summary = BurstSummary::empty(4);
+        let average = Image::new(4, 3, 1.5f32);
+        let human = Image::new(4, 3, 7u16);
+        let mut front = FrontLine::new(3);
+        front.x_mm[1] = 2.5;
+        front.xc[1] = 0.25;
+        let density = [0.0, 0.5, 1.0, 0.5];
+        let p = BurstProducts {
+            summary: &summary,
+            average: &average,
+            human: &human,
+            front: &front,
+            pdf: (0.1, 0.01, &density),
+            superres: None,
+        };
+        rec.fill(&p);
+        assert_eq!(rec.front.x_mm[1], 2.5);
+        assert!(rec.front.x_mm[0].is_nan() && rec.front.xc[2].is_nan());
+        assert_eq!((rec.pdf.xc0, rec.pdf.step_xc), (0.1, 0.01));
+        assert_eq!(rec.pdf.density, density);
+        assert_eq!(rec.pdf.density.capacity(), cap, "no reallocation");
+        // A PDF longer than the room is cut, not grown.
+        let long = vec![1.0; MAX_PDF_BINS + 10];
+        let p = BurstProducts {
+            pdf: (0.0, 0.001, &long),
+            ..p
+        };
+        rec.fill(&p);
+        assert_eq!(rec.pdf.density.len(), MAX_PDF_BINS);
+        assert_eq!(rec.pdf.density.capacity(), cap);
+    }
+}

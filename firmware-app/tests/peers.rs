@@ -236,6 +236,10 @@ fn demo_downlinks_over_a_serial_pty_and_its_mcap_reads_back() {
     assert_eq!(m["topics"]["/irfront/front"], 30, "{m}");
     assert_eq!(m["topics"]["/irfront/pose"], 30, "{m}");
     assert_eq!(m["topics"]["/irfront/burst/summary"], 3, "{m}");
+    assert_eq!(m["topics"]["/irfront/burst/front"], 3, "{m}");
+    assert_eq!(m["topics"]["/irfront/burst/pdf"], 3, "{m}");
+    assert_eq!(m["schemas"]["irfront.BurstFront"], "jsonschema");
+    assert_eq!(m["schemas"]["irfront.BurstPdf"], "jsonschema");
     assert_eq!(m["schemas"]["foxglove.RawImage"], "protobuf");
     assert_eq!(m["schemas"]["irfront.FrontLine"], "jsonschema");
     assert_eq!(m["png"].as_array().unwrap().len(), 3, "{m}");
