@@ -27,9 +27,10 @@ use irfront_tools::ground::ui::{self, ViewInfo};
 /// The ground crew's live receiver of irfront telemetry.
 #[derive(Debug, Parser)]
 #[command(name = "irfront-ground", version, about)]
+#[command(group(clap::ArgGroup::new("link").required(true).args(["serial", "udp"])))]
 struct Args {
     /// Serial device of the telemetry radio.
-    #[arg(long, conflicts_with = "udp", required_unless_present = "udp")]
+    #[arg(long)]
     serial: Option<PathBuf>,
     /// Baud rate of `--serial`.
     #[arg(long, default_value_t = 57600)]

@@ -6,20 +6,20 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
     /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (in the message, not chained: one line).
+        cause: std::io::Error,
     },
     /// The file is not MCAP, or its records are broken where they cannot be skipped.
-    #[error("{path}: not a readable MCAP log: {source}")]
+    #[error("{path}: not a readable MCAP log: {cause}")]
     Mcap {
         /// The file.
         path: PathBuf,
-        /// The cause.
-        source: mcap::McapError,
+        /// The cause (in the message, not chained: one line).
+        cause: mcap::McapError,
     },
     /// A message could not be decoded.
     #[error("{path}: {topic}: undecodable message: {reason}")]
@@ -52,7 +52,7 @@ impl LogError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),
-            source,
+            cause: source,
         }
     }
 }

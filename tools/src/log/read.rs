@@ -186,7 +186,7 @@ pub fn read_flight(
         let mut pending: Option<Pending> = None;
         let stream = records(&buf).map_err(|source| LogError::Mcap {
             path: path.clone(),
-            source,
+            cause: source,
         })?;
         let mut since_progress = 0u64;
         for (n_records, rec) in stream.enumerate() {
@@ -196,7 +196,7 @@ pub fn read_flight(
                     // Not even a header: not an MCAP log (or cut before anything).
                     return Err(LogError::Mcap {
                         path: path.clone(),
-                        source,
+                        cause: source,
                     });
                 }
                 Err(e) => {

@@ -34,7 +34,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
         let path = path.to_path_buf();
         move |source| LogError::Mcap {
             path: path.clone(),
-            source,
+            cause: source,
         }
     };
     let stream = ChunkFlattener::new_with_options(
