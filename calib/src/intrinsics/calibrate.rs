@@ -6,7 +6,7 @@ use irfront_core::rig::CameraSpec;
 use irfront_core::transform::Pose;
 
 use super::IntrinsicsError;
-use super::lm::{Problem, State};
+use super::lm::{Problem, Solution, State};
 use super::zhang::{focal_with_centre, homography, intrinsics_closed_form, pose_from_homography};
 
 /// Fewest views [`calibrate`] accepts.
@@ -17,8 +17,13 @@ pub const RATIONAL_MIN_VIEWS: usize = 10;
 /// Which distortion terms are fitted (the others stay zero).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DistortionModel {
+    /// k1, k2, p1, p2 (k3..k6 fixed at zero: OpenCV's `CALIB_FIX_K3`).
+    Standard4,
     /// k1, k2, p1, p2, k3 (OpenCV's default).
     Standard5,
+    /// k1, k2, p1, p2, k4, k5 (the rational model with its sixth-order terms k3,
+    /// k6 fixed at zero: `CALIB_RATIONAL_MODEL | CALIB_FIX_K3 | CALIB_FIX_K6`).
+    Rational6,
     /// k1, k2, p1, p2, k3, k4, k5, k6 (OpenCV's `CALIB_RATIONAL_MODEL`).
     Rational8,
 }
@@ -35,12 +40,57 @@ impl DistortionModel {
         }
     }
 
-    fn free_slots(self) -> &'static [usize] {
-        match self {
-            Self::Standard5 => &[0, 1, 2, 3, 4],
-            Self::Rational8 => &[0, 1, 2, 3, 4, 5, 6, 7],
+    /// The models [`super::run`] chooses among for `n_views` views, simplest first:
+    /// all four from [`RATIONAL_MIN_VIEWS`] on, else the two without rational terms.
+    pub fn candidates(n_views: usize) -> &'static [DistortionModel] {
+        if n_views >= RATIONAL_MIN_VIEWS {
+            &[
+                Self::Standard4,
+                Self::Standard5,
+                Self::Rational6,
+                Self::Rational8,
+            ]
+        } else {
+            &[Self::Standard4, Self::Standard5]
         }
     }
+
+    /// The free intrinsics: fx, fy, cx, cy and these distortion slots (indices in
+    /// the order of [`super::lm::N_INTR`]).
+    pub(crate) fn free_params(self) -> &'static [usize] {
+        match self {
+            Self::Standard4 => &[0, 1, 2, 3, 4, 5, 6, 7],
+            Self::Standard5 => &[0, 1, 2, 3, 4, 5, 6, 7, 8],
+            Self::Rational6 => &[0, 1, 2, 3, 4, 5, 6, 7, 9, 10],
+            Self::Rational8 => &[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11],
+        }
+    }
+
+    /// The name used in reports (`standard4`, `standard5`, `rational6`, `rational8`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Standard4 => "standard4",
+            Self::Standard5 => "standard5",
+            Self::Rational6 => "rational6",
+            Self::Rational8 => "rational8",
+        }
+    }
+}
+
+/// Standard deviations of the fitted intrinsics (zero for fixed terms), from the
+/// LM covariance `σ² (JᵀJ)⁻¹` with `σ²` the residual variance per coordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IntrinsicsSigma {
+    /// σ(fx), pixels.
+    pub fx: f64,
+    /// σ(fy), pixels.
+    pub fy: f64,
+    /// σ(cx), pixels.
+    pub cx: f64,
+    /// σ(cy), pixels.
+    pub cy: f64,
+    /// σ of `[k1, k2, p1, p2, k3, k4, k5, k6]`.
+    pub dist: [f64; 8],
 }
 
 /// The outcome of a calibration.
@@ -48,17 +98,33 @@ impl DistortionModel {
 pub struct IntrinsicsResult {
     /// The fitted camera, ready for `[camera]` in rig.toml.
     pub camera: CameraSpec,
+    /// The distortion terms that were fitted.
+    pub model: DistortionModel,
+    /// Per-parameter standard deviations.
+    pub sigma: IntrinsicsSigma,
     /// RMS reprojection error over all corners, pixels:
     /// `sqrt(Σ |p̂ − p|² / N)` (OpenCV's definition).
     pub rms_px: f64,
-    /// The same per view, in input order.
+    /// The same per view, in view order.
     pub per_view_rms_px: Vec<f64>,
     /// Views used.
     pub n_views: usize,
-    /// Fitted board poses (board → camera, mm), in input order.
+    /// Fitted board poses (board → camera, mm), in view order.
     pub poses: Vec<Pose>,
-    /// Warnings, e.g. images skipped by [`super::run`] because the board was not
-    /// found (one line each, naming the file).
+    /// The corners of each view that were fitted (order of [`object_points`]).
+    pub image_points: Vec<Vec<[f64; 2]>>,
+    /// Residual `projected − observed` of every corner, pixels, per view.
+    pub residuals: Vec<Vec<[f64; 2]>>,
+    /// Names of the views (the image files for [`super::run`], `view K` otherwise).
+    pub view_names: Vec<String>,
+    /// Held-out RMS of each candidate model when the model was chosen by
+    /// [`super::select_model`] (empty otherwise), pixels.
+    pub held_out_rms_px: Vec<(DistortionModel, f64)>,
+    /// Fraction of the sensor (in 8 × 8 cells) that holds corners.
+    pub coverage: f64,
+    /// Warnings: images skipped by [`super::run`] because the board was not found
+    /// (one line each, naming the file), and the reasons the calibration cannot be
+    /// trusted (RMS, worst view, coverage, parameter σ; see [`super::trust`]).
     pub warnings: Vec<String>,
 }
 
@@ -87,23 +153,15 @@ pub fn object_points(cols: usize, rows: usize, square_mm: f64) -> Vec<[f64; 2]> 
         .collect()
 }
 
-/// Calibrates a camera from the corners of `image_points.len()` views of a
-/// `cols × rows` board with `square_mm` squares on a `width × height` sensor.
-///
-/// Zhang's closed form (zero skew) initialises fx, fy, cx, cy (falling back to the
-/// image centre as principal point when the closed form is ill-posed), the poses come
-/// from the homographies, and a joint Levenberg–Marquardt refines fx, fy, cx, cy,
-/// the distortion terms of `model` and all poses. Skew is zero and fx, fy are
-/// independent, as in OpenCV's `calibrateCamera` without flags.
-pub fn calibrate(
+/// The checks every entry point makes on its arguments.
+fn check_args(
     image_points: &[Vec<[f64; 2]>],
     cols: usize,
     rows: usize,
     square_mm: f64,
     width: usize,
     height: usize,
-    model: DistortionModel,
-) -> Result<IntrinsicsResult, IntrinsicsError> {
+) -> Result<(), IntrinsicsError> {
     if cols < 2 || rows < 2 || cols * rows < 4 {
         return Err(IntrinsicsError::InvalidArgument(format!(
             "board must have at least 2x2 inner corners, got {cols}x{rows}"
@@ -140,11 +198,21 @@ pub fn calibrate(
             });
         }
     }
-    let obj = object_points(cols, rows, square_mm);
+    Ok(())
+}
+
+/// A fit: the LM solution for `model` from Zhang's start.
+pub(crate) fn fit(
+    obj: &[[f64; 2]],
+    image_points: &[Vec<[f64; 2]>],
+    width: usize,
+    height: usize,
+    model: DistortionModel,
+) -> Result<Solution, IntrinsicsError> {
     let mut hs = Vec::with_capacity(image_points.len());
     for (v, pts) in image_points.iter().enumerate() {
         hs.push(
-            homography(&obj, pts).ok_or_else(|| IntrinsicsError::Degenerate {
+            homography(obj, pts).ok_or_else(|| IntrinsicsError::Degenerate {
                 reason: format!("view {v}: corners do not define a homography (collinear?)"),
             })?,
         );
@@ -189,30 +257,102 @@ pub fn calibrate(
         height,
     };
     let problem = Problem {
-        obj: &obj,
+        obj,
         views: image_points,
-        free_dist: model.free_slots(),
+        free: model.free_params(),
     };
-    // A first pass with the pinhole model only settles the poses; then the full model.
+    // A pinhole pass settles the poses, then k1 alone (the strongest term, so that
+    // the higher orders start near their basin), then the model.
     let pinhole = Problem {
-        free_dist: &[],
+        free: &[0, 1, 2, 3],
         ..problem
     };
-    let s = pinhole.solve(State { cam, poses });
-    let s = problem.solve(s);
-    let res = problem.residuals(&s);
-    let npts = obj.len();
-    let per_view: Vec<f64> = res
-        .chunks(2 * npts)
-        .map(|c| (c.iter().map(|x| x * x).sum::<f64>() / npts as f64).sqrt())
-        .collect();
-    let rms = (res.iter().map(|x| x * x).sum::<f64>() / (npts * image_points.len()) as f64).sqrt();
-    if !(rms.is_finite() && s.cam.fx > 0.0 && s.cam.fy > 0.0) {
+    let k1_only = Problem {
+        free: &[0, 1, 2, 3, 4],
+        ..problem
+    };
+    let s = pinhole.solve(State { cam, poses }).state;
+    let s = k1_only.solve(s).state;
+    let sol = problem.solve(s);
+    let res = problem.residuals(&sol.state);
+    let rms = (res.iter().map(|x| x * x).sum::<f64>() / (res.len() / 2) as f64).sqrt();
+    if !(rms.is_finite() && sol.state.cam.fx > 0.0 && sol.state.cam.fy > 0.0) {
         return Err(IntrinsicsError::Degenerate {
             reason: format!("the optimisation diverged (rms {rms} px)"),
         });
     }
-    Ok(IntrinsicsResult {
+    Ok(sol)
+}
+
+/// Calibrates a camera from the corners of `image_points.len()` views of a
+/// `cols × rows` board with `square_mm` squares on a `width × height` sensor.
+///
+/// Zhang's closed form (zero skew) initialises fx, fy, cx, cy (falling back to the
+/// image centre as principal point when the closed form is ill-posed), the poses come
+/// from the homographies, and a joint Levenberg–Marquardt (analytic Jacobian, scaled
+/// parameters) refines fx, fy, cx, cy, the distortion terms of `model` and all
+/// poses. Skew is zero and fx, fy are independent, as in OpenCV's `calibrateCamera`
+/// without flags. The result carries each parameter's σ, the residuals and the
+/// trust warnings of [`super::trust::assess`].
+pub fn calibrate(
+    image_points: &[Vec<[f64; 2]>],
+    cols: usize,
+    rows: usize,
+    square_mm: f64,
+    width: usize,
+    height: usize,
+    model: DistortionModel,
+) -> Result<IntrinsicsResult, IntrinsicsError> {
+    let names: Vec<String> = (0..image_points.len()).map(|v| format!("view {v}")).collect();
+    calibrate_named(image_points, &names, cols, rows, square_mm, width, height, model)
+}
+
+/// [`calibrate`] with the views named (in the warnings and the result).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn calibrate_named(
+    image_points: &[Vec<[f64; 2]>],
+    names: &[String],
+    cols: usize,
+    rows: usize,
+    square_mm: f64,
+    width: usize,
+    height: usize,
+    model: DistortionModel,
+) -> Result<IntrinsicsResult, IntrinsicsError> {
+    check_args(image_points, cols, rows, square_mm, width, height)?;
+    let obj = object_points(cols, rows, square_mm);
+    let sol = fit(&obj, image_points, width, height, model)?;
+    let s = &sol.state;
+    let problem = Problem {
+        obj: &obj,
+        views: image_points,
+        free: model.free_params(),
+    };
+    let res = problem.residuals(s);
+    let residuals: Vec<Vec<[f64; 2]>> = res
+        .chunks(2 * obj.len())
+        .map(|c| c.chunks(2).map(|e| [e[0], e[1]]).collect())
+        .collect();
+    let per_view: Vec<f64> = residuals
+        .iter()
+        .map(|v| (v.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / v.len() as f64).sqrt())
+        .collect();
+    let rms = (res.iter().map(|x| x * x).sum::<f64>() / (obj.len() * image_points.len()) as f64)
+        .sqrt();
+    let mut sigma = IntrinsicsSigma::default();
+    if let Some(c) = &sol.covariance {
+        for (k, &i) in model.free_params().iter().enumerate() {
+            let sd = c[(k, k)].max(0.0).sqrt();
+            match i {
+                0 => sigma.fx = sd,
+                1 => sigma.fy = sd,
+                2 => sigma.cx = sd,
+                3 => sigma.cy = sd,
+                _ => sigma.dist[i - 4] = sd,
+            }
+        }
+    }
+    let mut out = IntrinsicsResult {
         camera: CameraSpec {
             width,
             height,
@@ -222,12 +362,22 @@ pub fn calibrate(
             cy: s.cam.cy,
             dist: s.cam.dist,
         },
+        model,
+        sigma,
         rms_px: rms,
         per_view_rms_px: per_view,
         n_views: image_points.len(),
-        poses: s.poses,
+        poses: s.poses.clone(),
+        image_points: image_points.to_vec(),
+        residuals,
+        view_names: names.to_vec(),
+        held_out_rms_px: Vec::new(),
+        coverage: 0.0,
         warnings: Vec::new(),
-    })
+    };
+    out.coverage = super::trust::coverage(&out);
+    out.warnings = super::trust::assess(&out, sol.covariance.as_ref());
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -295,10 +445,17 @@ mod tests {
                 cy: 0.0,
                 dist: [0.0; 8],
             },
+            model: DistortionModel::Standard5,
+            sigma: IntrinsicsSigma::default(),
             rms_px: 0.03125,
             per_view_rms_px: vec![0.01, 0.05, 0.02],
             n_views: 3,
             poses: Vec::new(),
+            image_points: Vec::new(),
+            residuals: Vec::new(),
+            view_names: Vec::new(),
+            held_out_rms_px: Vec::new(),
+            coverage: 0.0,
             warnings: Vec::new(),
         };
         assert_eq!(

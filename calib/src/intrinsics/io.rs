@@ -8,8 +8,10 @@ use std::path::{Path, PathBuf};
 use irfront_core::Image;
 use irfront_core::rig::CameraSpec;
 
+use super::calibrate::calibrate_named;
 use super::{
-    DistortionModel, IntrinsicsError, IntrinsicsResult, calibrate, find_chessboard_corners,
+    DistortionModel, IntrinsicsError, IntrinsicsResult, find_chessboard_corners, object_points,
+    select_model,
 };
 
 fn read_err(path: &Path, reason: impl std::fmt::Display) -> IntrinsicsError {
@@ -180,8 +182,9 @@ pub fn write_camera_toml(path: &Path, cam: &CameraSpec) -> Result<(), Intrinsics
 
 /// `calib intrinsics`: reads every image ([`load_image`]), finds the `cols × rows`
 /// board in it (an image where it is not found is skipped, with a warning naming it
-/// in [`IntrinsicsResult::warnings`]), and calibrates with
-/// [`DistortionModel::default_for`] the number of views found.
+/// and the reason in [`IntrinsicsResult::warnings`]), chooses the distortion model
+/// by held-out residual ([`select_model`] among [`DistortionModel::candidates`];
+/// from 6 views, below that [`DistortionModel::default_for`]) and calibrates.
 ///
 /// Errors: an unreadable image or one of a different size, fewer than
 /// [`super::MIN_VIEWS`] views found, degenerate views.
@@ -194,7 +197,10 @@ pub fn run(
     run_with_model(paths, cols, rows, square_mm, None)
 }
 
-/// [`run`] with the distortion model forced (`None`: the default by view count).
+/// Views from which [`run`] chooses the model by held-out residual.
+pub const SELECT_MIN_VIEWS: usize = 6;
+
+/// [`run`] with the distortion model forced (`None`: chosen as [`run`] does).
 pub fn run_with_model(
     paths: &[PathBuf],
     cols: usize,
@@ -203,6 +209,7 @@ pub fn run_with_model(
     model: Option<DistortionModel>,
 ) -> Result<IntrinsicsResult, IntrinsicsError> {
     let mut views = Vec::new();
+    let mut names = Vec::new();
     let mut warnings = Vec::new();
     let mut size: Option<(usize, usize)> = None;
     for p in paths {
@@ -222,7 +229,10 @@ pub fn run_with_model(
             Some(_) => {}
         }
         match find_chessboard_corners(&img, cols, rows) {
-            Ok(c) => views.push(c),
+            Ok(c) => {
+                views.push(c);
+                names.push(p.display().to_string());
+            }
             Err(e @ IntrinsicsError::BoardNotFound { .. }) => {
                 warnings.push(format!("skipped {}", e.with_path(p)));
             }
@@ -236,8 +246,21 @@ pub fn run_with_model(
             got: views.len(),
         });
     }
-    let model = model.unwrap_or(DistortionModel::default_for(views.len()));
-    let mut res = calibrate(&views, cols, rows, square_mm, w, h, model)?;
+    let obj = object_points(cols, rows, square_mm);
+    let (model, held_out) = match model {
+        Some(m) => (m, Vec::new()),
+        None if views.len() >= SELECT_MIN_VIEWS => select_model(
+            &obj,
+            &views,
+            w,
+            h,
+            DistortionModel::candidates(views.len()),
+        )?,
+        None => (DistortionModel::default_for(views.len()), Vec::new()),
+    };
+    let mut res = calibrate_named(&views, &names, cols, rows, square_mm, w, h, model)?;
+    res.held_out_rms_px = held_out;
+    warnings.append(&mut res.warnings);
     res.warnings = warnings;
     Ok(res)
 }

@@ -1,12 +1,22 @@
 //! Joint Levenberg–Marquardt refinement of intrinsics, distortion and all board
 //! poses, minimising the summed squared reprojection error (as OpenCV's
-//! `calibrateCamera`). Jacobian: analytic for fx, fy, cx, cy; central differences
-//! (step 1e-6, relative for translations) for the distortion terms and the six pose
-//! parameters of each view. Each view's residuals depend only on the intrinsics and
-//! its own pose, so `JᵀJ` is assembled from per-view blocks and the dense `J` is
-//! never formed. Marquardt scaling (damping ∝ diag JᵀJ); stops when a step gains
-//! less than [`REL_TOL`] of the cost (30 views, rational model: ≈ 0.15 s; the
-//! long tail below 1e-11 moved K by < 1e-4 px and took 3× longer).
+//! `calibrateCamera`).
+//!
+//! - The Jacobian is analytic throughout: fx, fy, cx, cy and the eight distortion
+//!   coefficients by the chain rule through OpenCV's model, the pose through
+//!   [`CameraModel::project_with_jacobians`] (Rodrigues derivative).
+//! - Any subset of the twelve intrinsics may be free (the others stay at their
+//!   value): fixing k3..k6 or the rational terms is how [`super::calibrate`] keeps
+//!   them from running away, and with none free the same code fits poses alone
+//!   (held-out views).
+//! - Conditioning: the normal equations are solved with Jacobi column scaling
+//!   (every parameter measured in units of its own influence on the residuals), so
+//!   fx (~10³ px) and k6 (which multiplies r⁶ ~ 10⁻³) are equally well resolved,
+//!   and Marquardt damping ∝ diag JᵀJ on the scaled system.
+//! - Each view's residuals depend only on the intrinsics and its own pose, so `JᵀJ`
+//!   is assembled from per-view blocks; the dense `J` is never formed.
+//!
+//! Stops when a step gains less than [`REL_TOL`] of the cost.
 
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
@@ -15,16 +25,72 @@ use nalgebra::{DMatrix, DVector, Vector3};
 /// Maximum LM iterations.
 const MAX_ITERS: usize = 500;
 /// Stop when a step lowers the cost by less than this fraction.
-const REL_TOL: f64 = 1e-11;
+const REL_TOL: f64 = 1e-12;
+/// The intrinsics in parameter order: fx, fy, cx, cy, then `dist[0..8]`.
+pub(crate) const N_INTR: usize = 12;
+
+/// Intrinsic parameter `i` of `cam` (order of [`N_INTR`]).
+#[cfg(test)]
+pub(crate) fn intr_get(cam: &CameraModel, i: usize) -> f64 {
+    match i {
+        0 => cam.fx,
+        1 => cam.fy,
+        2 => cam.cx,
+        3 => cam.cy,
+        _ => cam.dist[i - 4],
+    }
+}
+
+fn intr_add(cam: &mut CameraModel, i: usize, d: f64) {
+    match i {
+        0 => cam.fx += d,
+        1 => cam.fy += d,
+        2 => cam.cx += d,
+        3 => cam.cy += d,
+        _ => cam.dist[i - 4] += d,
+    }
+}
+
+/// `∂(u, v)/∂(fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6)` at normalised
+/// undistorted `(x, y)`.
+pub(crate) fn intrinsics_jacobian_at(cam: &CameraModel, x: f64, y: f64) -> [[f64; N_INTR]; 2] {
+    let [k1, k2, _, _, k3, k4, k5, k6] = cam.dist;
+    let (r2, xy) = (x * x + y * y, x * y);
+    let (r4, r6) = (r2 * r2, r2 * r2 * r2);
+    let a = 1.0 + k1 * r2 + k2 * r4 + k3 * r6;
+    let b = 1.0 + k4 * r2 + k5 * r4 + k6 * r6;
+    let (xd, yd) = cam.distort_normalized(x, y);
+    let (fx, fy) = (cam.fx, cam.fy);
+    // ∂radial/∂k: numerator terms r^n / b, denominator terms −a r^n / b².
+    let dn = [r2 / b, r4 / b, r6 / b];
+    let dd = [-a * r2 / (b * b), -a * r4 / (b * b), -a * r6 / (b * b)];
+    let mut j = [[0.0; N_INTR]; 2];
+    j[0][0] = xd;
+    j[0][2] = 1.0;
+    j[1][1] = yd;
+    j[1][3] = 1.0;
+    // k1, k2, k3 at dist slots 0, 1, 4; k4, k5, k6 at 5, 6, 7.
+    for (slot, d) in [(0usize, dn[0]), (1, dn[1]), (4, dn[2]), (5, dd[0]), (6, dd[1]), (7, dd[2])] {
+        j[0][4 + slot] = fx * x * d;
+        j[1][4 + slot] = fy * y * d;
+    }
+    // p1, p2.
+    j[0][4 + 2] = fx * 2.0 * xy;
+    j[1][4 + 2] = fy * (r2 + 2.0 * y * y);
+    j[0][4 + 3] = fx * (r2 + 2.0 * x * x);
+    j[1][4 + 3] = fy * 2.0 * xy;
+    j
+}
 
 /// The problem: board points (Z = 0) and the observed pixels of each view.
+#[derive(Clone, Copy)]
 pub(crate) struct Problem<'a> {
     /// Board points, mm.
     pub obj: &'a [[f64; 2]],
     /// Observed pixels per view, same order as `obj`.
     pub views: &'a [Vec<[f64; 2]>],
-    /// Distortion slots that are free (indices into `[k1 … k6]`).
-    pub free_dist: &'a [usize],
+    /// Free intrinsics (indices in the order of [`N_INTR`]).
+    pub free: &'a [usize],
 }
 
 /// The state: camera and poses.
@@ -34,13 +100,20 @@ pub(crate) struct State {
     pub poses: Vec<Pose>,
 }
 
-impl Problem<'_> {
-    fn n_intr(&self) -> usize {
-        4 + self.free_dist.len()
-    }
+/// The outcome of [`Problem::solve`].
+#[derive(Debug, Clone)]
+pub(crate) struct Solution {
+    /// The refined state.
+    pub state: State,
+    /// Covariance of the free intrinsics (order of [`Problem::free`]), from
+    /// `σ² (JᵀJ)⁻¹` with `σ²` the residual variance per coordinate; `None` when
+    /// `JᵀJ` is singular or there are no degrees of freedom left.
+    pub covariance: Option<DMatrix<f64>>,
+}
 
+impl Problem<'_> {
     fn n_params(&self) -> usize {
-        self.n_intr() + 6 * self.views.len()
+        self.free.len() + 6 * self.views.len()
     }
 
     /// Residuals `projected − observed` of view `v` appended to `out`
@@ -62,6 +135,7 @@ impl Problem<'_> {
         }
     }
 
+    /// All residuals, view after view (x then y per corner).
     pub(crate) fn residuals(&self, s: &State) -> Vec<f64> {
         let mut out = Vec::with_capacity(2 * self.obj.len() * self.views.len());
         for (v, pose) in s.poses.iter().enumerate() {
@@ -72,14 +146,10 @@ impl Problem<'_> {
 
     fn apply_step(&self, s: &State, d: &DVector<f64>) -> State {
         let mut n = s.clone();
-        n.cam.fx += d[0];
-        n.cam.fy += d[1];
-        n.cam.cx += d[2];
-        n.cam.cy += d[3];
-        for (k, &slot) in self.free_dist.iter().enumerate() {
-            n.cam.dist[slot] += d[4 + k];
+        for (k, &i) in self.free.iter().enumerate() {
+            intr_add(&mut n.cam, i, d[k]);
         }
-        let b = self.n_intr();
+        let b = self.free.len();
         for (v, p) in n.poses.iter_mut().enumerate() {
             let o = b + 6 * v;
             p.rvec += Vector3::new(d[o], d[o + 1], d[o + 2]);
@@ -88,61 +158,29 @@ impl Problem<'_> {
         n
     }
 
-    /// The Jacobian block of view `v`: `2n × (n_intr + 6)`, intrinsics then the
+    /// The Jacobian block of view `v`: `2n × (n_free + 6)`, free intrinsics then the
     /// view's own pose (the rest of its row is zero).
-    fn view_jacobian(
-        &self,
-        s: &State,
-        v: usize,
-        rp: &mut Vec<f64>,
-        rm: &mut Vec<f64>,
-    ) -> DMatrix<f64> {
-        let npts = self.obj.len();
-        let ni = self.n_intr();
-        let mut j = DMatrix::zeros(2 * npts, ni + 6);
+    fn view_jacobian(&self, s: &State, v: usize) -> DMatrix<f64> {
+        let nf = self.free.len();
+        let mut j = DMatrix::zeros(2 * self.obj.len(), nf + 6);
         let cam = &s.cam;
         let pose = &s.poses[v];
-        // Intrinsics: analytic.
-        let r = pose.rotation();
+        let rj = pose.rotation_jacobian();
         for (k, o) in self.obj.iter().enumerate() {
-            let pc = r * Vector3::new(o[0], o[1], 0.0) + pose.t;
-            if pc.z <= 1e-9 {
+            let pm = Vector3::new(o[0], o[1], 0.0);
+            let pc = rj.r * pm + pose.t;
+            let Some(pj) = cam.project_with_rotation_jacobian(&rj, &pose.t, &pm) else {
                 continue;
-            }
-            let (xd, yd) = cam.distort_normalized(pc.x / pc.z, pc.y / pc.z);
-            j[(2 * k, 0)] = xd;
-            j[(2 * k, 2)] = 1.0;
-            j[(2 * k + 1, 1)] = yd;
-            j[(2 * k + 1, 3)] = 1.0;
-        }
-        // Distortion and pose: central differences.
-        let tscale = pose.t.norm().max(1.0);
-        for c in 0..self.free_dist.len() + 6 {
-            let (mut cp, mut cm) = (*cam, *cam);
-            let (mut pp, mut pm) = (*pose, *pose);
-            let h;
-            if c < self.free_dist.len() {
-                h = 1e-6;
-                cp.dist[self.free_dist[c]] += h;
-                cm.dist[self.free_dist[c]] -= h;
-            } else {
-                let q = c - self.free_dist.len();
-                if q < 3 {
-                    h = 1e-6;
-                    pp.rvec[q] += h;
-                    pm.rvec[q] -= h;
-                } else {
-                    h = 1e-6 * tscale;
-                    pp.t[q - 3] += h;
-                    pm.t[q - 3] -= h;
+            };
+            let ji = intrinsics_jacobian_at(cam, pc.x / pc.z, pc.y / pc.z);
+            for row in 0..2 {
+                for (c, &i) in self.free.iter().enumerate() {
+                    j[(2 * k + row, c)] = ji[row][i];
                 }
-            }
-            rp.clear();
-            rm.clear();
-            self.view_residuals(&cp, &pp, v, rp);
-            self.view_residuals(&cm, &pm, v, rm);
-            for i in 0..2 * npts {
-                j[(i, 4 + c)] = (rp[i] - rm[i]) / (2.0 * h);
+                for c in 0..3 {
+                    j[(2 * k + row, nf + c)] = pj.d_rvec[(row, c)];
+                    j[(2 * k + row, nf + 3 + c)] = pj.d_t[(row, c)];
+                }
             }
         }
         j
@@ -151,23 +189,21 @@ impl Problem<'_> {
     /// `JᵀJ` and `Jᵀr`, assembled from the per-view blocks (the pose columns of
     /// different views never overlap, so the dense `J` is never formed).
     fn normal_equations(&self, s: &State, r: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
-        let ni = self.n_intr();
+        let nf = self.free.len();
         let np = self.n_params();
         let npts = self.obj.len();
         let mut a = DMatrix::zeros(np, np);
         let mut g = DVector::zeros(np);
-        let (mut rp, mut rm) = (Vec::new(), Vec::new());
         for v in 0..self.views.len() {
-            let jv = self.view_jacobian(s, v, &mut rp, &mut rm);
+            let jv = self.view_jacobian(s, v);
             let rv = r.rows(2 * v * npts, 2 * npts);
             let jtj = jv.transpose() * &jv;
             let jtr = jv.transpose() * rv;
-            let o = ni + 6 * v;
-            // Map block column index → global parameter index.
-            let map = |c: usize| if c < ni { c } else { o + c - ni };
-            for c1 in 0..ni + 6 {
+            let o = nf + 6 * v;
+            let map = |c: usize| if c < nf { c } else { o + c - nf };
+            for c1 in 0..nf + 6 {
                 g[map(c1)] += jtr[c1];
-                for c2 in 0..ni + 6 {
+                for c2 in 0..nf + 6 {
                     a[(map(c1), map(c2))] += jtj[(c1, c2)];
                 }
             }
@@ -175,24 +211,37 @@ impl Problem<'_> {
         (a, g)
     }
 
-    /// Runs LM from `s`; returns the refined state.
-    pub(crate) fn solve(&self, mut s: State) -> State {
+    /// Runs LM from `s`.
+    pub(crate) fn solve(&self, mut s: State) -> Solution {
+        let np = self.n_params();
         let mut r = DVector::from_vec(self.residuals(&s));
         let mut cost = r.norm_squared();
         let mut lambda = 1e-3;
         for _ in 0..MAX_ITERS {
             let (jtj, g) = self.normal_equations(&s, &r);
+            // Jacobi scaling: D⁻¹ JᵀJ D⁻¹ has a unit diagonal.
+            let dinv: Vec<f64> = (0..np)
+                .map(|i| 1.0 / jtj[(i, i)].max(1e-300).sqrt())
+                .collect();
+            let mut scaled = jtj.clone();
+            for i in 0..np {
+                for k in 0..np {
+                    scaled[(i, k)] *= dinv[i] * dinv[k];
+                }
+            }
+            let gs = DVector::from_iterator(np, (0..np).map(|i| g[i] * dinv[i]));
             let mut improved = false;
             while lambda < 1e12 {
-                let mut a = jtj.clone();
-                for i in 0..a.nrows() {
-                    a[(i, i)] += lambda * jtj[(i, i)].max(1e-12);
+                let mut a = scaled.clone();
+                for i in 0..np {
+                    a[(i, i)] += lambda;
                 }
                 let Some(ch) = a.cholesky() else {
                     lambda *= 10.0;
                     continue;
                 };
-                let d = -ch.solve(&g);
+                let ds = -ch.solve(&gs);
+                let d = DVector::from_iterator(np, (0..np).map(|i| ds[i] * dinv[i]));
                 let ns = self.apply_step(&s, &d);
                 let nr = DVector::from_vec(self.residuals(&ns));
                 let nc = nr.norm_squared();
@@ -201,7 +250,7 @@ impl Problem<'_> {
                     s = ns;
                     r = nr;
                     cost = nc;
-                    lambda = (lambda / 10.0).max(1e-12);
+                    lambda = (lambda / 10.0).max(1e-15);
                     improved = rel > REL_TOL;
                     break;
                 }
@@ -211,6 +260,72 @@ impl Problem<'_> {
                 break;
             }
         }
-        s
+        let covariance = self.covariance(&s, &r);
+        Solution {
+            state: s,
+            covariance,
+        }
+    }
+
+    /// `σ² (JᵀJ)⁻¹` restricted to the free intrinsics (a scaled inverse, so that
+    /// the badly scaled columns do not spoil it).
+    fn covariance(&self, s: &State, r: &DVector<f64>) -> Option<DMatrix<f64>> {
+        let nf = self.free.len();
+        let np = self.n_params();
+        let dof = r.len().checked_sub(np).filter(|&d| d > 0)?;
+        let (jtj, _) = self.normal_equations(s, r);
+        let dinv: Vec<f64> = (0..np)
+            .map(|i| 1.0 / jtj[(i, i)].max(1e-300).sqrt())
+            .collect();
+        let mut scaled = jtj;
+        for i in 0..np {
+            for k in 0..np {
+                scaled[(i, k)] *= dinv[i] * dinv[k];
+            }
+        }
+        let inv = scaled.cholesky()?.inverse();
+        let s2 = r.norm_squared() / dof as f64;
+        let mut c = DMatrix::zeros(nf, nf);
+        for i in 0..nf {
+            for k in 0..nf {
+                c[(i, k)] = s2 * inv[(i, k)] * dinv[i] * dinv[k];
+            }
+        }
+        Some(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intrinsics_jacobian_matches_central_differences() {
+        let cam = CameraModel {
+            fx: 1000.0,
+            fy: 990.0,
+            cx: 320.0,
+            cy: 250.0,
+            dist: [-0.35, 0.16, 6e-4, -4e-4, -0.04, 0.05, 0.02, 0.01],
+            width: 640,
+            height: 512,
+        };
+        let (x, y) = (0.31, -0.22);
+        let j = intrinsics_jacobian_at(&cam, x, y);
+        for i in 0..N_INTR {
+            let h = 1e-6 * intr_get(&cam, i).abs().max(1.0);
+            let (mut cp, mut cm) = (cam, cam);
+            intr_add(&mut cp, i, h);
+            intr_add(&mut cm, i, -h);
+            let (up, um) = (cp.normalized_to_pixel(x, y), cm.normalized_to_pixel(x, y));
+            for row in 0..2 {
+                let num = (up[row] - um[row]) / (2.0 * h);
+                assert!(
+                    (num - j[row][i]).abs() < 1e-6 * num.abs().max(1.0),
+                    "param {i} row {row}: {num} vs {}",
+                    j[row][i]
+                );
+            }
+        }
     }
 }

@@ -34,14 +34,22 @@ mod io;
 mod lattice;
 mod lm;
 mod saddle;
+mod select;
 mod subpix;
 mod symmetry;
 pub mod synth;
+pub mod synth_set;
+pub mod trust;
 mod zhang;
 
 pub use calibrate::{
-    DistortionModel, IntrinsicsResult, MIN_VIEWS, RATIONAL_MIN_VIEWS, calibrate, object_points,
+    DistortionModel, IntrinsicsResult, IntrinsicsSigma, MIN_VIEWS, RATIONAL_MIN_VIEWS, calibrate,
+    object_points,
 };
 pub use detect::find_chessboard_corners;
 pub use error::IntrinsicsError;
-pub use io::{camera_toml, load_image, parse_board_size, run, run_with_model, write_camera_toml};
+pub use io::{
+    SELECT_MIN_VIEWS, camera_toml, load_image, parse_board_size, run, run_with_model,
+    write_camera_toml,
+};
+pub use select::{FOLDS, TIE_FRACTION, held_out_rms, select_model};

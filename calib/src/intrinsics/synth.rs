@@ -33,6 +33,9 @@ pub struct BoardRender {
     pub noise_sigma: f32,
     /// Noise seed.
     pub seed: u64,
+    /// Uneven heating: change of the light-square level per mm along the board's
+    /// x and y axes (the dark squares follow at the same fraction of contrast).
+    pub light_slope: [f32; 2],
 }
 
 impl Default for BoardRender {
@@ -48,6 +51,7 @@ impl Default for BoardRender {
             blur_sigma: 0.0,
             noise_sigma: 0.0,
             seed: 1,
+            light_slope: [0.0, 0.0],
         }
     }
 }
@@ -63,15 +67,15 @@ pub fn true_corners(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Vec<[f64
 
 /// A small xorshift generator with Box–Muller normals (no dependency needed for
 /// test noise).
-struct Rng(u64);
+pub(crate) struct Rng(pub(crate) u64);
 impl Rng {
-    fn next_f64(&mut self) -> f64 {
+    pub(crate) fn next_f64(&mut self) -> f64 {
         self.0 ^= self.0 << 13;
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
         ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
-    fn normal(&mut self) -> f64 {
+    pub(crate) fn normal(&mut self) -> f64 {
         let (u, v) = (self.next_f64(), self.next_f64());
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }
@@ -98,18 +102,26 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
     let s = r.square_mm;
     let (x_lo, x_hi) = (-s, r.cols as f64 * s);
     let (y_lo, y_hi) = (-s, r.rows as f64 * s);
-    let level = |bx: f64, by: f64| -> f32 {
+    // Dark squares of low emissivity see the plate's heating only in part.
+    let dark_share = if r.light != r.background {
+        ((r.dark - r.background) / (r.light - r.background)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    // (class, level): class 0 background, 1 margin, 2 dark, 3 light square.
+    let level = |bx: f64, by: f64| -> (u8, f32) {
         if bx < x_lo - s || bx > x_hi + s || by < y_lo - s || by > y_hi + s {
-            return r.background;
+            return (0, r.background);
         }
+        let shade = r.light_slope[0] * bx as f32 + r.light_slope[1] * by as f32;
         if bx < x_lo || bx > x_hi || by < y_lo || by > y_hi {
-            return r.light;
+            return (1, r.light + shade);
         }
         let (i, j) = ((bx / s).floor() as i64, (by / s).floor() as i64);
         if (i + j).rem_euclid(2) == 0 {
-            r.dark
+            (2, r.dark + shade * dark_share)
         } else {
-            r.light
+            (3, r.light + shade)
         }
     };
     // `ss²` samples on an n-rooks pattern (every sample at a distinct x and a
@@ -136,12 +148,16 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
                     if c[0].is_finite() && b.z > 0.0 {
                         level(b.x / b.z, b.y / b.z)
                     } else {
-                        r.background
+                        (0, r.background)
                     }
                 };
-                let l00 = at(c00);
-                if [c10, c01, c11].iter().all(|&c| at(c) == l00) {
-                    *out = l00;
+                let l = [at(c00), at(c10), at(c01), at(c11)];
+                if l.iter().all(|v| v.0 == l[0].0) {
+                    *out = if l.iter().all(|v| v.1 == l[0].1) {
+                        l[0].1
+                    } else {
+                        0.25 * (l[0].1 + l[1].1 + l[2].1 + l[3].1)
+                    };
                     continue;
                 }
                 let mut acc = 0.0f32;
@@ -154,7 +170,7 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
                         + (c01[1] * (1.0 - fx) + c11[1] * fx) * fy;
                     let b = hinv * Vector3::new(xn, yn, 1.0);
                     acc += if xn.is_finite() && b.z > 0.0 {
-                        level(b.x / b.z, b.y / b.z)
+                        level(b.x / b.z, b.y / b.z).1
                     } else {
                         r.background
                     };
