@@ -63,13 +63,14 @@ fn opencv(dir: &Path, c: &IrSetConfig) -> Cv {
 /// `pts`, pixels.
 fn displacement_error(est: &CameraModel, truth: &CameraModel, pts: &[[f64; 2]]) -> f64 {
     let disp = |c: &CameraModel, p: [f64; 2]| {
-        let (x, y) = c.undistort_pixel(p[0], p[1]).unwrap();
-        [p[0] - (c.fx * x + c.cx), p[1] - (c.fy * y + c.cy)]
+        c.undistort_pixel(p[0], p[1])
+            .map(|(x, y)| [p[0] - (c.fx * x + c.cx), p[1] - (c.fy * y + c.cy)])
     };
     pts.iter()
-        .map(|&p| {
-            let (a, b) = (disp(est, p), disp(truth, p));
-            (a[0] - b[0]).hypot(a[1] - b[1])
+        .map(|&p| match (disp(est, p), disp(truth, p)) {
+            (Some(a), Some(b)) => (a[0] - b[0]).hypot(a[1] - b[1]),
+            // The estimate's distortion folds over: no undistortion there.
+            _ => f64::INFINITY,
         })
         .fold(0.0, f64::max)
 }
@@ -98,7 +99,10 @@ struct Outcome {
     corner_rms: f64,
 }
 
-fn compare(tag: &str, c: &IrSetConfig) {
+/// Runs both on the set `c`; returns what failed (empty: all of the issue's
+/// criteria hold; `strict`: each of fx, fy, cx, cy at least as close to the truth
+/// as OpenCV's) and both sides' errors of fx, fy, cx, cy.
+fn compare(tag: &str, c: &IrSetConfig, strict: bool) -> (Vec<String>, [f64; 4], [f64; 4]) {
     let dir = std::env::temp_dir().join(format!("irfront-peer-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let set = ir_set(c);
@@ -170,33 +174,101 @@ fn compare(tag: &str, c: &IrSetConfig) {
         "distortion px     {:>9.4}   {:>9.4}   (largest displacement error, covered area)",
         ours.disp, theirs.disp
     );
+    println!(
+        "irfront σ: fx {:.3} fy {:.3} cx {:.3} cy {:.3} px; coverage {:.0} %",
+        r.sigma.fx,
+        r.sigma.fy,
+        r.sigma.cx,
+        r.sigma.cy,
+        100.0 * r.coverage
+    );
     println!("model {}; held-out {:?}", r.model.name(), r.held_out_rms_px);
     for w in &r.warnings {
         println!("warning: {w}");
     }
+    let mut fail = Vec::new();
     for v in &theirs.used {
-        assert!(ours.used.contains(v), "{tag}: OpenCV used view {v}, irfront did not");
+        if !ours.used.contains(v) {
+            fail.push(format!("OpenCV used view {v}, irfront did not"));
+        }
     }
-    assert!(ours.rms <= theirs.rms, "{tag}: RMS {} > OpenCV's {}", ours.rms, theirs.rms);
+    if ours.rms > theirs.rms {
+        fail.push(format!("RMS {} > OpenCV's {}", ours.rms, theirs.rms));
+    }
     for i in 0..2 {
-        assert!((ours.k[i] / tk[i] - 1.0).abs() < 5e-4, "{tag}: f{i} {:?}", ours.k);
-        assert!((ours.k[i + 2] - tk[i + 2]).abs() < 1.0, "{tag}: c{i} {:?}", ours.k);
+        if (ours.k[i] / tk[i] - 1.0).abs() >= 5e-4 {
+            fail.push(format!("f{i} {} vs truth {} (> 0.05 %)", ours.k[i], tk[i]));
+        }
+        if (ours.k[i + 2] - tk[i + 2]).abs() >= 1.0 {
+            fail.push(format!("c{i} {} vs truth {} (> 1 px)", ours.k[i + 2], tk[i + 2]));
+        }
     }
-    for i in 0..4 {
-        assert!(
-            (ours.k[i] - tk[i]).abs() <= (theirs.k[i] - tk[i]).abs(),
-            "{tag}: parameter {i}: irfront {} OpenCV {} truth {}",
-            ours.k[i],
-            theirs.k[i],
-            tk[i]
-        );
+    for (i, n) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
+        if strict && (ours.k[i] - tk[i]).abs() > (theirs.k[i] - tk[i]).abs() {
+            fail.push(format!(
+                "{n}: irfront {} further from the truth {} than OpenCV {}",
+                ours.k[i], tk[i], theirs.k[i]
+            ));
+        }
     }
-    assert!(ours.disp < 0.1, "{tag}: distortion displacement {}", ours.disp);
-    assert!(ours.corner_rms <= 0.03, "{tag}: corner RMS {}", ours.corner_rms);
+    if ours.disp >= 0.1 {
+        fail.push(format!("distortion displacement {} px", ours.disp));
+    }
+    if ours.corner_rms > 0.03 {
+        fail.push(format!("corner RMS {} px", ours.corner_rms));
+    }
     let _ = std::fs::remove_dir_all(&dir);
+    let err = |k: &[f64; 4]| std::array::from_fn(|i| k[i] - tk[i]);
+    (
+        fail.into_iter().map(|f| format!("{tag}: {f}")).collect(),
+        err(&ours.k),
+        err(&theirs.k),
+    )
 }
 
 #[test]
 fn issue_12_set_is_calibrated_at_least_as_well_as_opencv() {
-    compare("issue12", &IrSetConfig::default());
+    let (f, _, _) = compare("issue12", &IrSetConfig::default(), true);
+    assert!(f.is_empty(), "{f:#?}");
+}
+
+/// More sets (IRFRONT_SLOW=1): other seeds, sharper and blurrier optics, a board
+/// partly outside the image in each (skipped with its reason; OpenCV skips it
+/// too). Every criterion per set, except that "at least as close to the truth as
+/// OpenCV" is judged over the sets (the RMS of each parameter's error): when both
+/// are within a fraction of a σ of the truth, which one is closer on one set is a
+/// coin toss.
+#[test]
+fn many_sets_are_calibrated_at_least_as_well_as_opencv() {
+    if std::env::var("IRFRONT_SLOW").is_err() {
+        return;
+    }
+    let sets = std::env::var("IRFRONT_PEER_SETS")
+        .unwrap_or("1:0.35,2:0.5,3:0.8,4:0.5,5:0.6,6:0.4".into());
+    let mut fail = Vec::new();
+    let (mut so, mut st, mut n) = ([0.0f64; 4], [0.0f64; 4], 0.0);
+    for item in sets.split(',') {
+        let (seed, blur) = item.split_once(':').unwrap();
+        let c = IrSetConfig {
+            seed: seed.parse().unwrap(),
+            blur_sigma: blur.parse().unwrap(),
+            n_partial: 1,
+            ..IrSetConfig::default()
+        };
+        let (f, eo, et) = compare(&format!("seed{seed}-blur{blur}"), &c, false);
+        fail.extend(f);
+        for i in 0..4 {
+            so[i] += eo[i] * eo[i];
+            st[i] += et[i] * et[i];
+        }
+        n += 1.0;
+    }
+    for (i, name) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
+        let (o, t) = ((so[i] / n).sqrt(), (st[i] / n).sqrt());
+        println!("{name}: RMS error over the sets irfront {o:.4} px, OpenCV {t:.4} px");
+        if o > t {
+            fail.push(format!("{name}: RMS error over the sets {o} > OpenCV's {t}"));
+        }
+    }
+    assert!(fail.is_empty(), "{fail:#?}");
 }

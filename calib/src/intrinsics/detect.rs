@@ -20,6 +20,39 @@ const SUBPIX_SIGMA: f64 = 1.0;
 const USE_SYMMETRY: bool = true;
 /// Seeds tried, strongest first.
 const MAX_SEEDS: usize = 12;
+/// Farthest the gradient-orthogonality stage may move a saddle candidate, pixels.
+const MAX_STAGE_ONE_WALK_PX: f64 = 2.0;
+
+/// The refinement window's half-size at corner `k` of the ordered lattice `pts`:
+/// half the smallest height of the four parallelograms (squares) around it, so the
+/// window holds the two edges through the corner and nothing of the squares'
+/// far sides, however foreshortened or acute the squares are; 2..=16 px.
+fn window_half(pts: &[[f64; 2]], cols: usize, rows: usize, k: usize) -> usize {
+    let (r, c) = ((k / cols) as i64, (k % cols) as i64);
+    let p = pts[k];
+    let at = |rr: i64, cc: i64| {
+        (rr >= 0 && cc >= 0 && (rr as usize) < rows && (cc as usize) < cols)
+            .then(|| pts[rr as usize * cols + cc as usize])
+    };
+    let mut h = f64::MAX;
+    for (dr, dc) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
+        // The step along one axis and the two steps along the other around it.
+        let Some(a) = at(r + dr, c + dc) else {
+            continue;
+        };
+        let a = [a[0] - p[0], a[1] - p[1]];
+        let la = a[0].hypot(a[1]);
+        h = h.min(la);
+        for (er, ec) in [(dc, dr), (-dc, -dr)] {
+            if let Some(b) = at(r + er, c + ec) {
+                let b = [b[0] - p[0], b[1] - p[1]];
+                let area = (a[0] * b[1] - a[1] * b[0]).abs();
+                h = h.min(area / la.max(1e-9));
+            }
+        }
+    }
+    ((0.5 * h).round() as usize).clamp(2, 16)
+}
 
 fn not_found(cols: usize, rows: usize, reason: String) -> IntrinsicsError {
     IntrinsicsError::BoardNotFound {
@@ -60,7 +93,10 @@ pub fn find_chessboard_corners(
         return Err(not_found(
             cols,
             rows,
-            format!("only {} corner candidates, need {n}", cand.len()),
+            format!(
+                "only {} corner candidates, need {n} (board partly outside the image, hidden, or too small/blurred)",
+                cand.len()
+            ),
         ));
     }
     let mut best_size = 0;
@@ -87,27 +123,14 @@ pub fn find_chessboard_corners(
     let pts: Vec<[f64; 2]> = idx.iter().map(|&k| cand[k].p).collect();
     let mut out = Vec::with_capacity(n);
     for (k, &p) in pts.iter().enumerate() {
-        let (r, c) = (k / cols, k % cols);
-        let mut spacing = f64::MAX;
-        for (dr, dc) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
-            let (rr, cc) = (r as i64 + dr, c as i64 + dc);
-            if rr >= 0 && cc >= 0 && (rr as usize) < rows && (cc as usize) < cols {
-                let q = pts[rr as usize * cols + cc as usize];
-                spacing = spacing.min((q[0] - p[0]).hypot(q[1] - p[1]));
-            }
-        }
-        let half = ((0.5 * spacing).round() as usize).clamp(2, 16);
-        let q = refine(&gx, &gy, p, half).ok_or_else(|| {
-            not_found(
-                cols,
-                rows,
-                format!(
-                    "sub-pixel refinement failed at corner {k} ({:.1}, {:.1})",
-                    p[0], p[1]
-                ),
-            )
-        })?;
-        // Second stage: point symmetry (lower noise); keep stage one if it fails.
+        let half = window_half(&pts, cols, rows, k);
+        // Stage one, gradient orthogonality, may slide along an edge where the
+        // squares are thin and acute (a board tilted 60°): the saddle candidate is
+        // within ~1 px, so a longer walk is discarded.
+        let q = refine(&gx, &gy, p, half)
+            .filter(|q| (q[0] - p[0]).hypot(q[1] - p[1]) <= MAX_STAGE_ONE_WALK_PX)
+            .unwrap_or(p);
+        // Stage two: point symmetry (lower noise); keep stage one if it fails.
         let q = if USE_SYMMETRY {
             refine_symmetric(&sm, &gx, &gy, q, half).unwrap_or(q)
         } else {

@@ -91,7 +91,7 @@ impl Default for IrSetConfig {
             n_views: 12,
             n_partial: 0,
             max_tilt_deg: 60.0,
-            edge_margin_px: 8.0,
+            edge_margin_px: 10.0,
             plate_c: 35.0,
             room_c: 20.0,
             emissivity_light: 0.95,
@@ -104,7 +104,9 @@ impl Default for IrSetConfig {
             offset_nu_counts: 25.0,
             vignetting: 0.25,
             noise_counts: 6.0,
-            supersample: 5,
+            // 10² samples per edge pixel: the rendered corners are exact to ~0.01 px
+            // (5² leaves ~0.015 px of sampling error in the truth itself).
+            supersample: 10,
             seed: 12,
         }
     }
@@ -204,7 +206,13 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
         let tilt = c.max_tilt_deg.to_radians() * (0.35 + 0.65 * ((frac * 7.3).fract()));
         let tilt = if k % 2 == 0 { tilt } else { -tilt };
         let axis = std::f64::consts::PI * rng.next_f64();
-        let roll = std::f64::consts::TAU * rng.next_f64();
+        // Off-centre views keep the board's edges roughly along the image's (within
+        // ±12°), so that its outer corners reach into the image corners.
+        let roll = if reg == [0.0, 0.0] {
+            std::f64::consts::TAU * rng.next_f64()
+        } else {
+            std::f64::consts::FRAC_PI_2 * (k % 4) as f64 + (24.0 * rng.next_f64() - 12.0).to_radians()
+        };
         // A view filling 50..85 % of the image diagonal when fronto-parallel.
         let fill = 0.5 + 0.35 * rng.next_f64();
         let mut z = cam.fx * diag / (fill * w.hypot(h));

@@ -22,6 +22,8 @@ pub const WORST_VIEW_FLOOR_PX: f64 = 0.1;
 pub const COVERAGE_CELLS: usize = 8;
 /// Fraction of the coverage cells that must hold corners.
 pub const MIN_COVERAGE: f64 = 0.5;
+/// Warn when this many of the sensor's four corner cells hold no corner.
+pub const MIN_EMPTY_CORNER_CELLS: usize = 2;
 /// Largest relative σ of fx or fy.
 pub const MAX_REL_SIGMA_F: f64 = 0.002;
 /// Largest σ of cx or cy, px.
@@ -122,7 +124,7 @@ pub fn assess(r: &IntrinsicsResult, cov: Option<&DMatrix<f64>>) -> Vec<String> {
         .filter(|(_, c)| !c)
         .map(|(n, _)| *n)
         .collect();
-    if !missing.is_empty() {
+    if missing.len() >= MIN_EMPTY_CORNER_CELLS {
         w.push(format!(
             "calibration not trusted near the image corners: no corner in the {} cell(s); the distortion there is extrapolated",
             missing.join(", ")
