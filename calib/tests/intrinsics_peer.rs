@@ -110,12 +110,6 @@ fn compare(tag: &str, c: &IrSetConfig, strict: bool) -> (Vec<String>, [f64; 4], 
     let truth = c.camera;
     let cv = opencv(&dir, c);
     let r = run(&paths, c.cols, c.rows, c.square_mm).unwrap();
-    // The covered area: every true corner of the views either side used.
-    let covered: Vec<[f64; 2]> = set
-        .views
-        .iter()
-        .flat_map(|v| v.corners.iter().flatten().copied())
-        .collect();
     let cv_cam = CameraModel {
         fx: cv.k[0],
         fy: cv.k[1],
@@ -125,12 +119,26 @@ fn compare(tag: &str, c: &IrSetConfig, strict: bool) -> (Vec<String>, [f64; 4], 
         ..truth
     };
     let ir_cam = CameraModel::from(&r.camera);
+    let used: Vec<usize> = r
+        .view_names
+        .iter()
+        .map(|n| {
+            paths
+                .iter()
+                .position(|p| p.display().to_string() == *n)
+                .unwrap()
+        })
+        .collect();
+    // The covered area: every true corner of the views either side used.
+    let covered: Vec<[f64; 2]> = set
+        .views
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| used.contains(k) || cv.views_used.contains(k))
+        .flat_map(|(_, v)| v.corners.iter().flatten().copied())
+        .collect();
     let ours = Outcome {
-        used: r
-            .view_names
-            .iter()
-            .map(|n| paths.iter().position(|p| p.display().to_string() == *n).unwrap())
-            .collect(),
+        used,
         rms: r.rms_px,
         k: [r.camera.fx, r.camera.fy, r.camera.cx, r.camera.cy],
         disp: displacement_error(&ir_cam, &truth, &covered),
@@ -200,7 +208,11 @@ fn compare(tag: &str, c: &IrSetConfig, strict: bool) -> (Vec<String>, [f64; 4], 
             fail.push(format!("f{i} {} vs truth {} (> 0.05 %)", ours.k[i], tk[i]));
         }
         if (ours.k[i + 2] - tk[i + 2]).abs() >= 1.0 {
-            fail.push(format!("c{i} {} vs truth {} (> 1 px)", ours.k[i + 2], tk[i + 2]));
+            fail.push(format!(
+                "c{i} {} vs truth {} (> 1 px)",
+                ours.k[i + 2],
+                tk[i + 2]
+            ));
         }
     }
     for (i, n) in ["fx", "fy", "cx", "cy"].iter().enumerate() {
@@ -243,8 +255,8 @@ fn many_sets_are_calibrated_at_least_as_well_as_opencv() {
     if std::env::var("IRFRONT_SLOW").is_err() {
         return;
     }
-    let sets = std::env::var("IRFRONT_PEER_SETS")
-        .unwrap_or("1:0.35,2:0.5,3:0.8,4:0.5,5:0.6,6:0.4".into());
+    let sets =
+        std::env::var("IRFRONT_PEER_SETS").unwrap_or("1:0.35,2:0.5,3:0.8,4:0.5,5:0.6,6:0.4".into());
     let mut fail = Vec::new();
     let (mut so, mut st, mut n) = ([0.0f64; 4], [0.0f64; 4], 0.0);
     for item in sets.split(',') {
@@ -267,7 +279,9 @@ fn many_sets_are_calibrated_at_least_as_well_as_opencv() {
         let (o, t) = ((so[i] / n).sqrt(), (st[i] / n).sqrt());
         println!("{name}: RMS error over the sets irfront {o:.4} px, OpenCV {t:.4} px");
         if o > t {
-            fail.push(format!("{name}: RMS error over the sets {o} > OpenCV's {t}"));
+            fail.push(format!(
+                "{name}: RMS error over the sets {o} > OpenCV's {t}"
+            ));
         }
     }
     assert!(fail.is_empty(), "{fail:#?}");

@@ -396,7 +396,7 @@ fn camera_source(
 }
 
 /// `irfront calib intrinsics`: finds the chessboard in every image, calibrates OpenCV's
-/// model (rational terms from 10 views up) and writes the `[camera]` table to `output`.
+/// model (chosen by held-out residual) and writes the `[camera]` table to `output`.
 pub fn calib_intrinsics(
     board: &str,
     square_mm: f64,
@@ -408,4 +408,62 @@ pub fn calib_intrinsics(
     let result = intrinsics::run(images, cols, rows, square_mm)?;
     intrinsics::write_camera_toml(output, &result.camera)?;
     Ok(result)
+}
+
+/// `irfront calib …`: runs the subcommand and prints what it did (warnings on
+/// stderr, one line each).
+pub fn calib(cmd: &crate::cli::CalibCommand) -> Result<(), RuntimeError> {
+    use crate::cli::CalibCommand;
+    use irfront_calib::intrinsics::{self, CameraFileForm};
+    match cmd {
+        CalibCommand::Intrinsics {
+            board,
+            square_mm,
+            output,
+            opencv_yaml,
+            ros_yaml,
+            report,
+            images,
+        } => {
+            let r = calib_intrinsics(board, *square_mm, output, images)?;
+            for w in &r.warnings {
+                eprintln!("irfront: warning: {w}");
+            }
+            println!("{}", r.summary());
+            println!("rms_px = {:.6}", r.rms_px);
+            println!(
+                "model {}; fx {:.3} ± {:.3}, fy {:.3} ± {:.3}, cx {:.3} ± {:.3}, cy {:.3} ± {:.3} px",
+                r.model.name(),
+                r.camera.fx,
+                r.sigma.fx,
+                r.camera.fy,
+                r.sigma.fy,
+                r.camera.cx,
+                r.sigma.cx,
+                r.camera.cy,
+                r.sigma.cy
+            );
+            println!("wrote {}", output.display());
+            for (path, form) in [
+                (opencv_yaml, CameraFileForm::OpenCv),
+                (ros_yaml, CameraFileForm::Ros),
+            ] {
+                if let Some(p) = path {
+                    intrinsics::write_text(p, &intrinsics::camera_file(&r.camera, form))?;
+                    println!("wrote {}", p.display());
+                }
+            }
+            if let Some(d) = report {
+                let files = intrinsics::write_report(&r, d)?;
+                println!("wrote {} report files into {}", files.len(), d.display());
+            }
+            Ok(())
+        }
+        CalibCommand::Convert { to, input, output } => {
+            let form: CameraFileForm = to.parse()?;
+            intrinsics::convert(input, output, form)?;
+            println!("wrote {}", output.display());
+            Ok(())
+        }
+    }
 }

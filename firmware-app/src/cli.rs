@@ -82,7 +82,9 @@ pub enum Command {
 #[derive(Debug, Subcommand)]
 pub enum CalibCommand {
     /// Camera intrinsics from images of a planar chessboard; writes a `[camera]` table
-    /// and prints the RMS reprojection error in pixels.
+    /// and prints the RMS reprojection error in pixels. The distortion model is chosen
+    /// by held-out residual; warnings (stderr, report) say when the calibration cannot
+    /// be trusted.
     Intrinsics {
         /// Inner corners, `COLSxROWS` (e.g. `9x6`).
         #[arg(long)]
@@ -93,9 +95,29 @@ pub enum CalibCommand {
         /// The `[camera]` TOML to write.
         #[arg(long)]
         output: PathBuf,
+        /// Also write OpenCV's FileStorage YAML (`cv2.FileStorage` reads it).
+        #[arg(long = "opencv-yaml")]
+        opencv_yaml: Option<PathBuf>,
+        /// Also write a ROS `camera_info` YAML (`rational_polynomial`).
+        #[arg(long = "ros-yaml")]
+        ros_yaml: Option<PathBuf>,
+        /// Write residual pictures (PNG) and a text report into this directory.
+        #[arg(long)]
+        report: Option<PathBuf>,
         /// The images (16-bit PGM/TIFF, 8-bit PGM, PNG).
         #[arg(required = true)]
         images: Vec<PathBuf>,
+    },
+    /// Converts a camera file among the `[camera]` TOML, OpenCV YAML and ROS
+    /// `camera_info` YAML (the input's form is told from its content).
+    Convert {
+        /// The form to write.
+        #[arg(long, value_parser = ["toml", "opencv", "ros"])]
+        to: String,
+        /// The camera file to read.
+        input: PathBuf,
+        /// The camera file to write.
+        output: PathBuf,
     },
 }
 

@@ -2,7 +2,7 @@
 
 use clap::Parser;
 use irfront::app::{self, DemoOptions};
-use irfront::cli::{CalibCommand, Cli, Command};
+use irfront::cli::{Cli, Command};
 use irfront::csv_out::CsvPaths;
 
 fn main() {
@@ -65,22 +65,7 @@ fn main() {
             );
         }),
         Command::Run { config } => app::run_flight(&config).map(|_| ()),
-        Command::Calib {
-            what:
-                CalibCommand::Intrinsics {
-                    board,
-                    square_mm,
-                    output,
-                    images,
-                },
-        } => app::calib_intrinsics(&board, square_mm, &output, &images).map(|r| {
-            for w in &r.warnings {
-                eprintln!("irfront: {w}");
-            }
-            println!("{}", r.summary());
-            println!("rms_px = {:.6}", r.rms_px);
-            println!("wrote {}", output.display());
-        }),
+        Command::Calib { what } => app::calib(&what),
     };
     if let Err(e) = result {
         eprintln!("irfront: {e}");

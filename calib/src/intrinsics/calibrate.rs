@@ -111,6 +111,8 @@ pub struct IntrinsicsResult {
     pub n_views: usize,
     /// Fitted board poses (board → camera, mm), in view order.
     pub poses: Vec<Pose>,
+    /// The board's inner corners, (cols, rows).
+    pub board: (usize, usize),
     /// The corners of each view that were fitted (order of [`object_points`]).
     pub image_points: Vec<Vec<[f64; 2]>>,
     /// Residual `projected − observed` of every corner, pixels, per view.
@@ -303,8 +305,19 @@ pub fn calibrate(
     height: usize,
     model: DistortionModel,
 ) -> Result<IntrinsicsResult, IntrinsicsError> {
-    let names: Vec<String> = (0..image_points.len()).map(|v| format!("view {v}")).collect();
-    calibrate_named(image_points, &names, cols, rows, square_mm, width, height, model)
+    let names: Vec<String> = (0..image_points.len())
+        .map(|v| format!("view {v}"))
+        .collect();
+    calibrate_named(
+        image_points,
+        &names,
+        cols,
+        rows,
+        square_mm,
+        width,
+        height,
+        model,
+    )
 }
 
 /// [`calibrate`] with the views named (in the warnings and the result).
@@ -337,8 +350,8 @@ pub(crate) fn calibrate_named(
         .iter()
         .map(|v| (v.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / v.len() as f64).sqrt())
         .collect();
-    let rms = (res.iter().map(|x| x * x).sum::<f64>() / (obj.len() * image_points.len()) as f64)
-        .sqrt();
+    let rms =
+        (res.iter().map(|x| x * x).sum::<f64>() / (obj.len() * image_points.len()) as f64).sqrt();
     let mut sigma = IntrinsicsSigma::default();
     if let Some(c) = &sol.covariance {
         for (k, &i) in model.free_params().iter().enumerate() {
@@ -368,6 +381,7 @@ pub(crate) fn calibrate_named(
         per_view_rms_px: per_view,
         n_views: image_points.len(),
         poses: s.poses.clone(),
+        board: (cols, rows),
         image_points: image_points.to_vec(),
         residuals,
         view_names: names.to_vec(),
@@ -451,6 +465,7 @@ mod tests {
             per_view_rms_px: vec![0.01, 0.05, 0.02],
             n_views: 3,
             poses: Vec::new(),
+            board: (3, 1),
             image_points: Vec::new(),
             residuals: Vec::new(),
             view_names: Vec::new(),

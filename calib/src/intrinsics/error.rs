@@ -71,8 +71,16 @@ pub enum IntrinsicsError {
         /// The first image's height.
         want_h: usize,
     },
-    /// Writing the camera TOML failed.
-    #[error("{}: cannot write camera TOML: {reason}", path.display())]
+    /// A camera file (`calib convert` input) could not be read or understood.
+    #[error("{}: cannot read camera file: {reason}", path.display())]
+    CameraFile {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// Writing an output file (camera file, report) failed.
+    #[error("{}: cannot write: {reason}", path.display())]
     Write {
         /// The output file.
         path: PathBuf,

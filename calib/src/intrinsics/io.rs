@@ -249,13 +249,9 @@ pub fn run_with_model(
     let obj = object_points(cols, rows, square_mm);
     let (model, held_out) = match model {
         Some(m) => (m, Vec::new()),
-        None if views.len() >= SELECT_MIN_VIEWS => select_model(
-            &obj,
-            &views,
-            w,
-            h,
-            DistortionModel::candidates(views.len()),
-        )?,
+        None if views.len() >= SELECT_MIN_VIEWS => {
+            select_model(&obj, &views, w, h, DistortionModel::candidates(views.len()))?
+        }
         None => (DistortionModel::default_for(views.len()), Vec::new()),
     };
     let mut res = calibrate_named(&views, &names, cols, rows, square_mm, w, h, model)?;

@@ -70,7 +70,14 @@ pub(crate) fn intrinsics_jacobian_at(cam: &CameraModel, x: f64, y: f64) -> [[f64
     j[1][1] = yd;
     j[1][3] = 1.0;
     // k1, k2, k3 at dist slots 0, 1, 4; k4, k5, k6 at 5, 6, 7.
-    for (slot, d) in [(0usize, dn[0]), (1, dn[1]), (4, dn[2]), (5, dd[0]), (6, dd[1]), (7, dd[2])] {
+    for (slot, d) in [
+        (0usize, dn[0]),
+        (1, dn[1]),
+        (4, dn[2]),
+        (5, dd[0]),
+        (6, dd[1]),
+        (7, dd[2]),
+    ] {
         j[0][4 + slot] = fx * x * d;
         j[1][4 + slot] = fy * y * d;
     }

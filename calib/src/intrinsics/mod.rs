@@ -30,9 +30,11 @@ mod calibrate;
 mod detect;
 mod error;
 mod filter;
+mod formats;
 mod io;
 mod lattice;
 mod lm;
+mod report;
 mod saddle;
 mod select;
 mod subpix;
@@ -48,8 +50,13 @@ pub use calibrate::{
 };
 pub use detect::find_chessboard_corners;
 pub use error::IntrinsicsError;
+pub use formats::{
+    CameraFileForm, camera_file, convert, detect_form, opencv_yaml, parse_camera_file, ros_yaml,
+    write_text,
+};
 pub use io::{
     SELECT_MIN_VIEWS, camera_toml, load_image, parse_board_size, run, run_with_model,
     write_camera_toml,
 };
+pub use report::{report_text, residual_gain, write_report};
 pub use select::{FOLDS, TIE_FRACTION, held_out_rms, select_model};

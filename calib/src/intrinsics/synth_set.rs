@@ -211,7 +211,8 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
         let roll = if reg == [0.0, 0.0] {
             std::f64::consts::TAU * rng.next_f64()
         } else {
-            std::f64::consts::FRAC_PI_2 * (k % 4) as f64 + (24.0 * rng.next_f64() - 12.0).to_radians()
+            std::f64::consts::FRAC_PI_2 * (k % 4) as f64
+                + (24.0 * rng.next_f64() - 12.0).to_radians()
         };
         // A view filling 50..85 % of the image diagonal when fronto-parallel.
         let fill = 0.5 + 0.35 * rng.next_f64();
@@ -235,7 +236,11 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
         if reg != [0.0, 0.0] {
             for _ in 0..30 {
                 let mid = 0.5 * (lo + hi);
-                if all_inside(c, &board_pose(c, at(mid), z, roll, tilt, axis), c.edge_margin_px) {
+                if all_inside(
+                    c,
+                    &board_pose(c, at(mid), z, roll, tilt, axis),
+                    c.edge_margin_px,
+                ) {
                     lo = mid;
                 } else {
                     hi = mid;
@@ -313,10 +318,7 @@ pub fn ir_set(c: &IrSetConfig) -> IrSet {
             corners,
         });
     }
-    IrSet {
-        config: *c,
-        views,
-    }
+    IrSet { config: *c, views }
 }
 
 /// Writes the set into `dir`: `view_NN.pgm` (16-bit PGM, FORMAT.md §2) per view and
