@@ -35,6 +35,8 @@ python3 -c 'import mcap' 2>/dev/null || need_pip+=(mcap)
 python3 -c 'import mcap_protobuf' 2>/dev/null || need_pip+=(mcap-protobuf-support)
 python3 -c 'import cv2' 2>/dev/null || need_pip+=(opencv-python-headless)
 python3 -c 'import numpy' 2>/dev/null || need_pip+=(numpy)
+# PyYAML reads the ROS camera_info files back (firmware-app/tests/calib_cli.rs).
+python3 -c 'import yaml' 2>/dev/null || need_pip+=(pyyaml)
 if [ ${#need_pip[@]} -gt 0 ]; then
   echo "setup: pip install ${need_pip[*]}"
   python3 -m pip install -q --root-user-action=ignore "${need_pip[@]}"
