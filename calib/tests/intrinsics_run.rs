@@ -134,8 +134,15 @@ fn run_reads_all_formats_skips_boardless_images_and_writes_toml() {
 
     let res = run(&paths, r.cols, r.rows, r.square_mm).unwrap();
     assert_eq!(res.n_views, 6);
-    assert_eq!(res.warnings.len(), 1, "{:?}", res.warnings);
-    assert!(res.warnings[0].contains("blank.pgm"), "{}", res.warnings[0]);
+    // One image skipped, named; the trust warnings (six views leave the sensor's
+    // corners uncovered) come after it.
+    let skipped: Vec<&String> = res
+        .warnings
+        .iter()
+        .filter(|w| w.starts_with("skipped"))
+        .collect();
+    assert_eq!(skipped.len(), 1, "{:?}", res.warnings);
+    assert!(skipped[0].contains("blank.pgm"), "{}", skipped[0]);
     let c = &res.camera;
     eprintln!("{c:?} rms {}", res.rms_px);
     assert!(res.rms_px < 0.1);

@@ -122,6 +122,10 @@ pub struct IntrinsicsResult {
     /// Held-out RMS of each candidate model when the model was chosen by
     /// [`super::select_model`] (empty otherwise), pixels.
     pub held_out_rms_px: Vec<(DistortionModel, f64)>,
+    /// Parameter combinations the views do not determine (left out of σ; see the
+    /// report): typically k1..k6 of the rational model trading off each other,
+    /// which leaves the distortion itself determined.
+    pub degenerate: usize,
     /// Fraction of the sensor (in 8 × 8 cells) that holds corners.
     pub coverage: f64,
     /// Warnings: images skipped by [`super::run`] because the board was not found
@@ -386,6 +390,7 @@ pub(crate) fn calibrate_named(
         residuals,
         view_names: names.to_vec(),
         held_out_rms_px: Vec::new(),
+        degenerate: sol.degenerate,
         coverage: 0.0,
         warnings: Vec::new(),
     };
@@ -470,6 +475,7 @@ mod tests {
             residuals: Vec::new(),
             view_names: Vec::new(),
             held_out_rms_px: Vec::new(),
+            degenerate: 0,
             coverage: 0.0,
             warnings: Vec::new(),
         };

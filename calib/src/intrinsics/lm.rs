@@ -113,10 +113,18 @@ pub(crate) struct Solution {
     /// The refined state.
     pub state: State,
     /// Covariance of the free intrinsics (order of [`Problem::free`]), from
-    /// `σ² (JᵀJ)⁻¹` with `σ²` the residual variance per coordinate; `None` when
-    /// `JᵀJ` is singular or there are no degrees of freedom left.
+    /// `σ² (JᵀJ)⁺` with `σ²` the residual variance per coordinate; `None` when
+    /// there are no degrees of freedom left.
     pub covariance: Option<DMatrix<f64>>,
+    /// Parameter combinations the data do not determine (eigenvalues of the scaled
+    /// `JᵀJ` below [`DEGENERATE_EIGEN`] of the largest), left out of the
+    /// pseudo-inverse: with the rational model, k1..k6 trading off each other.
+    pub degenerate: usize,
 }
+
+/// Relative eigenvalue of the scaled `JᵀJ` below which a direction counts as not
+/// determined (f64 keeps ~16 digits; the scaled matrix has a unit diagonal).
+pub(crate) const DEGENERATE_EIGEN: f64 = 1e-13;
 
 impl Problem<'_> {
     fn n_params(&self) -> usize {
@@ -267,16 +275,21 @@ impl Problem<'_> {
                 break;
             }
         }
-        let covariance = self.covariance(&s, &r);
+        let (covariance, degenerate) = match self.covariance(&s, &r) {
+            Some((c, d)) => (Some(c), d),
+            None => (None, 0),
+        };
         Solution {
             state: s,
             covariance,
+            degenerate,
         }
     }
 
-    /// `σ² (JᵀJ)⁻¹` restricted to the free intrinsics (a scaled inverse, so that
-    /// the badly scaled columns do not spoil it).
-    fn covariance(&self, s: &State, r: &DVector<f64>) -> Option<DMatrix<f64>> {
+    /// `σ² (JᵀJ)⁺` restricted to the free intrinsics (a pseudo-inverse of the
+    /// Jacobi-scaled matrix, so that badly scaled columns do not spoil it), and the
+    /// number of degenerate directions left out.
+    fn covariance(&self, s: &State, r: &DVector<f64>) -> Option<(DMatrix<f64>, usize)> {
         let nf = self.free.len();
         let np = self.n_params();
         let dof = r.len().checked_sub(np).filter(|&d| d > 0)?;
@@ -290,15 +303,32 @@ impl Problem<'_> {
                 scaled[(i, k)] *= dinv[i] * dinv[k];
             }
         }
-        let inv = scaled.cholesky()?.inverse();
+        let eig = scaled.symmetric_eigen();
+        let lmax = eig.eigenvalues.max();
+        if !(lmax.is_finite() && lmax > 0.0) {
+            return None;
+        }
+        let mut degenerate = 0;
         let s2 = r.norm_squared() / dof as f64;
         let mut c = DMatrix::zeros(nf, nf);
-        for i in 0..nf {
-            for k in 0..nf {
-                c[(i, k)] = s2 * inv[(i, k)] * dinv[i] * dinv[k];
+        for (e, &l) in eig.eigenvalues.iter().enumerate() {
+            if l <= DEGENERATE_EIGEN * lmax {
+                degenerate += 1;
+                continue;
+            }
+            let v = eig.eigenvectors.column(e);
+            for i in 0..nf {
+                for k in 0..nf {
+                    c[(i, k)] += v[i] * v[k] / l;
+                }
             }
         }
-        Some(c)
+        for i in 0..nf {
+            for k in 0..nf {
+                c[(i, k)] *= s2 * dinv[i] * dinv[k];
+            }
+        }
+        Some((c, degenerate))
     }
 }
 

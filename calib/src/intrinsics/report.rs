@@ -139,6 +139,13 @@ pub fn report_text(r: &IntrinsicsResult, gain: f64) -> String {
         let _ = writeln!(t, "{n:<8} {:>18.9} {:>14.9}", c.dist[k], s.dist[k]);
     }
     let _ = writeln!(t, "(sigma 0: the term is fixed at zero by the model)");
+    if r.degenerate > 0 {
+        let _ = writeln!(
+            t,
+            "({} combination(s) of the parameters are not determined by these views and are left out of sigma: the distortion coefficients trade off each other; the distortion itself is what the residuals and the warnings judge)",
+            r.degenerate
+        );
+    }
     if !r.held_out_rms_px.is_empty() {
         let _ = writeln!(
             t,

@@ -28,8 +28,8 @@ pub const MIN_EMPTY_CORNER_CELLS: usize = 2;
 pub const MAX_REL_SIGMA_F: f64 = 0.002;
 /// Largest σ of cx or cy, px.
 pub const MAX_SIGMA_C_PX: f64 = 2.0;
-/// Largest σ of a projected corner (all intrinsics' uncertainty together), over the
-/// covered area, px.
+/// Largest σ of the distortion displacement (all distortion terms' uncertainty
+/// together, with their correlations), over the covered area, px.
 pub const MAX_SIGMA_PROJECTION_PX: f64 = 0.25;
 
 /// Fraction of the [`COVERAGE_CELLS`]² sensor cells that hold at least one corner.
@@ -64,8 +64,10 @@ fn corner_cells_covered(r: &IntrinsicsResult) -> [bool; 4] {
     out
 }
 
-/// The largest σ of a projected corner over the corners of the calibration, from
-/// the covariance of the free intrinsics (poses held fixed), px.
+/// The largest σ of the distortion displacement at the corners of the calibration,
+/// from the covariance block of the free distortion terms, px. (The focal length
+/// and principal point are left out: with the poses held fixed their σ would be
+/// inflated by their strong correlation with the board distances.)
 pub fn projection_sigma_px(r: &IntrinsicsResult, cov: &DMatrix<f64>) -> f64 {
     let cam = CameraModel::from(&r.camera);
     let free = r.model.free_params();
@@ -77,8 +79,8 @@ pub fn projection_sigma_px(r: &IntrinsicsResult, cov: &DMatrix<f64>) -> f64 {
         let j = super::lm::intrinsics_jacobian_at(&cam, x, y);
         for row in j {
             let mut v = 0.0;
-            for (a, &ia) in free.iter().enumerate() {
-                for (b, &ib) in free.iter().enumerate() {
+            for (a, &ia) in free.iter().enumerate().filter(|(_, i)| **i >= 4) {
+                for (b, &ib) in free.iter().enumerate().filter(|(_, i)| **i >= 4) {
                     v += row[ia] * cov[(a, b)] * row[ib];
                 }
             }
@@ -134,7 +136,8 @@ pub fn assess(r: &IntrinsicsResult, cov: Option<&DMatrix<f64>>) -> Vec<String> {
     let c = &r.camera;
     match cov {
         None => w.push(
-            "calibration not trusted: the parameter covariance is singular (a parameter is not determined by these views)".into(),
+            "calibration not trusted: no parameter covariance (no more corners than parameters)"
+                .into(),
         ),
         Some(cov) => {
             if s.fx > MAX_REL_SIGMA_F * c.fx || s.fy > MAX_REL_SIGMA_F * c.fy {
@@ -154,7 +157,7 @@ pub fn assess(r: &IntrinsicsResult, cov: Option<&DMatrix<f64>>) -> Vec<String> {
             let sp = projection_sigma_px(r, cov);
             if sp > MAX_SIGMA_PROJECTION_PX {
                 w.push(format!(
-                    "calibration not trusted: the intrinsics' uncertainty moves a projected corner by up to {sp:.2} px (σ) where the boards were (> {MAX_SIGMA_PROJECTION_PX} px); the distortion terms are poorly determined: more views, or a simpler model"
+                    "calibration not trusted: the distortion terms' uncertainty moves a corner by up to {sp:.2} px (σ) where the boards were (> {MAX_SIGMA_PROJECTION_PX} px); they are poorly determined: more views, or a simpler model"
                 ));
             }
         }
