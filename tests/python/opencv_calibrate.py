@@ -13,7 +13,7 @@ board found (criteria 1000 iterations / eps 1e-15, so OpenCV is not stopped earl
 
 Prints one JSON object: per view `found`, `detector`, `corner_rms_px` (vs the truth,
 nearest-neighbour matched); overall `corner_rms_px`, `rms_px`, `K` (fx, fy, cx, cy),
-`dist` (8), `per_view_rms_px`, `views_used` (indices).
+`dist` (8), `per_view_rms_px`, `views_used` (indices, after the second pass).
 Needs: pip install opencv-python-headless numpy
 """
 import glob
@@ -72,14 +72,30 @@ def main():
         views.append(v)
     out = {"views": views, "views_used": used,
            "corner_rms_px": (sq_all / n_all) ** 0.5 if n_all else None}
-    if len(imgs) >= 3:
-        crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 1000, 1e-15)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 1000, 1e-15)
+
+    def calibrate(objs, imgs):
         rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
             objs, imgs, size, None, None, flags=cv2.CALIB_RATIONAL_MODEL, criteria=crit)
         per_view = []
         for o, i, r, t in zip(objs, imgs, rvecs, tvecs):
             pr, _ = cv2.projectPoints(o, r, t, K, dist)
             per_view.append(float(np.sqrt(((pr.reshape(-1, 2) - i.reshape(-1, 2)) ** 2).sum(1).mean())))
+        return rms, K, dist, per_view
+
+    if len(imgs) >= 3:
+        rms, K, dist, per_view = calibrate(objs, imgs)
+        # The careful user's second pass: drop views whose RMS is over 3x the
+        # median (a corner that cornerSubPix walked off), calibrate again.
+        med = float(np.median(per_view))
+        keep = [j for j, e in enumerate(per_view) if e <= 3.0 * med]
+        if 3 <= len(keep) < len(per_view):
+            out["dropped_views"] = [used[j] for j in range(len(used)) if j not in keep]
+            objs, imgs, used = [objs[j] for j in keep], [imgs[j] for j in keep], [used[j] for j in keep]
+            out["views_used"] = used
+            out["corner_rms_px"] = float(np.sqrt(np.mean(
+                [views[k]["corner_rms_px"] ** 2 for k in used])))
+            rms, K, dist, per_view = calibrate(objs, imgs)
         d8 = list(dist.ravel()[:8]) + [0.0] * max(0, 8 - dist.size)
         out.update({"rms_px": float(rms), "K": [K[0, 0], K[1, 1], K[0, 2], K[1, 2]],
                     "dist": [float(x) for x in d8], "per_view_rms_px": per_view})

@@ -337,6 +337,8 @@ mod tests {
     use super::*;
 
     #[test]
+    // `i` indexes the parameters of the camera and the Jacobian's columns alike.
+    #[allow(clippy::needless_range_loop)]
     fn intrinsics_jacobian_matches_central_differences() {
         let cam = CameraModel {
             fx: 1000.0,
