@@ -142,7 +142,11 @@ fn mis_detected_board_high_rms_and_poor_coverage_are_warned() {
     .collect();
     let r = fit(&noisy(&small, 0.03, 3), &cam);
     assert!(has(&r, "cover only"), "{:?}", r.warnings);
-    assert!(has(&r, "image corners"), "{:?}", r.warnings);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("corner(s) of the sensor")),
+        "{:?}",
+        r.warnings
+    );
     // Small distant boards do not determine the rational terms: σ says so.
     assert!(
         has(&r, "σ") || has(&r, "uncertainty") || has(&r, "covariance"),

@@ -3,9 +3,16 @@
 //! - [`find_chessboard_corners`]: X-junction candidates (saddle response of the
 //!   smoothed image + a ring test), lattice growing, ordering, sub-pixel refinement.
 //! - [`calibrate`]: Zhang's closed form, then joint Levenberg–Marquardt over
-//!   fx, fy, cx, cy, distortion ([`DistortionModel`]) and every board pose.
-//! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them.
-//! - [`synth`]: rendered chessboards for tests.
+//!   fx, fy, cx, cy, distortion ([`DistortionModel`]) and every board pose, with
+//!   per-parameter σ ([`IntrinsicsSigma`]) and the [`trust`] warnings.
+//! - [`select_model`]: the distortion model by held-out residual.
+//! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them;
+//!   [`opencv_yaml`], [`ros_yaml`], [`convert`]: the other camera-file forms;
+//!   [`write_report`]: residual pictures and the text report.
+//! - [`synth`]: rendered chessboards for tests; [`synth_set`]: the hard infrared
+//!   calibration set of issue 12 with its truth.
+//!
+//! The whole workflow is described in `docs/calibration.md`.
 //!
 //! Pixel coordinates have pixel centres at integers (FORMAT.md §1); the corner
 //! order is documented on [`find_chessboard_corners`] and matches
@@ -58,5 +65,5 @@ pub use io::{
     SELECT_MIN_VIEWS, camera_toml, load_image, parse_board_size, run, run_with_model,
     write_camera_toml,
 };
-pub use report::{report_text, residual_gain, write_report};
+pub use report::{ARROW_PX, report_text, residual_gain, write_report};
 pub use select::{FOLDS, TIE_FRACTION, held_out_rms, select_model};

@@ -17,7 +17,7 @@ use super::trust::COVERAGE_CELLS;
 use super::{IntrinsicsError, IntrinsicsResult};
 
 /// Length on the picture of the largest residual (99th percentile), pixels.
-const ARROW_PX: f64 = 30.0;
+pub const ARROW_PX: f64 = 30.0;
 /// View colours, cycled.
 const PALETTE: [[u8; 3]; 8] = [
     [230, 25, 75],

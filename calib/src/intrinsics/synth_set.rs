@@ -225,34 +225,42 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
             z *= 1.05;
             pose = board_pose(c, centre, z, roll, tilt, axis);
         }
-        // Push toward the region while the board still fits (bisection on the way).
-        let at = |s: f64| {
+        // Push toward the region while the board still fits: along x, then along
+        // y (bisection each), so a corner-aimed board ends in the image corner.
+        let at = |sx: f64, sy: f64| {
             [
-                centre[0] + s * (target[0] - centre[0]),
-                centre[1] + s * (target[1] - centre[1]),
+                centre[0] + sx * (target[0] - centre[0]),
+                centre[1] + sy * (target[1] - centre[1]),
             ]
         };
-        let (mut lo, mut hi) = (0.0, 1.5);
-        if reg != [0.0, 0.0] {
+        let fits = |sx: f64, sy: f64| {
+            all_inside(c, &board_pose(c, at(sx, sy), z, roll, tilt, axis), c.edge_margin_px)
+        };
+        let push = |fixed: f64, along_x: bool| {
+            let (mut lo, mut hi) = (0.0, 1.5);
             for _ in 0..30 {
                 let mid = 0.5 * (lo + hi);
-                if all_inside(
-                    c,
-                    &board_pose(c, at(mid), z, roll, tilt, axis),
-                    c.edge_margin_px,
-                ) {
+                let ok = if along_x {
+                    fits(mid, fixed)
+                } else {
+                    fits(fixed, mid)
+                };
+                if ok {
                     lo = mid;
                 } else {
                     hi = mid;
                 }
             }
-        }
-        let s = if partial && reg != [0.0, 0.0] {
-            lo + 0.15
-        } else {
             lo
         };
-        pose = board_pose(c, at(s), z, roll, tilt, axis);
+        let sx = if reg[0] != 0.0 { push(0.0, true) } else { 0.0 };
+        let sy = if reg[1] != 0.0 { push(sx, false) } else { 0.0 };
+        let extra = if partial { 0.15 } else { 0.0 };
+        let (sx, sy) = (
+            sx + if reg[0] != 0.0 { extra } else { 0.0 },
+            sy + if reg[1] != 0.0 { extra } else { 0.0 },
+        );
+        pose = board_pose(c, at(sx, sy), z, roll, tilt, axis);
         out.push(pose);
     }
     out

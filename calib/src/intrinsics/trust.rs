@@ -128,7 +128,7 @@ pub fn assess(r: &IntrinsicsResult, cov: Option<&DMatrix<f64>>) -> Vec<String> {
         .collect();
     if missing.len() >= MIN_EMPTY_CORNER_CELLS {
         w.push(format!(
-            "calibration not trusted near the image corners: no corner in the {} cell(s); the distortion there is extrapolated",
+            "no board reached the {} corner(s) of the sensor: the distortion there is extrapolated; add views reaching into them",
             missing.join(", ")
         ));
     }
