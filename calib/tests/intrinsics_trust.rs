@@ -143,7 +143,9 @@ fn mis_detected_board_high_rms_and_poor_coverage_are_warned() {
     let r = fit(&noisy(&small, 0.03, 3), &cam);
     assert!(has(&r, "cover only"), "{:?}", r.warnings);
     assert!(
-        r.warnings.iter().any(|w| w.contains("corner(s) of the sensor")),
+        r.warnings
+            .iter()
+            .any(|w| w.contains("corner(s) of the sensor")),
         "{:?}",
         r.warnings
     );

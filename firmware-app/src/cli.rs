@@ -151,4 +151,53 @@ mod tests {
         assert!(Cli::try_parse_from(["irfront", "demo", "--baud", "9600"]).is_err());
         assert!(Cli::try_parse_from(["irfront", "demo", "--serial", "/dev/x"]).is_ok());
     }
+
+    #[test]
+    fn calib_shapes() {
+        let c = Cli::try_parse_from([
+            "irfront",
+            "calib",
+            "intrinsics",
+            "--board",
+            "9x6",
+            "--square-mm",
+            "40",
+            "--output",
+            "c.toml",
+            "--ros-yaml",
+            "r.yaml",
+            "--report",
+            "rep",
+            "a.pgm",
+        ])
+        .unwrap();
+        match c.command {
+            Command::Calib {
+                what:
+                    CalibCommand::Intrinsics {
+                        opencv_yaml,
+                        ros_yaml,
+                        report,
+                        ..
+                    },
+            } => {
+                assert_eq!(opencv_yaml, None);
+                assert_eq!(ros_yaml, Some(PathBuf::from("r.yaml")));
+                assert_eq!(report, Some(PathBuf::from("rep")));
+            }
+            _ => unreachable!(),
+        }
+        let c =
+            Cli::try_parse_from(["irfront", "calib", "convert", "--to", "ros", "a", "b"]).unwrap();
+        assert!(matches!(
+            c.command,
+            Command::Calib {
+                what: CalibCommand::Convert { .. }
+            }
+        ));
+        assert!(
+            Cli::try_parse_from(["irfront", "calib", "convert", "--to", "xml", "a", "b"]).is_err()
+        );
+        assert!(Cli::try_parse_from(["irfront", "calib", "convert", "--to", "ros", "a"]).is_err());
+    }
 }

@@ -234,7 +234,11 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
             ]
         };
         let fits = |sx: f64, sy: f64| {
-            all_inside(c, &board_pose(c, at(sx, sy), z, roll, tilt, axis), c.edge_margin_px)
+            all_inside(
+                c,
+                &board_pose(c, at(sx, sy), z, roll, tilt, axis),
+                c.edge_margin_px,
+            )
         };
         let push = |fixed: f64, along_x: bool| {
             let (mut lo, mut hi) = (0.0, 1.5);
