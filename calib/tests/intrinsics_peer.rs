@@ -250,8 +250,8 @@ fn many_sets_are_calibrated_at_least_as_well_as_opencv() {
     if std::env::var("IRFRONT_SLOW").is_err() {
         return;
     }
-    let sets =
-        std::env::var("IRFRONT_PEER_SETS").unwrap_or("1:0.35,2:0.5,3:0.8,4:0.5,5:0.6,6:0.4".into());
+    let sets = std::env::var("IRFRONT_PEER_SETS")
+        .unwrap_or("12:0.5,1:0.35,2:0.5,3:0.8,4:0.5,5:0.6,6:0.4".into());
     let mut fail = Vec::new();
     let (mut so, mut st, mut n) = ([0.0f64; 4], [0.0f64; 4], 0.0);
     for item in sets.split(',') {

@@ -109,13 +109,15 @@ fn a_good_calibration_has_no_rms_view_or_sigma_warning() {
 #[test]
 fn mis_detected_board_high_rms_and_poor_coverage_are_warned() {
     let (cam, v) = set_corners();
-    // One board with two rows swapped (a labelling error): its view is named.
+    // One corner of one board 2 px off (a mis-detection): its view is named, the
+    // overall RMS stays low.
     let mut bad = noisy(&v, 0.03, 2);
-    for c in 0..9 {
-        bad[3].swap(c, 9 + c);
-    }
+    bad[3][20][0] += 2.0;
     let r = fit(&bad, &cam);
     assert!(has(&r, "view 3 has RMS"), "{:?}", r.warnings);
+    assert!(!has(&r, "RMS reprojection"), "{:?}", r.warnings);
+    // Corners 0.5 px off everywhere: the RMS says so.
+    let r = fit(&noisy(&v, 0.5, 4), &cam);
     assert!(has(&r, "RMS reprojection"), "{:?}", r.warnings);
 
     // Every board small, in the middle of the sensor: coverage and corners.

@@ -13,8 +13,9 @@ use super::IntrinsicsResult;
 
 /// RMS reprojection error above which the corners or the model are suspect, px.
 pub const MAX_RMS_PX: f64 = 0.3;
-/// A view whose RMS exceeds this multiple of the overall RMS (and
-/// [`WORST_VIEW_FLOOR_PX`]) is reported: a mis-detected board or a moved one.
+/// A view whose RMS exceeds this multiple of the median view's RMS (and
+/// [`WORST_VIEW_FLOOR_PX`]) is reported: a mis-detected board or a moved one (the
+/// median, because the bad view itself inflates the overall RMS).
 pub const WORST_VIEW_FACTOR: f64 = 3.0;
 /// Below this a view's RMS is never reported, px.
 pub const WORST_VIEW_FLOOR_PX: f64 = 0.1;
@@ -100,14 +101,16 @@ pub fn assess(r: &IntrinsicsResult, cov: Option<&DMatrix<f64>>) -> Vec<String> {
             r.rms_px
         ));
     }
-    let floor = (WORST_VIEW_FACTOR * r.rms_px).max(WORST_VIEW_FLOOR_PX);
+    let mut sorted = r.per_view_rms_px.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+    let floor = (WORST_VIEW_FACTOR * median).max(WORST_VIEW_FLOOR_PX);
     for (v, &e) in r.per_view_rms_px.iter().enumerate() {
         if e > floor {
             let name = r.view_names.get(v).map_or("?", String::as_str);
             w.push(format!(
-                "calibration not trusted: {name} has RMS {e:.3} px, {:.1}x the overall {:.3} px (a mis-detected or moving board; drop it)",
-                e / r.rms_px.max(1e-12),
-                r.rms_px
+                "calibration not trusted: {name} has RMS {e:.3} px, {:.1}x the median view's {median:.3} px (a mis-detected or moving board; drop it)",
+                e / median.max(1e-12),
             ));
         }
     }
