@@ -215,6 +215,18 @@ fn compare(tag: &str, c: &IrSetConfig) -> (Vec<String>, [f64; 4], [f64; 4]) {
             ));
         }
     }
+    // A board partly outside the image is skipped, and the reason says so.
+    let partial_skips = r
+        .warnings
+        .iter()
+        .filter(|w| w.starts_with("skipped") && w.contains("partly outside the image"))
+        .count();
+    if partial_skips != c.n_partial {
+        fail.push(format!(
+            "{partial_skips} partial boards skipped as partly outside, want {}: {:?}",
+            c.n_partial, r.warnings
+        ));
+    }
     if ours.disp >= 0.1 {
         fail.push(format!("distortion displacement {} px", ours.disp));
     }

@@ -1,6 +1,7 @@
 //! [`find_chessboard_corners`]: X-junction candidates → lattice growing → ordering →
 //! sub-pixel refinement.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 
 use irfront_core::Image;
@@ -20,8 +21,41 @@ const SUBPIX_SIGMA: f64 = 1.0;
 const USE_SYMMETRY: bool = true;
 /// Seeds tried, strongest first.
 const MAX_SEEDS: usize = 12;
+/// Band along the image border where no candidate is detected (ring radius + 2),
+/// pixels.
+const BORDER_BAND_PX: f64 = 7.0;
 /// Farthest the gradient-orthogonality stage may move a saddle candidate, pixels.
 const MAX_STAGE_ONE_WALK_PX: f64 = 2.0;
+
+/// Whether the lattice `grid` (of at least 4 corners) would continue past the
+/// image border: some corner is closer to the border than one lattice step plus
+/// the band where no candidate can be detected.
+fn reaches_border(
+    cand: &[super::saddle::Candidate],
+    grid: &HashMap<(i32, i32), usize>,
+    w: usize,
+    h: usize,
+) -> bool {
+    if grid.len() < 4 {
+        return false;
+    }
+    grid.iter().any(|(&(i, j), &k)| {
+        let p = cand[k].p;
+        let step = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+            .iter()
+            .filter_map(|&(di, dj)| grid.get(&(i + di, j + dj)))
+            .map(|&q| (cand[q].p[0] - p[0]).hypot(cand[q].p[1] - p[1]))
+            .fold(f64::MAX, f64::min);
+        if step == f64::MAX {
+            return false;
+        }
+        let border = p[0]
+            .min(p[1])
+            .min(w as f64 - 1.0 - p[0])
+            .min(h as f64 - 1.0 - p[1]);
+        border < step + BORDER_BAND_PX
+    })
+}
 
 /// The refinement window's half-size at corner `k` of the ordered lattice `pts`:
 /// half the smallest height of the four parallelograms (squares) around it, so the
@@ -89,32 +123,39 @@ pub fn find_chessboard_corners(
     let n = cols * rows;
     let b = gaussian_blur(img, RESPONSE_SIGMA);
     let cand = candidates(&b, n, 6 * n + 100);
-    if cand.len() < n {
-        return Err(not_found(
-            cols,
-            rows,
-            format!(
-                "only {} corner candidates, need {n} (board partly outside the image, hidden, or too small/blurred)",
-                cand.len()
-            ),
-        ));
-    }
-    let mut best_size = 0;
+    let mut best: HashMap<(i32, i32), usize> = HashMap::new();
     let mut ordered = None;
     for seed in 0..cand.len().min(MAX_SEEDS) {
         let grid = grow(&cand, seed);
-        best_size = best_size.max(grid.len());
-        if let Some(idx) = order(&cand, &grid, cols, rows) {
+        if cand.len() >= n
+            && let Some(idx) = order(&cand, &grid, cols, rows)
+        {
             ordered = Some(idx);
             break;
         }
+        if grid.len() > best.len() {
+            best = grid;
+        }
     }
     let Some(idx) = ordered else {
-        return Err(not_found(
-            cols,
-            rows,
-            format!("largest corner lattice has {best_size} corners, not a {cols}x{rows} grid"),
-        ));
+        let (w, h) = img.size();
+        let reason = if reaches_border(&cand, &best, w, h) {
+            format!(
+                "board partly outside the image: the largest corner lattice has {} of its {n} corners and reaches the image border (partial boards are not used)",
+                best.len()
+            )
+        } else if cand.len() < n {
+            format!(
+                "only {} corner candidates, need {n} (board hidden, too small or too blurred?)",
+                cand.len()
+            )
+        } else {
+            format!(
+                "largest corner lattice has {} corners, not a {cols}x{rows} grid",
+                best.len()
+            )
+        };
+        return Err(not_found(cols, rows, reason));
     };
     // Window half-size from the local spacing: large for noise averaging, but well
     // inside the neighbouring squares.
