@@ -119,7 +119,9 @@ pub enum Command {
 #[derive(Debug, Subcommand)]
 pub enum CalibCommand {
     /// Camera intrinsics from images of a planar chessboard; writes a `[camera]` table
-    /// and prints the RMS reprojection error in pixels.
+    /// and prints the RMS reprojection error in pixels. The distortion model is chosen
+    /// by held-out residual; warnings (stderr, report) say when the calibration cannot
+    /// be trusted.
     Intrinsics {
         /// Inner corners, `COLSxROWS` (e.g. `9x6`).
         #[arg(long)]
@@ -130,9 +132,29 @@ pub enum CalibCommand {
         /// The `[camera]` TOML to write.
         #[arg(long)]
         output: PathBuf,
+        /// Also write OpenCV's FileStorage YAML (`cv2.FileStorage` reads it).
+        #[arg(long = "opencv-yaml")]
+        opencv_yaml: Option<PathBuf>,
+        /// Also write a ROS `camera_info` YAML (`rational_polynomial`).
+        #[arg(long = "ros-yaml")]
+        ros_yaml: Option<PathBuf>,
+        /// Write residual pictures (PNG) and a text report into this directory.
+        #[arg(long)]
+        report: Option<PathBuf>,
         /// The images (16-bit PGM/TIFF, 8-bit PGM, PNG).
         #[arg(required = true)]
         images: Vec<PathBuf>,
+    },
+    /// Converts a camera file among the `[camera]` TOML, OpenCV YAML and ROS
+    /// `camera_info` YAML (the input's form is told from its content).
+    Convert {
+        /// The form to write.
+        #[arg(long, value_parser = ["toml", "opencv", "ros"])]
+        to: String,
+        /// The camera file to read.
+        input: PathBuf,
+        /// The camera file to write.
+        output: PathBuf,
     },
 }
 
@@ -196,5 +218,54 @@ mod tests {
             Cli::try_parse_from(["irfront", "detect", "a", "--xc-map", "m", "--rows", "5:2"])
                 .is_err()
         );
+    }
+
+    #[test]
+    fn calib_shapes() {
+        let c = Cli::try_parse_from([
+            "irfront",
+            "calib",
+            "intrinsics",
+            "--board",
+            "9x6",
+            "--square-mm",
+            "40",
+            "--output",
+            "c.toml",
+            "--ros-yaml",
+            "r.yaml",
+            "--report",
+            "rep",
+            "a.pgm",
+        ])
+        .unwrap();
+        match c.command {
+            Command::Calib {
+                what:
+                    CalibCommand::Intrinsics {
+                        opencv_yaml,
+                        ros_yaml,
+                        report,
+                        ..
+                    },
+            } => {
+                assert_eq!(opencv_yaml, None);
+                assert_eq!(ros_yaml, Some(PathBuf::from("r.yaml")));
+                assert_eq!(report, Some(PathBuf::from("rep")));
+            }
+            _ => unreachable!(),
+        }
+        let c =
+            Cli::try_parse_from(["irfront", "calib", "convert", "--to", "ros", "a", "b"]).unwrap();
+        assert!(matches!(
+            c.command,
+            Command::Calib {
+                what: CalibCommand::Convert { .. }
+            }
+        ));
+        assert!(
+            Cli::try_parse_from(["irfront", "calib", "convert", "--to", "xml", "a", "b"]).is_err()
+        );
+        assert!(Cli::try_parse_from(["irfront", "calib", "convert", "--to", "ros", "a"]).is_err());
     }
 }

@@ -1,6 +1,7 @@
 //! [`find_chessboard_corners`]: X-junction candidates → lattice growing → ordering →
 //! sub-pixel refinement.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 
 use irfront_core::Image;
@@ -20,6 +21,72 @@ const SUBPIX_SIGMA: f64 = 1.0;
 const USE_SYMMETRY: bool = true;
 /// Seeds tried, strongest first.
 const MAX_SEEDS: usize = 12;
+/// Band along the image border where no candidate is detected (ring radius + 2),
+/// pixels.
+const BORDER_BAND_PX: f64 = 7.0;
+/// Farthest the gradient-orthogonality stage may move a saddle candidate, pixels.
+const MAX_STAGE_ONE_WALK_PX: f64 = 2.0;
+
+/// Whether the lattice `grid` (of at least 4 corners) would continue past the
+/// image border: some corner is closer to the border than one lattice step plus
+/// the band where no candidate can be detected.
+fn reaches_border(
+    cand: &[super::saddle::Candidate],
+    grid: &HashMap<(i32, i32), usize>,
+    w: usize,
+    h: usize,
+) -> bool {
+    if grid.len() < 4 {
+        return false;
+    }
+    grid.iter().any(|(&(i, j), &k)| {
+        let p = cand[k].p;
+        let step = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+            .iter()
+            .filter_map(|&(di, dj)| grid.get(&(i + di, j + dj)))
+            .map(|&q| (cand[q].p[0] - p[0]).hypot(cand[q].p[1] - p[1]))
+            .fold(f64::MAX, f64::min);
+        if step == f64::MAX {
+            return false;
+        }
+        let border = p[0]
+            .min(p[1])
+            .min(w as f64 - 1.0 - p[0])
+            .min(h as f64 - 1.0 - p[1]);
+        border < step + BORDER_BAND_PX
+    })
+}
+
+/// The refinement window's half-size at corner `k` of the ordered lattice `pts`:
+/// half the smallest height of the four parallelograms (squares) around it, so the
+/// window holds the two edges through the corner and nothing of the squares'
+/// far sides, however foreshortened or acute the squares are; 2..=16 px.
+fn window_half(pts: &[[f64; 2]], cols: usize, rows: usize, k: usize) -> usize {
+    let (r, c) = ((k / cols) as i64, (k % cols) as i64);
+    let p = pts[k];
+    let at = |rr: i64, cc: i64| {
+        (rr >= 0 && cc >= 0 && (rr as usize) < rows && (cc as usize) < cols)
+            .then(|| pts[rr as usize * cols + cc as usize])
+    };
+    let mut h = f64::MAX;
+    for (dr, dc) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
+        // The step along one axis and the two steps along the other around it.
+        let Some(a) = at(r + dr, c + dc) else {
+            continue;
+        };
+        let a = [a[0] - p[0], a[1] - p[1]];
+        let la = a[0].hypot(a[1]);
+        h = h.min(la);
+        for (er, ec) in [(dc, dr), (-dc, -dr)] {
+            if let Some(b) = at(r + er, c + ec) {
+                let b = [b[0] - p[0], b[1] - p[1]];
+                let area = (a[0] * b[1] - a[1] * b[0]).abs();
+                h = h.min(area / la.max(1e-9));
+            }
+        }
+    }
+    ((0.5 * h).round() as usize).clamp(2, 16)
+}
 
 fn not_found(cols: usize, rows: usize, reason: String) -> IntrinsicsError {
     IntrinsicsError::BoardNotFound {
@@ -56,29 +123,39 @@ pub fn find_chessboard_corners(
     let n = cols * rows;
     let b = gaussian_blur(img, RESPONSE_SIGMA);
     let cand = candidates(&b, n, 6 * n + 100);
-    if cand.len() < n {
-        return Err(not_found(
-            cols,
-            rows,
-            format!("only {} corner candidates, need {n}", cand.len()),
-        ));
-    }
-    let mut best_size = 0;
+    let mut best: HashMap<(i32, i32), usize> = HashMap::new();
     let mut ordered = None;
     for seed in 0..cand.len().min(MAX_SEEDS) {
         let grid = grow(&cand, seed);
-        best_size = best_size.max(grid.len());
-        if let Some(idx) = order(&cand, &grid, cols, rows) {
+        if cand.len() >= n
+            && let Some(idx) = order(&cand, &grid, cols, rows)
+        {
             ordered = Some(idx);
             break;
         }
+        if grid.len() > best.len() {
+            best = grid;
+        }
     }
     let Some(idx) = ordered else {
-        return Err(not_found(
-            cols,
-            rows,
-            format!("largest corner lattice has {best_size} corners, not a {cols}x{rows} grid"),
-        ));
+        let (w, h) = img.size();
+        let reason = if reaches_border(&cand, &best, w, h) {
+            format!(
+                "board partly outside the image: the largest corner lattice has {} of its {n} corners and reaches the image border (partial boards are not used)",
+                best.len()
+            )
+        } else if cand.len() < n {
+            format!(
+                "only {} corner candidates, need {n} (board hidden, too small or too blurred?)",
+                cand.len()
+            )
+        } else {
+            format!(
+                "largest corner lattice has {} corners, not a {cols}x{rows} grid",
+                best.len()
+            )
+        };
+        return Err(not_found(cols, rows, reason));
     };
     // Window half-size from the local spacing: large for noise averaging, but well
     // inside the neighbouring squares.
@@ -87,27 +164,14 @@ pub fn find_chessboard_corners(
     let pts: Vec<[f64; 2]> = idx.iter().map(|&k| cand[k].p).collect();
     let mut out = Vec::with_capacity(n);
     for (k, &p) in pts.iter().enumerate() {
-        let (r, c) = (k / cols, k % cols);
-        let mut spacing = f64::MAX;
-        for (dr, dc) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
-            let (rr, cc) = (r as i64 + dr, c as i64 + dc);
-            if rr >= 0 && cc >= 0 && (rr as usize) < rows && (cc as usize) < cols {
-                let q = pts[rr as usize * cols + cc as usize];
-                spacing = spacing.min((q[0] - p[0]).hypot(q[1] - p[1]));
-            }
-        }
-        let half = ((0.5 * spacing).round() as usize).clamp(2, 16);
-        let q = refine(&gx, &gy, p, half).ok_or_else(|| {
-            not_found(
-                cols,
-                rows,
-                format!(
-                    "sub-pixel refinement failed at corner {k} ({:.1}, {:.1})",
-                    p[0], p[1]
-                ),
-            )
-        })?;
-        // Second stage: point symmetry (lower noise); keep stage one if it fails.
+        let half = window_half(&pts, cols, rows, k);
+        // Stage one, gradient orthogonality, may slide along an edge where the
+        // squares are thin and acute (a board tilted 60°): the saddle candidate is
+        // within ~1 px, so a longer walk is discarded.
+        let q = refine(&gx, &gy, p, half)
+            .filter(|q| (q[0] - p[0]).hypot(q[1] - p[1]) <= MAX_STAGE_ONE_WALK_PX)
+            .unwrap_or(p);
+        // Stage two: point symmetry (lower noise); keep stage one if it fails.
         let q = if USE_SYMMETRY {
             refine_symmetric(&sm, &gx, &gy, q, half).unwrap_or(q)
         } else {

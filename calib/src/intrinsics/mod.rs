@@ -3,9 +3,16 @@
 //! - [`find_chessboard_corners`]: X-junction candidates (saddle response of the
 //!   smoothed image + a ring test), lattice growing, ordering, sub-pixel refinement.
 //! - [`calibrate`]: Zhang's closed form, then joint Levenberg–Marquardt over
-//!   fx, fy, cx, cy, distortion ([`DistortionModel`]) and every board pose.
-//! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them.
-//! - [`synth`]: rendered chessboards for tests.
+//!   fx, fy, cx, cy, distortion ([`DistortionModel`]) and every board pose, with
+//!   per-parameter σ ([`IntrinsicsSigma`]) and the [`trust`] warnings.
+//! - [`select_model`]: the distortion model by held-out residual.
+//! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them;
+//!   [`opencv_yaml`], [`ros_yaml`], [`convert`]: the other camera-file forms;
+//!   [`write_report`]: residual pictures and the text report.
+//! - [`synth`]: rendered chessboards for tests; [`synth_set`]: the hard infrared
+//!   calibration set of issue 12 with its truth.
+//!
+//! The whole workflow is described in `docs/calibration.md`.
 //!
 //! Pixel coordinates have pixel centres at integers (FORMAT.md §1); the corner
 //! order is documented on [`find_chessboard_corners`] and matches
@@ -30,18 +37,33 @@ mod calibrate;
 mod detect;
 mod error;
 mod filter;
+mod formats;
 mod io;
 mod lattice;
 mod lm;
+mod report;
 mod saddle;
+mod select;
 mod subpix;
 mod symmetry;
 pub mod synth;
+pub mod synth_set;
+pub mod trust;
 mod zhang;
 
 pub use calibrate::{
-    DistortionModel, IntrinsicsResult, MIN_VIEWS, RATIONAL_MIN_VIEWS, calibrate, object_points,
+    DistortionModel, IntrinsicsResult, IntrinsicsSigma, MIN_VIEWS, RATIONAL_MIN_VIEWS, calibrate,
+    object_points,
 };
 pub use detect::find_chessboard_corners;
 pub use error::IntrinsicsError;
-pub use io::{camera_toml, load_image, parse_board_size, run, run_with_model, write_camera_toml};
+pub use formats::{
+    CameraFileForm, camera_file, convert, detect_form, opencv_yaml, parse_camera_file, ros_yaml,
+    write_text,
+};
+pub use io::{
+    SELECT_MIN_VIEWS, camera_toml, load_image, parse_board_size, run, run_with_model,
+    write_camera_toml,
+};
+pub use report::{ARROW_PX, report_text, residual_gain, write_report};
+pub use select::{FOLDS, TIE_FRACTION, held_out_rms, select_model};
