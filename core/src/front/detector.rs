@@ -358,8 +358,7 @@ impl FrontDetector {
             // own front, gated by its confidence.
             row_means(&self.a, &mut self.noise);
             let mut undecided = 0;
-            for i in 0..h {
-                let f = fine[i];
+            for (i, &f) in fine.iter().enumerate().take(h) {
                 let conf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
                 self.fused[i] = if f.is_finite() && conf >= CONFIDENT_RATIO {
                     f
@@ -398,8 +397,7 @@ impl FrontDetector {
             self.select.config().margin_px,
         );
         // Fine points confident enough to stand alone (before their support test).
-        for i in 0..h {
-            let f = fine[i];
+        for (i, &f) in fine.iter().enumerate().take(h) {
             let r = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
             self.fused_tmp[i] = if f.is_finite() && r >= fr {
                 f
@@ -407,7 +405,7 @@ impl FrontDetector {
                 f32::NAN
             };
         }
-        for i in 0..h {
+        for (i, &f) in fine.iter().enumerate().take(h) {
             // The two coarse rows either side of fine row i (coarse row k sits at fine
             // row 2k + ½), their supported points in fine columns, and the coarse front
             // interpolated at row i. Along a steep tooth edge the two differ by several
@@ -430,7 +428,6 @@ impl FrontDetector {
                 (false, true) => (b, b, b),
                 (false, false) => (f32::NAN, f32::NAN, f32::NAN),
             };
-            let f = fine[i];
             let fconf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
             let has_data = self.noise[i] > 0.0;
             let fine_alone = supported(&self.fused_tmp, i, slope, margin);

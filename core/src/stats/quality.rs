@@ -233,7 +233,7 @@ impl QualityStats {
         let (mut wedges, mut lost) = (0u32, 0usize);
         let mut i = 0;
         while i < h {
-            if !(depth(i) > min_depth) {
+            if depth(i).partial_cmp(&min_depth) != Some(std::cmp::Ordering::Greater) {
                 i += 1;
                 continue;
             }
