@@ -61,9 +61,20 @@ impl RecordSink for PrintSink {
     }
     fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
         let s = &rec.summary;
+        let q = &s.quality;
         println!(
-            "burst {}: XTR_XC={:.4} XTR_UNC={:.4} ({} of {} frames used, t {:.2}..{:.2} s)",
-            s.burst, s.dominant_xc, s.uncertainty_xc, s.n_used, s.n_frames, s.t_start_s, s.t_end_s
+            "burst {}: XTR_XC={:.4} XTR_UNC={:.4} CNR {:.1} wedges {} span lost {:.2} rows decided {:.2} ({} of {} frames used, t {:.2}..{:.2} s)",
+            s.burst,
+            s.dominant_xc,
+            s.uncertainty_xc,
+            q.cnr,
+            q.wedges,
+            q.span_lost,
+            q.rows_decided,
+            s.n_used,
+            s.n_frames,
+            s.t_start_s,
+            s.t_end_s
         );
         Ok(())
     }
