@@ -126,6 +126,13 @@ pub fn feature_at(feature: &Image<f32>, x: f32, i: usize) -> f32 {
     feature.row(i)[j]
 }
 
+/// The confidence of point `x` on row `i`: the feature there over the row's mean
+/// feature `noise[i]` (0 where there is neither).
+#[inline]
+pub fn confidence(feature: &Image<f32>, noise: &[f32], x: f32, i: usize) -> f32 {
+    feature_at(feature, x, i) / noise[i].max(f32::MIN_POSITIVE)
+}
+
 /// The strongest local maximum of row `i` of `feature` in columns `[lo, hi]`,
 /// sub-cell by a parabola: `(column, strength)`, or `None` if there is none.
 pub fn window_peak(feature: &Image<f32>, i: usize, lo: f32, hi: f32) -> Option<(f32, f32)> {

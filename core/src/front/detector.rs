@@ -28,8 +28,8 @@ use crate::records::FrontLine;
 use crate::rig::Rig;
 
 use super::coarse::{
-    COARSE_SIGMA_MM, CONFIDENT_RATIO, FINE_ALONE_RATIO, MIN_ROWS_DECIDED, WINDOW_MM, decimate2,
-    feature_at, row_means, supported, window_peak,
+    COARSE_SIGMA_MM, CONFIDENT_RATIO, FINE_ALONE_RATIO, MIN_ROWS_DECIDED, WINDOW_MM, confidence,
+    decimate2, row_means, supported, window_peak,
 };
 use super::feature::{Directions, eroded_finite_mask, sobel_project};
 use super::masked::MaskedBlur;
@@ -359,7 +359,7 @@ impl FrontDetector {
             row_means(&self.a, &mut self.noise);
             let mut undecided = 0;
             for (i, &f) in fine.iter().enumerate().take(h) {
-                let conf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
+                let conf = confidence(&self.a, &self.noise, f, i);
                 self.fused[i] = if f.is_finite() && conf >= CONFIDENT_RATIO {
                     f
                 } else {
@@ -385,7 +385,7 @@ impl FrontDetector {
         let cfront = c.det.select.front_columns();
         for (k, v) in c.conf.iter_mut().enumerate() {
             let cc = cfront[k];
-            let r = feature_at(&c.det.a, cc, k) / c.noise[k].max(f32::MIN_POSITIVE);
+            let r = confidence(&c.det.a, &c.noise, cc, k);
             *v = if cc.is_finite() && r >= cr {
                 cc
             } else {
@@ -398,7 +398,7 @@ impl FrontDetector {
         );
         // Fine points confident enough to stand alone (before their support test).
         for (i, &f) in fine.iter().enumerate().take(h) {
-            let r = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
+            let r = confidence(&self.a, &self.noise, f, i);
             self.fused_tmp[i] = if f.is_finite() && r >= fr {
                 f
             } else {
@@ -428,7 +428,7 @@ impl FrontDetector {
                 (false, true) => (b, b, b),
                 (false, false) => (f32::NAN, f32::NAN, f32::NAN),
             };
-            let fconf = feature_at(&self.a, f, i) / self.noise[i].max(f32::MIN_POSITIVE);
+            let fconf = confidence(&self.a, &self.noise, f, i);
             let has_data = self.noise[i] > 0.0;
             let fine_alone = supported(&self.fused_tmp, i, slope, margin);
             self.fused[i] = if fine_alone {
@@ -438,7 +438,7 @@ impl FrontDetector {
                     f
                 } else {
                     match window_peak(&self.a, i, lo - win, hi + win) {
-                        Some((x, s)) if s / self.noise[i].max(f32::MIN_POSITIVE) >= cr => x,
+                        Some((x, _)) if confidence(&self.a, &self.noise, x, i) >= cr => x,
                         _ => {
                             coarse_rows += 1;
                             cx
