@@ -65,8 +65,9 @@ pub struct FiducialConfig {
     /// (then straight) sides; `None` fits straight lines in the distorted image.
     /// Default: the rig's camera when any distortion coefficient is non-zero.
     pub camera: Option<CameraModel>,
-    /// A tracked quad is "found again" when its centroid moved less than this fraction of
-    /// its mean side. Default 0.5.
+    /// The motion allowance (reach, either axis) of a track before any motion has been
+    /// observed, as a fraction of its mean side; from the second frame on the reach comes
+    /// from the observed frame-to-frame motion ([`super::motion::Motion`]). Default 0.5.
     pub track_match_frac: f64,
 }
 

@@ -16,15 +16,25 @@
 //!    sub-pixel peaks, robust line fits ignoring the corners, corners = intersections.
 //! 5. **Merging** ([`search`]): duplicates across levels keep the best-scoring one.
 //!
-//! **Tracking.** [`FiducialDetector::detect_tracked`] searches only windows around
-//! given quads (the previous frame's; square windows from a preallocated set of sizes,
-//! the smallest that holds the quad with a margin; the high-pass there is the
-//! window mean) and falls back to a full search when any of them
-//! is not found again. [`FiducialDetector::detect`] keeps that state itself: after a
-//! frame that found at least [`MIN_LOCK`] quads, the next call tracks them; the
-//! pipeline can therefore just call `detect` every frame. [`FiducialDetector::set_tracks`]
-//! lets the caller narrow the tracks to the quads pose identification used, and
-//! [`FiducialDetector::reset_tracking`] forces the next call to search the full frame.
+//! **Tracking.** [`FiducialDetector::detect`] keeps a track per fiducial: after a frame
+//! that found at least [`MIN_LOCK`] quads, the next call searches only a window around
+//! each one's *predicted* place, and falls back to a full search only when one of
+//! them is not found in its window (a real loss: occluded, or moved further than it
+//! ever did). Each track's [`motion::Motion`] predicts the next centroid from the last
+//! [`motion::HISTORY`] ones (the last, their mean or their trend, whichever has
+//! predicted best — under airframe vibration, whose jitter is close to independent
+//! from frame to frame, that is the mean) and gives the window's motion allowance
+//! (the *reach*) from the errors those predictions made; the window is the smallest
+//! of a preallocated set of square sizes that holds the quad, the refinement's margin
+//! and the reach (the high-pass there is the window mean). A full search's quads
+//! continue the tracks they are near, so a fallback teaches the windows the larger
+//! motion. The pipeline can therefore just call `detect` every frame;
+//! [`FiducialDetector::set_tracks`] lets it narrow the tracks to the quads pose
+//! identification used (keeping their motion), and [`FiducialDetector::reset_tracking`]
+//! forces the next call to search the full frame. [`FiducialDetector::counts`] counts
+//! tracked, fallback and full-search frames and their pixels.
+//! [`FiducialDetector::detect_tracked`] is the stateless form: windows around given
+//! quads, each expected where it was.
 //!
 //! All buffers are sized in `new`; detection allocates nothing.
 //!
@@ -39,6 +49,7 @@ pub mod boxblur;
 pub mod config;
 pub mod contour;
 pub mod detector;
+pub mod motion;
 pub mod polygon;
 pub mod prefilter;
 pub mod refine;
@@ -82,6 +93,8 @@ pub struct DetectStats {
     pub mode: SearchMode,
     /// Pixels run through the pre-filter (windows and/or full frame).
     pub pixels_searched: usize,
+    /// Side of the largest tracking window searched, px (0: none).
+    pub window_px: usize,
     /// Closed outer borders of plausible length examined, over all levels.
     pub contours: usize,
     /// Not four sides.
@@ -100,6 +113,50 @@ pub struct DetectStats {
     pub duplicates: usize,
     /// Candidates returned.
     pub candidates: usize,
+}
+
+/// Frames [`FiducialDetector::detect`] searched, by how, and the pixels each kind cost
+/// (cumulative since the detector was made).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TrackCounts {
+    /// Frames searched in full because nothing was tracked.
+    pub full: u64,
+    /// Frames found entirely in the tracking windows.
+    pub tracked: u64,
+    /// Frames whose tracking lost a fiducial and fell back to the full search.
+    pub fallback: u64,
+    /// Pixels pre-filtered in `full` frames.
+    pub pixels_full: u64,
+    /// Pixels pre-filtered in `tracked` frames.
+    pub pixels_tracked: u64,
+    /// Pixels pre-filtered in `fallback` frames (windows and full frame).
+    pub pixels_fallback: u64,
+}
+
+impl TrackCounts {
+    /// Counts one detection.
+    pub fn add(&mut self, s: &DetectStats) {
+        let px = s.pixels_searched as u64;
+        match s.mode {
+            SearchMode::Full => {
+                self.full += 1;
+                self.pixels_full += px;
+            }
+            SearchMode::Tracked => {
+                self.tracked += 1;
+                self.pixels_tracked += px;
+            }
+            SearchMode::TrackedFallback => {
+                self.fallback += 1;
+                self.pixels_fallback += px;
+            }
+        }
+    }
+
+    /// Frames counted.
+    pub fn frames(&self) -> u64 {
+        self.full + self.tracked + self.fallback
+    }
 }
 
 impl DetectStats {

@@ -61,6 +61,7 @@ fn main() -> anyhow::Result<()> {
         occlude_fiducial: a.occlude_fiducial,
         truth_samples: a.truth_samples,
         cnr: a.cnr,
+        jitter: None,
         nuisance: match a.nuisance.as_deref() {
             None => None,
             Some("flight") => Some(Nuisance::FLIGHT),

@@ -89,6 +89,9 @@ pub struct SimOptions {
     pub cnr: Option<f64>,
     /// The wing's nuisances; `None` keeps the scenario's.
     pub nuisance: Option<scenario::Nuisance>,
+    /// Vibration jitter sigmas `(rotation °, translation mm)`, each clamped at 2.5 σ;
+    /// `None` keeps the scenario's ([`Scenario::jitter_rot_deg`], [`Scenario::jitter_t_mm`]).
+    pub jitter: Option<(f64, f64)>,
 }
 
 impl Default for SimOptions {
@@ -102,6 +105,7 @@ impl Default for SimOptions {
             truth_samples: 256,
             cnr: None,
             nuisance: None,
+            jitter: None,
         }
     }
 }
@@ -215,6 +219,10 @@ impl SimCamera {
         let mut scenario = Scenario::new(kind, opts.sensor_px)?;
         if let Some(n) = opts.nuisance {
             scenario.nuisance = n;
+        }
+        if let Some((rot_deg, t_mm)) = opts.jitter {
+            scenario.jitter_rot_deg = rot_deg;
+            scenario.jitter_t_mm = t_mm;
         }
         if let Some(cnr) = opts.cnr {
             scenario.set_cnr(cnr, opts.seed)?;
