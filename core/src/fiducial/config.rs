@@ -67,7 +67,10 @@ pub struct FiducialConfig {
     pub camera: Option<CameraModel>,
     /// The motion allowance (reach, either axis) of a track before any motion has been
     /// observed, as a fraction of its mean side; from the second frame on the reach comes
-    /// from the observed frame-to-frame motion ([`super::motion::Motion`]). Default 0.5.
+    /// from the observed frame-to-frame motion ([`super::motion::Motion`]), which it
+    /// learns from the first tracked frame on. Default 0.12 (≈ 6 px for a 50 px
+    /// fiducial: with the refinement's 16 px margin a rolled fiducial still fits the
+    /// 108 px window, under a quarter of a 512² frame's pixels for three).
     pub track_match_frac: f64,
 }
 
@@ -131,7 +134,7 @@ impl FiducialConfig {
             max_edge_rms_px: 0.5,
             track_window_px: ((4.0 * expected_side_px).ceil() as usize).clamp(64.min(short), short),
             camera: None,
-            track_match_frac: 0.5,
+            track_match_frac: 0.12,
         }
     }
 

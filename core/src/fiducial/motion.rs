@@ -25,7 +25,9 @@
 /// Centroids kept per track.
 pub const HISTORY: usize = 8;
 
-/// Weight of the newest error in the running mean squares (≈ the last 10 frames).
+/// Weight of the newest error in the running mean squares once the track has a history
+/// (≈ the last 10 frames); before that the k-th error weighs 1/(k + 1), the prior
+/// counting as one, so a new track learns the motion from its first frames.
 const ERR_WEIGHT: f64 = 0.1;
 
 /// The reach in RMS errors of the chosen predictor. With 3 fiducials × 2 axes per frame,
@@ -55,6 +57,8 @@ pub struct Motion {
     mse: [[f64; 2]; N_PREDICTORS],
     /// Largest recent absolute error per predictor (either axis, decaying), px.
     peak: [f64; N_PREDICTORS],
+    /// Errors scored so far (saturating).
+    scored: u32,
 }
 
 impl Motion {
@@ -70,6 +74,7 @@ impl Motion {
             next: 1 % HISTORY,
             mse: [[s; 2]; N_PREDICTORS],
             peak: [0.0; N_PREDICTORS],
+            scored: 0,
         }
     }
 
@@ -153,11 +158,13 @@ impl Motion {
     /// then adds it to the history.
     pub fn update(&mut self, centroid: [f64; 2]) {
         let preds = self.predictions();
+        self.scored = self.scored.saturating_add(1);
+        let w = (1.0 / (self.scored as f64 + 1.0)).max(ERR_WEIGHT);
         for (p, pred) in preds.iter().enumerate() {
             let mut worst: f64 = 0.0;
             for a in 0..2 {
                 let e = centroid[a] - pred[a];
-                self.mse[p][a] = (1.0 - ERR_WEIGHT) * self.mse[p][a] + ERR_WEIGHT * e * e;
+                self.mse[p][a] = (1.0 - w) * self.mse[p][a] + w * e * e;
                 worst = worst.max(e.abs());
             }
             self.peak[p] = worst.max(PEAK_DECAY * self.peak[p]);

@@ -1,0 +1,264 @@
+#![allow(clippy::unwrap_used)]
+//! Fiducial tracking under airframe vibration (issue 15), on simulator sequences at the
+//! flight sensor size (1024²).
+//!
+//! **Vibration.** "±0.3° / ±3 mm" is read as the per-frame pose jitter reaching those
+//! amplitudes: the simulator's jitter with σ 0.12° (each rotation axis) and σ 1.2 mm
+//! (each translation axis), independent from frame to frame and clamped at 2.5 σ =
+//! ±0.3° / ±3 mm. On this camera (fx 2800 px at ~3.1 m) that moves the fiducials by up to
+//! ~17 px per axis around the nominal pose, and by up to ~35 px from one frame to the
+//! next; the tracking windows of issue 15's report (16 px margins around the last place)
+//! did not hold that.
+//!
+//! **What runs.** Each frame goes through the stages `Pipeline::process_frame` runs up
+//! to the pose, in its order: radiometry (corrected counts), the detector's own
+//! tracking (`FiducialDetector::detect`), the pose, then `set_tracks` with the three
+//! quads the pose used (`reset_tracking` when there is none). The resample and the
+//! front do not touch tracking and are left out to keep the test cheap.
+
+use heapless::Vec as HVec;
+use irfront_core::camera::CameraModel;
+use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES, SearchMode};
+use irfront_core::pose::PoseSolver;
+use irfront_core::quad::Quad;
+use irfront_core::radiometry::{RadiometricCalibration, Radiometry};
+use irfront_core::records::PoseEstimate;
+use irfront_core::transform::Pose;
+use irfront_core::{Image, Rig};
+use irfront_tools::sim::{SimCamera, SimOptions};
+
+/// Jitter sigmas (rotation °, translation mm); the simulator clamps at 2.5 σ.
+const JITTER: (f64, f64) = (0.12, 1.2);
+
+/// The stages up to the pose, with the pipeline's tracking calls.
+struct FrontEnd {
+    rig: Rig,
+    camera: CameraModel,
+    radiometry: Radiometry,
+    det: FiducialDetector,
+    pose: PoseSolver,
+    raw: Image<u16>,
+    temp: Image<f32>,
+    var: Image<f32>,
+    counts: Image<f32>,
+    quads: HVec<Quad, MAX_CANDIDATES>,
+}
+
+impl FrontEnd {
+    fn new(rig: &Rig, calib: &RadiometricCalibration) -> Self {
+        let (w, h) = (rig.camera.width, rig.camera.height);
+        Self {
+            rig: rig.clone(),
+            camera: CameraModel::from(&rig.camera),
+            radiometry: Radiometry::new(calib, &rig.processing).unwrap(),
+            det: FiducialDetector::new(rig, w, h).unwrap(),
+            pose: PoseSolver::new(rig).unwrap(),
+            raw: Image::new(w, h, 0u16),
+            temp: Image::new(w, h, 0.0),
+            var: Image::new(w, h, 0.0),
+            counts: Image::new(w, h, 0.0),
+            quads: HVec::new(),
+        }
+    }
+
+    /// Renders frame `i` of `cam` and runs it: (how it was searched, the pose).
+    fn frame(
+        &mut self,
+        cam: &mut SimCamera,
+        i: usize,
+    ) -> (irfront_core::fiducial::DetectStats, Option<PoseEstimate>) {
+        let info = cam.render_frame(i, &mut self.raw);
+        self.radiometry
+            .process_with_counts(
+                &self.raw,
+                info.freestream_c,
+                &mut self.temp,
+                &mut self.var,
+                &mut self.counts,
+            )
+            .unwrap();
+        let stats = self.det.detect(&self.counts, &mut self.quads).unwrap();
+        let est = self.pose.solve(&self.quads).ok();
+        match &est {
+            Some(e) => {
+                let mut used = [Quad::from_corners([[0.0; 2]; 4], 0.0, 0.0); 3];
+                for (f, q) in used.iter_mut().enumerate() {
+                    let mut c = [[0.0; 2]; 4];
+                    c.copy_from_slice(&e.corners_px[4 * f..4 * f + 4]);
+                    *q = Quad::from_corners(c, 1.0, 0.0);
+                }
+                self.det.set_tracks(&used);
+            }
+            None => self.det.reset_tracking(),
+        }
+        (stats, est)
+    }
+
+    /// The pose of a full search of the frame last run (tracking state untouched).
+    fn full_search_pose(&mut self) -> Option<PoseEstimate> {
+        let mut q = HVec::new();
+        self.det.detect_full(&self.counts, &mut q).unwrap();
+        self.pose.solve(&q).ok()
+    }
+
+    /// Mapping error, px: the grid's corners and centre projected with `est` vs `truth`
+    /// (the largest of the five).
+    fn mapping_err_px(&self, est: &Pose, truth: &Pose) -> f64 {
+        let g = &self.rig.grid;
+        let zc = 0.5 * (g.z_min_mm + g.z_max_mm);
+        let xc = 0.5 * (g.x_min_mm + g.x_max_mm);
+        [
+            (g.x_min_mm, g.z_min_mm),
+            (g.x_max_mm, g.z_min_mm),
+            (g.x_min_mm, g.z_max_mm),
+            (g.x_max_mm, g.z_max_mm),
+            (xc, zc),
+        ]
+        .iter()
+        .map(|&(x, z)| {
+            let p = nalgebra::Vector3::new(x, 0.0, z);
+            let a = self.camera.project(est, &p).unwrap();
+            let b = self.camera.project(truth, &p).unwrap();
+            (a[0] - b[0]).hypot(a[1] - b[1])
+        })
+        .fold(0.0, f64::max)
+    }
+}
+
+fn camera(frames: usize, occlude: Option<usize>) -> SimCamera {
+    let opts = SimOptions {
+        seed: 21,
+        bursts: 1,
+        frames_per_burst: frames,
+        sensor_px: Some(1024),
+        occlude_fiducial: occlude,
+        truth_samples: 0,
+        jitter: Some(JITTER),
+        ..SimOptions::default()
+    };
+    SimCamera::new("flight", opts).unwrap()
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// ≥ 99 % of the frames after the first are found in the tracking windows, every frame
+/// has a pose, and the tracked poses are as close to the truth as full searches of the
+/// same frames. Also reports the work per tracked and per full-search frame.
+#[test]
+fn vibration_is_tracked_with_true_poses() {
+    const FRAMES: usize = 101;
+    let mut cam = camera(FRAMES, None);
+    let calib = cam.fitted_calibration().unwrap();
+    let rig = cam.rig().clone();
+    let mut fe = FrontEnd::new(&rig, &calib);
+    let (mut tracked_err, mut full_err) = (Vec::new(), Vec::new());
+    let mut fallbacks = Vec::new();
+    let mut jump_px: f64 = 0.0;
+    let mut reach_px = Vec::new();
+    for i in 0..FRAMES {
+        if i > 0 {
+            // Largest frame-to-frame motion of a true corner (either axis).
+            let (a, b) = (cam.frame_truth(i - 1).unwrap(), cam.frame_truth(i).unwrap());
+            for (p, q) in a.corners_px.iter().zip(&b.corners_px) {
+                jump_px = jump_px.max((p[0] - q[0]).abs().max((p[1] - q[1]).abs()));
+            }
+            reach_px.extend(fe.det.predictions().map(|(_, r)| r));
+        }
+        let (stats, est) = fe.frame(&mut cam, i);
+        if stats.mode == SearchMode::TrackedFallback {
+            fallbacks.push(i);
+        }
+        let truth = cam.true_pose(i).unwrap();
+        let est = est.unwrap_or_else(|| panic!("frame {i}: no pose ({stats:?})"));
+        let full = fe.full_search_pose().unwrap();
+        tracked_err.push(fe.mapping_err_px(&est.pose, &truth));
+        full_err.push(fe.mapping_err_px(&full.pose, &truth));
+    }
+    let c = fe.det.counts();
+    let per_tracked = c.pixels_tracked as f64 / c.tracked.max(1) as f64;
+    let per_full = c.pixels_full as f64 / c.full.max(1) as f64;
+    let (tm, t95) = (
+        quantile(&mut tracked_err, 0.5),
+        quantile(&mut tracked_err, 0.95),
+    );
+    let (fm, f95) = (quantile(&mut full_err, 0.5), quantile(&mut full_err, 0.95));
+    let (rmin, rmed) = (quantile(&mut reach_px, 0.0), quantile(&mut reach_px, 0.5));
+    eprintln!(
+        "vibration σ {JITTER:?}: largest frame-to-frame corner motion {jump_px:.1} px; \
+         {c:?}; fallbacks at {fallbacks:?}; reach min {rmin:.1} median {rmed:.1} px"
+    );
+    eprintln!(
+        "pixels searched per frame: tracked {per_tracked:.0}, full {per_full:.0} \
+         ({:.1}x fewer)",
+        per_full / per_tracked
+    );
+    eprintln!(
+        "mapping error vs truth, px: tracked median {tm:.4} p95 {t95:.4}; \
+         full search median {fm:.4} p95 {f95:.4}"
+    );
+    // The sequence really shakes beyond what the old fixed windows held.
+    assert!(jump_px > 20.0, "jitter too weak to test: {jump_px} px");
+    assert_eq!(c.frames(), FRAMES as u64);
+    assert_eq!(c.full, 1, "only the first frame is searched in full: {c:?}");
+    assert!(
+        c.tracked as f64 >= 0.99 * (FRAMES - 1) as f64,
+        "tracked {} of {} frames; fallbacks at {fallbacks:?}",
+        c.tracked,
+        FRAMES - 1
+    );
+    // Same accuracy as a full search of the same frames (and pipeline_sim's bound).
+    assert!(tm <= 1.1 * fm + 0.005, "median {tm} vs full {fm}");
+    assert!(t95 <= 1.1 * f95 + 0.01, "p95 {t95} vs full {f95}");
+    assert!(t95 < 0.1, "p95 mapping error {t95} px");
+    // Work: a tracked frame pre-filters a small fraction of the sensor.
+    assert!(per_tracked * 8.0 < per_full, "{per_tracked} vs {per_full}");
+}
+
+/// A fiducial that disappears (painted over from frame 6 on) is a real loss: the
+/// windows do not find it, the detector falls back to the full search, and the frame
+/// has no pose rather than a wrong one; when it is back, the lock comes back.
+#[test]
+fn lost_fiducial_falls_back_and_gives_no_pose() {
+    const FRAMES: usize = 12;
+    let mut seen = camera(FRAMES, None);
+    let mut hidden = camera(FRAMES, Some(2));
+    let calib = seen.fitted_calibration().unwrap();
+    let rig = seen.rig().clone();
+    let mut fe = FrontEnd::new(&rig, &calib);
+    let mut modes = Vec::new();
+    for i in 0..FRAMES {
+        let occluded = (6..9).contains(&i);
+        let cam = if occluded { &mut hidden } else { &mut seen };
+        let (stats, est) = fe.frame(cam, i);
+        modes.push(stats.mode);
+        if occluded {
+            assert!(est.is_none(), "frame {i}: a pose with a fiducial hidden");
+        } else {
+            let est = est.unwrap_or_else(|| panic!("frame {i}: no pose ({stats:?})"));
+            let err = fe.mapping_err_px(&est.pose, &seen.true_pose(i).unwrap());
+            assert!(err < 0.2, "frame {i}: mapping error {err} px");
+        }
+    }
+    eprintln!("modes: {modes:?}");
+    use SearchMode::{Full, Tracked, TrackedFallback};
+    assert_eq!(
+        modes,
+        [
+            Full,
+            Tracked,
+            Tracked,
+            Tracked,
+            Tracked,
+            Tracked,
+            TrackedFallback,
+            Full,
+            Full,
+            Full,
+            Tracked,
+            Tracked
+        ]
+    );
+}
