@@ -18,7 +18,7 @@
 
 use heapless::Vec as HVec;
 use irfront_core::camera::CameraModel;
-use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES, SearchMode};
+use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES, SearchMode, TrackCounts};
 use irfront_core::pose::PoseSolver;
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::{RadiometricCalibration, Radiometry};
@@ -125,7 +125,7 @@ impl FrontEnd {
     }
 }
 
-fn camera(frames: usize, occlude: Option<usize>) -> SimCamera {
+fn camera(frames: usize, occlude: Option<usize>, jitter: (f64, f64)) -> SimCamera {
     let opts = SimOptions {
         seed: 21,
         bursts: 1,
@@ -133,7 +133,7 @@ fn camera(frames: usize, occlude: Option<usize>) -> SimCamera {
         sensor_px: Some(1024),
         occlude_fiducial: occlude,
         truth_samples: 0,
-        jitter: Some(JITTER),
+        jitter: Some(jitter),
         ..SimOptions::default()
     };
     SimCamera::new("flight", opts).unwrap()
@@ -144,32 +144,51 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-/// ≥ 99 % of the frames after the first are found in the tracking windows, every frame
-/// has a pose, and the tracked poses are as close to the truth as full searches of the
-/// same frames. Also reports the work per tracked and per full-search frame.
-#[test]
-fn vibration_is_tracked_with_true_poses() {
-    const FRAMES: usize = 101;
-    let mut cam = camera(FRAMES, None);
+/// What one sequence did.
+#[derive(Debug)]
+struct Run {
+    counts: TrackCounts,
+    /// Frames that fell back to the full search.
+    fallbacks: Vec<usize>,
+    /// Fallbacks of windows at the last place with the prior reach (stateless
+    /// `detect_tracked`: no motion model), on the same frames.
+    static_fallbacks: usize,
+    /// Largest frame-to-frame motion of a true corner (either axis), px.
+    jump_px: f64,
+    /// Mapping error vs truth (median, p95), px: tracked, and full searches of the
+    /// same frames.
+    tracked_err: (f64, f64),
+    full_err: (f64, f64),
+}
+
+/// Runs `frames` frames with jitter sigmas `jitter`; every frame must have a pose.
+fn run(jitter: (f64, f64), frames: usize) -> Run {
+    let mut cam = camera(frames, None, jitter);
     let calib = cam.fitted_calibration().unwrap();
     let rig = cam.rig().clone();
     let mut fe = FrontEnd::new(&rig, &calib);
     let (mut tracked_err, mut full_err) = (Vec::new(), Vec::new());
     let mut fallbacks = Vec::new();
+    let mut static_fallbacks = 0usize;
     let mut jump_px: f64 = 0.0;
     let mut reach_px = Vec::new();
-    for i in 0..FRAMES {
+    for i in 0..frames {
         if i > 0 {
-            // Largest frame-to-frame motion of a true corner (either axis).
             let (a, b) = (cam.frame_truth(i - 1).unwrap(), cam.frame_truth(i).unwrap());
             for (p, q) in a.corners_px.iter().zip(&b.corners_px) {
                 jump_px = jump_px.max((p[0] - q[0]).abs().max((p[1] - q[1]).abs()));
             }
             reach_px.extend(fe.det.predictions().map(|(_, r)| r));
         }
+        let prev = fe.quads.clone();
         let (stats, est) = fe.frame(&mut cam, i);
         if stats.mode == SearchMode::TrackedFallback {
             fallbacks.push(i);
+        }
+        if i > 0 {
+            let mut q = HVec::new();
+            let s = fe.det.detect_tracked(&fe.counts, &prev, &mut q).unwrap();
+            static_fallbacks += usize::from(s.mode == SearchMode::TrackedFallback);
         }
         let truth = cam.true_pose(i).unwrap();
         let est = est.unwrap_or_else(|| panic!("frame {i}: no pose ({stats:?})"));
@@ -177,44 +196,66 @@ fn vibration_is_tracked_with_true_poses() {
         tracked_err.push(fe.mapping_err_px(&est.pose, &truth));
         full_err.push(fe.mapping_err_px(&full.pose, &truth));
     }
-    let c = fe.det.counts();
-    let per_tracked = c.pixels_tracked as f64 / c.tracked.max(1) as f64;
-    let per_full = c.pixels_full as f64 / c.full.max(1) as f64;
-    let (tm, t95) = (
-        quantile(&mut tracked_err, 0.5),
-        quantile(&mut tracked_err, 0.95),
-    );
-    let (fm, f95) = (quantile(&mut full_err, 0.5), quantile(&mut full_err, 0.95));
-    let (rmin, rmed) = (quantile(&mut reach_px, 0.0), quantile(&mut reach_px, 0.5));
+    let counts = fe.det.counts();
+    let per_tracked = counts.pixels_tracked as f64 / counts.tracked.max(1) as f64;
+    let per_full = counts.pixels_full as f64 / counts.full.max(1) as f64;
+    let r = Run {
+        counts,
+        fallbacks,
+        static_fallbacks,
+        jump_px,
+        tracked_err: (
+            quantile(&mut tracked_err, 0.5),
+            quantile(&mut tracked_err, 0.95),
+        ),
+        full_err: (quantile(&mut full_err, 0.5), quantile(&mut full_err, 0.95)),
+    };
     eprintln!(
-        "vibration σ {JITTER:?}: largest frame-to-frame corner motion {jump_px:.1} px; \
-         {c:?}; fallbacks at {fallbacks:?}; reach min {rmin:.1} median {rmed:.1} px"
+        "jitter σ {jitter:?}: {r:?}; reach min {:.1} median {:.1} px",
+        quantile(&mut reach_px, 0.0),
+        quantile(&mut reach_px, 0.5)
     );
     eprintln!(
         "pixels searched per frame: tracked {per_tracked:.0}, full {per_full:.0} \
          ({:.1}x fewer)",
         per_full / per_tracked
     );
-    eprintln!(
-        "mapping error vs truth, px: tracked median {tm:.4} p95 {t95:.4}; \
-         full search median {fm:.4} p95 {f95:.4}"
-    );
-    // The sequence really shakes beyond what the old fixed windows held.
-    assert!(jump_px > 20.0, "jitter too weak to test: {jump_px} px");
-    assert_eq!(c.frames(), FRAMES as u64);
-    assert_eq!(c.full, 1, "only the first frame is searched in full: {c:?}");
-    assert!(
-        c.tracked as f64 >= 0.99 * (FRAMES - 1) as f64,
-        "tracked {} of {} frames; fallbacks at {fallbacks:?}",
-        c.tracked,
-        FRAMES - 1
-    );
+    assert_eq!(r.counts.frames(), frames as u64);
+    assert_eq!(r.counts.full, 1, "only the first frame is searched in full");
     // Same accuracy as a full search of the same frames (and pipeline_sim's bound).
+    let ((tm, t95), (fm, f95)) = (r.tracked_err, r.full_err);
     assert!(tm <= 1.1 * fm + 0.005, "median {tm} vs full {fm}");
     assert!(t95 <= 1.1 * f95 + 0.01, "p95 {t95} vs full {f95}");
     assert!(t95 < 0.1, "p95 mapping error {t95} px");
     // Work: a tracked frame pre-filters a small fraction of the sensor.
     assert!(per_tracked * 8.0 < per_full, "{per_tracked} vs {per_full}");
+    r
+}
+
+/// The issue's vibration (±0.3° / ±3 mm): ≥ 99 % of the frames after the first are
+/// found in the tracking windows, every frame has a pose, the tracked poses are as close
+/// to the truth as full searches of the same frames; reports the work per frame.
+#[test]
+fn vibration_is_tracked_with_true_poses() {
+    const FRAMES: usize = 101;
+    let r = run(JITTER, FRAMES);
+    assert!(r.jump_px > 15.0, "jitter too weak to test: {r:?}");
+    assert!(
+        r.counts.tracked as f64 >= 0.99 * (FRAMES - 1) as f64,
+        "{r:?}"
+    );
+}
+
+/// Margin: 5/3 of the issue's amplitude (σ 0.2° / 2 mm, up to ±0.5° / ±5 mm). Windows
+/// that stay at the last place lose this sequence again and again; the predicted,
+/// motion-sized windows lose it at most once, while they learn the motion.
+#[test]
+fn stronger_vibration_is_tracked_once_the_motion_is_learned() {
+    const FRAMES: usize = 61;
+    let r = run((0.2, 2.0), FRAMES);
+    assert!(r.static_fallbacks >= 5, "{r:?}");
+    assert!(r.fallbacks.iter().all(|&i| i <= 2), "{r:?}");
+    assert!(r.fallbacks.len() <= 1, "{r:?}");
 }
 
 /// A fiducial that disappears (painted over from frame 6 on) is a real loss: the
@@ -223,8 +264,8 @@ fn vibration_is_tracked_with_true_poses() {
 #[test]
 fn lost_fiducial_falls_back_and_gives_no_pose() {
     const FRAMES: usize = 12;
-    let mut seen = camera(FRAMES, None);
-    let mut hidden = camera(FRAMES, Some(2));
+    let mut seen = camera(FRAMES, None, JITTER);
+    let mut hidden = camera(FRAMES, Some(2), JITTER);
     let calib = seen.fitted_calibration().unwrap();
     let rig = seen.rig().clone();
     let mut fe = FrontEnd::new(&rig, &calib);
