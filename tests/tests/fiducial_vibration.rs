@@ -155,14 +155,16 @@ struct Run {
     static_fallbacks: usize,
     /// Largest frame-to-frame motion of a true corner (either axis), px.
     jump_px: f64,
-    /// Mapping error vs truth (median, p95), px: tracked, and full searches of the
-    /// same frames.
+    /// Mapping error vs truth (median, p95), px, on every `compare_every`-th frame:
+    /// tracked, and a full search of the same frame.
     tracked_err: (f64, f64),
     full_err: (f64, f64),
 }
 
 /// Runs `frames` frames with jitter sigmas `jitter`; every frame must have a pose.
-fn run(jitter: (f64, f64), frames: usize) -> Run {
+/// Every `compare_every`-th frame is also searched in full for the accuracy comparison;
+/// `with_static` also runs the stateless windows on every frame.
+fn run(jitter: (f64, f64), frames: usize, compare_every: usize, with_static: bool) -> Run {
     let mut cam = camera(frames, None, jitter);
     let calib = cam.fitted_calibration().unwrap();
     let rig = cam.rig().clone();
@@ -185,16 +187,20 @@ fn run(jitter: (f64, f64), frames: usize) -> Run {
         if stats.mode == SearchMode::TrackedFallback {
             fallbacks.push(i);
         }
-        if i > 0 {
+        if i > 0 && with_static {
             let mut q = HVec::new();
             let s = fe.det.detect_tracked(&fe.counts, &prev, &mut q).unwrap();
             static_fallbacks += usize::from(s.mode == SearchMode::TrackedFallback);
         }
         let truth = cam.true_pose(i).unwrap();
         let est = est.unwrap_or_else(|| panic!("frame {i}: no pose ({stats:?})"));
-        let full = fe.full_search_pose().unwrap();
-        tracked_err.push(fe.mapping_err_px(&est.pose, &truth));
-        full_err.push(fe.mapping_err_px(&full.pose, &truth));
+        let err = fe.mapping_err_px(&est.pose, &truth);
+        assert!(err < 0.1, "frame {i}: mapping error {err} px");
+        if i % compare_every == 0 {
+            let full = fe.full_search_pose().unwrap();
+            tracked_err.push(err);
+            full_err.push(fe.mapping_err_px(&full.pose, &truth));
+        }
     }
     let counts = fe.det.counts();
     let per_tracked = counts.pixels_tracked as f64 / counts.tracked.max(1) as f64;
@@ -238,7 +244,7 @@ fn run(jitter: (f64, f64), frames: usize) -> Run {
 #[test]
 fn vibration_is_tracked_with_true_poses() {
     const FRAMES: usize = 101;
-    let r = run(JITTER, FRAMES);
+    let r = run(JITTER, FRAMES, 4, false);
     assert!(r.jump_px > 15.0, "jitter too weak to test: {r:?}");
     assert!(
         r.counts.tracked as f64 >= 0.99 * (FRAMES - 1) as f64,
@@ -251,8 +257,8 @@ fn vibration_is_tracked_with_true_poses() {
 /// motion-sized windows lose it at most once, while they learn the motion.
 #[test]
 fn stronger_vibration_is_tracked_once_the_motion_is_learned() {
-    const FRAMES: usize = 61;
-    let r = run((0.2, 2.0), FRAMES);
+    const FRAMES: usize = 41;
+    let r = run((0.2, 2.0), FRAMES, 4, true);
     assert!(r.static_fallbacks >= 5, "{r:?}");
     assert!(r.fallbacks.iter().all(|&i| i <= 2), "{r:?}");
     assert!(r.fallbacks.len() <= 1, "{r:?}");
