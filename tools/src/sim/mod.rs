@@ -221,6 +221,12 @@ impl SimCamera {
             scenario.nuisance = n;
         }
         if let Some((rot_deg, t_mm)) = opts.jitter {
+            if !(rot_deg >= 0.0 && t_mm >= 0.0 && rot_deg.is_finite() && t_mm.is_finite()) {
+                return Err(SimError::InvalidOption {
+                    name: "jitter",
+                    reason: format!("sigmas {rot_deg}° / {t_mm} mm must be finite and >= 0"),
+                });
+            }
             scenario.jitter_rot_deg = rot_deg;
             scenario.jitter_t_mm = t_mm;
         }
