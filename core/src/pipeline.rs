@@ -226,6 +226,13 @@ impl Pipeline {
         &self.rig
     }
 
+    /// How the fiducial stage has searched so far: frames tracked, searched in full, and
+    /// fallen back from tracking to the full search, with the pixels each cost
+    /// (cumulative since the pipeline was built).
+    pub fn fiducial_counts(&self) -> crate::fiducial::TrackCounts {
+        self.fiducials.counts()
+    }
+
     /// The sensor-sized temperature image of the last frame, °C.
     pub fn temperature(&self) -> &Image<f32> {
         &self.temp
