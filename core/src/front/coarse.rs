@@ -41,6 +41,8 @@
 //! selection's own. A frame with fewer than [`MIN_ROWS_DECIDED`] of its rows decided
 //! has no front (it does not count as used in the burst).
 
+use rayon::prelude::*;
+
 use crate::image::Image;
 
 /// Low-pass σ of the coarse pass, mm (on the 2 × 2-decimated grid).
@@ -84,33 +86,56 @@ pub fn supported(pos: &[f32], k: usize, slope: f32, margin: f32) -> bool {
 }
 
 /// Decimates `src` by 2 × 2 block means into `dst` (`dst` is `⌊w/2⌋ × ⌊h/2⌋`); a block
-/// with any NaN is NaN (the mask stays conservative).
+/// with any NaN is NaN (the mask stays conservative). Rows in parallel.
 pub fn decimate2(src: &Image<f32>, dst: &mut Image<f32>) {
     let (w2, h2) = dst.size();
-    for i in 0..h2 {
-        let (ra, rb) = (src.row(2 * i), src.row(2 * i + 1));
-        let o = dst.row_mut(i);
-        for (j, v) in o.iter_mut().enumerate().take(w2) {
-            *v = 0.25 * (ra[2 * j] + ra[2 * j + 1] + rb[2 * j] + rb[2 * j + 1]);
-        }
+    if w2 == 0 || h2 == 0 {
+        return;
     }
+    dst.as_mut_slice()
+        .par_chunks_mut(w2)
+        .enumerate()
+        .for_each(|(i, o)| {
+            let (ra, rb) = (src.row(2 * i), src.row(2 * i + 1));
+            for (j, v) in o.iter_mut().enumerate() {
+                *v = 0.25 * (ra[2 * j] + ra[2 * j + 1] + rb[2 * j] + rb[2 * j + 1]);
+            }
+        });
 }
 
-/// Per row, the mean of the feature over its cells (0 where the row is empty).
-pub fn row_means(feature: &Image<f32>, out: &mut [f32]) {
-    for (i, m) in out.iter_mut().enumerate().take(feature.height()) {
-        let row = feature.row(i);
-        let mut s = 0.0f32;
-        let mut n = 0u32;
-        for &v in row {
-            // The feature is 0 outside the valid mask: only cells that hold one count.
-            if v > 0.0 {
-                s += v;
-                n += 1;
-            }
+/// Lanes of [`row_mean`]'s accumulators (a vector's worth: the loop vectorises).
+const LANES: usize = 8;
+
+/// The mean of the positive values of `row` (the feature is 0 outside the valid mask:
+/// only cells that hold one count), 0 for an empty row. Branch-free lane sums.
+fn row_mean(row: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let mut cnt = [0u32; LANES];
+    let chunks = row.chunks_exact(LANES);
+    let rest = chunks.remainder();
+    for ch in chunks {
+        for l in 0..LANES {
+            acc[l] += ch[l];
+            cnt[l] += u32::from(ch[l] > 0.0);
         }
-        *m = if n > 0 { s / n as f32 } else { 0.0 };
     }
+    let mut s: f32 = acc.iter().sum();
+    let mut n: u32 = cnt.iter().sum();
+    for &v in rest {
+        s += v;
+        n += u32::from(v > 0.0);
+    }
+    if n > 0 { s / n as f32 } else { 0.0 }
+}
+
+/// Per row, the mean of the feature over the cells that hold one (0 where the row is
+/// empty). Rows in parallel.
+pub fn row_means(feature: &Image<f32>, out: &mut [f32]) {
+    let h = feature.height().min(out.len());
+    out[..h]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, m)| *m = row_mean(feature.row(i)));
 }
 
 /// The feature at fractional column `x` of row `i` (nearest cell), 0 outside.
