@@ -45,6 +45,8 @@ pub struct Bundle {
     pub rig: Rig,
     /// `frames.csv`, in acquisition order.
     pub frames: Vec<FrameRow>,
+    /// The line of `frames.csv` each of [`Self::frames`] came from (1-based).
+    pub frame_lines: Vec<usize>,
     /// `calibration/plates.csv`.
     pub plates: Vec<PlateRow>,
 }
@@ -69,9 +71,11 @@ pub struct BurstSpan {
 
 impl Bundle {
     /// Opens and validates a bundle directory (rig, frames.csv, plates.csv; frames are
-    /// read later, one by one). Checks that every listed file exists and that the plates
-    /// cover at least [`MIN_PLATE_TEMPERATURES`] temperatures with at least
-    /// [`MIN_FRAMES_PER_PLATE`] frames each.
+    /// read later, one by one). Checks that every listed plate file exists and that the
+    /// plates cover at least [`MIN_PLATE_TEMPERATURES`] temperatures with at least
+    /// [`MIN_FRAMES_PER_PLATE`] frames each. A missing or unreadable *frame* file is a
+    /// bad frame, not a bad bundle (FORMAT.md §3): it is reported and skipped when it
+    /// is read ([`Bundle::missing_frames`] lists the missing ones up front).
     pub fn open(root: &Path) -> Result<Self, BundleError> {
         if !root.is_dir() {
             return Err(io_err(
@@ -85,11 +89,7 @@ impl Bundle {
         let rig = read_rig_named(&root.join(RIG_FILE), Path::new(RIG_FILE))?;
         let frames = read_frames_named(&root.join(FRAMES_FILE), Path::new(FRAMES_FILE))?;
         let plates = read_plates_named(&root.join(PLATES_FILE), Path::new(PLATES_FILE))?;
-        for (csv, line, file) in frames
-            .iter()
-            .map(|(l, r)| (FRAMES_FILE, *l, &r.file))
-            .chain(plates.iter().map(|(l, r)| (PLATES_FILE, *l, &r.file)))
-        {
+        for (csv, line, file) in plates.iter().map(|(l, r)| (PLATES_FILE, *l, &r.file)) {
             if !root.join(file).is_file() {
                 return Err(BundleError::MissingFile {
                     csv: csv.into(),
@@ -101,11 +101,27 @@ impl Bundle {
         let bundle = Self {
             root: root.to_path_buf(),
             rig,
+            frame_lines: frames.iter().map(|(l, _)| *l).collect(),
             frames: frames.into_iter().map(|(_, r)| r).collect(),
             plates: plates.into_iter().map(|(_, r)| r).collect(),
         };
         bundle.check_plates()?;
         Ok(bundle)
+    }
+
+    /// The rows of `frames.csv` whose file does not exist (or is not a regular file),
+    /// each as the error naming its line and file; empty when every frame is there.
+    pub fn missing_frames(&self) -> Vec<BundleError> {
+        self.frames
+            .iter()
+            .zip(&self.frame_lines)
+            .filter(|(r, _)| !self.root.join(&r.file).is_file())
+            .map(|(r, &line)| BundleError::MissingFile {
+                csv: FRAMES_FILE.into(),
+                line,
+                file: r.file.clone().into(),
+            })
+            .collect()
     }
 
     /// Absolute path of frame `i`.
@@ -341,14 +357,21 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn missing_frame_file_names_file_and_line() {
+    fn missing_frame_file_is_a_bad_frame_not_a_bad_bundle() {
         let dir = TestDir::new("bundle_missing");
         write_bundle(dir.path(), 8);
         std::fs::remove_file(dir.path().join("frames/f0003.pgm")).unwrap();
-        assert_eq!(
-            open_err(dir.path()),
-            "frames.csv line 5: frames/f0003.pgm does not exist"
-        );
+        let b = Bundle::open(dir.path()).unwrap();
+        let missing: Vec<String> = b.missing_frames().iter().map(|e| e.to_string()).collect();
+        assert_eq!(missing, ["frames.csv line 5: frames/f0003.pgm does not exist"]);
+        // Reading it names it; the other frames read.
+        let mut r = FrameReader::new();
+        let mut img = Image::new(64, 48, 0u16);
+        let e = r.read_frame(&b, 3, &mut img).unwrap_err().to_string();
+        assert!(e.starts_with("frames/f0003.pgm: "), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+        r.read_frame(&b, 4, &mut img).unwrap();
+        // A missing plate still refuses the bundle: the calibration needs every one.
         write_bundle(dir.path(), 8);
         std::fs::remove_file(dir.path().join("calibration/p2_07.pgm")).unwrap();
         assert_eq!(

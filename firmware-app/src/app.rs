@@ -305,6 +305,7 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
             },
             chunk_bytes: v.chunk_bytes,
             flush_interval: v.flush_interval,
+            low_water_bytes: v.low_water_bytes,
         },
         grid,
         run_info(&rig, &calib, &format!("run {}", config.display())),

@@ -152,6 +152,12 @@ pub struct McapConfig {
     /// Close a chunk at least this often, s. Default 1.
     #[serde(default = "default_flush_s")]
     pub flush_s: f64,
+    /// Low-water mark, MiB: burst images are written only while this much stays free
+    /// on the log's file system after them; below it only the compact records (fronts,
+    /// poses, summaries, diagnostics, log lines) are written. 0 disables the check.
+    /// Default 64.
+    #[serde(default = "default_low_water_mb")]
+    pub low_water_mb: f64,
 }
 
 /// `[telemetry]`: `serial` or `udp_remote`.
@@ -299,6 +305,9 @@ fn default_chunk_kb() -> f64 {
 fn default_flush_s() -> f64 {
     1.0
 }
+fn default_low_water_mb() -> f64 {
+    64.0
+}
 fn default_baud() -> u32 {
     57600
 }
@@ -335,6 +344,8 @@ pub struct Validated {
     pub chunk_bytes: u64,
     /// Chunk flush interval.
     pub flush_interval: Duration,
+    /// Low-water mark of the log's file system, bytes (0 = no check).
+    pub low_water_bytes: u64,
 }
 
 impl FlightConfig {
@@ -573,6 +584,10 @@ impl FlightConfig {
             rotate_age: Duration::from_secs_f64(pos("mcap.rotate_s", m.rotate_s)?),
             chunk_bytes: (pos("mcap.chunk_kb", m.chunk_kb)? * 1024.0) as u64,
             flush_interval: Duration::from_secs_f64(pos("mcap.flush_s", m.flush_s)?),
+            low_water_bytes: match m.low_water_mb {
+                v if v == 0.0 => 0,
+                v => (pos("mcap.low_water_mb", v)? * 1048576.0) as u64,
+            },
         })
     }
 }
@@ -650,6 +665,20 @@ mod tests {
             ))
             .is_ok()
         );
+    }
+
+    #[test]
+    fn low_water_mark() {
+        let base = "[source]\nkind = \"sim\"\n[mcap]\ndir = \"/tmp\"\n";
+        assert_eq!(parse(base).unwrap().1.low_water_bytes, 64 << 20);
+        let (_, v) = parse(&format!("{base}low_water_mb = 1.5\n")).unwrap();
+        assert_eq!(v.low_water_bytes, 3 << 19);
+        let (_, v) = parse(&format!("{base}low_water_mb = 0\n")).unwrap();
+        assert_eq!(v.low_water_bytes, 0);
+        let e = parse(&format!("{base}low_water_mb = -1\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mcap.low_water_mb"), "{e}");
     }
 
     #[test]

@@ -45,6 +45,14 @@ pub struct Stats {
     pub link_reconnects: AtomicU64,
     /// MAVLink frames not sent because the link was down.
     pub mav_unsent: AtomicU64,
+    /// MCAP files closed by a failed write, and new files that could not be opened.
+    pub mcap_failures: AtomicU64,
+    /// MCAP logging resumed in a new file after a failure.
+    pub mcap_reopens: AtomicU64,
+    /// MCAP messages lost because no file was open (after a failure, until the reopen).
+    pub mcap_records_lost: AtomicU64,
+    /// Burst images not written because free space was below the low-water mark.
+    pub images_skipped: AtomicU64,
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
@@ -95,6 +103,10 @@ impl Stats {
             link_errors: g(&self.link_errors),
             link_reconnects: g(&self.link_reconnects),
             mav_unsent: g(&self.mav_unsent),
+            mcap_failures: g(&self.mcap_failures),
+            mcap_reopens: g(&self.mcap_reopens),
+            mcap_records_lost: g(&self.mcap_records_lost),
+            images_skipped: g(&self.images_skipped),
             mean_stage_ms: StageMs {
                 radiometry: mean(0),
                 fiducials: mean(1),
@@ -159,6 +171,14 @@ pub struct Diagnostics {
     pub link_reconnects: u64,
     /// See [`Stats::mav_unsent`].
     pub mav_unsent: u64,
+    /// See [`Stats::mcap_failures`].
+    pub mcap_failures: u64,
+    /// See [`Stats::mcap_reopens`].
+    pub mcap_reopens: u64,
+    /// See [`Stats::mcap_records_lost`].
+    pub mcap_records_lost: u64,
+    /// See [`Stats::images_skipped`].
+    pub images_skipped: u64,
     /// Mean time per stage over processed frames.
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.

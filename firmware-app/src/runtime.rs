@@ -26,7 +26,7 @@ use crate::burst::{BurstMode, CaptureControl, Delimiter};
 use crate::diagnostics::{Diagnostics, Stats, cpu_temperature_c};
 use crate::processor::Processor;
 use crate::records::{BurstRecord, FrameRecord};
-use crate::sink::{LogLevel, RecordSink};
+use crate::sink::{FaultReporter, LogLevel, RecordSink};
 use crate::source::{FrameSource, SourceError};
 
 /// One frame slot of the ring.
@@ -222,39 +222,35 @@ pub fn run(
             .map_err(|_| RuntimeError::Thread("frame loop"))?;
 
         // ---------------- writer (this thread) ----------------
-        let mut first_err: Option<RuntimeError> = None;
-        let mut note = |e: RuntimeError, stats: &Stats| {
-            Stats::inc(&stats.sink_errors);
-            if opts.report_to_stderr {
-                eprintln!("irfront: {e}");
-            }
-            if first_err.is_none() {
-                first_err = Some(e);
-            }
-        };
+        // Each kind of sink fault is said once, then counted (a full disk must not
+        // fill stderr with one line per message).
+        let mut faults = FaultReporter::new(opts.report_to_stderr);
+        for s in sinks.iter_mut() {
+            s.attach_stats(stats.clone());
+        }
         let mut last_tick = Instant::now();
         loop {
             match out_rx.recv_timeout(opts.tick.min(Duration::from_millis(250))) {
                 Ok(WriterMsg::Frame(rec)) => {
-                    for s in sinks.iter_mut() {
+                    for (i, s) in sinks.iter_mut().enumerate() {
                         if let Err(e) = s.frame(&rec) {
-                            note(e, &stats);
+                            faults.note(i, e, &stats);
                         }
                     }
                     let _ = rec_free_tx.send(rec);
                 }
                 Ok(WriterMsg::Burst(rec)) => {
-                    for s in sinks.iter_mut() {
+                    for (i, s) in sinks.iter_mut().enumerate() {
                         if let Err(e) = s.burst(&rec) {
-                            note(e, &stats);
+                            faults.note(i, e, &stats);
                         }
                     }
                     let _ = burst_free_tx.send(rec);
                 }
                 Ok(WriterMsg::Log(level, text)) => {
-                    for s in sinks.iter_mut() {
+                    for (i, s) in sinks.iter_mut().enumerate() {
                         if let Err(e) = s.log(level, &text) {
-                            note(e, &stats);
+                            faults.note(i, e, &stats);
                         }
                     }
                 }
@@ -265,26 +261,31 @@ pub fn run(
                 last_tick = Instant::now();
                 let mut d = stats.snapshot();
                 d.cpu_temp_c = cpu_temperature_c();
-                for s in sinks.iter_mut() {
+                for (i, s) in sinks.iter_mut().enumerate() {
                     if let Err(e) = s.tick(&d) {
-                        note(e, &stats);
+                        faults.note(i, e, &stats);
                     }
                 }
             }
+            faults.broadcast(&mut sinks, &stats);
         }
         let acq_result = frame_loop
             .join()
             .map_err(|_| RuntimeError::Thread("frame loop"))?;
         let mut d = stats.snapshot();
         d.cpu_temp_c = cpu_temperature_c();
-        for s in sinks.iter_mut() {
+        for (i, s) in sinks.iter_mut().enumerate() {
             if let Err(e) = s.tick(&d) {
-                note(e, &stats);
-            }
-            if let Err(e) = s.finish() {
-                note(e, &stats);
+                faults.note(i, e, &stats);
             }
         }
+        faults.broadcast(&mut sinks, &stats);
+        for (i, s) in sinks.iter_mut().enumerate() {
+            if let Err(e) = s.finish() {
+                faults.note(i, e, &stats);
+            }
+        }
+        let first_err = faults.finish();
         acq_result?;
         if let Some(e) = first_err {
             return Err(e);

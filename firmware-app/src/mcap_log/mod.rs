@@ -5,12 +5,22 @@
 //! rotation; closing a chunk also flushes the file, so a `kill -9` loses at most the
 //! open chunk. Files rotate by size and age (`irfront run`); each file is
 //! self-contained (schemas, channels, rig metadata and attachment repeated).
+//!
+//! Disk faults (`docs/reliability.md`): below the low-water mark images are skipped and
+//! the compact records kept ([`space`]); a failed write closes that file as cleanly as
+//! the disk allows ([`salvage`]) and, for rotating logs, a new file opens once space
+//! allows, so one failure never ends logging for the flight; burst summaries written
+//! while no file was open are kept (bounded) and written first into the new file. Each
+//! kind of fault is said once, then counted ([`faults`]).
 
+pub mod faults;
 pub mod foxglove;
 pub mod png;
+pub mod salvage;
 pub mod schemas;
+pub mod space;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -25,6 +35,8 @@ use crate::RuntimeError;
 use crate::diagnostics::Diagnostics;
 use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::{LogLevel, RecordSink};
+use faults::McapFaults;
+use space::SpacePolicy;
 
 /// Topic of the per-frame front.
 pub const TOPIC_FRONT: &str = "/irfront/front";
@@ -69,6 +81,9 @@ pub struct McapOptions {
     pub chunk_bytes: u64,
     /// Close the chunk at least this often.
     pub flush_interval: Duration,
+    /// Images are written only while this many bytes stay free after them (0 = no
+    /// check: replay, demo).
+    pub low_water_bytes: u64,
 }
 
 impl McapOptions {
@@ -78,6 +93,7 @@ impl McapOptions {
             target: McapTarget::File(path.into()),
             chunk_bytes: 1 << 20,
             flush_interval: Duration::from_secs(1),
+            low_water_bytes: 0,
         }
     }
 }
@@ -111,7 +127,18 @@ struct OpenFile {
     opened: Instant,
     unflushed: u64,
     last_flush: Instant,
+    /// A second handle on the file: its length and its file system's free space.
+    fd: File,
+    /// File length at the end of the last complete chunk (where a failed file is cut).
+    good_len: u64,
+    /// Messages written since the last complete chunk (lost if the file fails).
+    since_flush: u64,
 }
+
+/// Burst summaries kept while no file is open, at most.
+const MAX_HELD_SUMMARIES: usize = 4096;
+/// A closed rotating log tries to reopen at most this often.
+const REOPEN_INTERVAL: Duration = Duration::from_secs(1);
 
 /// The MCAP sink.
 pub struct McapSink {
@@ -126,6 +153,11 @@ pub struct McapSink {
     clock_ns: u64,
     buf: Vec<u8>,
     png: Vec<u8>,
+    faults: McapFaults,
+    /// Since when no file has been open after a failure, and the last reopen attempt.
+    down: Option<(Instant, Instant)>,
+    /// Burst summaries (log time, JSON) written while no file was open.
+    held: VecDeque<(u64, Vec<u8>)>,
 }
 
 impl std::fmt::Debug for McapSink {
@@ -166,9 +198,37 @@ impl McapSink {
             clock_ns: 0,
             buf: Vec::with_capacity(64 * 1024),
             png: Vec::new(),
+            faults: McapFaults::default(),
+            down: None,
+            held: VecDeque::new(),
         };
-        s.open_next()?;
+        match s.open_next() {
+            Ok(()) => {}
+            // A flight starting on a full card still flies (telemetry goes on); the
+            // log opens once space allows.
+            Err(e) if s.rotating() && !matches!(e, RuntimeError::Config { .. }) => {
+                s.faults.open_failed(&e.to_string());
+                let now = Instant::now();
+                s.down = Some((now, now));
+            }
+            Err(e) => return Err(e),
+        }
         Ok(s)
+    }
+
+    fn rotating(&self) -> bool {
+        matches!(self.opts.target, McapTarget::Rotating { .. })
+    }
+
+    fn policy(&self) -> SpacePolicy {
+        SpacePolicy {
+            low_water_bytes: self.opts.low_water_bytes,
+        }
+    }
+
+    /// Counters of the faults handled so far.
+    pub fn faults(&self) -> &McapFaults {
+        &self.faults
     }
 
     /// Every file written so far, in order.
@@ -192,7 +252,46 @@ impl McapSink {
     fn open_next(&mut self) -> Result<(), RuntimeError> {
         let path = self.next_path()?;
         let f = File::create(&path).map_err(|e| RuntimeError::io(&path, e))?;
-        let path_for_err = path.clone();
+        let fd = match f.try_clone() {
+            Ok(fd) => fd,
+            Err(e) => {
+                let _ = std::fs::remove_file(&path);
+                return Err(RuntimeError::io(&path, e));
+            }
+        };
+        match self.write_head(&path, f) {
+            Ok((w, ch)) => {
+                let good_len = fd.metadata().map(|m| m.len()).unwrap_or(0);
+                self.files.push(path.clone());
+                self.file = Some(OpenFile {
+                    path,
+                    w,
+                    ch,
+                    opened: Instant::now(),
+                    unflushed: 0,
+                    last_flush: Instant::now(),
+                    fd,
+                    good_len,
+                    since_flush: 0,
+                });
+                Ok(())
+            }
+            Err(e) => {
+                // Nothing but the header reached it (the failed writer is gone):
+                // not worth its space.
+                let _ = std::fs::remove_file(&path);
+                Err(e)
+            }
+        }
+    }
+
+    /// Writes the header, schemas, channels, metadata and rig attachment of a new file.
+    fn write_head(
+        &self,
+        path: &Path,
+        f: File,
+    ) -> Result<(Writer<BufWriter<File>>, Channels), RuntimeError> {
+        let path_for_err = path.to_path_buf();
         let e = mcap_err(&path_for_err);
         // Single-threaded zstd, in this (the writer's) thread: mcap's default spawns
         // one zstd worker per CPU with ~40 MB of job buffers (massif), which on the
@@ -294,23 +393,100 @@ impl McapSink {
         })
         .map_err(&e)?;
         w.flush().map_err(&e)?;
-        self.files.push(path.clone());
-        self.file = Some(OpenFile {
-            path,
-            w,
-            ch,
-            opened: Instant::now(),
-            unflushed: 0,
-            last_flush: Instant::now(),
-        });
-        Ok(())
+        Ok((w, ch))
     }
 
     fn close(&mut self) -> Result<(), RuntimeError> {
         if let Some(mut f) = self.file.take() {
-            f.w.finish().map_err(mcap_err(&f.path))?;
+            if let Err(e) = f.w.finish() {
+                self.file = Some(f);
+                return self.fail(e);
+            }
         }
         Ok(())
+    }
+
+    /// A write to the open file failed: close it as cleanly as the disk allows, say so
+    /// (once) and count it. A rotating log carries on (a new file opens when space
+    /// allows); a single file (replay) returns the error, once.
+    fn fail(&mut self, e: ::mcap::McapError) -> Result<(), RuntimeError> {
+        let Some(f) = self.file.take() else {
+            return Ok(());
+        };
+        let how = salvage::close_failed(f.w, f.good_len);
+        // The messages of the cut chunk are gone.
+        for _ in 0..f.since_flush {
+            self.faults.lost();
+        }
+        let now = Instant::now();
+        self.down = Some((now, now));
+        if self.rotating() {
+            self.faults.write_failed(&f.path, &e.to_string(), how);
+            Ok(())
+        } else {
+            Err(RuntimeError::Mcap {
+                path: f.path,
+                source: e,
+            })
+        }
+    }
+
+    /// With no file open after a failure, opens a new one once space allows (rotating
+    /// logs only; at most once per [`REOPEN_INTERVAL`]), then writes the burst
+    /// summaries held meanwhile.
+    fn reopen_if_due(&mut self) {
+        let Some((since, last_try)) = self.down else {
+            return;
+        };
+        if self.file.is_some() || !self.rotating() || last_try.elapsed() < REOPEN_INTERVAL {
+            return;
+        }
+        self.down = Some((since, Instant::now()));
+        if let McapTarget::Rotating { dir, .. } = &self.opts.target {
+            match space::free_bytes(dir) {
+                Ok(free) if self.policy().may_reopen(free) => {}
+                _ => return,
+            }
+        }
+        if let Err(e) = self.open_next() {
+            self.faults.open_failed(&e.to_string());
+            return;
+        }
+        self.down = None;
+        let path = self.files.last().cloned().unwrap_or_default();
+        self.faults.reopened(&path, since.elapsed().as_secs_f64());
+        // Dropped from `held` only once they are in a complete chunk.
+        let held = std::mem::take(&mut self.held);
+        for (ns, json) in &held {
+            self.buf.clear();
+            self.buf.extend_from_slice(json);
+            let _ = self.write(|c| c.summary, *ns);
+        }
+        let _ = self.maybe_flush(true);
+        if self.file.is_none() {
+            self.held = held;
+        }
+    }
+
+    /// Free bytes for an image of `bytes`: true when it may be written (the low-water
+    /// policy); counts and says a skip.
+    fn image_fits(&mut self, bytes: usize) -> bool {
+        let policy = self.policy();
+        let Some(f) = &self.file else {
+            return false;
+        };
+        if policy.low_water_bytes == 0 {
+            return true;
+        }
+        // Unknown free space counts as none: images are the first thing to go.
+        let free = space::free_bytes_fd(&f.fd).unwrap_or(0);
+        if policy.image_fits(free, f.unflushed, bytes as u64) {
+            self.faults.image_written();
+            true
+        } else {
+            self.faults.image_skipped(free, policy.low_water_bytes);
+            false
+        }
     }
 
     /// Closes the chunk (and flushes the file) when it is big or old enough; rotates.
@@ -322,17 +498,26 @@ impl McapSink {
             || f.unflushed >= self.opts.chunk_bytes
             || f.last_flush.elapsed() >= self.opts.flush_interval
         {
-            f.w.flush().map_err(mcap_err(&f.path))?;
+            if let Err(e) = f.w.flush() {
+                return self.fail(e);
+            }
+            f.good_len = f.fd.metadata().map_or(f.good_len, |m| m.len());
+            f.since_flush = 0;
             f.unflushed = 0;
             f.last_flush = Instant::now();
             if let McapTarget::Rotating {
                 max_bytes, max_age, ..
             } = self.opts.target
             {
-                let size = std::fs::metadata(&f.path).map(|m| m.len()).unwrap_or(0);
-                if size >= max_bytes || f.opened.elapsed() >= max_age {
+                if f.good_len >= max_bytes || f.opened.elapsed() >= max_age {
                     self.close()?;
-                    self.open_next()?;
+                    if self.file.is_none() && self.down.is_none() {
+                        if let Err(e) = self.open_next() {
+                            self.faults.open_failed(&e.to_string());
+                            let now = Instant::now();
+                            self.down = Some((now, now));
+                        }
+                    }
                 }
             }
         }
@@ -341,6 +526,7 @@ impl McapSink {
 
     fn write(&mut self, channel: fn(&Channels) -> u16, ns: u64) -> Result<(), RuntimeError> {
         let Some(f) = &mut self.file else {
+            self.faults.lost();
             return Ok(());
         };
         let header = MessageHeader {
@@ -350,9 +536,11 @@ impl McapSink {
             publish_time: ns,
         };
         self.seq = self.seq.wrapping_add(1);
-        f.w.write_to_known_channel(&header, &self.buf)
-            .map_err(mcap_err(&f.path))?;
+        if let Err(e) = f.w.write_to_known_channel(&header, &self.buf) {
+            return self.fail(e);
+        }
         f.unflushed += self.buf.len() as u64;
+        f.since_flush += 1;
         Ok(())
     }
 
@@ -402,6 +590,7 @@ impl McapSink {
 
 impl RecordSink for McapSink {
     fn frame(&mut self, rec: &FrameRecord) -> Result<(), RuntimeError> {
+        self.reopen_if_due();
         let ns = self.stamp(rec.meta.t_s);
         let z = std::mem::take(&mut self.z_mm);
         let r = self.json(&schemas::FrontMsg::new(rec, &z));
@@ -414,14 +603,26 @@ impl RecordSink for McapSink {
     }
 
     fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
+        self.reopen_if_due();
         let ns = self.stamp(rec.summary.t_end_s);
         self.json(&schemas::SummaryMsg::new(rec))?;
         self.write(|c| c.summary, ns)?;
-        self.raw_image(&rec.average, ns, "model_grid")?;
-        self.write(|c| c.average, ns)?;
+        // The summary goes to disk in a chunk of its own before any image can fill it.
+        self.maybe_flush(true)?;
+        if self.file.is_none() && self.held.len() < MAX_HELD_SUMMARIES {
+            // Not on disk: kept for the next file, so every burst summary is logged.
+            self.json(&schemas::SummaryMsg::new(rec))?;
+            self.held.push_back((ns, self.buf.clone()));
+        }
+        if self.image_fits(rec.average.as_slice().len() * 4) {
+            self.raw_image(&rec.average, ns, "model_grid")?;
+            self.write(|c| c.average, ns)?;
+        }
         if let Some((img, _)) = &rec.superres {
-            self.raw_image(img, ns, "model_grid_superres")?;
-            self.write(|c| c.superres, ns)?;
+            if self.image_fits(img.as_slice().len() * 4) {
+                self.raw_image(img, ns, "model_grid_superres")?;
+                self.write(|c| c.superres, ns)?;
+            }
         }
         let mut png = std::mem::take(&mut self.png);
         let enc = png::encode_png16(&rec.human, &mut png);
@@ -440,11 +641,14 @@ impl RecordSink for McapSink {
             path: self.files.last().cloned().unwrap_or_default(),
             source: ::mcap::McapError::Io(std::io::Error::other(e)),
         })?;
-        self.write(|c| c.human, ns)?;
+        if self.image_fits(self.buf.len()) {
+            self.write(|c| c.human, ns)?;
+        }
         self.maybe_flush(true)
     }
 
     fn tick(&mut self, diag: &Diagnostics) -> Result<(), RuntimeError> {
+        self.reopen_if_due();
         let ns = self.clock_ns;
         self.json(diag)?;
         self.write(|c| c.diagnostics, ns)?;
@@ -476,5 +680,13 @@ impl RecordSink for McapSink {
     fn finish(&mut self) -> Result<(), RuntimeError> {
         let _ = self.grid;
         self.close()
+    }
+
+    fn attach_stats(&mut self, stats: std::sync::Arc<crate::diagnostics::Stats>) {
+        self.faults.attach(stats);
+    }
+
+    fn take_event(&mut self) -> Option<(LogLevel, String)> {
+        self.faults.take_event()
     }
 }

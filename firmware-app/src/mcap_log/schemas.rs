@@ -79,6 +79,10 @@ pub fn diagnostics_schema() -> String {
         "link_errors",
         "link_reconnects",
         "mav_unsent",
+        "mcap_failures",
+        "mcap_reopens",
+        "mcap_records_lost",
+        "images_skipped",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
