@@ -363,7 +363,10 @@ pub(crate) mod tests {
         std::fs::remove_file(dir.path().join("frames/f0003.pgm")).unwrap();
         let b = Bundle::open(dir.path()).unwrap();
         let missing: Vec<String> = b.missing_frames().iter().map(|e| e.to_string()).collect();
-        assert_eq!(missing, ["frames.csv line 5: frames/f0003.pgm does not exist"]);
+        assert_eq!(
+            missing,
+            ["frames.csv line 5: frames/f0003.pgm does not exist"]
+        );
         // Reading it names it; the other frames read.
         let mut r = FrameReader::new();
         let mut img = Image::new(64, 48, 0u16);

@@ -70,6 +70,17 @@ impl FrameReader {
         read_file(path, path, dst, &mut self.bytes, &mut self.tiff_scratch)
     }
 
+    /// Reads the frame at `fs_path` into `dst`, naming it `shown` in errors (e.g. its
+    /// path relative to the bundle).
+    pub fn read_named(
+        &mut self,
+        fs_path: &Path,
+        shown: &Path,
+        dst: &mut Image<u16>,
+    ) -> Result<(), BundleError> {
+        read_file(fs_path, shown, dst, &mut self.bytes, &mut self.tiff_scratch)
+    }
+
     /// Reads frame `i` of `bundle` (row `i` of `frames.csv`) into `dst`; errors name the
     /// file relative to the bundle, e.g. `frames/f0003.pgm: truncated: ...`.
     ///
@@ -190,6 +201,36 @@ pub fn read_frame(path: &Path) -> Result<Image<u16>, BundleError> {
     Ok(img)
 }
 
+/// Reads a 16-bit frame of the rig's `size` `(width, height)` into a new image. The
+/// header is checked against `size` before anything is allocated for the pixels, so a
+/// corrupt or hostile header costs at most the rig's frame.
+pub fn read_frame_sized(path: &Path, size: (usize, usize)) -> Result<Image<u16>, BundleError> {
+    let mut f = File::open(path).map_err(|e| io_err(path, e))?;
+    let head = read_head(&mut f, path)?;
+    let (w, h) = if is_tiff(&head.buf[..head.len]) {
+        // The TIFF directory may sit anywhere in the file: the file is read (bounded
+        // by MAX_FILE_BYTES), the image is not allocated yet.
+        let mut bytes = Vec::new();
+        load(path, &mut bytes)?;
+        tiff16_dimensions(&bytes, path)?
+    } else {
+        let hd = parse_pgm_header(&head.buf[..head.len], path)?;
+        (hd.width, hd.height)
+    };
+    if (w, h) != size {
+        return Err(BundleError::SizeMismatch {
+            path: path.to_path_buf(),
+            width: w,
+            height: h,
+            expected_width: size.0,
+            expected_height: size.1,
+        });
+    }
+    let mut img = Image::new(w, h, 0u16);
+    read_frame_into(path, &mut img)?;
+    Ok(img)
+}
+
 /// Reads a 16-bit frame into an existing image of the expected size (no allocation for
 /// the pixels: the fixed-memory path).
 ///
@@ -275,6 +316,27 @@ mod tests {
             e.contains("truncated: expected 2199023255552 bytes of samples, found 4"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn sized_read_checks_the_header_against_the_rig_first() {
+        let dir = TestDir::new("frame_reader_sized");
+        let img = ramp(40, 30);
+        let pgm = dir.path().join("a.pgm");
+        let tif = dir.path().join("b.tif");
+        write_pgm16(&pgm, &img).unwrap();
+        write_tiff16(&tif, &img).unwrap();
+        assert_eq!(read_frame_sized(&pgm, (40, 30)).unwrap(), img);
+        assert_eq!(read_frame_sized(&tif, (40, 30)).unwrap(), img);
+        for p in [&pgm, &tif] {
+            let e = read_frame_sized(p, (64, 48)).unwrap_err().to_string();
+            assert!(e.contains("40x30") || e.contains("40"), "{e}");
+        }
+        // A header asking for 2^32 pixels is refused by size, not by allocation.
+        let big = dir.path().join("big.pgm");
+        std::fs::write(&big, b"P5\n65536 65536\n65535\n\0\0").unwrap();
+        let e = read_frame_sized(&big, (64, 48)).unwrap_err().to_string();
+        assert!(e.contains("65536"), "{e}");
     }
 
     #[test]

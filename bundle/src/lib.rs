@@ -49,7 +49,7 @@ pub use bundle::{
 };
 pub use bundle_writer::BundleWriter;
 pub use error::BundleError;
-pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into};
+pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into, read_frame_sized};
 pub use frames_csv::{FrameRow, parse_frames_csv, read_frames_csv, write_frames_csv};
 pub use pgm::{decode_pgm16_into, encode_pgm16, parse_pgm_header, write_pgm16};
 pub use plates_csv::{PlateRow, parse_plates_csv, read_plates_csv, write_plates_csv};

@@ -584,9 +584,10 @@ impl FlightConfig {
             rotate_age: Duration::from_secs_f64(pos("mcap.rotate_s", m.rotate_s)?),
             chunk_bytes: (pos("mcap.chunk_kb", m.chunk_kb)? * 1024.0) as u64,
             flush_interval: Duration::from_secs_f64(pos("mcap.flush_s", m.flush_s)?),
-            low_water_bytes: match m.low_water_mb {
-                v if v == 0.0 => 0,
-                v => (pos("mcap.low_water_mb", v)? * 1048576.0) as u64,
+            low_water_bytes: if m.low_water_mb == 0.0 {
+                0
+            } else {
+                (pos("mcap.low_water_mb", m.low_water_mb)? * 1048576.0) as u64
             },
         })
     }

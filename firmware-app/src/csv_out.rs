@@ -14,8 +14,7 @@ use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::RecordSink;
 
 /// Header of `summary.csv`.
-pub const SUMMARY_HEADER: &str =
-    "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s,rows_decided,contrast_k,cnr,wedges,span_lost";
+pub const SUMMARY_HEADER: &str = "burst,n_frames,n_used,dominant_xc,uncertainty_xc,sem_xc,mean_xc,median_xc,t_start_s,t_end_s,rows_decided,contrast_k,cnr,wedges,span_lost";
 /// Header of `fronts.csv`.
 pub const FRONTS_HEADER: &str = "frame,burst,z_mm,x_mm,xc";
 /// Header of `poses.csv`.

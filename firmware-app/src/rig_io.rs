@@ -37,7 +37,12 @@ pub fn group_plates(frames: Vec<(f64, Image<u16>)>) -> Vec<PlateStack> {
 pub fn calibration_from_bundle(b: &Bundle) -> Result<RadiometricCalibration, RuntimeError> {
     let mut frames = Vec::with_capacity(b.plates.len());
     for (i, p) in b.plates.iter().enumerate() {
-        frames.push((p.temp_c, irfront_bundle::read_frame(&b.plate_path(i))?));
+        // Sized by the rig before anything is allocated (FORMAT.md §6).
+        let size = (b.rig.camera.width, b.rig.camera.height);
+        frames.push((
+            p.temp_c,
+            irfront_bundle::read_frame_sized(&b.plate_path(i), size)?,
+        ));
     }
     fit(&group_plates(frames)).map_err(|source| RuntimeError::Calibration {
         path: b.root.join("calibration/plates.csv"),

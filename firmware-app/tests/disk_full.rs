@@ -232,14 +232,20 @@ fn images_fill_the_card() {
         .map(|t| t.as_str().unwrap())
         .collect();
     assert!(
-        texts.iter().any(|t| t.starts_with("mcap: disk low, images off")),
+        texts
+            .iter()
+            .any(|t| t.starts_with("mcap: disk low, images off")),
         "{texts:?}"
     );
 
     // Every burst summary and every front is in the log, which reads back whole.
     let files = mcap_files(&card.0.join("mcap"));
     let logs = read_logs(&files, true);
-    assert_eq!(logs.summaries, (0..bursts as i64).collect::<Vec<_>>(), "{logs:?}");
+    assert_eq!(
+        logs.summaries,
+        (0..bursts as i64).collect::<Vec<_>>(),
+        "{logs:?}"
+    );
     assert_eq!(logs.fronts, 5 * bursts as u64, "{logs:?}");
     // Images were dropped first: not all burst averages fit.
     assert!(logs.averages < bursts as u64, "{logs:?}");
@@ -374,13 +380,19 @@ fn a_failed_write_does_not_end_logging() {
     assert!(d["mcap_reopens"].as_u64().unwrap() >= 1, "{d}");
     assert!(d["mcap_records_lost"].as_u64().unwrap() >= 1, "{d}");
     assert!(
-        logs.logs.iter().any(|t| t.starts_with("mcap: logging again")),
+        logs.logs
+            .iter()
+            .any(|t| t.starts_with("mcap: logging again")),
         "{:?}",
         logs.logs
     );
     // Telemetry never stopped: nothing was left unsent or failed on the link, and the
     // ground got the fault as a STATUSTEXT.
-    assert_eq!((&d["mav_unsent"], &d["link_errors"]), (&0.into(), &0.into()), "{d}");
+    assert_eq!(
+        (&d["mav_unsent"], &d["link_errors"]),
+        (&0.into(), &0.into()),
+        "{d}"
+    );
     assert!(d["mav_sent"].as_u64().unwrap() >= 2 * closed as u64, "{d}");
     let texts = seen["statustext"].as_array().unwrap();
     assert!(

@@ -31,6 +31,7 @@ pub struct McapFaults {
     lost_since: u64,
     said_write_failure: bool,
     said_open_failure: bool,
+    said_images_off: bool,
 }
 
 fn mib(b: u64) -> f64 {
@@ -64,7 +65,8 @@ impl McapFaults {
     pub fn image_skipped(&mut self, free: u64, low_water: u64) {
         self.images_skipped += 1;
         self.count(|s| &s.images_skipped);
-        if self.skipping_since == 0 {
+        if !self.said_images_off {
+            self.said_images_off = true;
             self.say(
                 LogLevel::Error,
                 format!(
@@ -75,6 +77,11 @@ impl McapFaults {
             );
         }
         self.skipping_since += 1;
+    }
+
+    /// True while images are off (skipped since the last one written).
+    pub fn images_off(&self) -> bool {
+        self.skipping_since > 0
     }
 
     /// An image was written again after some were skipped.
@@ -97,17 +104,17 @@ impl McapFaults {
             Salvage::CutAtChunk => "cut at its last complete chunk (no room for the footer)",
             Salvage::AsLeft => "left as it was",
         };
-        let text = if self.said_write_failure {
-            // Later failures are counted, and said in one line on stderr only.
-            return;
-        } else {
-            format!(
-                "mcap: write failed, logging paused: {}: {reason}; file {how}; retrying when space allows",
-                path.display()
-            )
-        };
-        self.said_write_failure = true;
-        self.say(LogLevel::Error, text);
+        if !self.said_write_failure {
+            // Later failures are counted only.
+            self.said_write_failure = true;
+            self.say(
+                LogLevel::Error,
+                format!(
+                    "mcap: write failed, logging paused: {}: {reason}; file {how}; retrying when space allows",
+                    path.display()
+                ),
+            );
+        }
     }
 
     /// A new file could not be opened.
@@ -158,16 +165,31 @@ mod tests {
             f.image_skipped(3 << 20, 8 << 20);
         }
         for _ in 0..3 {
-            f.write_failed(Path::new("/x/a.mcap"), "No space left on device", Salvage::Closed);
+            f.write_failed(
+                Path::new("/x/a.mcap"),
+                "No space left on device",
+                Salvage::Closed,
+            );
         }
         let mut ev = Vec::new();
         while let Some(e) = f.take_event() {
             ev.push(e);
         }
         assert_eq!(ev.len(), 2, "{ev:?}");
-        assert!(ev[0].1.starts_with("mcap: disk low, images off (3.0 MiB free"), "{ev:?}");
-        assert!(ev[1].1.contains("/x/a.mcap: No space left on device"), "{ev:?}");
-        assert!(ev[1].1.contains("closed at its last complete chunk"), "{ev:?}");
+        assert!(
+            ev[0]
+                .1
+                .starts_with("mcap: disk low, images off (3.0 MiB free"),
+            "{ev:?}"
+        );
+        assert!(
+            ev[1].1.contains("/x/a.mcap: No space left on device"),
+            "{ev:?}"
+        );
+        assert!(
+            ev[1].1.contains("closed at its last complete chunk"),
+            "{ev:?}"
+        );
         let d = stats.snapshot();
         assert_eq!((d.images_skipped, d.mcap_failures), (5, 3));
         f.lost();
@@ -175,7 +197,10 @@ mod tests {
         f.reopened(Path::new("/x/b.mcap"), 2.5);
         f.image_written();
         let (_, t) = f.take_event().unwrap();
-        assert!(t.contains("/x/b.mcap after 2.5 s; 2 messages lost, 5 images skipped"), "{t}");
+        assert!(
+            t.contains("/x/b.mcap after 2.5 s; 2 messages lost, 5 images skipped"),
+            "{t}"
+        );
         let (_, t) = f.take_event().unwrap();
         assert_eq!(t, "mcap: space again, images back on after 5 skipped");
         assert_eq!(stats.snapshot().mcap_reopens, 1);

@@ -480,7 +480,7 @@ impl McapSink {
         }
         // Unknown free space counts as none: images are the first thing to go.
         let free = space::free_bytes_fd(&f.fd).unwrap_or(0);
-        if policy.image_fits(free, f.unflushed, bytes as u64) {
+        if policy.image_fits(free, f.unflushed, bytes as u64, self.faults.images_off()) {
             self.faults.image_written();
             true
         } else {

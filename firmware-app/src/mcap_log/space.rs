@@ -34,10 +34,17 @@ pub struct SpacePolicy {
 
 impl SpacePolicy {
     /// True when an image of `image_bytes` may be written with `free` bytes free and
-    /// `pending` bytes not yet on disk.
-    pub fn image_fits(&self, free: u64, pending: u64, image_bytes: u64) -> bool {
+    /// `pending` bytes not yet on disk. Once images are off (`off`), they come back only
+    /// when twice the low-water mark stays free, so a large image skipped and a small
+    /// one written do not switch them off and on burst after burst.
+    pub fn image_fits(&self, free: u64, pending: u64, image_bytes: u64, off: bool) -> bool {
+        let mark = if off {
+            self.low_water_bytes.saturating_mul(2)
+        } else {
+            self.low_water_bytes
+        };
         self.low_water_bytes == 0
-            || free.saturating_sub(pending) >= self.low_water_bytes.saturating_add(image_bytes)
+            || free.saturating_sub(pending) >= mark.saturating_add(image_bytes)
     }
 
     /// True when a closed log may be reopened with `free` bytes free.
@@ -55,11 +62,16 @@ mod tests {
         let p = SpacePolicy {
             low_water_bytes: 1 << 20,
         };
-        assert!(p.image_fits(3 << 20, 0, 1 << 20));
-        assert!(!p.image_fits(3 << 20, 1 << 20, (1 << 20) + 1));
-        assert!(!p.image_fits(1 << 20, 0, 1));
-        let off = SpacePolicy { low_water_bytes: 0 };
-        assert!(off.image_fits(0, 5, 100));
+        assert!(p.image_fits(3 << 20, 0, 1 << 20, false));
+        assert!(!p.image_fits(3 << 20, 1 << 20, (1 << 20) + 1, false));
+        assert!(!p.image_fits(1 << 20, 0, 1, false));
+        // Hysteresis: once off, twice the mark must stay free.
+        assert!(!p.image_fits((3 << 20) - 1, 0, 1 << 20, true));
+        assert!(p.image_fits(3 << 20, 0, 1 << 20, false));
+        assert!(p.image_fits(3 << 20, 0, 1 << 20, true));
+        assert!(p.image_fits((2 << 20) + 1, 0, 1 << 20, false));
+        let none = SpacePolicy { low_water_bytes: 0 };
+        assert!(none.image_fits(0, 5, 100, true));
     }
 
     #[test]

@@ -1,10 +1,11 @@
 //! Replaying a flight-data bundle (FORMAT.md §2) frame by frame, at the recorded pace or
-//! as fast as the pipeline takes it. A frame that cannot be read is returned as
-//! [`SourceError::CorruptFrame`] and the next call moves on to the following frame.
+//! as fast as the pipeline takes it. A frame that cannot be read — missing, unreadable,
+//! malformed — is returned as [`SourceError::CorruptFrame`] naming the file relative to
+//! the bundle, and the next call moves on to the following frame.
 
 use std::path::PathBuf;
 
-use irfront_bundle::Bundle;
+use irfront_bundle::{Bundle, FrameReader};
 use irfront_core::Image;
 use irfront_core::pipeline::FrameMeta;
 
@@ -17,6 +18,9 @@ pub struct ReplaySource {
     size: (usize, usize),
     /// Absolute frame paths, built once (no path allocation per frame).
     paths: Vec<PathBuf>,
+    /// The same, relative to the bundle (as `frames.csv` names them), for errors.
+    shown: Vec<PathBuf>,
+    reader: FrameReader,
     meta: Vec<FrameMeta>,
     next: usize,
     pacer: Pacer,
@@ -27,6 +31,11 @@ impl ReplaySource {
     pub fn new(bundle: &Bundle, pace: Pace) -> Self {
         let paths = (0..bundle.frames.len())
             .map(|i| bundle.frame_path(i))
+            .collect();
+        let shown = bundle
+            .frames
+            .iter()
+            .map(|r| PathBuf::from(&r.file))
             .collect();
         let meta = bundle
             .frames
@@ -42,6 +51,8 @@ impl ReplaySource {
         Self {
             size: (bundle.rig.camera.width, bundle.rig.camera.height),
             paths,
+            shown,
+            reader: FrameReader::new(),
             meta,
             next: 0,
             pacer: Pacer::new(pace),
@@ -71,13 +82,19 @@ impl FrameSource for ReplaySource {
         };
         self.next += 1;
         self.pacer.wait_for(meta.t_s);
-        match irfront_bundle::read_frame_into(&self.paths[i], dst) {
+        let shown = &self.shown[i];
+        match self.reader.read_named(&self.paths[i], shown, dst) {
             Ok(()) => Ok(Some(meta)),
-            Err(e) => Err(SourceError::CorruptFrame {
-                index: meta.index,
-                path: self.paths[i].clone(),
-                reason: e.to_string(),
-            }),
+            Err(e) => {
+                // The error starts with the file's name; say it once.
+                let text = e.to_string();
+                let prefix = format!("{}: ", shown.display());
+                Err(SourceError::CorruptFrame {
+                    index: meta.index,
+                    path: shown.clone(),
+                    reason: text.strip_prefix(&prefix).unwrap_or(&text).to_string(),
+                })
+            }
         }
     }
 
