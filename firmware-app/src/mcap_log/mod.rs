@@ -13,6 +13,7 @@
 //! while no file was open are kept (bounded) and written first into the new file. Each
 //! kind of fault is said once, then counted ([`faults`]).
 
+pub mod clock;
 pub mod faults;
 pub mod foxglove;
 pub mod png;
@@ -24,7 +25,7 @@ use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use ::mcap::records::{MessageHeader, Metadata};
 use ::mcap::{Attachment, Compression, WriteOptions, Writer};
@@ -35,6 +36,7 @@ use crate::RuntimeError;
 use crate::diagnostics::Diagnostics;
 use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::{LogLevel, RecordSink};
+use clock::{RunClock, SystemClock, WallClock};
 use faults::McapFaults;
 use space::SpacePolicy;
 
@@ -158,6 +160,8 @@ pub struct McapSink {
     down: Option<(Instant, Instant)>,
     /// Burst summaries (log time, JSON) written while no file was open.
     held: VecDeque<(u64, Vec<u8>)>,
+    /// File names and attachment times (immune to system clock steps).
+    clock: RunClock,
 }
 
 impl std::fmt::Debug for McapSink {
@@ -175,16 +179,19 @@ fn mcap_err(path: &Path) -> impl Fn(::mcap::McapError) -> RuntimeError + '_ {
     }
 }
 
-fn wall_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0)
-}
-
 impl McapSink {
     /// Opens the first file and writes the schemas, channels and run metadata.
     pub fn create(opts: McapOptions, grid: Grid, info: RunInfo) -> Result<Self, RuntimeError> {
+        Self::create_with_clock(opts, grid, info, &SystemClock)
+    }
+
+    /// [`Self::create`], with the run's start time read from `wall` (tests step it).
+    pub fn create_with_clock(
+        opts: McapOptions,
+        grid: Grid,
+        info: RunInfo,
+        wall: &dyn WallClock,
+    ) -> Result<Self, RuntimeError> {
         let z_mm = (0..grid.height).map(|i| grid.z(i) as f32).collect();
         let mut s = Self {
             opts,
@@ -201,6 +208,7 @@ impl McapSink {
             faults: McapFaults::default(),
             down: None,
             held: VecDeque::new(),
+            clock: RunClock::start(wall),
         };
         match s.open_next() {
             Ok(()) => {}
@@ -241,7 +249,7 @@ impl McapSink {
             McapTarget::File(p) => Ok(p.clone()),
             McapTarget::Rotating { dir, .. } => {
                 std::fs::create_dir_all(dir).map_err(|e| RuntimeError::io(dir, e))?;
-                let secs = wall_ns() / 1_000_000_000;
+                let secs = self.clock.now_ns() / 1_000_000_000;
                 let p = dir.join(format!("irfront-{secs}-{:04}.mcap", self.rotation));
                 self.rotation += 1;
                 Ok(p)
@@ -383,7 +391,7 @@ impl McapSink {
             metadata: self.info.run.clone(),
         })
         .map_err(&e)?;
-        let now = wall_ns();
+        let now = self.clock.now_ns();
         w.attach(&Attachment {
             log_time: now,
             create_time: now,
