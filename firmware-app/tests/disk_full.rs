@@ -412,3 +412,57 @@ fn a_failed_write_does_not_end_logging() {
     drop(card);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `irfront replay` onto a card too small for its log: a one-line error naming the
+/// file and a non-zero status (FORMAT.md §6), the fault said once, and the log left
+/// is a complete MCAP up to its last complete chunk.
+#[test]
+fn replay_onto_a_full_card_is_a_one_line_error() {
+    if !common::peers_or_skip(&["python3", "mount"]) {
+        return;
+    }
+    let dir = common::scratch("disk-full-replay");
+    let b = dir.join("bundle");
+    let opts = irfront_tools::sim::SimOptions {
+        bursts: 2,
+        frames_per_burst: 3,
+        sensor_px: Some(96),
+        ..irfront_tools::sim::SimOptions::default()
+    };
+    irfront_tools::sim::write::write_bundle("flight", &opts, &b).unwrap();
+    let Some(card) = Tmpfs::mount(&dir.join("card"), "1m") else {
+        return;
+    };
+    // Leave about 12 KiB: room for the header and schemas, not for the whole log.
+    std::fs::write(card.0.join("filler"), vec![0u8; 1012 << 10]).unwrap();
+    let out_path = card.0.join("run.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_irfront"))
+        .arg("replay")
+        .arg(&b)
+        .arg("--output")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    let stderr = stderr_lines(&out.stderr);
+    let size = out_path.metadata().map(|m| m.len()).unwrap_or(0);
+    assert!(!out.status.success(), "{size} bytes: {stderr:#?}");
+    let last = stderr.last().unwrap();
+    assert!(
+        last.contains(&out_path.display().to_string()) && last.contains("No space left"),
+        "{stderr:#?}"
+    );
+    assert!(
+        stderr
+            .iter()
+            .filter(|l| l.contains("No space left"))
+            .count()
+            <= 2,
+        "{stderr:#?}"
+    );
+    assert!(!stderr.iter().any(|l| l.contains("attempted another write")));
+    // The file is a complete MCAP (strict read): schemas, rig metadata, fronts.
+    let m = common::read_mcap(&out_path, false);
+    assert!(m["metadata"].as_array().unwrap().len() >= 3, "{m}");
+    drop(card);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -428,14 +428,21 @@ impl McapSink {
         }
         let now = Instant::now();
         self.down = Some((now, now));
-        if self.rotating() {
-            self.faults.write_failed(&f.path, &e.to_string(), how);
-            Ok(())
-        } else {
-            Err(RuntimeError::Mcap {
+        match (self.rotating(), e) {
+            (true, ::mcap::McapError::Io(io)) => {
+                self.faults.write_failed(&f.path, &io.to_string(), how);
+                Ok(())
+            }
+            (true, e) => {
+                self.faults.write_failed(&f.path, &e.to_string(), how);
+                Ok(())
+            }
+            // The I/O error itself says why ("No space left on device").
+            (false, ::mcap::McapError::Io(io)) => Err(RuntimeError::io(f.path, io)),
+            (false, e) => Err(RuntimeError::Mcap {
                 path: f.path,
                 source: e,
-            })
+            }),
         }
     }
 
