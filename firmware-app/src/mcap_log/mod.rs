@@ -488,6 +488,8 @@ impl McapSink {
     fn image_fits(&mut self, bytes: usize) -> bool {
         let policy = self.policy();
         let Some(f) = &self.file else {
+            // No file open: the image is one more message lost.
+            self.faults.lost();
             return false;
         };
         if policy.low_water_bytes == 0 {
