@@ -20,7 +20,9 @@ fuzz_target!(|data: &[u8]| {
             break;
         };
         let (version, id, payload) = match &raw {
-            MAVLinkMessageRaw::V1(m) => (MavlinkVersion::V1, u32::from(m.message_id()), m.payload()),
+            MAVLinkMessageRaw::V1(m) => {
+                (MavlinkVersion::V1, u32::from(m.message_id()), m.payload())
+            }
             MAVLinkMessageRaw::V2(m) => (MavlinkVersion::V2, m.message_id(), m.payload()),
         };
         let Ok(msg) = MavMessage::parse(version, id, payload) else {
