@@ -42,6 +42,7 @@ pub mod rig_toml;
 #[cfg(test)]
 mod test_dir;
 pub mod tiff;
+pub mod tiff_guard;
 
 pub use bundle::{
     Bundle, BurstSpan, FRAMES_FILE, MIN_FRAMES_PER_PLATE, MIN_PLATE_TEMPERATURES, PLATES_FILE,

@@ -36,10 +36,26 @@ fn tiff_err(path: &Path, e: tiff::TiffError) -> BundleError {
     }
 }
 
+/// Decoder limits for a file of `len` bytes: no value list or intermediate buffer can
+/// be larger than the file, and the decoded image at most [`crate::MAX_PIXELS`] 16-bit
+/// samples (it is checked against the rig's frame before decoding).
+fn limits(len: usize) -> tiff::decoder::Limits {
+    let mut l = tiff::decoder::Limits::default();
+    l.ifd_value_size = len;
+    l.intermediate_buffer_size = len;
+    l.decoding_buffer_size = crate::MAX_PIXELS * 2;
+    l
+}
+
 /// Opens a decoder on `bytes` and checks that the first image is 16-bit unsigned
 /// grayscale; returns it with its `(width, height)`.
 fn open<'a>(bytes: &'a [u8], path: &Path) -> Result<(SliceDecoder<'a>, usize, usize), BundleError> {
-    let mut dec = Decoder::new(Cursor::new(bytes)).map_err(|e| tiff_err(path, e))?;
+    // Before the decoder reads the directory with its own (256 MiB) limits.
+    crate::tiff_guard::check_first_ifd(bytes, path)?;
+    let len = bytes.len();
+    let mut dec = Decoder::new(Cursor::new(bytes))
+        .map_err(|e| tiff_err(path, e))?
+        .with_limits(limits(len));
     let ct = dec.colortype().map_err(|e| tiff_err(path, e))?;
     if ct != ColorType::Gray(16) {
         let kind = match ct {
