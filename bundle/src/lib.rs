@@ -45,6 +45,7 @@ pub mod rig_toml;
 #[cfg(test)]
 mod test_dir;
 pub mod tiff;
+pub mod tiff_guard;
 
 pub use bundle::{
     Bundle, BurstSpan, FRAMES_FILE, MIN_FRAMES_PER_PLATE, MIN_PLATE_TEMPERATURES, PLATES_FILE,
@@ -52,7 +53,7 @@ pub use bundle::{
 };
 pub use bundle_writer::BundleWriter;
 pub use error::BundleError;
-pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into};
+pub use frame_reader::{FrameReader, MAX_PIXELS, read_frame, read_frame_into, read_frame_sized};
 pub use frames_csv::{FrameRow, parse_frames_csv, read_frames_csv, write_frames_csv};
 pub use model_image::{decode_model_image, read_model_image};
 pub use pgm::{decode_pgm16_into, encode_pgm16, parse_pgm_header, write_pgm16};
