@@ -3,6 +3,7 @@
 #   IRFRONT_AARCH64=1   also cross-build for aarch64 and run the core tests under qemu
 #   IRFRONT_ARAVIS=1    also stream from Aravis's fake GigE camera and survive its loss
 #   IRFRONT_SLOW=1      also run the slow accuracy suites (many seeds, full-size frames)
+#   IRFRONT_FUZZ=1      also run every cargo-fuzz target for FUZZ_SECONDS (10) each (nightly)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bash tools/scripts/setup.sh
@@ -27,6 +28,15 @@ cargo test --workspace
 if [ "${IRFRONT_ARAVIS:-0}" = 1 ]; then
   echo "== aravis back-end against the fake GigE Vision camera (private network namespace): stream, camera loss"
   cargo test -p irfront --features aravis --test aravis_fake
+fi
+
+if [ "${IRFRONT_FUZZ:-0}" = 1 ]; then
+  if cargo +nightly --version >/dev/null 2>&1; then
+    echo "== fuzz (bounded run of every target)"
+    FUZZ_SECONDS="${FUZZ_SECONDS:-10}" bash tools/scripts/fuzz.sh
+  else
+    echo "== fuzz: skipped (no nightly toolchain on this machine)"
+  fi
 fi
 
 if [ "${IRFRONT_AARCH64:-0}" = 1 ]; then
