@@ -12,7 +12,9 @@ export CARGO_TARGET_DIR=target-aarch64
 # pkg-config for the target only (host build scripts keep the host's libraries).
 export PKG_CONFIG_ALLOW_CROSS=1
 export PKG_CONFIG_LIBDIR_aarch64_unknown_linux_gnu=/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig
-cargo test --target aarch64-unknown-linux-gnu -p irfront-core -p irfront-bundle -p irfront-calib
+# The many-seed / many-set accuracy suites (IRFRONT_SLOW) run natively in test.sh; under
+# qemu (~10× slower) the default suites check that the ARM build computes the same.
+env -u IRFRONT_SLOW cargo test --target aarch64-unknown-linux-gnu -p irfront-core -p irfront-bundle -p irfront-calib
 if PKG_CONFIG_LIBDIR=$PKG_CONFIG_LIBDIR_aarch64_unknown_linux_gnu pkg-config --exists aravis-0.8 libusb-1.0; then
   cargo build --target aarch64-unknown-linux-gnu --release -p irfront --features aravis
   BIN=target-aarch64/aarch64-unknown-linux-gnu/release/irfront
