@@ -16,7 +16,7 @@ if [ "${1:-}" = long ]; then MODE=long; shift; fi
 SECS=${FUZZ_SECONDS:-$([ $MODE = long ] && echo 600 || echo 20)}
 TARGETS=("$@")
 if [ ${#TARGETS[@]} -eq 0 ]; then
-  TARGETS=(pgm tiff rig_toml frames_csv plates_csv mavlink_command flight_toml)
+  TARGETS=(pgm tiff rig_toml frames_csv plates_csv mavlink_command flight_toml mcap_log)
 fi
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked

@@ -110,6 +110,39 @@ fn read_file(path: &Path) -> Result<Vec<u8>, LogError> {
     std::fs::read(path).map_err(|e| LogError::io(path, e))
 }
 
+/// The pixels of a `32FC1` burst average. Every size comes from the message: the
+/// arithmetic is checked and the rows must lie inside the data, so a corrupt header
+/// is an error, never an allocation or a read beyond the message.
+fn decode_average(m: &RawImage) -> Result<GridImage, String> {
+    let (w, h, step) = (m.width as usize, m.height as usize, m.step as usize);
+    let bad = || format!("{w}×{h} {} step {step} with {} bytes", m.encoding, m.data.len());
+    let row_bytes = w.checked_mul(4).ok_or_else(bad)?;
+    // The last row ends at (h − 1)·step + row_bytes.
+    let needed = match h {
+        0 => 0,
+        _ => (h - 1)
+            .checked_mul(step)
+            .and_then(|n| n.checked_add(row_bytes))
+            .ok_or_else(bad)?,
+    };
+    if m.encoding != "32FC1" || step < row_bytes || m.data.len() < needed {
+        return Err(bad());
+    }
+    let mut data = Vec::with_capacity(w * h);
+    for row in 0..h {
+        let r = &m.data[row * step..row * step + row_bytes];
+        data.extend(
+            r.chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+        );
+    }
+    Ok(GridImage {
+        width: w,
+        height: h,
+        data,
+    })
+}
+
 /// The flattened record stream of a buffer, complete or cut short.
 fn records(buf: &[u8]) -> Result<ChunkFlattener<'_>, mcap::McapError> {
     ChunkFlattener::new_with_options(buf, Options::IgnoreEndMagic | Options::ValidateChunkCrcs)
@@ -294,29 +327,9 @@ fn on_message(
         }
         TOPIC_AVERAGE if want.products => {
             let m = RawImage::decode(data).map_err(|e| decode_err(path, topic, e))?;
-            let (w, h) = (m.width as usize, m.height as usize);
-            if m.encoding != "32FC1" || m.data.len() < w * h * 4 || (m.step as usize) < w * 4 {
-                return Err(decode_err(
-                    path,
-                    topic,
-                    format!("{}×{} {} with {} bytes", w, h, m.encoding, m.data.len()),
-                ));
-            }
-            let step = m.step as usize;
-            let mut px = Vec::with_capacity(w * h);
-            for row in 0..h {
-                let r = &m.data[row * step..row * step + w * 4];
-                px.extend(
-                    r.chunks_exact(4)
-                        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])),
-                );
-            }
+            let image = decode_average(&m).map_err(|e| decode_err(path, topic, e))?;
             if let Some(p) = pending.as_mut() {
-                p.burst.average = Some(GridImage {
-                    width: w,
-                    height: h,
-                    data: px,
-                });
+                p.burst.average = Some(image);
             }
         }
         TOPIC_HUMAN if want.products => {
@@ -357,4 +370,39 @@ fn on_message(
         _ => {}
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raw(width: u32, height: u32, step: u32, bytes: usize) -> RawImage {
+        RawImage {
+            timestamp: None,
+            frame_id: String::new(),
+            width,
+            height,
+            encoding: "32FC1".into(),
+            step,
+            data: vec![0; bytes],
+        }
+    }
+
+    #[test]
+    fn average_rows_padded_by_step_decode() {
+        let g = decode_average(&raw(2, 3, 12, 2 * 12 + 8)).unwrap();
+        assert_eq!((g.width, g.height, g.data.len()), (2, 3, 6));
+    }
+
+    /// Found while writing the fuzz target `mcap_log`: a step larger than the row with only
+    /// width·height·4 bytes used to index beyond the data; huge sizes used to overflow.
+    #[test]
+    fn corrupt_average_headers_are_errors() {
+        assert!(decode_average(&raw(2, 3, 12, 2 * 3 * 4)).is_err());
+        assert!(decode_average(&raw(u32::MAX, u32::MAX, u32::MAX, 64)).is_err());
+        assert!(decode_average(&raw(4, 1, 8, 64)).is_err());
+        let mut m = raw(1, 1, 4, 4);
+        m.encoding = "16UC1".into();
+        assert!(decode_average(&m).is_err());
+    }
 }
