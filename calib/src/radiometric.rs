@@ -73,6 +73,18 @@ fn check_input(plates: &[PlateStack]) -> Result<(usize, usize), CalibError> {
     Ok((w, h))
 }
 
+/// [`fit`] on plates given as (plate temperature °C, frames), as the simulator
+/// (`irfront_sim::SimCamera::plates`) renders them.
+pub fn fit_rendered(
+    plates: Vec<(f64, Vec<Image<u16>>)>,
+) -> Result<RadiometricCalibration, CalibError> {
+    let stacks: Vec<PlateStack> = plates
+        .into_iter()
+        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
+        .collect();
+    fit(&stacks)
+}
+
 /// Fits gain/offset, the bad-pixel map and the counts → temperature curve.
 pub fn fit(plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> {
     let (w, h) = check_input(plates)?;

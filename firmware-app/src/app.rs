@@ -10,7 +10,7 @@ use irfront_bundle::Bundle;
 use irfront_core::Rig;
 use irfront_core::pipeline::Pipeline;
 use irfront_core::radiometry::{BadPixel, RadiometricCalibration};
-use irfront_tools::sim::SimOptions;
+use irfront_sim::SimOptions;
 
 use crate::RuntimeError;
 use crate::burst::{BurstMode, CaptureControl};

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use irfront_bundle::Bundle;
-use irfront_calib::radiometric::{PlateStack, fit};
+use irfront_calib::radiometric::{PlateStack, fit, fit_rendered};
 use irfront_core::radiometry::{BadPixel, PlanckCurve, RadiometricCalibration};
 use irfront_core::{Image, Rig};
 
@@ -66,11 +66,7 @@ pub fn calibration_from_dir(dir: &Path) -> Result<RadiometricCalibration, Runtim
 pub fn calibration_from_sim(
     plates: Vec<(f64, Vec<Image<u16>>)>,
 ) -> Result<RadiometricCalibration, RuntimeError> {
-    let stacks: Vec<PlateStack> = plates
-        .into_iter()
-        .map(|(temp_c, frames)| PlateStack { temp_c, frames })
-        .collect();
-    fit(&stacks).map_err(|source| RuntimeError::Calibration {
+    fit_rendered(plates).map_err(|source| RuntimeError::Calibration {
         path: "simulator plates".into(),
         source,
     })

@@ -7,7 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use irfront_tools::sim::SimOptions;
+use irfront_sim::SimOptions;
 
 /// Two bursts of three 96 px frames.
 fn bundle(dir: &Path) -> PathBuf {
@@ -18,7 +18,7 @@ fn bundle(dir: &Path) -> PathBuf {
         sensor_px: Some(96),
         ..SimOptions::default()
     };
-    irfront_tools::sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
+    irfront_sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
     b
 }
 

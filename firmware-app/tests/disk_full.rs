@@ -423,13 +423,13 @@ fn replay_onto_a_full_card_is_a_one_line_error() {
     }
     let dir = common::scratch("disk-full-replay");
     let b = dir.join("bundle");
-    let opts = irfront_tools::sim::SimOptions {
+    let opts = irfront_sim::SimOptions {
         bursts: 2,
         frames_per_burst: 3,
         sensor_px: Some(96),
-        ..irfront_tools::sim::SimOptions::default()
+        ..irfront_sim::SimOptions::default()
     };
-    irfront_tools::sim::write::write_bundle("flight", &opts, &b).unwrap();
+    irfront_sim::write::write_bundle("flight", &opts, &b).unwrap();
     let Some(card) = Tmpfs::mount(&dir.join("card"), "1m") else {
         return;
     };

@@ -24,7 +24,7 @@ use irfront::source::{FrameSource, SourceError};
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
 use irfront_testkit::CountingAllocator;
-use irfront_tools::sim::SimOptions;
+use irfront_sim::SimOptions;
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();

@@ -6,7 +6,7 @@ mod common;
 
 use std::process::Command;
 
-use irfront_tools::sim::SimOptions;
+use irfront_sim::SimOptions;
 
 fn bundle(dir: &std::path::Path) -> std::path::PathBuf {
     let b = dir.join("bundle");
@@ -16,7 +16,7 @@ fn bundle(dir: &std::path::Path) -> std::path::PathBuf {
         sensor_px: Some(96),
         ..SimOptions::default()
     };
-    irfront_tools::sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
+    irfront_sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
     b
 }
 

@@ -5,7 +5,7 @@
 
 use irfront_core::Image;
 use irfront_core::radiometry::Radiometry;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 fn main() {
     let reps: usize = std::env::args()
@@ -20,7 +20,7 @@ fn main() {
     };
     let mut cam = SimCamera::new("flight", opts).unwrap();
     let rig = cam.rig().clone();
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     let (w, h) = (rig.camera.width, rig.camera.height);
     let mut raw = Image::new(w, h, 0u16);
     let info = cam.render_frame(0, &mut raw);

@@ -4,7 +4,7 @@
 
 use irfront_core::Image;
 use irfront_core::pipeline::Pipeline;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -20,7 +20,7 @@ fn main() {
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
     let t = std::time::Instant::now();
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     println!(
         "plates + calibration fit: {:.1} ms",
         t.elapsed().as_secs_f64() * 1e3

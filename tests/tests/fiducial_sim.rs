@@ -15,8 +15,8 @@ use irfront_core::Image;
 use irfront_core::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
-use irfront_tools::sim::scenario::Nuisance;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::scenario::Nuisance;
+use irfront_sim::{SimCamera, SimOptions};
 
 /// Target corner RMS, px, on the wing the detector was tuned on (`Nuisance::MILD`).
 const TARGET_RMS_PX: f64 = 0.05;
@@ -63,7 +63,7 @@ fn corner_rms(
     };
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     let (w, h) = (rig.camera.width, rig.camera.height);
     let mut radiometry = Radiometry::new(&calib, &rig.processing).unwrap();
     let mut det = FiducialDetector::new(&rig, w, h).unwrap();

@@ -25,7 +25,7 @@ use irfront_core::radiometry::{RadiometricCalibration, Radiometry};
 use irfront_core::records::PoseEstimate;
 use irfront_core::transform::Pose;
 use irfront_core::{Image, Rig};
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 /// Jitter sigmas (rotation °, translation mm); the simulator clamps at 2.5 σ.
 const JITTER: (f64, f64) = (0.12, 1.2);
@@ -166,7 +166,7 @@ struct Run {
 /// `with_static` also runs the stateless windows on every frame.
 fn run(jitter: (f64, f64), frames: usize, compare_every: usize, with_static: bool) -> Run {
     let mut cam = camera(frames, None, jitter);
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     let rig = cam.rig().clone();
     let mut fe = FrontEnd::new(&rig, &calib);
     let (mut tracked_err, mut full_err) = (Vec::new(), Vec::new());
@@ -272,7 +272,7 @@ fn lost_fiducial_falls_back_and_gives_no_pose() {
     const FRAMES: usize = 12;
     let mut seen = camera(FRAMES, None, JITTER);
     let mut hidden = camera(FRAMES, Some(2), JITTER);
-    let calib = seen.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(seen.plates()).unwrap();
     let rig = seen.rig().clone();
     let mut fe = FrontEnd::new(&rig, &calib);
     let mut modes = Vec::new();

@@ -12,7 +12,7 @@
 
 use irfront_core::Image;
 use irfront_core::pipeline::Pipeline;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 /// The baseline's smoothing along the row, grid cells (Gaussian σ).
 const BASELINE_SIGMA_CELLS: f64 = 2.0;
@@ -147,7 +147,7 @@ fn run_burst(scenario: &str, cnr: Option<f64>, sensor: usize, frames: usize, see
     };
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     let mut pipe = Pipeline::new(&rig, &calib).unwrap();
     let grid = pipe.grid();
     let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);

@@ -11,7 +11,7 @@
 use irfront_core::Image;
 use irfront_core::pipeline::Pipeline;
 use irfront_testkit::CountingAllocator;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();
@@ -35,7 +35,7 @@ fn steady_state(superres_factor: usize) {
     let mut cam = SimCamera::new("flight", opts).unwrap();
     let mut rig = cam.rig().clone();
     rig.processing.superres_factor = superres_factor;
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     let mut frames = Vec::new();
     for i in 0..cam.n_frames() {
         let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);

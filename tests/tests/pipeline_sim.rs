@@ -5,7 +5,7 @@
 
 use irfront_core::Image;
 use irfront_core::pipeline::Pipeline;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 /// Per-burst outcome.
 #[derive(Debug)]
@@ -32,7 +32,7 @@ fn run(scenario: &str, sensor: usize, bursts: usize, frames: usize, seed: u64) -
     };
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     let mut pipe = Pipeline::new(&rig, &calib).unwrap();
     let camera = irfront_core::camera::CameraModel::from(&rig.camera);
     let grid = pipe.grid();

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use irfront::csv_out::CsvPaths;
 use irfront::source::pace::Pace;
-use irfront_tools::sim::truth::Truth;
-use irfront_tools::sim::{SimOptions, write_bundle};
+use irfront_sim::truth::Truth;
+use irfront_sim::{SimOptions, write_bundle};
 
 fn tmp(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("irfront-replay-csv-{tag}-{}", std::process::id()));

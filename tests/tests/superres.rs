@@ -7,7 +7,7 @@
 
 use irfront_core::Image;
 use irfront_core::pipeline::Pipeline;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -25,7 +25,7 @@ fn superres_average_agrees_with_the_burst_average_on_the_shared_nodes() {
     };
     let mut cam = SimCamera::new("flight", opts).unwrap();
     let mut rig = cam.rig().clone();
-    let calib = cam.fitted_calibration().unwrap();
+    let calib = irfront_calib::radiometric::fit_rendered(cam.plates()).unwrap();
     assert_eq!(rig.processing.superres_factor, 0, "off by default");
     assert!(
         Pipeline::new(&rig, &calib)

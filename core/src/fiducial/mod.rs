@@ -38,7 +38,7 @@
 //!
 //! All buffers are sized in `new`; detection allocates nothing.
 //!
-//! **Measured** (synthetic scenes of [`synth`], NETD 25 mK, 51 px fiducials): corner
+//! **Measured** (synthetic scenes of `synth`, feature `test-utils`; NETD 25 mK, 51 px fiducials): corner
 //! RMS 0.013–0.026 px bright, dark, rolled, oblique, peeled and strongly distorted; on
 //! the `sim` branch's `flight` frames 0.018–0.028 px (1024²). **Known limits:** a
 //! sharp front crossing a fiducial costs ≈ 0.04–0.08 px there; the `sim` `tunnel`
@@ -54,6 +54,7 @@ pub mod polygon;
 pub mod prefilter;
 pub mod refine;
 pub mod search;
+#[cfg(any(test, feature = "test-utils"))]
 pub mod synth;
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ pub mod detector;
 pub mod feature;
 pub mod masked;
 pub mod select;
+#[cfg(any(test, feature = "test-utils"))]
 pub mod synth;
 
 #[cfg(test)]

@@ -399,7 +399,7 @@ fn solver_reports_no_scratch_and_rejects_bad_rigs() {
     assert!(PoseSolver::new(&rig).is_err());
 }
 
-/// The `tunnel` scenario of the simulator (branch `sim`, `tools/src/sim/scenario.rs`):
+/// The `tunnel` scenario of the simulator (`sim/src/scenario.rs`):
 /// fiducials on a bump `Y = −40 sin(πx/900)` mm (the 12 corners are not coplanar),
 /// 17 mm lens with strong distortion, 45° oblique view from 780 mm, 30° roll.
 fn sim_tunnel_rig(sensor_px: usize) -> Rig {

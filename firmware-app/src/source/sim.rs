@@ -1,8 +1,8 @@
-//! The simulated camera (`irfront_tools::sim::SimCamera`) as a frame source.
+//! The simulated camera (`irfront_sim::SimCamera`) as a frame source.
 
 use irfront_core::pipeline::FrameMeta;
 use irfront_core::{Image, Rig};
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 use super::pace::{Pace, Pacer};
 use super::{FrameSource, SourceError};

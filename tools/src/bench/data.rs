@@ -53,7 +53,7 @@ impl BenchData {
         let mut cam = SimCamera::new(&cfg.scenario, opts)?;
         let rig = cam.rig().clone();
         let t = Instant::now();
-        let calib = cam.fitted_calibration()?;
+        let calib = irfront_calib::radiometric::fit_rendered(cam.plates())?;
         let calib_ms = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
         let n = cam.n_frames();

@@ -334,7 +334,7 @@ pub struct RowCtx {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::ScenarioKind;
+    use crate::scenario::ScenarioKind;
 
     #[test]
     fn turbulent_is_colder_and_front_is_mostly_straight() {

@@ -112,7 +112,7 @@ impl Viewer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::{Scenario, ScenarioKind};
+    use crate::scenario::{Scenario, ScenarioKind};
 
     #[test]
     fn backward_map_inverts_projection() {

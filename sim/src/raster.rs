@@ -144,7 +144,7 @@ impl WallRaster {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::{Scenario, ScenarioKind};
+    use crate::scenario::{Scenario, ScenarioKind};
 
     #[test]
     fn blur_preserves_smooth_field_and_softens_front() {

@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use irfront_core::Image;
 use irfront_core::camera::CameraModel;
-use irfront_tools::sim::render::Region;
-use irfront_tools::sim::scenario::ScenarioKind;
-use irfront_tools::sim::{SimCamera, SimOptions, write_bundle};
+use irfront_sim::render::Region;
+use irfront_sim::scenario::ScenarioKind;
+use irfront_sim::{SimCamera, SimOptions, write_bundle};
 
 fn opts(px: usize) -> SimOptions {
     SimOptions {
@@ -159,7 +159,7 @@ fn occluded_fiducial_is_hidden() {
     // Bright fiducial vs a patch at freestream (colder than the heated wall).
     assert!(ideal_seen[i] > ideal_hid[i] + 500.0);
     let fs = hid.truth().frames[0].freestream_c;
-    let t = irfront_tools::sim::sensor::CURVE.temperature_k(ideal_hid[i] as f64) - 273.15;
+    let t = irfront_sim::sensor::CURVE.temperature_k(ideal_hid[i] as f64) - 273.15;
     assert!((t - fs).abs() < 0.01, "{t} vs {fs}");
     assert!(
         SimCamera::new(
@@ -248,7 +248,7 @@ fn bundle_round_trips() {
     cam.render_frame(3, &mut again);
     assert_eq!(img, again);
     let text = std::fs::read_to_string(dir.join("truth.json")).unwrap();
-    let back: irfront_tools::sim::Truth = serde_json::from_str(&text).unwrap();
+    let back: irfront_sim::Truth = serde_json::from_str(&text).unwrap();
     assert_eq!(back.frames.len(), truth.frames.len());
     assert_eq!(back.frames[3].burst, b.frames[3].burst);
     for (p, q) in back.frames[3]

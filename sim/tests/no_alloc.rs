@@ -4,7 +4,7 @@
 
 use irfront_core::Image;
 use irfront_testkit::CountingAllocator;
-use irfront_tools::sim::{SimCamera, SimOptions};
+use irfront_sim::{SimCamera, SimOptions};
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();

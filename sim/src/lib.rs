@@ -1,10 +1,12 @@
-//! The truth-rendering simulator: renders raw 14-bit IR frames of a heated wing with a
+//! The truth-rendering simulator (crate `irfront-sim`; the aircraft build leaves it out): renders raw 14-bit IR frames of a heated wing with a
 //! known transition front, seen through a known camera in a known (vibrating) pose,
 //! plus calibration plates through the same sensor, and reports the truth.
 //!
 //! Frames are a pure function of `(scenario, options, index)`: each frame's pose
 //! jitter and noise are keyed by the seed and the frame index (see [`rng`]), so they
 //! render identically in any order.
+#![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod error;
 pub mod optics;
@@ -427,20 +429,6 @@ impl SimCamera {
             + self.raster.bytes()
             + self.ideal.len() * 4
             + self.cam.width * self.cam.height * 10
-    }
-
-    /// The radiometric calibration fitted from [`Self::plates`] (what a bundle's
-    /// `calibration/plates.csv` gives `irfront replay`).
-    pub fn fitted_calibration(
-        &mut self,
-    ) -> Result<irfront_core::radiometry::RadiometricCalibration, irfront_calib::error::CalibError>
-    {
-        let plates: Vec<irfront_calib::radiometric::PlateStack> = self
-            .plates()
-            .into_iter()
-            .map(|(temp_c, frames)| irfront_calib::radiometric::PlateStack { temp_c, frames })
-            .collect();
-        irfront_calib::radiometric::fit(&plates)
     }
 
     /// Calibration plates rendered through the same sensor: (temp °C, frames).

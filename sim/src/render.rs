@@ -331,8 +331,8 @@ mod tests {
     use irfront_core::Image;
     use nalgebra::Vector3;
 
-    use crate::sim::sensor::CURVE;
-    use crate::sim::{SimCamera, SimOptions};
+    use crate::sensor::CURVE;
+    use crate::{SimCamera, SimOptions};
 
     /// The rendered partial-pixel coverage of each fiducial matches its true projected
     /// outline: area within 0.02 px × perimeter and centroid within 0.01 px. (The
