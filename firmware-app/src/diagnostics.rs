@@ -53,6 +53,12 @@ pub struct Stats {
     pub mcap_records_lost: AtomicU64,
     /// Burst images not written because free space was below the low-water mark.
     pub images_skipped: AtomicU64,
+    /// Frames whose fiducials were all found in the tracking windows.
+    pub fiducials_tracked: AtomicU64,
+    /// Frames searched in full because nothing was tracked (start, after a lost pose).
+    pub fiducials_full: AtomicU64,
+    /// Frames whose tracking lost a fiducial and fell back to the full search.
+    pub fiducials_fallback: AtomicU64,
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
@@ -72,6 +78,14 @@ impl Stats {
         for (acc, d) in self.stage_us.iter().zip(v) {
             acc.fetch_add(us(d), Ordering::Relaxed);
         }
+    }
+
+    /// Takes the fiducial stage's cumulative search counts (they are the pipeline's own
+    /// totals: stored, not added).
+    pub fn set_fiducial_counts(&self, c: &irfront_core::fiducial::TrackCounts) {
+        self.fiducials_tracked.store(c.tracked, Ordering::Relaxed);
+        self.fiducials_full.store(c.full, Ordering::Relaxed);
+        self.fiducials_fallback.store(c.fallback, Ordering::Relaxed);
     }
 
     /// A consistent-enough copy of every counter.
@@ -107,6 +121,9 @@ impl Stats {
             mcap_reopens: g(&self.mcap_reopens),
             mcap_records_lost: g(&self.mcap_records_lost),
             images_skipped: g(&self.images_skipped),
+            fiducials_tracked: g(&self.fiducials_tracked),
+            fiducials_full: g(&self.fiducials_full),
+            fiducials_fallback: g(&self.fiducials_fallback),
             mean_stage_ms: StageMs {
                 radiometry: mean(0),
                 fiducials: mean(1),
@@ -179,6 +196,12 @@ pub struct Diagnostics {
     pub mcap_records_lost: u64,
     /// See [`Stats::images_skipped`].
     pub images_skipped: u64,
+    /// See [`Stats::fiducials_tracked`].
+    pub fiducials_tracked: u64,
+    /// See [`Stats::fiducials_full`].
+    pub fiducials_full: u64,
+    /// See [`Stats::fiducials_fallback`].
+    pub fiducials_fallback: u64,
     /// Mean time per stage over processed frames.
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.

@@ -55,6 +55,8 @@ impl Processor {
                     Stats::inc(&self.stats.with_pose);
                 }
                 self.stats.add_timings(&out.timings);
+                self.stats
+                    .set_fiducial_counts(&self.pipeline.fiducial_counts());
                 Ok(())
             }
             Err(e) => {

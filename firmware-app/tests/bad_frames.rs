@@ -73,6 +73,12 @@ fn a_missing_frame_file_is_skipped_and_named() {
         let last = m["diagnostics"].as_array().unwrap().last().unwrap().clone();
         assert_eq!(last["corrupt"], 1, "{last}");
         assert_eq!(last["processed"], 5, "{last}");
+        // Every processed frame's fiducial search is counted once: tracked, full or
+        // fallen back.
+        let searched = ["fiducials_tracked", "fiducials_full", "fiducials_fallback"]
+            .map(|k| last[k].as_u64().unwrap());
+        assert_eq!(searched.iter().sum::<u64>(), 5, "{last}");
+        assert!(searched[1] >= 1, "the first frame is a full search: {last}");
         let logs = m["logs"].as_array().unwrap();
         assert!(
             logs.iter()

@@ -23,8 +23,8 @@ use irfront::source::sim::SimSource;
 use irfront::source::{FrameSource, SourceError};
 use irfront_core::Image;
 use irfront_core::pipeline::{FrameMeta, Pipeline};
-use irfront_testkit::CountingAllocator;
 use irfront_sim::SimOptions;
+use irfront_testkit::CountingAllocator;
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();

@@ -83,6 +83,9 @@ pub fn diagnostics_schema() -> String {
         "mcap_reopens",
         "mcap_records_lost",
         "images_skipped",
+        "fiducials_tracked",
+        "fiducials_full",
+        "fiducials_fallback",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
