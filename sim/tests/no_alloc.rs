@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used)]
 
 use irfront_core::Image;
-use irfront_testkit::CountingAllocator;
 use irfront_sim::{SimCamera, SimOptions};
+use irfront_testkit::CountingAllocator;
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();

@@ -10,8 +10,8 @@
 
 use irfront_core::Image;
 use irfront_core::pipeline::Pipeline;
-use irfront_testkit::CountingAllocator;
 use irfront_sim::{SimCamera, SimOptions};
+use irfront_testkit::CountingAllocator;
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();

@@ -115,7 +115,13 @@ fn read_file(path: &Path) -> Result<Vec<u8>, LogError> {
 /// is an error, never an allocation or a read beyond the message.
 fn decode_average(m: &RawImage) -> Result<GridImage, String> {
     let (w, h, step) = (m.width as usize, m.height as usize, m.step as usize);
-    let bad = || format!("{w}×{h} {} step {step} with {} bytes", m.encoding, m.data.len());
+    let bad = || {
+        format!(
+            "{w}×{h} {} step {step} with {} bytes",
+            m.encoding,
+            m.data.len()
+        )
+    };
     let row_bytes = w.checked_mul(4).ok_or_else(bad)?;
     // The last row ends at (h − 1)·step + row_bytes.
     let needed = match h {
