@@ -70,6 +70,23 @@ pub struct ModelSpec {
     pub surface: Option<SurfaceSpec>,
 }
 
+impl ModelSpec {
+    /// Leading-edge x at span station z, mm.
+    pub fn le_x(&self, z_mm: f64) -> f64 {
+        self.le_x0_mm + self.le_dxdz * z_mm
+    }
+
+    /// Chord fraction of the point (x, z): `(x − x_le(z)) / chord`.
+    pub fn xc(&self, x_mm: f64, z_mm: f64) -> f64 {
+        (x_mm - self.le_x(z_mm)) / self.chord_mm
+    }
+
+    /// x (mm) of chord fraction `xc` at span station z: the inverse of [`Self::xc`].
+    pub fn x_of_xc(&self, xc: f64, z_mm: f64) -> f64 {
+        self.le_x(z_mm) + xc * self.chord_mm
+    }
+}
+
 /// `[model.surface]`: Y(x, z) in mm, bilinear between knots, `y_mm[iz][ix]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -380,14 +397,19 @@ impl Rig {
         Ok(())
     }
 
-    /// Leading-edge x at span station z, mm.
+    /// Leading-edge x at span station z, mm ([`ModelSpec::le_x`]).
     pub fn le_x(&self, z_mm: f64) -> f64 {
-        self.model.le_x0_mm + self.model.le_dxdz * z_mm
+        self.model.le_x(z_mm)
     }
 
-    /// Chord fraction of the point (x, z): `(x − x_le(z)) / chord`.
+    /// Chord fraction of the point (x, z): `(x − x_le(z)) / chord` ([`ModelSpec::xc`]).
     pub fn xc(&self, x_mm: f64, z_mm: f64) -> f64 {
-        (x_mm - self.le_x(z_mm)) / self.model.chord_mm
+        self.model.xc(x_mm, z_mm)
+    }
+
+    /// x (mm) of chord fraction `xc` at span station z ([`ModelSpec::x_of_xc`]).
+    pub fn x_of_xc(&self, xc: f64, z_mm: f64) -> f64 {
+        self.model.x_of_xc(xc, z_mm)
     }
 }
 

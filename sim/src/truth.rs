@@ -173,7 +173,6 @@ pub fn dominant_xc(xcs: impl IntoIterator<Item = f64>) -> Option<f64> {
 pub fn burst_truth(scene: &BurstScene, sc: &Scenario) -> BurstTruth {
     let grid = &Grid::from(&sc.rig.grid);
     let m = &sc.rig.model;
-    let (le_x0, le_dxdz, chord) = (m.le_x0_mm, m.le_dxdz, m.chord_mm);
     let mut front = Vec::with_capacity(grid.height);
     let mut in_wedge_rows = Vec::new();
     let x_max = grid.x(grid.width - 1);
@@ -203,7 +202,7 @@ pub fn burst_truth(scene: &BurstScene, sc: &Scenario) -> BurstTruth {
     let xcs = front
         .iter()
         .enumerate()
-        .filter_map(|(i, x)| x.map(|x| (x - (le_x0 + le_dxdz * grid.z(i))) / chord));
+        .filter_map(|(i, x)| x.map(|x| m.xc(x, grid.z(i))));
     let contrast_k = scene.median_contrast_k(&sc.rig);
     BurstTruth {
         contrast_k,

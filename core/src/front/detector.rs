@@ -94,9 +94,8 @@ struct Coarse {
 #[derive(Debug, Clone)]
 pub struct FrontDetector {
     grid: Grid,
-    le_x0: f64,
-    le_dxdz: f64,
-    chord: f64,
+    /// The model's chord line (x/c of a front point).
+    model: crate::rig::ModelSpec,
     wide_median: bool,
     heq: HistEq,
     blur: MaskedBlur,
@@ -200,9 +199,7 @@ impl FrontDetector {
         let erode_r = if wide_median { 2 } else { 1 } + 1 + (2.0 * sigma).ceil() as usize;
         Ok(Self {
             grid,
-            le_x0: rig.model.le_x0_mm,
-            le_dxdz: rig.model.le_dxdz,
-            chord: rig.model.chord_mm,
+            model: rig.model.clone(),
             wide_median,
             heq: HistEq::new(w, h),
             blur: MaskedBlur::new(w, h, sigma.max(0.3) as f32)?,
@@ -281,7 +278,7 @@ impl FrontDetector {
                 let x = self.grid.x_min + col as f64 * self.grid.pitch;
                 let z = self.grid.z(i);
                 out.x_mm[i] = x as f32;
-                out.xc[i] = ((x - (self.le_x0 + self.le_dxdz * z)) / self.chord) as f32;
+                out.xc[i] = self.model.xc(x, z) as f32;
                 n += 1;
             } else {
                 out.x_mm[i] = f32::NAN;

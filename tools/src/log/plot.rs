@@ -92,8 +92,7 @@ impl Geometry {
 
     /// x (mm) of chord fraction `xc` at span station `z` (mm).
     pub fn x_of_xc(&self, xc: f64, z: f64) -> f64 {
-        let m = &self.rig.model;
-        m.le_x0_mm + m.le_dxdz * z + xc * m.chord_mm
+        self.rig.x_of_xc(xc, z)
     }
 }
 
