@@ -59,6 +59,10 @@ pub struct Stats {
     pub fiducials_full: AtomicU64,
     /// Frames whose tracking lost a fiducial and fell back to the full search.
     pub fiducials_fallback: AtomicU64,
+    /// Burst groups sent late, after a link outage, from the telemetry backlog.
+    pub bursts_resent: AtomicU64,
+    /// Burst groups never sent: the backlog was full and they gave way to newer ones.
+    pub bursts_unsent: AtomicU64,
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
@@ -124,6 +128,8 @@ impl Stats {
             fiducials_tracked: g(&self.fiducials_tracked),
             fiducials_full: g(&self.fiducials_full),
             fiducials_fallback: g(&self.fiducials_fallback),
+            bursts_resent: g(&self.bursts_resent),
+            bursts_unsent: g(&self.bursts_unsent),
             mean_stage_ms: StageMs {
                 radiometry: mean(0),
                 fiducials: mean(1),
@@ -202,6 +208,10 @@ pub struct Diagnostics {
     pub fiducials_full: u64,
     /// See [`Stats::fiducials_fallback`].
     pub fiducials_fallback: u64,
+    /// See [`Stats::bursts_resent`].
+    pub bursts_resent: u64,
+    /// See [`Stats::bursts_unsent`].
+    pub bursts_unsent: u64,
     /// Mean time per stage over processed frames.
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.

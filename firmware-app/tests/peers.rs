@@ -362,7 +362,7 @@ fn run_reopens_the_serial_link_after_the_pty_vanishes() {
         &gnd,
         &[
             "--bursts",
-            "1",
+            "12",
             "--statustext",
             "link back after",
             "--timeout",
@@ -387,6 +387,22 @@ fn run_reopens_the_serial_link_after_the_pty_vanishes() {
         "{after}"
     );
 
+    // The bursts closed during the outage come after the link is back (the backlog):
+    // the ids the new ground saw have no gap.
+    let mut ids: Vec<i64> = after["named"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n[0] == "XTR_BURST")
+        .map(|n| n[1].as_f64().unwrap() as i64)
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert!(
+        ids.windows(2).all(|w| w[1] == w[0] + 1),
+        "bursts missing after the link came back: {ids:?}"
+    );
+
     // 4. Stop cleanly and read the counters back from the MCAP.
     let status = sigterm_and_wait(&mut irfront.0);
     let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
@@ -401,5 +417,9 @@ fn run_reopens_the_serial_link_after_the_pty_vanishes() {
     // the ≥ 1.5 s outage could not be downlinked.
     assert!(n("mav_unsent") >= 2, "{last}");
     assert!(n("mav_sent") >= 4, "{last}");
+    // … and went out late, from the backlog; none was given up.
+    assert!(n("bursts_resent") >= 2, "{last}");
+    assert_eq!(n("bursts_unsent"), 0, "{last}");
+    assert!(ids.len() as u64 >= n("bursts_resent"), "{ids:?} {last}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -86,6 +86,8 @@ pub fn diagnostics_schema() -> String {
         "fiducials_tracked",
         "fiducials_full",
         "fiducials_fallback",
+        "bursts_resent",
+        "bursts_unsent",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }

@@ -49,18 +49,28 @@ pub const DEFAULT_MIN_CNR: f64 = 3.0;
 /// Default [`QualityWarnings::max_span_lost`]: a quarter of the span.
 pub const DEFAULT_MAX_SPAN_LOST: f64 = 0.25;
 
-/// The six `NAMED_VALUE_FLOAT`s of burst `s`, all stamped `time_boot_ms`, in the order
-/// of [`GROUP_NAMES`].
-pub fn group(s: &BurstSummary, time_boot_ms: u32) -> [MavMessage; 6] {
+/// The six values of burst `s`'s group, in the order of [`GROUP_NAMES`].
+pub fn values(s: &BurstSummary) -> [f32; 6] {
     let q = &s.quality;
-    let values = [
+    [
         s.burst as f32,
         q.cnr as f32,
         q.wedges as f32,
         q.span_lost as f32,
         s.uncertainty_xc as f32,
         s.dominant_xc as f32,
-    ];
+    ]
+}
+
+/// The six `NAMED_VALUE_FLOAT`s of burst `s`, all stamped `time_boot_ms`, in the order
+/// of [`GROUP_NAMES`].
+pub fn group(s: &BurstSummary, time_boot_ms: u32) -> [MavMessage; 6] {
+    group_of(&values(s), time_boot_ms)
+}
+
+/// The group of [`values`] kept earlier (a burst re-sent after a link outage keeps the
+/// `time_boot_ms` of its first attempt, so the ground can tell it is late).
+pub fn group_of(values: &[f32; 6], time_boot_ms: u32) -> [MavMessage; 6] {
     std::array::from_fn(|i| frames::named_value_float(GROUP_NAMES[i], values[i], time_boot_ms))
 }
 

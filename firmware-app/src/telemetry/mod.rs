@@ -8,8 +8,11 @@
 //! One thread owns the link: it (re)opens it with exponential backoff (0.1 s … 5 s),
 //! reads and answers commands and sends the heartbeat. The writer thread sends through
 //! [`Telemetry::send`]; while the link is down messages are dropped and counted, and the
-//! run goes on.
+//! run goes on. Burst groups that could not go out are kept ([`backlog`], fixed
+//! capacity) and sent, oldest first and with their first `time_boot_ms`, right after the
+//! `STATUSTEXT` that says the link is back.
 
+pub mod backlog;
 pub mod burst_group;
 pub mod commands;
 pub mod frames;
@@ -69,6 +72,7 @@ struct Shared {
     freestream: Arc<AtomicU64>,
     stop: AtomicBool,
     boot: Instant,
+    backlog: Mutex<backlog::Backlog>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -78,6 +82,38 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 impl Shared {
     fn time_boot_ms(&self) -> u32 {
         self.boot.elapsed().as_millis() as u32
+    }
+
+    /// Sends one burst's group; true if all of it went out.
+    fn send_group(&self, g: &backlog::PendingGroup) -> bool {
+        let mut ok = true;
+        for m in &burst_group::group_of(&g.values, g.time_boot_ms) {
+            ok &= self.send(m);
+        }
+        ok
+    }
+
+    /// Keeps a group the link could not carry (the oldest gives way when full).
+    fn keep(&self, g: backlog::PendingGroup) {
+        if lock(&self.backlog).push(g).is_some() {
+            Stats::inc(&self.stats.bursts_unsent);
+        }
+    }
+
+    /// Sends the kept groups, oldest first, until the backlog is empty or the link fails
+    /// again.
+    fn resend_backlog(&self) {
+        loop {
+            let Some(g) = lock(&self.backlog).pop() else {
+                return;
+            };
+            if self.send_group(&g) {
+                Stats::inc(&self.stats.bursts_resent);
+            } else {
+                lock(&self.backlog).unpop(g);
+                return;
+            }
+        }
     }
 
     fn send(&self, msg: &MavMessage) -> bool {
@@ -138,6 +174,7 @@ impl Telemetry {
             freestream,
             stop: AtomicBool::new(false),
             boot: Instant::now(),
+            backlog: Mutex::new(backlog::Backlog::default()),
         });
         let s = shared.clone();
         let thread = std::thread::Builder::new()
@@ -261,6 +298,7 @@ fn link_loop(s: &Shared) {
                 MavSeverity::MAV_SEVERITY_WARNING,
                 &link_back_text(t.elapsed(), unsent),
             ));
+            s.resend_backlog();
             next_hb = Instant::now();
         }
         let up = Instant::now();
@@ -385,8 +423,12 @@ impl RecordSink for TelemetrySink {
     fn burst(&mut self, rec: &BurstRecord) -> Result<(), RuntimeError> {
         let s = &rec.summary;
         let t = self.shared.time_boot_ms();
-        for m in &burst_group::group(s, t) {
-            self.shared.send(m);
+        let g = backlog::PendingGroup {
+            values: burst_group::values(s),
+            time_boot_ms: t,
+        };
+        if !self.shared.send_group(&g) {
+            self.shared.keep(g);
         }
         for text in burst_group::warnings(s, &self.shared.cfg.warnings) {
             self.shared.send(&burst_group::warning_message(&text));
