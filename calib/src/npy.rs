@@ -1,6 +1,7 @@
 //! NPY v1.0 arrays, written and read by hand (the format is a magic, a little-endian
 //! header length and a Python-dict header; see numpy's `format.py`). Only what the
-//! calibration needs: 2-D C-order `<f4` and `|u1`.
+//! calibration reads: 2-D C-order `<f4` and `|u1`; written also `<f8` and `<u2` of any
+//! rank (the bench's inputs for the OpenCV side).
 
 /// The element types used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,11 +29,17 @@ impl Dtype {
 
 const MAGIC: &[u8] = b"\x93NUMPY";
 
-fn header(dtype: Dtype, h: usize, w: usize) -> Vec<u8> {
-    let mut dict = format!(
-        "{{'descr': '{}', 'fortran_order': False, 'shape': ({h}, {w}), }}",
-        dtype.descr()
-    );
+/// The NPY v1.0 header of a C-order array of `descr` (`<f4`, `<f8`, `<u2`, `|u1`) and
+/// `shape` (any rank), padded so the data starts at a multiple of 64 bytes.
+pub fn header_of(descr: &str, shape: &[usize]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+    let shape_txt = if shape.len() == 1 {
+        format!("({},)", dims[0])
+    } else {
+        format!("({})", dims.join(", "))
+    };
+    let mut dict =
+        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_txt}, }}");
     // Pad with spaces so magic + version + length + header (ending '\n') is a multiple of 64.
     while (10 + dict.len() + 1) % 64 != 0 {
         dict.push(' ');
@@ -43,6 +50,31 @@ fn header(dtype: Dtype, h: usize, w: usize) -> Vec<u8> {
     out.extend_from_slice(&[1, 0]);
     out.extend_from_slice(&(dict.len() as u16).to_le_bytes());
     out.extend_from_slice(dict.as_bytes());
+    out
+}
+
+fn header(dtype: Dtype, h: usize, w: usize) -> Vec<u8> {
+    header_of(dtype.descr(), &[h, w])
+}
+
+/// `f32` values as a `<f4` array of `shape`.
+pub fn f32_array(shape: &[usize], v: &[f32]) -> Vec<u8> {
+    let mut out = header_of("<f4", shape);
+    out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
+    out
+}
+
+/// `f64` values as a `<f8` array of `shape`.
+pub fn f64_array(shape: &[usize], v: &[f64]) -> Vec<u8> {
+    let mut out = header_of("<f8", shape);
+    out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
+    out
+}
+
+/// `u16` values as a `<u2` array of `shape`.
+pub fn u16_array(shape: &[usize], v: &[u16]) -> Vec<u8> {
+    let mut out = header_of("<u2", shape);
+    out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
     out
 }
 
