@@ -7,10 +7,7 @@ use serde::Serialize;
 
 use crate::records::BurstRecord;
 
-/// Topic of the burst's median front.
-pub const TOPIC_BURST_FRONT: &str = "/irfront/burst/front";
-/// Topic of the burst's aggregate transition PDF.
-pub const TOPIC_BURST_PDF: &str = "/irfront/burst/pdf";
+pub use irfront_wire::topics::{TOPIC_BURST_FRONT, TOPIC_BURST_PDF};
 /// Schema name of `/irfront/burst/front`.
 pub const BURST_FRONT_SCHEMA_NAME: &str = "irfront.BurstFront";
 /// Schema name of `/irfront/burst/pdf`.

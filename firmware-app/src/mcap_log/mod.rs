@@ -16,7 +16,8 @@
 pub mod burst_extra;
 pub mod clock;
 pub mod faults;
-pub mod foxglove;
+/// The Foxglove message types (one copy, shared with the ground tools).
+pub use irfront_wire::foxglove;
 pub mod png;
 pub mod salvage;
 pub mod schemas;
@@ -41,23 +42,10 @@ use clock::{RunClock, SystemClock, WallClock};
 use faults::McapFaults;
 use space::SpacePolicy;
 
-/// Topic of the per-frame front.
-pub const TOPIC_FRONT: &str = "/irfront/front";
-/// Topic of the per-frame pose and fiducial corners.
-pub const TOPIC_POSE: &str = "/irfront/pose";
-/// Topic of the per-burst summary.
-pub const TOPIC_SUMMARY: &str = "/irfront/burst/summary";
-/// Topic of the burst-averaged % variation image (`foxglove.RawImage`, 32FC1).
-pub const TOPIC_AVERAGE: &str = "/irfront/burst/average";
-/// Topic of the super-resolved burst average (`foxglove.RawImage`, 32FC1, on the grid
-/// refined by `[processing] superres_factor`; only when that is on).
-pub const TOPIC_SUPERRES: &str = "/irfront/burst/superres";
-/// Topic of the human-readable burst image (`foxglove.CompressedImage`, PNG).
-pub const TOPIC_HUMAN: &str = "/irfront/burst/image";
-/// Topic of the run counters.
-pub const TOPIC_DIAGNOSTICS: &str = "/irfront/diagnostics";
-/// Topic of log lines (`foxglove.Log`).
-pub const TOPIC_LOG: &str = "/irfront/log";
+pub use irfront_wire::topics::{
+    TOPIC_AVERAGE, TOPIC_DIAGNOSTICS, TOPIC_FRONT, TOPIC_HUMAN, TOPIC_LOG, TOPIC_POSE,
+    TOPIC_SUMMARY, TOPIC_SUPERRES,
+};
 
 /// Where the log goes.
 #[derive(Debug, Clone, PartialEq)]

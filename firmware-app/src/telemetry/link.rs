@@ -5,10 +5,9 @@
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
-use std::time::Duration;
 
-/// Read timeout on either transport (the telemetry loop's tick).
-pub const READ_TIMEOUT: Duration = Duration::from_millis(100);
+pub use irfront_wire::transport::{READ_TIMEOUT, is_timeout};
+use irfront_wire::transport::{UdpReader, UdpWriter, open_serial};
 
 /// Where telemetry goes.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,81 +43,23 @@ pub type Halves = (Box<dyn Read + Send>, Box<dyn Write + Send>);
 /// Opens the link.
 pub fn open(spec: &LinkSpec) -> io::Result<Halves> {
     match spec {
-        LinkSpec::Serial { path, baud } => {
-            let port = serialport::new(path.to_string_lossy(), *baud)
-                .timeout(READ_TIMEOUT)
-                .open_native()
-                .map_err(io::Error::other)?;
-            let w = port.try_clone_native().map_err(io::Error::other)?;
-            Ok((Box::new(port), Box::new(w)))
-        }
+        LinkSpec::Serial { path, baud } => open_serial(path, *baud),
         LinkSpec::Udp { bind, remote } => {
             let s = UdpSocket::bind(bind)?;
             s.set_read_timeout(Some(READ_TIMEOUT))?;
             let w = s.try_clone()?;
             Ok((
-                Box::new(UdpReader {
-                    s,
-                    buf: vec![0; 2048],
-                    start: 0,
-                    end: 0,
-                }),
-                Box::new(UdpWriter {
-                    s: w,
-                    remote: *remote,
-                }),
+                Box::new(UdpReader::new(s, 2048)),
+                Box::new(UdpWriter::new(w, *remote)),
             ))
         }
     }
 }
 
-/// Datagrams as a byte stream (each datagram holds whole MAVLink frames).
-struct UdpReader {
-    s: UdpSocket,
-    buf: Vec<u8>,
-    start: usize,
-    end: usize,
-}
-
-impl Read for UdpReader {
-    fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
-        if self.start == self.end {
-            let n = self.s.recv(&mut self.buf)?;
-            self.start = 0;
-            self.end = n;
-        }
-        let n = out.len().min(self.end - self.start);
-        out[..n].copy_from_slice(&self.buf[self.start..self.start + n]);
-        self.start += n;
-        Ok(n)
-    }
-}
-
-/// One datagram per write (one MAVLink frame per datagram).
-struct UdpWriter {
-    s: UdpSocket,
-    remote: SocketAddr,
-}
-
-impl Write for UdpWriter {
-    fn write(&mut self, b: &[u8]) -> io::Result<usize> {
-        self.s.send_to(b, self.remote)
-    }
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-/// True for the errors a read timeout produces.
-pub fn is_timeout(e: &io::Error) -> bool {
-    matches!(
-        e.kind(),
-        io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
-    )
-}
-
 #[cfg(test)]
 mod tests {
+    use std::time::Duration;
+
     use super::*;
 
     #[test]

@@ -11,12 +11,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::time::Duration;
 
+pub use irfront_wire::transport::READ_TIMEOUT;
+use irfront_wire::transport::{UdpReader, is_timeout, open_serial, sleep_unless};
 use mavlink::dialects::common::MavMessage;
 use mavlink::error::MessageReadError;
 use mavlink::{MavHeader, MavlinkReader};
-
-/// Read timeout (the thread checks for a stop this often).
-pub const READ_TIMEOUT: Duration = Duration::from_millis(100);
 const BACKOFF_MIN: Duration = Duration::from_millis(100);
 const BACKOFF_MAX: Duration = Duration::from_secs(2);
 
@@ -54,62 +53,15 @@ pub enum LinkEvent {
     Message(MavHeader, Box<MavMessage>),
 }
 
-/// Datagrams as a byte stream.
-struct UdpReader {
-    s: UdpSocket,
-    buf: Vec<u8>,
-    start: usize,
-    end: usize,
-}
-
-impl Read for UdpReader {
-    fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
-        if self.start == self.end {
-            let n = self.s.recv(&mut self.buf)?;
-            self.start = 0;
-            self.end = n;
-        }
-        let n = out.len().min(self.end - self.start);
-        out[..n].copy_from_slice(&self.buf[self.start..self.start + n]);
-        self.start += n;
-        Ok(n)
-    }
-}
-
 /// Opens the link for reading.
 pub fn open(spec: &LinkSpec) -> io::Result<Box<dyn Read + Send>> {
     match spec {
-        LinkSpec::Serial { path, baud } => {
-            let port = serialport::new(path.to_string_lossy(), *baud)
-                .timeout(READ_TIMEOUT)
-                .open_native()
-                .map_err(io::Error::other)?;
-            Ok(Box::new(port))
-        }
+        LinkSpec::Serial { path, baud } => Ok(open_serial(path, *baud)?.0),
         LinkSpec::Udp(addr) => {
             let s = UdpSocket::bind(addr)?;
             s.set_read_timeout(Some(READ_TIMEOUT))?;
-            Ok(Box::new(UdpReader {
-                s,
-                buf: vec![0; 65_536],
-                start: 0,
-                end: 0,
-            }))
+            Ok(Box::new(UdpReader::new(s, 65_536)))
         }
-    }
-}
-
-fn is_timeout(e: &io::Error) -> bool {
-    matches!(
-        e.kind(),
-        io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
-    )
-}
-
-fn sleep_unless(stop: &AtomicBool, d: Duration) {
-    let t = std::time::Instant::now();
-    while t.elapsed() < d && !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(Duration::from_millis(20));
     }
 }
 

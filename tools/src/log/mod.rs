@@ -5,7 +5,8 @@
 
 pub mod error;
 pub mod export;
-pub mod foxglove;
+/// The Foxglove message types (one copy, shared with the aircraft).
+pub use irfront_wire::foxglove;
 pub mod info;
 pub mod plot;
 pub mod progress;

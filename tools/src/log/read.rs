@@ -15,27 +15,13 @@ use mcap::records::Record;
 use prost::Message as _;
 
 use super::LogError;
-use super::foxglove::{CompressedImage, Log, RawImage};
 use super::records::{BurstFront, BurstPdf, FrameFront, Summary};
+use irfront_wire::foxglove::{CompressedImage, Log, RawImage};
 
-/// Topic of the per-frame front.
-pub const TOPIC_FRONT: &str = "/irfront/front";
-/// Topic of the per-frame pose.
-pub const TOPIC_POSE: &str = "/irfront/pose";
-/// Topic of the burst summary.
-pub const TOPIC_SUMMARY: &str = "/irfront/burst/summary";
-/// Topic of the burst average (`foxglove.RawImage`, 32FC1).
-pub const TOPIC_AVERAGE: &str = "/irfront/burst/average";
-/// Topic of the human-readable image (`foxglove.CompressedImage`, 16-bit PNG).
-pub const TOPIC_HUMAN: &str = "/irfront/burst/image";
-/// Topic of the burst's median front.
-pub const TOPIC_BURST_FRONT: &str = "/irfront/burst/front";
-/// Topic of the burst's transition PDF.
-pub const TOPIC_BURST_PDF: &str = "/irfront/burst/pdf";
-/// Topic of the run counters.
-pub const TOPIC_DIAGNOSTICS: &str = "/irfront/diagnostics";
-/// Topic of log lines.
-pub const TOPIC_LOG: &str = "/irfront/log";
+pub use irfront_wire::topics::{
+    TOPIC_AVERAGE, TOPIC_BURST_FRONT, TOPIC_BURST_PDF, TOPIC_DIAGNOSTICS, TOPIC_FRONT, TOPIC_HUMAN,
+    TOPIC_LOG, TOPIC_POSE, TOPIC_SUMMARY,
+};
 
 /// A float image on the model grid (row-major, NaN where no data).
 #[derive(Debug, Clone, PartialEq)]

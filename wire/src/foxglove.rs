@@ -7,11 +7,11 @@
 //! no build script, no protoc at build time, ~0 extra crates.
 
 /// Serialized `FileDescriptorSet` of `foxglove/RawImage.proto`.
-pub const RAW_IMAGE_FDS: &[u8] = include_bytes!("../../proto/foxglove/RawImage.fds");
+pub const RAW_IMAGE_FDS: &[u8] = include_bytes!("../proto/foxglove/RawImage.fds");
 /// Serialized `FileDescriptorSet` of `foxglove/CompressedImage.proto`.
-pub const COMPRESSED_IMAGE_FDS: &[u8] = include_bytes!("../../proto/foxglove/CompressedImage.fds");
+pub const COMPRESSED_IMAGE_FDS: &[u8] = include_bytes!("../proto/foxglove/CompressedImage.fds");
 /// Serialized `FileDescriptorSet` of `foxglove/Log.proto`.
-pub const LOG_FDS: &[u8] = include_bytes!("../../proto/foxglove/Log.fds");
+pub const LOG_FDS: &[u8] = include_bytes!("../proto/foxglove/Log.fds");
 
 /// `google.protobuf.Timestamp`.
 #[derive(Clone, PartialEq, prost::Message)]
