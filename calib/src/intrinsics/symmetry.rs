@@ -2,10 +2,18 @@
 //! the (blurred) image is symmetric under a half-turn about the corner — two straight
 //! lines crossing stay two straight lines under perspective, and a symmetric blur
 //! keeps the symmetry — so the corner `q` minimises
-//! `Σ_d (I(q + d) − I(q − d) − 2 g·d)²` over a disc of offsets `d`, where `g` is a
-//! local linear shading gradient (uneven heating of the board). Gauss–Newton on
-//! `(q, g)`. Measured on rendered boards: uneven-heating ramp + hot spot 0.30 px
-//! without `g` → 0.027 px with it; the two extra unknowns cost ≈ 15 % in noise.
+//! `Σ_d (I(q + d) − I(q − d) − 2 g·d − (h·d)(I(q + d) + I(q − d) − 2 m))²` over a
+//! disc of offsets `d`. Two shading terms keep the sensor and the plate from
+//! biasing it: `g`, an additive linear gradient (uneven heating, the offset ramp),
+//! and `h`, a multiplicative one (vignetting and the gain ramp scale the contrast,
+//! so the difference across the corner grows with the pattern itself: with
+//! `I = O + G·S`, `G = G₀(1 + γ·d)`, the difference is `2 o·d + (γ·d)(I₊ + I₋ − 2O)`);
+//! `m` is the window's mean, which only conditions the system. Gauss–Newton on
+//! `(q, g, h)`. Measured on rendered boards: uneven-heating ramp + hot spot 0.30 px
+//! without `g` → 0.027 px with it. On the issue-12 set (25 % vignetting) without
+//! `h` every corner was pulled ≈ 0.015 px toward the image centre (the brighter
+//! side), which the fit turned into a focal length 0.07 px long; see
+//! `docs/calibration.md`.
 //!
 //! Unlike gradient orthogonality, the residuals are linear in the image noise, which
 //! roughly halves the noise-induced error at low SNR (see the tests in
@@ -14,9 +22,16 @@
 
 use irfront_core::Image;
 
-use nalgebra::{Matrix4, Vector4};
+use nalgebra::{Matrix6, Vector6};
 
 use super::filter::bilinear;
+
+/// Smallest window half-size at which the multiplicative shading term `h` is
+/// fitted, pixels. The bias it removes grows with the window (the contrast changes
+/// by `γ·half` across it), while in a small window (the thin squares of a board
+/// tilted 60°) it is poorly determined and only adds noise: on the issue-12 set,
+/// fitted from 4 px on, the corners of its 60° view got 35 % noisier.
+const GAIN_MIN_HALF: usize = 8;
 
 /// Refines `p` on the smoothed image `s` with gradients `gx`, `gy` over a disc of
 /// radius `half`; `None` if singular or if it walks more than 1.5 px.
@@ -31,37 +46,58 @@ pub(crate) fn refine_symmetric(
     let hw = half as isize;
     let r2max = (half * half) as isize;
     let mut q = p;
-    // Unknowns: q and a local linear shading gradient `g` (uneven heating adds
-    // `2 g·d` to every difference, which would otherwise bias q).
-    let mut g = [0.0f64; 2];
-    for _ in 0..20 {
-        let mut a = Matrix4::<f64>::zeros();
-        let mut b = Vector4::<f64>::zeros();
-        for dy in 0..=hw {
-            for dx in -hw..=hw {
-                if (dy == 0 && dx <= 0) || dx * dx + dy * dy > r2max {
-                    continue;
-                }
-                let (fdx, fdy) = (dx as f64, dy as f64);
-                let (xp, yp) = (q[0] + fdx, q[1] + fdy);
-                let (xm, ym) = (q[0] - fdx, q[1] - fdy);
-                let inside = |x: f64, y: f64| {
-                    x >= 1.0 && y >= 1.0 && x <= (w - 2) as f64 && y <= (h - 2) as f64
-                };
-                if !inside(xp, yp) || !inside(xm, ym) {
-                    continue;
-                }
-                let e = (bilinear(s, xp, yp) - bilinear(s, xm, ym)) as f64
-                    - 2.0 * (g[0] * fdx + g[1] * fdy);
-                let j = Vector4::new(
-                    (bilinear(gx, xp, yp) - bilinear(gx, xm, ym)) as f64,
-                    (bilinear(gy, xp, yp) - bilinear(gy, xm, ym)) as f64,
-                    -2.0 * fdx,
-                    -2.0 * fdy,
-                );
-                a += j * j.transpose();
-                b += j * e;
+    let inside = |x: f64, y: f64| x >= 1.0 && y >= 1.0 && x <= (w - 2) as f64 && y <= (h - 2) as f64;
+    // The offsets of the half disc (the other half is their mirror).
+    let offsets: Vec<(f64, f64)> = (0..=hw)
+        .flat_map(|dy| (-hw..=hw).map(move |dx| (dx, dy)))
+        .filter(|&(dx, dy)| !((dy == 0 && dx <= 0) || dx * dx + dy * dy > r2max))
+        .map(|(dx, dy)| (dx as f64, dy as f64))
+        .collect();
+    // The window's mean level, so that `h` multiplies the contrast only.
+    let (mut m, mut nm) = (0.0f64, 0usize);
+    for &(dx, dy) in &offsets {
+        for (x, y) in [(p[0] + dx, p[1] + dy), (p[0] - dx, p[1] - dy)] {
+            if inside(x, y) {
+                m += bilinear(s, x, y) as f64;
+                nm += 1;
             }
+        }
+    }
+    let m = m / nm.max(1) as f64;
+    // Unknowns: q, an additive shading gradient `g` (uneven heating adds `2 g·d` to
+    // every difference) and a multiplicative one `h` (vignetting scales it).
+    let mut g = [0.0f64; 2];
+    let mut hg = [0.0f64; 2];
+    let fit_gain = half >= GAIN_MIN_HALF;
+    for _ in 0..20 {
+        let mut a = Matrix6::<f64>::zeros();
+        let mut b = Vector6::<f64>::zeros();
+        for &(fdx, fdy) in &offsets {
+            let (xp, yp) = (q[0] + fdx, q[1] + fdy);
+            let (xm, ym) = (q[0] - fdx, q[1] - fdy);
+            if !inside(xp, yp) || !inside(xm, ym) {
+                continue;
+            }
+            let (ip, im) = (bilinear(s, xp, yp) as f64, bilinear(s, xm, ym) as f64);
+            let hd = hg[0] * fdx + hg[1] * fdy;
+            let sum = ip + im - 2.0 * m;
+            let e = ip - im - 2.0 * (g[0] * fdx + g[1] * fdy) - hd * sum;
+            let (gxp, gxm) = (bilinear(gx, xp, yp) as f64, bilinear(gx, xm, ym) as f64);
+            let (gyp, gym) = (bilinear(gy, xp, yp) as f64, bilinear(gy, xm, ym) as f64);
+            let j = Vector6::new(
+                gxp - gxm - hd * (gxp + gxm),
+                gyp - gym - hd * (gyp + gym),
+                -2.0 * fdx,
+                -2.0 * fdy,
+                if fit_gain { -fdx * sum } else { 0.0 },
+                if fit_gain { -fdy * sum } else { 0.0 },
+            );
+            a += j * j.transpose();
+            b += j * e;
+        }
+        if !fit_gain {
+            a[(4, 4)] = 1.0;
+            a[(5, 5)] = 1.0;
         }
         let d = -a.cholesky()?.solve(&b);
         if !d.iter().all(|v| v.is_finite()) {
@@ -69,6 +105,7 @@ pub(crate) fn refine_symmetric(
         }
         q = [q[0] + d[0], q[1] + d[1]];
         g = [g[0] + d[2], g[1] + d[3]];
+        hg = [hg[0] + d[4], hg[1] + d[5]];
         if (q[0] - p[0]).hypot(q[1] - p[1]) > 1.5 {
             return None;
         }
