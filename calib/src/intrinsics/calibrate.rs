@@ -11,6 +11,8 @@ use super::zhang::{focal_with_centre, homography, intrinsics_closed_form, pose_f
 
 /// Fewest views [`calibrate`] accepts.
 pub const MIN_VIEWS: usize = 3;
+/// Fewest corners found in a view of a partial board for [`calibrate`] to use it.
+pub const MIN_CORNERS_PER_VIEW: usize = 8;
 /// Views from which [`DistortionModel::default_for`] picks the rational model.
 pub const RATIONAL_MIN_VIEWS: usize = 10;
 
@@ -198,9 +200,20 @@ fn check_args(
                 rows,
             });
         }
-        if pts.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        if pts
+            .iter()
+            .any(|p| !super::is_missing(p) && !(p[0].is_finite() && p[1].is_finite()))
+        {
             return Err(IntrinsicsError::Degenerate {
                 reason: format!("view {v} has a non-finite corner"),
+            });
+        }
+        let found = pts.iter().filter(|p| !super::is_missing(p)).count();
+        if found < MIN_CORNERS_PER_VIEW.min(cols * rows) {
+            return Err(IntrinsicsError::Degenerate {
+                reason: format!(
+                    "view {v} has only {found} corners (a partial board needs {MIN_CORNERS_PER_VIEW})"
+                ),
             });
         }
     }
@@ -217,8 +230,9 @@ pub(crate) fn fit(
 ) -> Result<Solution, IntrinsicsError> {
     let mut hs = Vec::with_capacity(image_points.len());
     for (v, pts) in image_points.iter().enumerate() {
+        let (o, p) = super::present(obj, pts);
         hs.push(
-            homography(obj, pts).ok_or_else(|| IntrinsicsError::Degenerate {
+            homography(&o, &p).ok_or_else(|| IntrinsicsError::Degenerate {
                 reason: format!("view {v}: corners do not define a homography (collinear?)"),
             })?,
         );
@@ -281,7 +295,12 @@ pub(crate) fn fit(
     let s = k1_only.solve(s).state;
     let sol = problem.solve(s);
     let res = problem.residuals(&sol.state);
-    let rms = (res.iter().map(|x| x * x).sum::<f64>() / (res.len() / 2) as f64).sqrt();
+    let found = image_points
+        .iter()
+        .flatten()
+        .filter(|p| !super::is_missing(p))
+        .count();
+    let rms = (res.iter().map(|x| x * x).sum::<f64>() / found.max(1) as f64).sqrt();
     if !(rms.is_finite() && sol.state.cam.fx > 0.0 && sol.state.cam.fy > 0.0) {
         return Err(IntrinsicsError::Degenerate {
             reason: format!("the optimisation diverged (rms {rms} px)"),
@@ -346,16 +365,42 @@ pub(crate) fn calibrate_named(
         free: model.free_params(),
     };
     let res = problem.residuals(s);
+    // Residuals per corner; a missing corner's is MISSING too.
     let residuals: Vec<Vec<[f64; 2]>> = res
         .chunks(2 * obj.len())
-        .map(|c| c.chunks(2).map(|e| [e[0], e[1]]).collect())
+        .zip(image_points)
+        .map(|(c, pts)| {
+            c.chunks(2)
+                .zip(pts)
+                .map(|(e, p)| {
+                    if super::is_missing(p) {
+                        super::MISSING
+                    } else {
+                        [e[0], e[1]]
+                    }
+                })
+                .collect()
+        })
         .collect();
+    let sq = |v: &Vec<[f64; 2]>| {
+        let f: Vec<&[f64; 2]> = v.iter().filter(|e| !super::is_missing(e)).collect();
+        (
+            f.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>(),
+            f.len(),
+        )
+    };
     let per_view: Vec<f64> = residuals
         .iter()
-        .map(|v| (v.iter().map(|e| e[0] * e[0] + e[1] * e[1]).sum::<f64>() / v.len() as f64).sqrt())
+        .map(|v| {
+            let (s, n) = sq(v);
+            (s / n.max(1) as f64).sqrt()
+        })
         .collect();
-    let rms =
-        (res.iter().map(|x| x * x).sum::<f64>() / (obj.len() * image_points.len()) as f64).sqrt();
+    let (s_all, n_all) = residuals
+        .iter()
+        .map(sq)
+        .fold((0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let rms = (s_all / n_all.max(1) as f64).sqrt();
     let mut sigma = IntrinsicsSigma::default();
     if let Some(c) = &sol.covariance {
         for (k, &i) in model.free_params().iter().enumerate() {

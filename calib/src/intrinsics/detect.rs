@@ -8,7 +8,7 @@ use irfront_core::Image;
 
 use super::IntrinsicsError;
 use super::filter::gaussian_blur;
-use super::lattice::{grow, order};
+use super::lattice::{grow, order, order_partial};
 use super::saddle::candidates;
 use super::subpix::{gradients, refine};
 use super::symmetry::refine_symmetric;
@@ -67,6 +67,7 @@ fn window_half(pts: &[[f64; 2]], cols: usize, rows: usize, k: usize) -> usize {
     let at = |rr: i64, cc: i64| {
         (rr >= 0 && cc >= 0 && (rr as usize) < rows && (cc as usize) < cols)
             .then(|| pts[rr as usize * cols + cc as usize])
+            .filter(|q| !super::is_missing(q))
     };
     let mut h = f64::MAX;
     for (dr, dc) in [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)] {
@@ -109,11 +110,35 @@ fn not_found(cols: usize, rows: usize, reason: String) -> IntrinsicsError {
 /// ramp), blur σ 2.5 px, tilts of 50° and SNR 10.
 ///
 /// Errors: [`IntrinsicsError::BoardNotFound`] (path `<image>`; see
-/// [`IntrinsicsError::with_path`]).
+/// [`IntrinsicsError::with_path`]), also for a board partly outside the image
+/// (see [`find_chessboard_corners_partial`]).
 pub fn find_chessboard_corners(
     img: &Image<f32>,
     cols: usize,
     rows: usize,
+) -> Result<Vec<[f64; 2]>, IntrinsicsError> {
+    detect(img, cols, rows, false)
+}
+
+/// [`find_chessboard_corners`], and a board partly outside the image (or with
+/// corners hidden) too: when the corners found form one lattice of at least half
+/// the board that can be placed on the `cols × rows` board in only one way with
+/// every other corner outside the image (see `order_partial` in `lattice.rs`),
+/// the corners not found are [`super::MISSING`] and the rest are labelled and
+/// refined as on a whole board. Otherwise `BoardNotFound` with the reason.
+pub fn find_chessboard_corners_partial(
+    img: &Image<f32>,
+    cols: usize,
+    rows: usize,
+) -> Result<Vec<[f64; 2]>, IntrinsicsError> {
+    detect(img, cols, rows, true)
+}
+
+fn detect(
+    img: &Image<f32>,
+    cols: usize,
+    rows: usize,
+    allow_partial: bool,
 ) -> Result<Vec<[f64; 2]>, IntrinsicsError> {
     if cols < 2 || rows < 2 {
         return Err(IntrinsicsError::InvalidArgument(format!(
@@ -130,18 +155,27 @@ pub fn find_chessboard_corners(
         if cand.len() >= n
             && let Some(idx) = order(&cand, &grid, cols, rows)
         {
-            ordered = Some(idx);
+            ordered = Some(idx.into_iter().map(Some).collect::<Vec<_>>());
             break;
         }
         if grid.len() > best.len() {
             best = grid;
         }
     }
+    let (w, h) = img.size();
+    let mut partial_reason = None;
+    if ordered.is_none() && allow_partial && reaches_border(&cand, &best, w, h) {
+        match order_partial(&cand, &best, cols, rows, (w, h), BORDER_BAND_PX) {
+            Ok(idx) => ordered = Some(idx),
+            Err(r) => partial_reason = Some(r),
+        }
+    }
     let Some(idx) = ordered else {
-        let (w, h) = img.size();
-        let reason = if reaches_border(&cand, &best, w, h) {
+        let reason = if let Some(r) = partial_reason {
+            format!("board partly outside the image, not used: {r}")
+        } else if reaches_border(&cand, &best, w, h) {
             format!(
-                "board partly outside the image: the largest corner lattice has {} of its {n} corners and reaches the image border (partial boards are not used)",
+                "board partly outside the image: the largest corner lattice has {} of its {n} corners and reaches the image border (find_chessboard_corners_partial may use it)",
                 best.len()
             )
         } else if cand.len() < n {
@@ -161,9 +195,16 @@ pub fn find_chessboard_corners(
     // inside the neighbouring squares.
     let sm = gaussian_blur(img, SUBPIX_SIGMA);
     let (gx, gy) = gradients(&sm);
-    let pts: Vec<[f64; 2]> = idx.iter().map(|&k| cand[k].p).collect();
+    let pts: Vec<[f64; 2]> = idx
+        .iter()
+        .map(|k| k.map_or(super::MISSING, |k| cand[k].p))
+        .collect();
     let mut out = Vec::with_capacity(n);
     for (k, &p) in pts.iter().enumerate() {
+        if super::is_missing(&p) {
+            out.push(p);
+            continue;
+        }
         let half = window_half(&pts, cols, rows, k);
         // Stage one, gradient orthogonality, may slide along an edge where the
         // squares are thin and acute (a board tilted 60°): the saddle candidate is

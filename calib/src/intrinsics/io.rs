@@ -10,8 +10,8 @@ use irfront_core::rig::CameraSpec;
 
 use super::calibrate::calibrate_named;
 use super::{
-    DistortionModel, IntrinsicsError, IntrinsicsResult, find_chessboard_corners, object_points,
-    select_model,
+    DistortionModel, IntrinsicsError, IntrinsicsResult, find_chessboard_corners_partial,
+    object_points, select_model,
 };
 
 fn read_err(path: &Path, reason: impl std::fmt::Display) -> IntrinsicsError {
@@ -228,7 +228,7 @@ pub fn run_with_model(
             }
             Some(_) => {}
         }
-        match find_chessboard_corners(&img, cols, rows) {
+        match find_chessboard_corners_partial(&img, cols, rows) {
             Ok(c) => {
                 views.push(c);
                 names.push(p.display().to_string());

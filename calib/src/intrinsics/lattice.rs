@@ -115,6 +115,149 @@ pub(crate) fn grow(c: &[Candidate], seed: usize) -> HashMap<(i32, i32), usize> {
     grid
 }
 
+/// Labels a lattice that is part of a `cols × rows` board (a board partly outside
+/// the image, or with corners hidden): for each board corner, row-major as in
+/// [`order`], the candidate found there or `None`.
+///
+/// The found corners are their own lattice; its handedness is fixed as in
+/// [`order`], and every placement of it on the board (a turn by a multiple of 90°
+/// that keeps the board's extent, then an offset) is tested against the image: the
+/// corners a placement leaves out beyond the found lattice, extrapolated by the
+/// lattice's homography, must lie outside the image or within `band` px of its
+/// border (else they would have been found). Placements that are one another's
+/// half-turn (the board is symmetric in that but for its colours, which do not
+/// matter to calibration) count once; of the two, corner 0 nearest the image's
+/// top-left wins, as in [`order`]. Exactly one placement left: the labelling;
+/// otherwise the reason, in words.
+pub(crate) fn order_partial(
+    c: &[Candidate],
+    grid: &HashMap<(i32, i32), usize>,
+    cols: usize,
+    rows: usize,
+    size: (usize, usize),
+    band: f64,
+) -> Result<Vec<Option<usize>>, String> {
+    let n = cols * rows;
+    let found = grid.len();
+    if found < (n / 2).max(4) {
+        return Err(format!(
+            "the largest corner lattice has {found} of its {n} corners (a partial board needs half)"
+        ));
+    }
+    let i0 = grid.keys().map(|k| k.0).min().unwrap_or(0);
+    let j0 = grid.keys().map(|k| k.1).min().unwrap_or(0);
+    let ni = (grid.keys().map(|k| k.0).max().unwrap_or(0) - i0 + 1) as i64;
+    let nj = (grid.keys().map(|k| k.1).max().unwrap_or(0) - j0 + 1) as i64;
+    let get = |i: i64, j: i64| grid.get(&((i as i32) + i0, (j as i32) + j0)).copied();
+    if ni < 2 || nj < 2 {
+        return Err(format!(
+            "the largest corner lattice ({ni}x{nj}) is one line"
+        ));
+    }
+    let mut cross = 0.0;
+    for ((i, j), &k) in grid.iter() {
+        if let (Some(&a), Some(&b)) = (grid.get(&(i + 1, *j)), grid.get(&(*i, j + 1))) {
+            let (u, v) = (sub(c[a].p, c[k].p), sub(c[b].p, c[k].p));
+            cross += u[0] * v[1] - u[1] * v[0];
+        }
+    }
+    let flip = cross < 0.0;
+    // The found lattice in local coordinates (handedness fixed).
+    let local = |i: i64, j: i64| if flip { get(i, nj - 1 - j) } else { get(i, j) };
+    let (mut obj, mut img) = (Vec::new(), Vec::new());
+    for i in 0..ni {
+        for j in 0..nj {
+            if let Some(k) = local(i, j) {
+                obj.push([i as f64, j as f64]);
+                img.push(c[k].p);
+            }
+        }
+    }
+    let Some(hm) = super::zhang::homography(&obj, &img) else {
+        return Err("the found corners do not define a homography".into());
+    };
+    let project = |i: i64, j: i64| {
+        let q = hm * nalgebra::Vector3::new(i as f64, j as f64, 1.0);
+        [q.x / q.z, q.y / q.z]
+    };
+    let (w, h) = (size.0 as f64, size.1 as f64);
+    let detectable = |p: [f64; 2]| p[0].min(p[1]).min(w - 1.0 - p[0]).min(h - 1.0 - p[1]) > band;
+    // Board corner (cc, r) → local (i, j) under turn `rot` and offset (oc, or).
+    let to_local = |rot: usize, oc: i64, or: i64, cc: i64, r: i64| {
+        let (a, b) = (cc - oc, r - or);
+        match rot {
+            0 => (a, b),
+            1 => (ni - 1 - b, a),
+            2 => (ni - 1 - a, nj - 1 - b),
+            _ => (b, nj - 1 - a),
+        }
+    };
+    let (cols_i, rows_i) = (cols as i64, rows as i64);
+    // Valid placements, keyed by the set of local positions they cover.
+    let mut classes: Vec<(Vec<(i64, i64)>, Vec<(usize, i64, i64)>)> = Vec::new();
+    for rot in 0..4 {
+        let (nc, nr) = if rot % 2 == 0 { (ni, nj) } else { (nj, ni) };
+        if nc > cols_i || nr > rows_i {
+            continue;
+        }
+        for oc in 0..=cols_i - nc {
+            for or in 0..=rows_i - nr {
+                let mut cover = Vec::with_capacity(n);
+                let mut ok = true;
+                for r in 0..rows_i {
+                    for cc in 0..cols_i {
+                        let (i, j) = to_local(rot, oc, or, cc, r);
+                        let outside = i < 0 || j < 0 || i >= ni || j >= nj;
+                        if outside && detectable(project(i, j)) {
+                            ok = false;
+                        }
+                        cover.push((i, j));
+                    }
+                }
+                if !ok {
+                    continue;
+                }
+                cover.sort_unstable();
+                match classes.iter_mut().find(|(cv, _)| *cv == cover) {
+                    Some((_, ps)) => ps.push((rot, oc, or)),
+                    None => classes.push((cover, vec![(rot, oc, or)])),
+                }
+            }
+        }
+    }
+    match classes.len() {
+        0 => {
+            return Err(format!(
+                "the largest corner lattice ({found} corners, {ni}x{nj}) does not fit a {cols}x{rows} board whose missing corners are outside the image"
+            ));
+        }
+        1 => {}
+        k => {
+            return Err(format!(
+                "partial board ambiguous: the {found} corners found fit the {cols}x{rows} board in {k} places with the rest outside the image"
+            ));
+        }
+    }
+    let mut best: Option<(f64, Vec<Option<usize>>)> = None;
+    for &(rot, oc, or) in &classes[0].1 {
+        let mut idx = Vec::with_capacity(n);
+        for r in 0..rows_i {
+            for cc in 0..cols_i {
+                let (i, j) = to_local(rot, oc, or, cc, r);
+                idx.push(local(i, j));
+            }
+        }
+        let (i, j) = to_local(rot, oc, or, 0, 0);
+        let p = project(i, j);
+        let score = p[0] + p[1];
+        if best.as_ref().is_none_or(|(s, _)| score < *s - 1e-9) {
+            best = Some((score, idx));
+        }
+    }
+    best.map(|(_, v)| v)
+        .ok_or_else(|| "no placement of the partial board".into())
+}
+
 /// Orders a complete `ni × nj` lattice as a `cols × rows` board, row-major.
 ///
 /// The order: corner `k = r·cols + c` has board coordinates `(c·S, r·S, 0)`; the

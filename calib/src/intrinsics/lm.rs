@@ -136,6 +136,12 @@ impl Problem<'_> {
     fn view_residuals(&self, cam: &CameraModel, pose: &Pose, v: usize, out: &mut Vec<f64>) {
         let r = pose.rotation();
         for (o, m) in self.obj.iter().zip(&self.views[v]) {
+            // A missing corner (partial board) contributes nothing.
+            if super::is_missing(m) {
+                out.push(0.0);
+                out.push(0.0);
+                continue;
+            }
             let pc = r * Vector3::new(o[0], o[1], 0.0) + pose.t;
             match cam.project_camera(&pc) {
                 Some(p) => {
@@ -182,6 +188,9 @@ impl Problem<'_> {
         let pose = &s.poses[v];
         let rj = pose.rotation_jacobian();
         for (k, o) in self.obj.iter().enumerate() {
+            if super::is_missing(&self.views[v][k]) {
+                continue;
+            }
             let pm = Vector3::new(o[0], o[1], 0.0);
             let pc = rj.r * pm + pose.t;
             let Some(pj) = cam.project_with_rotation_jacobian(&rj, &pose.t, &pm) else {
@@ -292,7 +301,13 @@ impl Problem<'_> {
     fn covariance(&self, s: &State, r: &DVector<f64>) -> Option<(DMatrix<f64>, usize)> {
         let nf = self.free.len();
         let np = self.n_params();
-        let dof = r.len().checked_sub(np).filter(|&d| d > 0)?;
+        let observed = 2 * self
+            .views
+            .iter()
+            .flatten()
+            .filter(|p| !super::is_missing(p))
+            .count();
+        let dof = observed.checked_sub(np).filter(|&d| d > 0)?;
         let (jtj, _) = self.normal_equations(s, r);
         let dinv: Vec<f64> = (0..np)
             .map(|i| 1.0 / jtj[(i, i)].max(1e-300).sqrt())

@@ -1,7 +1,9 @@
 //! Camera intrinsics from chessboard images (`irfront calib intrinsics`, FORMAT.md §3).
 //!
 //! - [`find_chessboard_corners`]: X-junction candidates (saddle response of the
-//!   smoothed image + a ring test), lattice growing, ordering, sub-pixel refinement.
+//!   smoothed image + a ring test), lattice growing, ordering, sub-pixel refinement;
+//!   [`find_chessboard_corners_partial`] also labels a board partly outside the
+//!   image (the corners not found are [`MISSING`]).
 //! - [`calibrate`]: Zhang's closed form, then joint Levenberg–Marquardt over
 //!   fx, fy, cx, cy, distortion ([`DistortionModel`]) and every board pose, with
 //!   per-parameter σ ([`IntrinsicsSigma`]) and the [`trust`] warnings.
@@ -52,10 +54,10 @@ pub mod trust;
 mod zhang;
 
 pub use calibrate::{
-    DistortionModel, IntrinsicsResult, IntrinsicsSigma, MIN_VIEWS, RATIONAL_MIN_VIEWS, calibrate,
-    object_points,
+    DistortionModel, IntrinsicsResult, IntrinsicsSigma, MIN_CORNERS_PER_VIEW, MIN_VIEWS,
+    RATIONAL_MIN_VIEWS, calibrate, object_points,
 };
-pub use detect::find_chessboard_corners;
+pub use detect::{find_chessboard_corners, find_chessboard_corners_partial};
 pub use error::IntrinsicsError;
 pub use formats::{
     CameraFileForm, camera_file, convert, detect_form, opencv_yaml, parse_camera_file, ros_yaml,
@@ -67,3 +69,22 @@ pub use io::{
 };
 pub use report::{ARROW_PX, report_text, residual_gain, write_report};
 pub use select::{FOLDS, TIE_FRACTION, held_out_rms, select_model};
+
+/// A corner of a partial board that was not found (outside the image or hidden):
+/// both coordinates NaN. [`find_chessboard_corners_partial`] returns it, and
+/// [`calibrate`] leaves such corners out of the fit.
+pub const MISSING: [f64; 2] = [f64::NAN, f64::NAN];
+
+/// Whether `p` is a [`MISSING`] corner (both coordinates NaN).
+pub fn is_missing(p: &[f64; 2]) -> bool {
+    p[0].is_nan() && p[1].is_nan()
+}
+
+/// The corners of a view that were found, with their object points.
+pub(crate) fn present(obj: &[[f64; 2]], pts: &[[f64; 2]]) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    obj.iter()
+        .zip(pts)
+        .filter(|(_, p)| !is_missing(p))
+        .map(|(o, p)| (*o, *p))
+        .unzip()
+}

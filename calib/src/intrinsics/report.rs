@@ -92,6 +92,7 @@ pub fn residual_gain(r: &IntrinsicsResult) -> f64 {
         .residuals
         .iter()
         .flatten()
+        .filter(|e| !super::is_missing(e))
         .map(|e| e[0].hypot(e[1]))
         .collect();
     if m.is_empty() {
@@ -104,6 +105,9 @@ pub fn residual_gain(r: &IntrinsicsResult) -> f64 {
 
 fn draw_view(c: &mut Canvas, r: &IntrinsicsResult, v: usize, gain: f64, col: [u8; 3]) {
     for (p, e) in r.image_points[v].iter().zip(&r.residuals[v]) {
+        if super::is_missing(p) {
+            continue;
+        }
         c.dot(*p, [40, 40, 40]);
         c.line(*p, [p[0] + gain * e[0], p[1] + gain * e[1]], col);
     }
@@ -224,6 +228,9 @@ pub fn write_report(r: &IntrinsicsResult, dir: &Path) -> Result<Vec<PathBuf>, In
         if cols >= 2 && rows >= 2 && pts.len() == cols * rows {
             let ring = [0, cols - 1, pts.len() - 1, (rows - 1) * cols, 0];
             for q in ring.windows(2) {
+                if super::is_missing(&pts[q[0]]) || super::is_missing(&pts[q[1]]) {
+                    continue;
+                }
                 c.line(pts[q[0]], pts[q[1]], [150, 150, 150]);
             }
         }

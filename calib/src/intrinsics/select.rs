@@ -26,11 +26,12 @@ pub const TIE_FRACTION: f64 = 0.01;
 /// (`None` if no pose could be started).
 fn held_out_cost(cam: &CameraModel, obj: &[[f64; 2]], view: &[[f64; 2]]) -> Option<f64> {
     // Start from the homography of the undistorted (normalised) corners.
-    let und: Option<Vec<[f64; 2]>> = view
+    let (o, found) = super::present(obj, view);
+    let und: Option<Vec<[f64; 2]>> = found
         .iter()
         .map(|p| cam.undistort_pixel(p[0], p[1]).map(|(x, y)| [x, y]))
         .collect();
-    let hm: Matrix3<f64> = homography(obj, &und?)?;
+    let hm: Matrix3<f64> = homography(&o, &und?)?;
     let pose = pose_from_homography(&hm, [1.0, 1.0, 0.0, 0.0])?;
     let views = [view.to_vec()];
     let p = Problem {
@@ -71,7 +72,10 @@ pub fn held_out_rms(
                 }
             })?;
             sum += c;
-            count += obj.len();
+            count += image_points[v]
+                .iter()
+                .filter(|p| !super::is_missing(p))
+                .count();
         }
     }
     Ok((sum / count.max(1) as f64).sqrt())

@@ -46,7 +46,8 @@ pub(crate) fn refine_symmetric(
     let hw = half as isize;
     let r2max = (half * half) as isize;
     let mut q = p;
-    let inside = |x: f64, y: f64| x >= 1.0 && y >= 1.0 && x <= (w - 2) as f64 && y <= (h - 2) as f64;
+    let inside =
+        |x: f64, y: f64| x >= 1.0 && y >= 1.0 && x <= (w - 2) as f64 && y <= (h - 2) as f64;
     // The offsets of the half disc (the other half is their mirror).
     let offsets: Vec<(f64, f64)> = (0..=hw)
         .flat_map(|dy| (-hw..=hw).map(move |dx| (dx, dy)))
