@@ -8,12 +8,15 @@ corners per view, null where outside the image), and does what a careful OpenCV 
 does: a percentile stretch to 8 bit, cv2.findChessboardCorners (adaptive threshold,
 normalise) falling back to cv2.findChessboardCornersSB, cv2.cornerSubPix on the raw
 counts as float32 (winSize 5x5, no zero zone, 100 iterations / eps 1e-4; for SB
-corners too), then cv2.calibrateCamera(..., flags=cv2.CALIB_RATIONAL_MODEL) on every
+corners too), then cv2.calibrateCamera(..., flags=cv2.CALIB_RATIONAL_MODEL) (as
+cv2.calibrateCameraExtended, for the standard deviations) on every
 board found (criteria 1000 iterations / eps 1e-15, so OpenCV is not stopped early).
 
 Prints one JSON object: per view `found`, `detector`, `corner_rms_px` (vs the truth,
 nearest-neighbour matched); overall `corner_rms_px`, `rms_px`, `K` (fx, fy, cx, cy),
-`dist` (8), `per_view_rms_px`, `views_used` (indices, after the second pass).
+`dist` (8), `per_view_rms_px`, `views_used` (indices, after the second pass),
+`K_sigma` (OpenCV's standard deviations of fx, fy, cx, cy from
+cv2.calibrateCameraExtended, which is calibrateCamera with them).
 Needs: pip install opencv-python-headless numpy
 """
 import glob
@@ -75,16 +78,16 @@ def main():
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 1000, 1e-15)
 
     def calibrate(objs, imgs):
-        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+        rms, K, dist, rvecs, tvecs, sd_intr, _, _ = cv2.calibrateCameraExtended(
             objs, imgs, size, None, None, flags=cv2.CALIB_RATIONAL_MODEL, criteria=crit)
         per_view = []
         for o, i, r, t in zip(objs, imgs, rvecs, tvecs):
             pr, _ = cv2.projectPoints(o, r, t, K, dist)
             per_view.append(float(np.sqrt(((pr.reshape(-1, 2) - i.reshape(-1, 2)) ** 2).sum(1).mean())))
-        return rms, K, dist, per_view
+        return rms, K, dist, per_view, sd_intr.ravel()
 
     if len(imgs) >= 3:
-        rms, K, dist, per_view = calibrate(objs, imgs)
+        rms, K, dist, per_view, sd = calibrate(objs, imgs)
         # The careful user's second pass: drop views whose RMS is over 3x the
         # median (a corner that cornerSubPix walked off), calibrate again.
         med = float(np.median(per_view))
@@ -95,10 +98,11 @@ def main():
             out["views_used"] = used
             out["corner_rms_px"] = float(np.sqrt(np.mean(
                 [views[k]["corner_rms_px"] ** 2 for k in used])))
-            rms, K, dist, per_view = calibrate(objs, imgs)
+            rms, K, dist, per_view, sd = calibrate(objs, imgs)
         d8 = list(dist.ravel()[:8]) + [0.0] * max(0, 8 - dist.size)
         out.update({"rms_px": float(rms), "K": [K[0, 0], K[1, 1], K[0, 2], K[1, 2]],
-                    "dist": [float(x) for x in d8], "per_view_rms_px": per_view})
+                    "dist": [float(x) for x in d8], "per_view_rms_px": per_view,
+                    "K_sigma": [float(x) for x in sd[:4]]})
     json.dump(out, sys.stdout)
     print()
 
