@@ -115,7 +115,8 @@ pub struct IntrinsicsResult {
     pub poses: Vec<Pose>,
     /// The board's inner corners, (cols, rows).
     pub board: (usize, usize),
-    /// The corners of each view that were fitted (order of [`object_points`]).
+    /// The corners of each view that were fitted (order of [`object_points`];
+    /// [`super::MISSING`] where a partial board's corner was not found).
     pub image_points: Vec<Vec<[f64; 2]>>,
     /// Residual `projected − observed` of every corner, pixels, per view.
     pub residuals: Vec<Vec<[f64; 2]>>,
@@ -202,7 +203,7 @@ fn check_args(
         }
         if pts
             .iter()
-            .any(|p| !super::is_missing(p) && !(p[0].is_finite() && p[1].is_finite()))
+            .any(|p| !(super::is_missing(p) || p[0].is_finite() && p[1].is_finite()))
         {
             return Err(IntrinsicsError::Degenerate {
                 reason: format!("view {v} has a non-finite corner"),
@@ -317,7 +318,9 @@ pub(crate) fn fit(
 /// from the homographies, and a joint Levenberg–Marquardt (analytic Jacobian, scaled
 /// parameters) refines fx, fy, cx, cy, the distortion terms of `model` and all
 /// poses. Skew is zero and fx, fy are independent, as in OpenCV's `calibrateCamera`
-/// without flags. The result carries each parameter's σ, the residuals and the
+/// without flags. A corner of a partial board that was not found is
+/// [`super::MISSING`] and left out (of the fit, the RMS, σ and the warnings; its
+/// residual is `MISSING` too); each view needs [`MIN_CORNERS_PER_VIEW`] corners. The result carries each parameter's σ, the residuals and the
 /// trust warnings of [`super::trust::assess`].
 pub fn calibrate(
     image_points: &[Vec<[f64; 2]>],

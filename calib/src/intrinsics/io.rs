@@ -181,8 +181,10 @@ pub fn write_camera_toml(path: &Path, cam: &CameraSpec) -> Result<(), Intrinsics
 }
 
 /// `calib intrinsics`: reads every image ([`load_image`]), finds the `cols × rows`
-/// board in it (an image where it is not found is skipped, with a warning naming it
-/// and the reason in [`IntrinsicsResult::warnings`]), chooses the distortion model
+/// board in it ([`super::find_chessboard_corners_partial`]: a board partly outside
+/// the image is used when its corners can be placed on the board in one way; an
+/// image where the board is not found is skipped, with a warning naming it and the
+/// reason in [`IntrinsicsResult::warnings`]), chooses the distortion model
 /// by held-out residual ([`select_model`] among [`DistortionModel::candidates`];
 /// from 6 views, below that [`DistortionModel::default_for`]) and calibrates.
 ///

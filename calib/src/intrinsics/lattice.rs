@@ -115,6 +115,12 @@ pub(crate) fn grow(c: &[Candidate], seed: usize) -> HashMap<(i32, i32), usize> {
     grid
 }
 
+/// A position `(i, j)` in the found lattice's own coordinates.
+type LatticePos = (i64, i64);
+/// A placement of a found lattice on the board: a turn (quarter turns) and the
+/// offset `(oc, or)` of its corner on the board.
+type Placement = (usize, i64, i64);
+
 /// Labels a lattice that is part of a `cols × rows` board (a board partly outside
 /// the image, or with corners hidden): for each board corner, row-major as in
 /// [`order`], the candidate found there or `None`.
@@ -194,7 +200,7 @@ pub(crate) fn order_partial(
     };
     let (cols_i, rows_i) = (cols as i64, rows as i64);
     // Valid placements, keyed by the set of local positions they cover.
-    let mut classes: Vec<(Vec<(i64, i64)>, Vec<(usize, i64, i64)>)> = Vec::new();
+    let mut classes: Vec<(Vec<LatticePos>, Vec<Placement>)> = Vec::new();
     for rot in 0..4 {
         let (nc, nr) = if rot % 2 == 0 { (ni, nj) } else { (nj, ni) };
         if nc > cols_i || nr > rows_i {
