@@ -120,8 +120,9 @@ pub fn find_chessboard_corners(
     detect(img, cols, rows, false)
 }
 
-/// [`find_chessboard_corners`], and a board partly outside the image (or with
-/// corners hidden) too: when the corners found form one lattice of at least half
+/// [`find_chessboard_corners`], and a board partly outside the image too (its
+/// largest lattice reaching the image border; corners missing inside the lattice's
+/// extent are allowed): when the corners found form one lattice of at least half
 /// the board that can be placed on the `cols × rows` board in only one way with
 /// every other corner outside the image (see `order_partial` in `lattice.rs`),
 /// the corners not found are [`super::MISSING`] and the rest are labelled and
