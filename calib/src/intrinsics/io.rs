@@ -10,8 +10,8 @@ use irfront_core::rig::CameraSpec;
 
 use super::calibrate::calibrate_named;
 use super::{
-    DistortionModel, IntrinsicsError, IntrinsicsResult, find_chessboard_corners, object_points,
-    select_model,
+    DistortionModel, IntrinsicsError, IntrinsicsResult, find_chessboard_corners_partial,
+    object_points, select_model,
 };
 
 fn read_err(path: &Path, reason: impl std::fmt::Display) -> IntrinsicsError {
@@ -181,8 +181,10 @@ pub fn write_camera_toml(path: &Path, cam: &CameraSpec) -> Result<(), Intrinsics
 }
 
 /// `calib intrinsics`: reads every image ([`load_image`]), finds the `cols × rows`
-/// board in it (an image where it is not found is skipped, with a warning naming it
-/// and the reason in [`IntrinsicsResult::warnings`]), chooses the distortion model
+/// board in it ([`super::find_chessboard_corners_partial`]: a board partly outside
+/// the image is used when its corners can be placed on the board in one way; an
+/// image where the board is not found is skipped, with a warning naming it and the
+/// reason in [`IntrinsicsResult::warnings`]), chooses the distortion model
 /// by held-out residual ([`select_model`] among [`DistortionModel::candidates`];
 /// from 6 views, below that [`DistortionModel::default_for`]) and calibrates.
 ///
@@ -228,7 +230,7 @@ pub fn run_with_model(
             }
             Some(_) => {}
         }
-        match find_chessboard_corners(&img, cols, rows) {
+        match find_chessboard_corners_partial(&img, cols, rows) {
             Ok(c) => {
                 views.push(c);
                 names.push(p.display().to_string());
