@@ -22,6 +22,12 @@ else
 fi
 echo "== rustdoc (every public item documented, no broken links)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
+echo "== the aircraft build links only what flies (no simulator, bench, ground tools or Python caller)"
+tree=$(cargo tree -p irfront --no-default-features --features aravis -e normal,build --prefix none)
+if echo "$tree" | grep -E "^(irfront-sim|irfront-tools|irfront-testkit|ratatui|plotters|indicatif) "; then
+  echo "the aircraft build links the crates above"; exit 1
+fi
+cargo build -q -p irfront --no-default-features
 echo "== tests"
 cargo test --workspace
 
