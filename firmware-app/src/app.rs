@@ -13,8 +13,8 @@ use irfront_core::radiometry::{BadPixel, RadiometricCalibration};
 use irfront_tools::sim::SimOptions;
 
 use crate::RuntimeError;
-use crate::burst::{BurstMode, CaptureControl};
-use crate::config::{FlightConfig, SourceConfig};
+use crate::burst::CaptureControl;
+use crate::config::{self, Calibration, FlightConfig, SourceConfig};
 use crate::csv_out::{CsvPaths, CsvSink};
 use crate::diagnostics::Stats;
 use crate::mcap_log::{McapOptions, McapSink, McapTarget, RunInfo};
@@ -28,8 +28,13 @@ use crate::source::replay::ReplaySource;
 use crate::source::sim::SimSource;
 use crate::telemetry::{LinkSpec, Telemetry, TelemetryConfig, frames::COMP_ID_CAMERA};
 
-/// What the MCAP records about the rig and calibration.
-pub fn run_info(rig: &Rig, calib: &RadiometricCalibration, what: &str) -> RunInfo {
+/// What the MCAP records about the rig and calibration. A rig that cannot be written as
+/// TOML is an error: the log would otherwise carry an empty rig.
+pub fn run_info(
+    rig: &Rig,
+    calib: &RadiometricCalibration,
+    what: &str,
+) -> Result<RunInfo, RuntimeError> {
     let mut c = BTreeMap::new();
     c.insert("width".into(), calib.width.to_string());
     c.insert("height".into(), calib.height.to_string());
@@ -49,11 +54,15 @@ pub fn run_info(rig: &Rig, calib: &RadiometricCalibration, what: &str) -> RunInf
     let mut run = BTreeMap::new();
     run.insert("source".into(), what.to_string());
     run.insert("irfront_version".into(), env!("CARGO_PKG_VERSION").into());
-    RunInfo {
-        rig_toml: toml::to_string(rig).unwrap_or_default(),
+    let rig_toml = toml::to_string(rig).map_err(|source| RuntimeError::Encode {
+        what: "rig for the MCAP run metadata",
+        source,
+    })?;
+    Ok(RunInfo {
+        rig_toml,
         calibration: c,
         run,
-    }
+    })
 }
 
 fn pipeline(
@@ -94,7 +103,7 @@ pub fn replay_with(
     let calib = rig_io::calibration_from_bundle(&b)?;
     let pipe = pipeline(&b.rig, &calib, &b.root.join("rig.toml"))?;
     let grid = pipe.grid();
-    let info = run_info(&b.rig, &calib, &format!("replay {}", bundle.display()));
+    let info = run_info(&b.rig, &calib, &format!("replay {}", bundle.display()))?;
     let mcap = McapSink::create(McapOptions::file(output), grid, info)?;
     let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap)];
     if csv.summary.is_some() || csv.fronts.is_some() || csv.poses.is_some() {
@@ -141,7 +150,7 @@ pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
     let mcap = McapSink::create(
         McapOptions::file(&path),
         pipe.grid(),
-        run_info(&rig, &calib, "demo (simulated flight)"),
+        run_info(&rig, &calib, "demo (simulated flight)")?,
     )?;
     let stats = Arc::new(Stats::default());
     let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap), Box::new(PrintSink)];
@@ -192,7 +201,7 @@ pub fn demo(o: &DemoOptions) -> Result<(PathBuf, RunReport), RuntimeError> {
 
 /// `irfront run --config`: unattended mode.
 pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
-    let (cfg, v) = FlightConfig::load(config)?;
+    let cfg = FlightConfig::load(config)?;
     let cfg_err = |key: &str, reason: String| RuntimeError::Config {
         path: config.into(),
         key: key.into(),
@@ -204,70 +213,51 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
     // Source, its rig and its own calibration plates (if any).
     let (source, rig, own_calib): (Box<dyn FrameSource>, Rig, Option<RadiometricCalibration>) =
         match &cfg.source {
-            SourceConfig::Sim {
-                scenario,
-                bursts,
-                frames_per_burst,
-                sensor_px,
-                seed,
-                pace,
-            } => {
+            SourceConfig::Sim(sim) => {
                 let mut s = SimSource::new(
-                    scenario,
+                    &sim.scenario,
                     SimOptions {
-                        seed: *seed,
-                        bursts: *bursts,
-                        frames_per_burst: *frames_per_burst,
-                        sensor_px: *sensor_px,
+                        seed: sim.seed,
+                        bursts: sim.bursts,
+                        frames_per_burst: sim.frames_per_burst,
+                        sensor_px: sim.sensor_px,
                         ..SimOptions::default()
                     },
-                    *pace,
+                    sim.pace,
                 )?;
                 let rig = rig_override.clone().unwrap_or_else(|| s.rig().clone());
-                let calib = if cfg.calibration == Default::default() {
+                let calib = if cfg.calibration == Calibration::Source {
                     Some(rig_io::calibration_from_sim(s.plates())?)
                 } else {
                     None
                 };
                 (Box::new(s), rig, calib)
             }
-            SourceConfig::Replay { bundle, pace } => {
-                let b = Bundle::open(bundle)?;
-                let calib = if cfg.calibration == Default::default() {
+            SourceConfig::Replay(r) => {
+                let b = Bundle::open(&r.bundle)?;
+                let calib = if cfg.calibration == Calibration::Source {
                     Some(rig_io::calibration_from_bundle(&b)?)
                 } else {
                     None
                 };
                 let rig = rig_override.clone().unwrap_or_else(|| b.rig.clone());
-                (Box::new(ReplaySource::new(&b, *pace)), rig, calib)
+                (Box::new(ReplaySource::new(&b, r.pace)), rig, calib)
             }
-            SourceConfig::Pattern {
-                width,
-                height,
-                fps,
-                frames,
-                frames_per_burst,
-            } => {
+            SourceConfig::Pattern(p) => {
                 let rig = rig_override
                     .clone()
                     .ok_or_else(|| cfg_err("rig", "required".into()))?;
                 let s = PatternSource::new(PatternOptions {
-                    width: *width,
-                    height: *height,
-                    frames: *frames,
-                    frames_per_burst: *frames_per_burst,
-                    fps: Some(*fps),
+                    width: p.width,
+                    height: p.height,
+                    frames: p.frames,
+                    frames_per_burst: p.frames_per_burst,
+                    fps: Some(p.fps),
                     freestream_c: -20.0,
                 })?;
                 (Box::new(s), rig, None)
             }
-            SourceConfig::Aravis { .. } => {
-                let rig = rig_override
-                    .clone()
-                    .ok_or_else(|| cfg_err("rig", "required".into()))?;
-                (camera_source(&cfg.source, &rig, config)?, rig, None)
-            }
-            SourceConfig::V4l { .. } => {
+            SourceConfig::Aravis(_) | SourceConfig::V4l(_) => {
                 let rig = rig_override
                     .clone()
                     .ok_or_else(|| cfg_err("rig", "required".into()))?;
@@ -285,15 +275,13 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
             ),
         ));
     }
-    let c = &cfg.calibration;
-    let calib = if c.identity {
-        rig_io::identity_calibration(rig.camera.width, rig.camera.height)
-    } else if let Some(d) = &c.plates_dir {
-        rig_io::calibration_from_dir(d)?
-    } else if let Some(b) = &c.bundle {
-        rig_io::calibration_from_bundle(&Bundle::open(b)?)?
-    } else {
-        own_calib.ok_or_else(|| cfg_err("calibration", "no plates for this source".into()))?
+    let calib = match &cfg.calibration {
+        Calibration::Identity => rig_io::identity_calibration(rig.camera.width, rig.camera.height),
+        Calibration::PlatesDir(d) => rig_io::calibration_from_dir(d)?,
+        Calibration::Bundle(b) => rig_io::calibration_from_bundle(&Bundle::open(b)?)?,
+        Calibration::Source => {
+            own_calib.ok_or_else(|| cfg_err("calibration", "no plates for this source".into()))?
+        }
     };
     let pipe = pipeline(&rig, &calib, config)?;
     let grid = pipe.grid();
@@ -301,29 +289,32 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
         McapOptions {
             target: McapTarget::Rotating {
                 dir: cfg.mcap.dir.clone(),
-                max_bytes: v.rotate_bytes,
-                max_age: v.rotate_age,
+                max_bytes: cfg.mcap.rotate_bytes,
+                max_age: cfg.mcap.rotate_age,
             },
-            chunk_bytes: v.chunk_bytes,
-            flush_interval: v.flush_interval,
-            low_water_bytes: v.low_water_bytes,
+            chunk_bytes: cfg.mcap.chunk_bytes,
+            flush_interval: cfg.mcap.flush_interval,
+            low_water_bytes: cfg.mcap.low_water_bytes,
         },
         grid,
-        run_info(&rig, &calib, &format!("run {}", config.display())),
+        run_info(&rig, &calib, &format!("run {}", config.display()))?,
     )?;
     let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap)];
     let stats = Arc::new(Stats::default());
-    let telemetry = match (&v.link, &cfg.telemetry) {
-        (Some(link), Some(t)) => {
+    let telemetry = match &cfg.telemetry {
+        Some(t) => {
             let tel = Telemetry::start(
                 TelemetryConfig {
-                    link: link.clone(),
+                    link: t.link.clone(),
                     system_id: t.system_id,
                     component_id: t.component_id,
-                    signing_key: v.signing_key,
+                    signing_key: t.signing_key,
                     link_id: t.link_id,
-                    command_mode: v.bursts == BurstMode::Command,
-                    freestream_name: cfg.freestream.name.clone(),
+                    command_mode: cfg.bursts == config::Bursts::Command,
+                    freestream_name: match &cfg.freestream {
+                        config::Freestream::Mavlink { name } => Some(name.clone()),
+                        _ => None,
+                    },
                     echo: t.echo,
                     warnings: t.warnings.into(),
                 },
@@ -334,16 +325,16 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
             sinks.push(Box::new(tel.sink()));
             Some(tel)
         }
-        _ => None,
+        None => None,
     };
-    let freestream = match cfg.freestream.kind.as_str() {
-        "fixed" => Freestream::Fixed(cfg.freestream.value_c.unwrap_or(f64::NAN)),
-        "mavlink" => Freestream::Shared(freestream_cell),
-        _ => Freestream::Source,
+    let freestream = match cfg.freestream {
+        config::Freestream::Fixed { value_c } => Freestream::Fixed(value_c),
+        config::Freestream::Mavlink { .. } => Freestream::Shared(freestream_cell),
+        config::Freestream::Source => Freestream::Source,
     };
     let opts = RunOptions {
         ring_slots: cfg.runtime.ring_slots,
-        bursts: v.bursts,
+        bursts: cfg.bursts.into(),
         capture,
         freestream,
         stats,
@@ -369,27 +360,21 @@ fn camera_source(
     let (w, h) = (rig.camera.width, rig.camera.height);
     match src {
         #[cfg(feature = "aravis")]
-        SourceConfig::Aravis {
-            device_id,
-            pixel_format,
-            trigger,
-            fps,
-            buffers,
-        } => Ok(Box::new(crate::source::aravis::AravisSource::open(
+        SourceConfig::Aravis(a) => Ok(Box::new(crate::source::aravis::AravisSource::open(
             crate::source::aravis::AravisOptions {
-                device_id: device_id.clone(),
+                device_id: a.device_id.clone(),
                 width: w,
                 height: h,
-                mono14: pixel_format == "mono14",
-                trigger: trigger.clone(),
-                fps: *fps,
-                buffers: *buffers,
+                pixel_format: a.pixel_format,
+                trigger: a.trigger,
+                fps: a.fps,
+                buffers: a.buffers,
             },
         )?)),
         #[cfg(feature = "v4l")]
-        SourceConfig::V4l { device, shift } => {
-            Ok(Box::new(crate::source::v4l::open(device, w, h, *shift)?))
-        }
+        SourceConfig::V4l(v) => Ok(Box::new(crate::source::v4l::open(
+            &v.device, w, h, v.shift,
+        )?)),
         _ => Err(RuntimeError::Config {
             path: config.into(),
             key: "source.kind".into(),

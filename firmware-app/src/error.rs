@@ -60,12 +60,21 @@ pub enum RuntimeError {
     /// The frame source failed beyond recovery.
     #[error("source: {0}")]
     Source(#[from] SourceError),
-    /// The simulator could not be started.
+    /// The simulator could not be started (the simulator's own error, kept as the
+    /// source; boxed so that this type does not name the simulator crate).
     #[error("simulator: {0}")]
-    Simulator(String),
-    /// The telemetry link could not be set up.
+    Simulator(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The telemetry thread could not be started.
     #[error("telemetry: {0}")]
-    Telemetry(String),
+    Telemetry(#[source] std::io::Error),
+    /// A value could not be encoded for the log (e.g. the rig as TOML for the MCAP).
+    #[error("{what}: {source}")]
+    Encode {
+        /// What was being encoded.
+        what: &'static str,
+        /// Why.
+        source: toml::ser::Error,
+    },
     /// `irfront detect` could not run.
     #[error("{0}")]
     Detect(#[from] crate::detect::DetectError),

@@ -9,6 +9,7 @@
 //! succeeds every frame request fails at once, and the frame clock carries on across
 //! the outage (the camera's own timestamps restart with it).
 
+use crate::config::Trigger;
 use std::time::Instant;
 
 use aravis::prelude::*;
@@ -27,10 +28,10 @@ pub struct AravisOptions {
     pub width: usize,
     /// Sensor height, px.
     pub height: usize,
-    /// Mono14 in 16-bit words instead of Mono16.
-    pub mono14: bool,
-    /// `free`, `software` or `hardware`.
-    pub trigger: String,
+    /// Mono16, or Mono14 in 16-bit words.
+    pub pixel_format: crate::config::PixelFormat,
+    /// Free-running, software or hardware trigger.
+    pub trigger: Trigger,
     /// Frame rate, Hz (free-running).
     pub fps: f64,
     /// Driver buffers.
@@ -71,19 +72,18 @@ fn open_camera(o: &AravisOptions) -> Result<(Camera, Stream), SourceError> {
     let cam = Camera::new(o.device_id.as_deref()).map_err(|e| lost("open", e))?;
     cam.set_region(0, 0, o.width as i32, o.height as i32)
         .map_err(|e| lost("region", e))?;
-    let fmt = if o.mono14 {
-        PixelFormat::MONO_14
-    } else {
-        PixelFormat::MONO_16
+    let fmt = match o.pixel_format {
+        crate::config::PixelFormat::Mono14 => PixelFormat::MONO_14,
+        crate::config::PixelFormat::Mono16 => PixelFormat::MONO_16,
     };
     cam.set_pixel_format(fmt)
         .map_err(|e| lost("pixel format", e))?;
-    match o.trigger.as_str() {
-        "software" => cam
+    match o.trigger {
+        Trigger::Software => cam
             .set_trigger("Software")
             .map_err(|e| lost("trigger", e))?,
-        "hardware" => cam.set_trigger("Line1").map_err(|e| lost("trigger", e))?,
-        _ => cam
+        Trigger::Hardware => cam.set_trigger("Line1").map_err(|e| lost("trigger", e))?,
+        Trigger::Free => cam
             .set_frame_rate(o.fps)
             .map_err(|e| lost("frame rate", e))?,
     }
@@ -125,7 +125,7 @@ impl FrameSource for AravisSource {
         if !self.connected {
             return Err(lost("camera", "not reconnected yet"));
         }
-        if self.opts.trigger == "software" {
+        if self.opts.trigger == Trigger::Software {
             self.cam
                 .software_trigger()
                 .map_err(|e| lost("software trigger", e))?;

@@ -31,7 +31,7 @@ impl SimSource {
     pub fn new(scenario: &str, mut opts: SimOptions, pace: Pace) -> Result<Self, RuntimeError> {
         opts.truth_samples = 0;
         let cam =
-            SimCamera::new(scenario, opts).map_err(|e| RuntimeError::Simulator(e.to_string()))?;
+            SimCamera::new(scenario, opts).map_err(|e| RuntimeError::Simulator(Box::new(e)))?;
         let c = &cam.rig().camera;
         let size = (c.width, c.height);
         let n = cam.n_frames();

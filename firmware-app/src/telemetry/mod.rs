@@ -143,7 +143,7 @@ impl Telemetry {
         let thread = std::thread::Builder::new()
             .name("irfront-mavlink".into())
             .spawn(move || link_loop(&s))
-            .map_err(|e| RuntimeError::Telemetry(e.to_string()))?;
+            .map_err(RuntimeError::Telemetry)?;
         Ok(Self {
             shared,
             thread: Some(thread),
