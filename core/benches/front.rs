@@ -32,7 +32,7 @@ fn main() {
         g.height,
         t.elapsed().as_secs_f64() * 1e3
     );
-    let mut det = FrontDetector::new(&rig).expect("detector");
+    let mut det = FrontDetector::new(&rig.to_valid().expect("valid rig")).expect("detector");
     let mut front = FrontLine::new(g.height);
     let mut fs = FrameStats::for_rig(&rig).expect("stats");
     let mut bs = BurstStats::for_rig(&rig).expect("burst stats");

@@ -122,7 +122,7 @@ fn main() {
         let wall0 = Instant::now();
         for c in &cases {
             let rig = rig_of(c);
-            let Ok(mut solver) = PoseSolver::new(&rig) else {
+            let Ok(mut solver) = rig.to_valid().and_then(|r| PoseSolver::new(&r)) else {
                 eprintln!("bad rig");
                 return;
             };
@@ -184,7 +184,7 @@ fn micro() {
         .unwrap_or(Value::Null);
     let c = &fixture["cases"][0];
     let rig = rig_of(c);
-    let Ok(solver) = PoseSolver::new(&rig) else {
+    let Ok(solver) = rig.to_valid().and_then(|r| PoseSolver::new(&r)) else {
         return;
     };
     let q = quads_of(c, 0);

@@ -13,6 +13,7 @@
 pub mod burst;
 pub mod camera;
 pub mod error;
+pub mod faults;
 pub mod fiducial;
 pub mod front;
 pub mod grid;
@@ -31,4 +32,4 @@ pub mod transform;
 
 pub use error::CoreError;
 pub use image::Image;
-pub use rig::Rig;
+pub use rig::{Rig, ValidRig};

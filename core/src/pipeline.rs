@@ -28,6 +28,7 @@ use heapless::Vec as HVec;
 use crate::CoreError;
 use crate::burst::{BurstAverager, HumanImage, SuperResolver};
 use crate::camera::CameraModel;
+use crate::faults::{BurstFault, BurstFaults};
 use crate::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use crate::front::FrontDetector;
 use crate::grid::Grid;
@@ -37,7 +38,7 @@ use crate::quad::Quad;
 use crate::radiometry::{RadiometricCalibration, Radiometry, RadiometryStats};
 use crate::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
 use crate::resample::{GridMap, Lanczos};
-use crate::rig::Rig;
+use crate::rig::{Rig, ValidRig};
 use crate::stats::{BurstStats, FrameStats, FrameSummary, QualityStats};
 use crate::surface::Surface;
 
@@ -109,6 +110,8 @@ pub struct BurstProducts<'a> {
     /// The super-resolved average and its (refined) grid, when
     /// `[processing] superres_factor` > 0 (NaN where no frame saw the cell).
     pub superres: Option<(&'a Image<f32>, Grid)>,
+    /// The products that fell back (zeros or NaN) because of an error, counted.
+    pub faults: &'a BurstFaults,
 }
 
 /// The most frames one burst may hold; frames past it still count in `n_frames` but
@@ -118,7 +121,7 @@ pub const MAX_FRAMES_PER_BURST: usize = 256;
 /// The pipeline with all its stages and buffers.
 #[derive(Debug)]
 pub struct Pipeline {
-    rig: Rig,
+    rig: ValidRig,
     grid: Grid,
     camera: CameraModel,
     surface: Surface,
@@ -152,12 +155,13 @@ pub struct Pipeline {
     frames_in_burst: usize,
     /// Grid pixels per sensor pixel of the last posed frame (for the human image).
     last_scale: Option<f64>,
+    /// The open (last finished) burst's fallbacks.
+    faults: BurstFaults,
 }
 
 impl Pipeline {
     /// Builds every stage and sizes every buffer for this rig and calibration.
-    pub fn new(rig: &Rig, calib: &RadiometricCalibration) -> Result<Self, CoreError> {
-        rig.validate()?;
+    pub fn new(rig: &ValidRig, calib: &RadiometricCalibration) -> Result<Self, CoreError> {
         let (w, h) = (rig.camera.width, rig.camera.height);
         if (calib.width, calib.height) != (w, h) {
             return Err(CoreError::SizeMismatch {
@@ -207,6 +211,7 @@ impl Pipeline {
             summary: BurstSummary::empty(MAX_FRAMES_PER_BURST),
             frames_in_burst: 0,
             last_scale: None,
+            faults: BurstFaults::default(),
         })
     }
 
@@ -370,6 +375,7 @@ impl Pipeline {
             return None;
         }
         self.frames_in_burst = 0;
+        self.faults = BurstFaults::default();
         self.burst_stats.finish(&mut self.summary);
         self.burst_front.clear();
         self.burst_stats.median_front(&mut self.burst_front);
@@ -380,31 +386,40 @@ impl Pipeline {
             // One-time construction (see the module docs): σ of the normalisation
             // low-pass, in grid pixels.
             let sigma = self.rig.processing.lowpass_sigma_px * scale;
-            self.human_stage = HumanImage::new(self.grid, sigma).ok();
+            match HumanImage::new(self.grid, sigma) {
+                Ok(h) => self.human_stage = Some(h),
+                Err(e) => self.faults.record(BurstFault::HumanStage, e),
+            }
         }
         // The average is written by the human image's first pass (one pass over the
         // sums); without a human image it is computed alone.
         let rendered = match self.human_stage.as_mut() {
-            Some(h) if self.summary.n_used > 0 => h
-                .render_burst(
-                    &self.averager,
-                    &self.burst_front,
-                    None,
-                    &mut self.average,
-                    &mut self.human,
-                )
-                .is_ok(),
+            Some(h) if self.summary.n_used > 0 => match h.render_burst(
+                &self.averager,
+                &self.burst_front,
+                None,
+                &mut self.average,
+                &mut self.human,
+            ) {
+                Ok(_) => true,
+                Err(e) => {
+                    self.faults.record(BurstFault::HumanRender, e);
+                    false
+                }
+            },
             _ => false,
         };
         if !rendered {
             self.human.fill(0);
-            if self.averager.average(&mut self.average).is_err() {
+            if let Err(e) = self.averager.average(&mut self.average) {
+                self.faults.record(BurstFault::Average, e);
                 self.average.fill(f32::NAN);
             }
         }
         let superres = match self.superres.as_mut() {
             Some((sr, img)) => {
-                if sr.average(img).is_err() {
+                if let Err(e) = sr.average(img) {
+                    self.faults.record(BurstFault::SuperresAverage, e);
                     img.fill(f32::NAN);
                 }
                 Some((&*img, sr.grid()))
@@ -418,6 +433,7 @@ impl Pipeline {
             front: &self.burst_front,
             pdf: self.burst_stats.kde().pdf(),
             superres,
+            faults: &self.faults,
         })
     }
 }

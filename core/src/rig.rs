@@ -2,8 +2,12 @@
 //! `rig.toml` holds them (FORMAT.md §2), plus irfront's optional `[processing]` table.
 //!
 //! These are plain serde types with `deny_unknown_fields`; parsing text lives in
-//! `irfront-bundle`, validation ([`Rig::validate`]) here, so every crate that holds a
-//! `Rig` can rely on it being sane.
+//! `irfront-bundle`, validation ([`Rig::validate`]) here. [`Rig::into_valid`] checks
+//! once and returns a [`ValidRig`], the only form the stages
+//! ([`crate::pipeline::Pipeline::new`], [`crate::pose::PoseSolver::new`],
+//! [`crate::front::FrontDetector::new`]) accept, so none of them checks again.
+
+use std::ops::Deref;
 
 use serde::{Deserialize, Serialize};
 
@@ -380,6 +384,17 @@ impl Rig {
         Ok(())
     }
 
+    /// Checks the rig ([`Rig::validate`]) and returns it as a [`ValidRig`].
+    pub fn into_valid(self) -> Result<ValidRig, CoreError> {
+        self.validate()?;
+        Ok(ValidRig(self))
+    }
+
+    /// [`Rig::into_valid`] on a copy.
+    pub fn to_valid(&self) -> Result<ValidRig, CoreError> {
+        self.clone().into_valid()
+    }
+
     /// Leading-edge x at span station z, mm.
     pub fn le_x(&self, z_mm: f64) -> f64 {
         self.model.le_x0_mm + self.model.le_dxdz * z_mm
@@ -388,6 +403,39 @@ impl Rig {
     /// Chord fraction of the point (x, z): `(x − x_le(z)) / chord`.
     pub fn xc(&self, x_mm: f64, z_mm: f64) -> f64 {
         (x_mm - self.le_x(z_mm)) / self.model.chord_mm
+    }
+}
+
+/// A rig that passed [`Rig::validate`]; only [`Rig::into_valid`] (or `TryFrom`) makes
+/// one, and it derefs to the [`Rig`] for reading. The stages take this instead of
+/// checking the rig again.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct ValidRig(Rig);
+
+impl ValidRig {
+    /// The rig.
+    pub fn rig(&self) -> &Rig {
+        &self.0
+    }
+
+    /// The rig, for editing (it must then be validated again).
+    pub fn into_rig(self) -> Rig {
+        self.0
+    }
+}
+
+impl Deref for ValidRig {
+    type Target = Rig;
+    fn deref(&self) -> &Rig {
+        &self.0
+    }
+}
+
+impl TryFrom<Rig> for ValidRig {
+    type Error = CoreError;
+    fn try_from(rig: Rig) -> Result<Self, CoreError> {
+        rig.into_valid()
     }
 }
 
@@ -558,6 +606,19 @@ pitch_mm = 0.5
         rig.camera.cx = 2000.0;
         let e = rig.validate().unwrap_err().to_string();
         assert!(e.contains("camera.cx"), "{e}");
+    }
+
+    #[test]
+    fn valid_rig_is_only_made_by_validation() {
+        let rig: Rig = toml::from_str(EXAMPLE).unwrap();
+        let v = rig.to_valid().unwrap();
+        assert_eq!(v.rig(), &rig);
+        assert_eq!(v.camera.width, 1024, "derefs to the rig");
+        assert_eq!(toml::to_string(&v).unwrap(), toml::to_string(&rig).unwrap());
+        let mut bad = rig;
+        bad.camera.fx = -1.0;
+        let e = ValidRig::try_from(bad).unwrap_err().to_string();
+        assert!(e.contains("camera.fx"), "{e}");
     }
 
     #[test]

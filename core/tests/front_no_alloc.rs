@@ -40,7 +40,7 @@ fn frame_loop_does_not_allocate() {
     let mut map = GridMap::new(&rig);
     let lanczos = Lanczos::new(3).expect("test");
     let mut remapped = Image::new(g.width, g.height, 0.0f32);
-    let mut det = FrontDetector::new(&rig).expect("test");
+    let mut det = FrontDetector::new(&rig.to_valid().expect("valid rig")).expect("test");
     let mut front = FrontLine::new(g.height);
     let mut fs = FrameStats::for_rig(&rig).expect("test");
     let mut bs = BurstStats::for_rig(&rig).expect("test");

@@ -251,7 +251,7 @@ fn pose_solver_matches_cv2_solve_pnp_iterative() {
     let mut worst: f64 = 0.0;
     for (ci, c) in fx.cases.iter().enumerate() {
         let rig = rig_of(c);
-        let mut solver = PoseSolver::new(&rig).expect("solver");
+        let mut solver = PoseSolver::new(&rig.to_valid().expect("valid rig")).expect("solver");
         let est = solver
             .solve(&quads_of(c, ci))
             .unwrap_or_else(|e| panic!("case {ci} ({}, roll {:.0}): {e:?}", c.name, c.roll_deg));
@@ -319,7 +319,7 @@ fn solve_allocates_nothing() {
     let fx: Fixture<PnpCase> = load("pnp.json");
     let c = &fx.cases[0];
     let rig = rig_of(c);
-    let mut solver = PoseSolver::new(&rig).expect("solver");
+    let mut solver = PoseSolver::new(&rig.to_valid().expect("valid rig")).expect("solver");
     let q = quads_of(c, 1);
     let mut with_distractor = q.clone();
     let mut d = q[0];

@@ -70,7 +70,10 @@ fn pipeline(
     calib: &RadiometricCalibration,
     what: &Path,
 ) -> Result<Pipeline, RuntimeError> {
-    Pipeline::new(rig, calib).map_err(|source| RuntimeError::Pipeline {
+    // The rig is checked here, once; the stages take the `ValidRig`.
+    rig.to_valid()
+        .and_then(|rig| Pipeline::new(&rig, calib))
+        .map_err(|source| RuntimeError::Pipeline {
         what: what.display().to_string(),
         source,
     })

@@ -56,6 +56,10 @@ pub struct Stats {
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
+    /// Burst products that fell back to NaN/zeros because of an error (the pipeline's
+    /// [`irfront_core::faults::BurstFaults`] and records of another size); each burst
+    /// with any also writes one warning log line.
+    pub burst_faults: AtomicU64,
 }
 
 impl Stats {
@@ -115,6 +119,7 @@ impl Stats {
                 front: mean(4),
             },
             cpu_temp_c: None,
+            burst_faults: g(&self.burst_faults),
         }
     }
 }
@@ -183,6 +188,8 @@ pub struct Diagnostics {
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.
     pub cpu_temp_c: Option<f64>,
+    /// See [`Stats::burst_faults`].
+    pub burst_faults: u64,
 }
 
 /// The hottest `/sys/class/thermal/thermal_zone*/temp`, °C (`None` if none is readable).

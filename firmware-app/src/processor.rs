@@ -2,6 +2,7 @@
 //! its borrowed outputs into recycled records. Allocation-free after start-up.
 
 use std::sync::Arc;
+use std::sync::atomic::Ordering;
 
 use irfront_core::CoreError;
 use irfront_core::Image;
@@ -16,6 +17,8 @@ pub struct Processor {
     pipeline: Pipeline,
     current_burst: Option<i64>,
     stats: Arc<Stats>,
+    /// The log line of the last closed burst's faults, until taken.
+    fault_log: Option<String>,
 }
 
 impl Processor {
@@ -25,6 +28,7 @@ impl Processor {
             pipeline,
             current_burst: None,
             stats,
+            fault_log: None,
         }
     }
 
@@ -64,16 +68,38 @@ impl Processor {
         }
     }
 
-    /// Closes the open burst into `rec`; false if it had no frames.
+    /// Closes the open burst into `rec`; false if it had no frames. Products that fell
+    /// back because of an error are counted in [`Stats::burst_faults`] and described
+    /// by [`Self::take_fault_log`].
     pub fn close_burst(&mut self, rec: &mut BurstRecord) -> bool {
         self.current_burst = None;
         match self.pipeline.finish_burst() {
             Some(p) => {
-                rec.fill(&p);
+                let copies = rec.fill(&p);
                 Stats::inc(&self.stats.bursts);
+                let n = p.faults.total() + copies;
+                if n > 0 {
+                    self.stats
+                        .burst_faults
+                        .fetch_add(u64::from(n), Ordering::Relaxed);
+                    // Faults only: the line may allocate.
+                    let first = match &p.faults.first {
+                        Some((what, e)) => format!("first {what:?}: {e}"),
+                        None => "burst record of another size".into(),
+                    };
+                    self.fault_log = Some(format!(
+                        "burst {}: {n} product(s) fell back to NaN/zeros ({first})",
+                        p.summary.burst
+                    ));
+                }
                 true
             }
             None => false,
         }
+    }
+
+    /// The warning line describing the last closed burst's faults, once.
+    pub fn take_fault_log(&mut self) -> Option<String> {
+        self.fault_log.take()
     }
 }

@@ -116,8 +116,9 @@ impl BurstRecord {
     }
 
     /// Copies a burst's products in (no allocation: the per-frame list is cut at its
-    /// capacity, images of another size are left as NaN/0).
-    pub fn fill(&mut self, p: &BurstProducts<'_>) {
+    /// capacity, images of another size are left as NaN/0). Returns how many images
+    /// were of another size (the caller counts them as burst faults).
+    pub fn fill(&mut self, p: &BurstProducts<'_>) -> u32 {
         let s = p.summary;
         let d = &mut self.summary;
         d.burst = s.burst;
@@ -136,11 +137,14 @@ impl BurstRecord {
         let n = s.frame_dominants_xc.len().min(cap);
         d.frame_dominants_xc
             .extend_from_slice(&s.frame_dominants_xc[..n]);
+        let mut fallbacks = 0;
         if self.average.copy_from(p.average).is_err() {
             self.average.fill(f32::NAN);
+            fallbacks += 1;
         }
         if self.human.copy_from(p.human).is_err() {
             self.human.fill(0);
+            fallbacks += 1;
         }
         copy_rows(&mut self.front.x_mm, &p.front.x_mm);
         copy_rows(&mut self.front.xc, &p.front.xc);
@@ -151,11 +155,16 @@ impl BurstRecord {
         let n = density.len().min(self.pdf.density.capacity());
         self.pdf.density.extend_from_slice(&density[..n]);
         if let Some((img, _)) = self.superres.as_mut() {
-            match p.superres {
-                Some((src, _)) if img.copy_from(src).is_ok() => {}
-                _ => img.fill(f32::NAN),
+            match p.superres.map(|(src, _)| img.copy_from(src)) {
+                Some(Ok(())) => {}
+                Some(Err(_)) => {
+                    img.fill(f32::NAN);
+                    fallbacks += 1;
+                }
+                None => img.fill(f32::NAN),
             }
         }
+        fallbacks
     }
 }
 
@@ -189,6 +198,7 @@ mod tests {
             front: &front,
             pdf: (0.1, 0.01, &density),
             superres: None,
+            faults: &Default::default(),
         };
         rec.fill(&p);
         assert_eq!(rec.front.x_mm[1], 2.5);

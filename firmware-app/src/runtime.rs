@@ -506,6 +506,14 @@ fn processing(
             },
         };
         if p.close_burst(&mut b) {
+            if let Some(text) = p.take_fault_log() {
+                if report {
+                    eprintln!("irfront: {text}");
+                }
+                // The burst's record still goes out; a full queue loses only this line
+                // (the count is in the diagnostics).
+                let _ = out_tx.try_send(WriterMsg::Log(LogLevel::Warning, text));
+            }
             send_poll(&out_tx, WriterMsg::Burst(b)).is_ok()
         } else {
             spare_burst = Some(b);

@@ -85,7 +85,7 @@ fn main() {
         freestream_c: -20.0,
     })
     .unwrap();
-    let pipe = Pipeline::new(&common::small_rig(w, h), &identity_calibration(w, h)).unwrap();
+    let pipe = Pipeline::new(&common::small_rig(w, h).into_valid().unwrap(), &identity_calibration(w, h)).unwrap();
     let n = measure(Box::new(Gate(src, 0)), pipe);
     println!("no_alloc: pattern source {n} allocations in {MEASURED} steady-state frames");
     assert_eq!(
@@ -104,7 +104,7 @@ fn main() {
     let sim = SimSource::new("flight", opts, Pace::Fast).unwrap();
     let rig = sim.rig().clone();
     let (w, h) = (rig.camera.width, rig.camera.height);
-    let pipe = Pipeline::new(&rig, &identity_calibration(w, h)).unwrap();
+    let pipe = Pipeline::new(&rig.to_valid().unwrap(), &identity_calibration(w, h)).unwrap();
     let n = measure(Box::new(Gate(sim, 0)), pipe);
     println!("no_alloc: sim source {n} allocations in {MEASURED} steady-state frames");
     assert_eq!(

@@ -25,7 +25,7 @@ fn main() {
         "plates + calibration fit: {:.1} ms",
         t.elapsed().as_secs_f64() * 1e3
     );
-    let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+    let mut pipe = Pipeline::new(&rig.to_valid().unwrap(), &calib).unwrap();
     let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
     println!(
         "{:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",

@@ -52,7 +52,7 @@ impl FrontEnd {
             camera: CameraModel::from(&rig.camera),
             radiometry: Radiometry::new(calib, &rig.processing).unwrap(),
             det: FiducialDetector::new(rig, w, h).unwrap(),
-            pose: PoseSolver::new(rig).unwrap(),
+            pose: PoseSolver::new(&rig.to_valid().unwrap()).unwrap(),
             raw: Image::new(w, h, 0u16),
             temp: Image::new(w, h, 0.0),
             var: Image::new(w, h, 0.0),

@@ -148,7 +148,7 @@ fn run_burst(scenario: &str, cnr: Option<f64>, sensor: usize, frames: usize, see
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
     let calib = cam.fitted_calibration().unwrap();
-    let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+    let mut pipe = Pipeline::new(&rig.to_valid().unwrap(), &calib).unwrap();
     let grid = pipe.grid();
     let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);
     let bt = cam.burst_truth(0).unwrap().clone();

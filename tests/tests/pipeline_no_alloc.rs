@@ -47,7 +47,7 @@ fn steady_state(superres_factor: usize) {
         .build()
         .unwrap();
     pool.install(|| {
-        let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+        let mut pipe = Pipeline::new(&rig.to_valid().unwrap(), &calib).unwrap();
         let mut run_burst = |b: i64| {
             let mut posed = 0;
             for (raw, meta) in frames.iter().filter(|(_, m)| m.burst == b) {

@@ -33,7 +33,7 @@ fn run(scenario: &str, sensor: usize, bursts: usize, frames: usize, seed: u64) -
     let mut cam = SimCamera::new(scenario, opts).unwrap();
     let rig = cam.rig().clone();
     let calib = cam.fitted_calibration().unwrap();
-    let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+    let mut pipe = Pipeline::new(&rig.to_valid().unwrap(), &calib).unwrap();
     let camera = irfront_core::camera::CameraModel::from(&rig.camera);
     let grid = pipe.grid();
     let mut raw = Image::new(rig.camera.width, rig.camera.height, 0u16);

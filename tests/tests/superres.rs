@@ -28,15 +28,15 @@ fn superres_average_agrees_with_the_burst_average_on_the_shared_nodes() {
     let calib = cam.fitted_calibration().unwrap();
     assert_eq!(rig.processing.superres_factor, 0, "off by default");
     assert!(
-        Pipeline::new(&rig, &calib)
+        Pipeline::new(&rig.to_valid().unwrap(), &calib)
             .unwrap()
             .superres_grid()
             .is_none()
     );
     rig.processing.superres_factor = 5;
-    assert!(Pipeline::new(&rig, &calib).is_err(), "factor 5 is rejected");
+    assert!(rig.to_valid().is_err(), "factor 5 is rejected");
     rig.processing.superres_factor = 2;
-    let mut pipe = Pipeline::new(&rig, &calib).unwrap();
+    let mut pipe = Pipeline::new(&rig.to_valid().unwrap(), &calib).unwrap();
     let grid = pipe.grid();
     let fine = pipe.superres_grid().unwrap();
     assert_eq!(fine, grid.refined(2));

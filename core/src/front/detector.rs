@@ -25,7 +25,7 @@ use crate::grid::Grid;
 use crate::image::Image;
 use crate::kernels::{HistEq, median3, median5};
 use crate::records::FrontLine;
-use crate::rig::Rig;
+use crate::rig::{Rig, ValidRig};
 
 use super::coarse::{
     COARSE_SIGMA_MM, CONFIDENT_RATIO, FINE_ALONE_RATIO, MIN_ROWS_DECIDED, WINDOW_MM, confidence,
@@ -138,7 +138,7 @@ pub const SIGMA_PER_SENSOR_PIXEL: f64 = 0.6;
 
 impl FrontDetector {
     /// Builds the detector for the rig's grid and `[detection]`/`[processing]` settings.
-    pub fn new(rig: &Rig) -> Result<Self, CoreError> {
+    pub fn new(rig: &ValidRig) -> Result<Self, CoreError> {
         let grid = Grid::from(&rig.grid);
         let sigma = SIGMA_PER_CUTOFF_WAVELENGTH * rig.processing.front_lowpass_mm / grid.pitch;
         Self::with_lowpass_sigma(rig, sigma)
@@ -157,20 +157,22 @@ impl FrontDetector {
     }
 
     /// Builds the detector with an explicit low-pass σ in grid pixels.
-    pub fn with_lowpass_sigma(rig: &Rig, sigma: f64) -> Result<Self, CoreError> {
+    pub fn with_lowpass_sigma(rig: &ValidRig, sigma: f64) -> Result<Self, CoreError> {
         let mut d = Self::single(rig, sigma)?;
         let g = d.grid;
         let (w2, h2) = (g.width / 2, g.height / 2);
         if w2 >= 16 && h2 >= 4 {
             // The decimated grid: cell (j, i) is the mean of fine cells 2j..2j+1,
             // 2i..2i+1, centred half a fine pitch in.
-            let mut r = rig.clone();
+            let mut r = rig.rig().clone();
             let p2 = 2.0 * g.pitch;
             r.grid.pitch_mm = p2;
             r.grid.x_min_mm = g.x_min + 0.5 * g.pitch;
             r.grid.x_max_mm = r.grid.x_min_mm + (w2 - 1) as f64 * p2;
             r.grid.z_max_mm = g.z_max - 0.5 * g.pitch;
             r.grid.z_min_mm = r.grid.z_max_mm - (h2 - 1) as f64 * p2;
+            // The decimated copy of a valid grid, not a rig file: not checked again
+            // (its 4..8 rows would fail the rig's 8-row plausibility floor).
             let det = Self::single(&r, COARSE_SIGMA_MM / p2)?;
             d.coarse = Some(Box::new(Coarse {
                 det,
@@ -182,9 +184,9 @@ impl FrontDetector {
         Ok(d)
     }
 
-    /// One scale of the chain, without the coarse pass.
+    /// One scale of the chain, without the coarse pass (`rig` is valid, or the
+    /// decimated copy of a valid one).
     fn single(rig: &Rig, sigma: f64) -> Result<Self, CoreError> {
-        rig.validate()?;
         let grid = Grid::from(&rig.grid);
         let (w, h) = (grid.width, grid.height);
         let pitch = grid.pitch;

@@ -38,7 +38,7 @@ pub(crate) fn sawtooth() -> Synth {
 
 fn run(s: &Synth, angles: &[f64]) -> (FrontLine, FrontStats) {
     let rig = s.rig(angles);
-    let mut det = FrontDetector::new(&rig).expect("test");
+    let mut det = FrontDetector::new(&rig.to_valid().unwrap()).expect("test");
     let img = s.field();
     let mut front = FrontLine::new(s.grid().height);
     let st = det.detect(&img, &mut front).expect("test");
@@ -198,7 +198,7 @@ fn sensor_to_grid_to_front() {
         .expect("test")
         .remap(&sensor, &map, &mut grid_img)
         .expect("test");
-    let mut det = FrontDetector::new(&rig).expect("test");
+    let mut det = FrontDetector::new(&rig.to_valid().unwrap()).expect("test");
     let mut front = FrontLine::new(g.height);
     let st = det.detect(&grid_img, &mut front).expect("test");
     let (med, frac) = score(&s, &front);
@@ -238,7 +238,7 @@ fn empty_and_flat_images_have_no_front() {
     };
     let rig = s.rig(&[10.0, -10.0]);
     let g = s.grid();
-    let mut det = FrontDetector::new(&rig).expect("test");
+    let mut det = FrontDetector::new(&rig.to_valid().unwrap()).expect("test");
     let mut front = FrontLine::new(g.height);
     for fill in [f32::NAN, 0.25] {
         let img = crate::image::Image::new(g.width, g.height, fill);

@@ -30,7 +30,7 @@ use crate::CoreError;
 use crate::camera::CameraModel;
 use crate::quad::Quad;
 use crate::records::{NoPoseReason, PoseEstimate};
-use crate::rig::Rig;
+use crate::rig::{Rig, ValidRig};
 use crate::transform::Pose;
 use covariance::{MappingSampler, pose_covariance};
 use identify::{CandidateView, Identification, RigTarget, identify, order_ccw};
@@ -113,9 +113,8 @@ pub struct PoseSolver {
 }
 
 impl PoseSolver {
-    /// Prepares the rig's fiducials, camera and mapping samples (validates the rig).
-    pub fn new(rig: &Rig) -> Result<Self, CoreError> {
-        rig.validate()?;
+    /// Prepares the rig's fiducials, camera and mapping samples.
+    pub fn new(rig: &ValidRig) -> Result<Self, CoreError> {
         Ok(Self {
             camera: CameraModel::from(&rig.camera),
             target: RigTarget::new(rig)?,

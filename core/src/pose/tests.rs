@@ -181,7 +181,7 @@ fn flight_pose(roll: f64) -> Pose {
 #[test]
 fn recovers_the_pose_with_noise() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(1);
     let mut medians = Vec::new();
     for trial in 0..20 {
@@ -221,7 +221,7 @@ fn identification_works_for_any_roll() {
         ),
     ] {
         let rig = rig(text);
-        let mut solver = PoseSolver::new(&rig).unwrap();
+        let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
         let mut rng = Rng::new(7);
         for step in 0..=24 {
             let roll = -180.0 + 15.0 * step as f64;
@@ -250,10 +250,10 @@ fn identification_works_for_any_roll() {
 fn tunnel_pose_is_accurate() {
     let rig = rig(TUNNEL);
     assert!(
-        PoseSolver::new(&rig).unwrap().target().plane.is_some(),
+        PoseSolver::new(&rig.to_valid().unwrap()).unwrap().target().plane.is_some(),
         "quasi-planar"
     );
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(3);
     let truth = look_at(
         Vector3::new(-300.0, -900.0, 150.0),
@@ -276,7 +276,7 @@ fn non_planar_rig_uses_the_dlt_start() {
         c[0] = 1060.0 + dx * a.cos();
         c[1] = -dx * a.sin() - 40.0;
     }
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     assert!(solver.target().plane.is_none());
     let mut rng = Rng::new(11);
     for roll in [-170.0, -60.0, 0.0, 45.0, 135.0] {
@@ -292,7 +292,7 @@ fn non_planar_rig_uses_the_dlt_start() {
 #[test]
 fn distractors_are_ignored() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(5);
     for roll in [-135.0, 0.0, 90.0] {
         let truth = flight_pose(roll);
@@ -324,7 +324,7 @@ fn distractors_are_ignored() {
 #[test]
 fn two_candidates_give_no_pose() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(9);
     let obs = observe(&solver, &flight_pose(0.0), 0.05, &mut rng);
     let q = quads(&obs, &mut rng);
@@ -335,7 +335,7 @@ fn two_candidates_give_no_pose() {
 #[test]
 fn wrong_geometry_triple_gives_no_pose() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(13);
     for roll in [-90.0, 0.0, 170.0] {
         let truth = flight_pose(roll);
@@ -354,7 +354,7 @@ fn wrong_geometry_triple_gives_no_pose() {
 #[test]
 fn large_noise_is_rejected_as_high_reprojection() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(17);
     let obs = observe(&solver, &flight_pose(10.0), 4.0, &mut rng);
     let r = solver.solve(&quads(&obs, &mut rng));
@@ -382,7 +382,7 @@ fn three_fold_symmetric_rig_is_ambiguous() {
         }
     }
     rig.validate().unwrap();
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(19);
     let obs = observe(&solver, &flight_pose(0.0), 0.05, &mut rng);
     assert_eq!(
@@ -394,9 +394,9 @@ fn three_fold_symmetric_rig_is_ambiguous() {
 #[test]
 fn solver_reports_no_scratch_and_rejects_bad_rigs() {
     let mut rig = rig(FLIGHT);
-    assert_eq!(PoseSolver::new(&rig).unwrap().scratch_bytes(), 0);
+    assert_eq!(PoseSolver::new(&rig.to_valid().unwrap()).unwrap().scratch_bytes(), 0);
     rig.fiducial.pop();
-    assert!(PoseSolver::new(&rig).is_err());
+    assert!(rig.to_valid().is_err(), "a rig without three fiducials is no ValidRig");
 }
 
 /// The `tunnel` scenario of the simulator (branch `sim`, `tools/src/sim/scenario.rs`):
@@ -452,7 +452,7 @@ fn sim_tunnel_rig(sensor_px: usize) -> Rig {
 fn sim_tunnel_geometry_solves_at_every_roll() {
     for (sensor, sigma) in [(1024usize, 0.05), (256, 0.05), (256, 0.15)] {
         let rig = sim_tunnel_rig(sensor);
-        let mut solver = PoseSolver::new(&rig).unwrap();
+        let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
         let mut rng = Rng::new(23);
         let target = Vector3::new(405.0, -35.0, 0.0);
         let a = 45f64.to_radians();
@@ -486,7 +486,7 @@ fn sim_tunnel_geometry_solves_at_every_roll() {
 #[test]
 fn mapping_sigma_matches_monte_carlo() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(29);
     let truth = flight_pose(5.0);
     let sampler = MappingSampler::new(&rig);
@@ -521,7 +521,7 @@ fn mapping_sigma_matches_monte_carlo() {
 #[test]
 fn clockwise_quads_are_reordered_not_dropped() {
     let rig = rig(FLIGHT);
-    let mut solver = PoseSolver::new(&rig).unwrap();
+    let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
     let mut rng = Rng::new(31);
     let obs = observe(&solver, &flight_pose(-30.0), 0.05, &mut rng);
     let mut q = quads(&obs, &mut rng);

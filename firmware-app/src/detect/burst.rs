@@ -232,6 +232,7 @@ pub fn detect(opts: &DetectOptions) -> Result<DetectReport, DetectError> {
     let (w, h) = img.size();
     let win = window(&map, opts.rows, w, h)?;
     let rig = window_rig(win, w, h, &angles);
+    let rig = rig.into_valid().map_err(core_err("window rig"))?;
     let mut detector =
         FrontDetector::with_lowpass_sigma(&rig, sigma).map_err(core_err("front detector"))?;
     let (lo, hi) = map.xc_range();

@@ -136,7 +136,8 @@ pub fn run_kernels(
     let mut decimated = DecimatedGaussian::new(w, h, 24.0)?;
     let mut histeq = HistEq::new(w, h);
     let mut fid = FiducialDetector::new(rig, w, h)?;
-    let mut solver = PoseSolver::new(rig)?;
+    let valid = rig.to_valid()?;
+    let mut solver = PoseSolver::new(&valid)?;
     let camera = CameraModel::from(&rig.camera);
     let surface = Surface::from_spec(rig.model.surface.as_ref());
     let mut map = GridMap::new(rig);
@@ -250,7 +251,7 @@ pub fn run_kernels(
             if front_det.is_none() {
                 let s = map.grid_px_per_sensor_px().unwrap_or(1.0);
                 let sigma = FrontDetector::sigma_for_footprint(rig, s);
-                front_det = Some(FrontDetector::with_lowpass_sigma(rig, sigma)?);
+                front_det = Some(FrontDetector::with_lowpass_sigma(&valid, sigma)?);
             }
             if let Some(det) = front_det.as_mut() {
                 let t = Instant::now();

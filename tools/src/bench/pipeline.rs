@@ -69,7 +69,7 @@ pub fn run_pipeline(
     threads: usize,
     warmup: usize,
 ) -> Result<(PipelineTimings, Accuracy), BenchError> {
-    let mut pipe = Pipeline::new(&data.rig, &data.calib)?;
+    let mut pipe = Pipeline::new(&data.rig.to_valid()?, &data.calib)?;
     let meta = |i: usize| {
         let f = data.infos[i];
         FrameMeta {
