@@ -74,9 +74,9 @@ fn pipeline(
     rig.to_valid()
         .and_then(|rig| Pipeline::new(&rig, calib))
         .map_err(|source| RuntimeError::Pipeline {
-        what: what.display().to_string(),
-        source,
-    })
+            what: what.display().to_string(),
+            source,
+        })
 }
 
 /// `irfront replay`: every frame of `bundle` through the aircraft path into `output`.

@@ -85,7 +85,11 @@ fn main() {
         freestream_c: -20.0,
     })
     .unwrap();
-    let pipe = Pipeline::new(&common::small_rig(w, h).into_valid().unwrap(), &identity_calibration(w, h)).unwrap();
+    let pipe = Pipeline::new(
+        &common::small_rig(w, h).into_valid().unwrap(),
+        &identity_calibration(w, h),
+    )
+    .unwrap();
     let n = measure(Box::new(Gate(src, 0)), pipe);
     println!("no_alloc: pattern source {n} allocations in {MEASURED} steady-state frames");
     assert_eq!(

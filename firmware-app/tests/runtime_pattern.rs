@@ -55,7 +55,11 @@ impl RecordSink for Recorder {
 }
 
 fn pipeline(w: usize, h: usize) -> Pipeline {
-    Pipeline::new(&common::small_rig(w, h).into_valid().unwrap(), &identity_calibration(w, h)).unwrap()
+    Pipeline::new(
+        &common::small_rig(w, h).into_valid().unwrap(),
+        &identity_calibration(w, h),
+    )
+    .unwrap()
 }
 
 fn pattern(frames: u64, fpb: u64, fps: Option<f64>) -> Box<PatternSource> {

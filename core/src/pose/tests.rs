@@ -250,7 +250,11 @@ fn identification_works_for_any_roll() {
 fn tunnel_pose_is_accurate() {
     let rig = rig(TUNNEL);
     assert!(
-        PoseSolver::new(&rig.to_valid().unwrap()).unwrap().target().plane.is_some(),
+        PoseSolver::new(&rig.to_valid().unwrap())
+            .unwrap()
+            .target()
+            .plane
+            .is_some(),
         "quasi-planar"
     );
     let mut solver = PoseSolver::new(&rig.to_valid().unwrap()).unwrap();
@@ -394,9 +398,17 @@ fn three_fold_symmetric_rig_is_ambiguous() {
 #[test]
 fn solver_reports_no_scratch_and_rejects_bad_rigs() {
     let mut rig = rig(FLIGHT);
-    assert_eq!(PoseSolver::new(&rig.to_valid().unwrap()).unwrap().scratch_bytes(), 0);
+    assert_eq!(
+        PoseSolver::new(&rig.to_valid().unwrap())
+            .unwrap()
+            .scratch_bytes(),
+        0
+    );
     rig.fiducial.pop();
-    assert!(rig.to_valid().is_err(), "a rig without three fiducials is no ValidRig");
+    assert!(
+        rig.to_valid().is_err(),
+        "a rig without three fiducials is no ValidRig"
+    );
 }
 
 /// The `tunnel` scenario of the simulator (branch `sim`, `tools/src/sim/scenario.rs`):

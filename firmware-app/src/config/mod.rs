@@ -159,7 +159,10 @@ impl FlightConfig {
             ));
         }
         if self.bursts == Bursts::Command && self.telemetry.is_none() {
-            return Err(KeyError::new("bursts.mode", "\"command\" needs [telemetry]"));
+            return Err(KeyError::new(
+                "bursts.mode",
+                "\"command\" needs [telemetry]",
+            ));
         }
         Ok(())
     }
@@ -264,6 +267,76 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("mcap.low_water_mb"), "{e}");
+    }
+
+    #[test]
+    fn typed_values() {
+        let c = parse(EXAMPLE).unwrap();
+        let SourceConfig::Aravis(a) = &c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(
+            (a.pixel_format, a.trigger),
+            (PixelFormat::Mono14, Trigger::Hardware)
+        );
+        assert_eq!(c.bursts, Bursts::Command);
+        assert_eq!(c.freestream, Freestream::Mavlink { name: "OAT".into() });
+        assert_eq!(
+            c.calibration,
+            Calibration::PlatesDir("/etc/irfront/calibration".into())
+        );
+        let base = "[source]\nkind = \"sim\"\n[mcap]\ndir = \"/tmp\"\n";
+        let c = parse(base).unwrap();
+        let SourceConfig::Sim(s) = &c.source else {
+            panic!("{:?}", c.source)
+        };
+        assert_eq!(s, &SimConfig::default());
+        assert_eq!((c.bursts, c.runtime.ring_slots), (Bursts::Source, 6));
+        let c = parse(&format!(
+            "{base}[freestream]\nkind = \"fixed\"\nvalue_c = -12.5\n"
+        ))
+        .unwrap();
+        assert_eq!(c.freestream, Freestream::Fixed { value_c: -12.5 });
+    }
+
+    #[test]
+    fn bad_typed_values_name_their_key() {
+        let cam = "rig = \"/r.toml\"\n[calibration]\nidentity = true\n[mcap]\ndir = \"/tmp\"\n[freestream]\nkind = \"fixed\"\nvalue_c = 5.0\n[source]\nkind = \"aravis\"\n";
+        for (extra, key) in [
+            ("pixel_format = \"mono12\"\n", "source.pixel_format"),
+            ("trigger = \"line\"\n", "source.trigger"),
+            ("buffers = 1\n", "source.buffers"),
+            ("fps = -1\n", "source.fps"),
+        ] {
+            let e = parse(&format!("{cam}{extra}")).unwrap_err().to_string();
+            assert!(e.contains(key), "{extra}: {e}");
+        }
+        let base = "[source]\nkind = \"sim\"\n[mcap]\ndir = \"/tmp\"\n";
+        for (extra, key) in [
+            ("[bursts]\nmode = \"often\"\n", "bursts.mode"),
+            ("[bursts]\nmode = \"gap\"\n", "bursts.gap_s"),
+            ("[freestream]\nkind = \"fixed\"\n", "freestream.value_c"),
+            (
+                "[freestream]\nkind = \"mavlink\"\nname = \"OAT\"\n",
+                "freestream.kind",
+            ),
+            ("[runtime]\nring_slots = 1\n", "runtime.ring_slots"),
+            (
+                "[calibration]\nidentity = true\nbundle = \"/b\"\n",
+                "calibration",
+            ),
+            (
+                "[telemetry]\nudp_remote = \"nowhere\"\n",
+                "telemetry.udp_remote",
+            ),
+        ] {
+            let e = parse(&format!("{base}{extra}")).unwrap_err().to_string();
+            assert!(e.contains(key), "{extra}: {e}");
+        }
+        let e = parse("[source]\nkind = \"sim\"\n[mcap]\nrotate_s = 5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mcap.dir"), "{e}");
     }
 
     #[test]

@@ -83,6 +83,7 @@ pub fn diagnostics_schema() -> String {
         "mcap_reopens",
         "mcap_records_lost",
         "images_skipped",
+        "burst_faults",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
