@@ -88,6 +88,7 @@ pub fn diagnostics_schema() -> String {
         "fiducials_fallback",
         "bursts_resent",
         "bursts_unsent",
+        "burst_faults",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
