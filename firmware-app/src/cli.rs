@@ -44,6 +44,7 @@ pub enum Command {
         superres: Option<usize>,
     },
     /// Flies the built-in simulated flight through the aircraft code path.
+    #[cfg(feature = "sim")]
     Demo {
         /// Send the telemetry as MAVLink to this serial device.
         #[arg(long)]
@@ -185,8 +186,11 @@ mod tests {
             }
             _ => unreachable!(),
         }
-        assert!(Cli::try_parse_from(["irfront", "demo", "--baud", "9600"]).is_err());
-        assert!(Cli::try_parse_from(["irfront", "demo", "--serial", "/dev/x"]).is_ok());
+        #[cfg(feature = "sim")]
+        {
+            assert!(Cli::try_parse_from(["irfront", "demo", "--baud", "9600"]).is_err());
+            assert!(Cli::try_parse_from(["irfront", "demo", "--serial", "/dev/x"]).is_ok());
+        }
         let c = Cli::try_parse_from([
             "irfront",
             "detect",

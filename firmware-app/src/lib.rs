@@ -1,7 +1,7 @@
 //! # irfront (runtime library)
 //!
 //! The on-aircraft runtime around [`irfront_core::pipeline::Pipeline`]: frame sources
-//! (replay, simulator, test pattern, Aravis and V4L2 behind features), the fixed ring of
+//! (replay, simulator (feature `sim`), test pattern, Aravis and V4L2 behind features), the fixed ring of
 //! frame slots between the acquisition, processing and writer threads, the sinks (MCAP
 //! log, FORMAT.md §3 CSVs, MAVLink telemetry) and the flight configuration.
 //!
@@ -23,6 +23,8 @@ pub mod burst;
 pub mod cli;
 pub mod config;
 pub mod csv_out;
+#[cfg(feature = "sim")]
+pub mod demo;
 pub mod detect;
 pub mod diagnostics;
 pub mod error;

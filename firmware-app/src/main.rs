@@ -1,9 +1,11 @@
 //! `irfront`: the on-aircraft processor. Parses the command line and calls the library.
 
 use clap::Parser;
-use irfront::app::{self, DemoOptions};
+use irfront::app;
 use irfront::cli::{Cli, Command};
 use irfront::csv_out::CsvPaths;
+#[cfg(feature = "sim")]
+use irfront::demo::{self, DemoOptions};
 use irfront::detect::DetectOptions;
 
 fn main() {
@@ -41,6 +43,7 @@ fn main() {
                 output.display()
             );
         }),
+        #[cfg(feature = "sim")]
         Command::Demo {
             serial,
             baud,
@@ -48,7 +51,7 @@ fn main() {
             sensor_px,
             bursts,
             frames_per_burst,
-        } => app::demo(&DemoOptions {
+        } => demo::demo(&DemoOptions {
             serial,
             baud,
             output,

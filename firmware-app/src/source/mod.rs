@@ -6,6 +6,7 @@
 pub mod pace;
 pub mod pattern;
 pub mod replay;
+#[cfg(feature = "sim")]
 pub mod sim;
 pub mod uvc;
 
