@@ -6,6 +6,23 @@ use irfront::cli::{Cli, Command};
 use irfront::csv_out::CsvPaths;
 use irfront::detect::DetectOptions;
 
+/// With `IRFRONT_REPORT_RSS` set, prints the process's peak resident set (`VmHWM`
+/// of /proc/self/status) on stderr: `irfront: peak RSS N KiB (VmHWM)` (what
+/// `irfront-bench --replay` and the memory test read).
+fn report_peak_rss() {
+    if std::env::var_os("IRFRONT_REPORT_RSS").is_none() {
+        return;
+    }
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    if let Some(kib) = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.split_whitespace().next())
+    {
+        eprintln!("irfront: peak RSS {kib} KiB (VmHWM)");
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -40,6 +57,7 @@ fn main() {
                 r.wall_s,
                 output.display()
             );
+            report_peak_rss();
         }),
         Command::Demo {
             serial,

@@ -11,10 +11,17 @@
 //!
 //! and reports the accuracy of the same frames against the simulator's truth.
 //! [`table`] formats the one comparison table.
+//!
+//! (d) [`e2e`] times the whole `irfront replay` (reading, pipeline, MCAP writing) and
+//! an OpenCV chain of the same method on a vibrating flight bundle, each per frame by
+//! [`difference`] of two run lengths, on the [`machine`] it names.
 
 pub mod data;
+pub mod difference;
+pub mod e2e;
 pub mod error;
 pub mod kernels;
+pub mod machine;
 pub mod npy;
 pub mod opencv;
 pub mod pipeline;
@@ -115,11 +122,7 @@ pub struct BenchReport {
     pub accuracy_per_threads: Vec<Accuracy>,
 }
 
-fn loadavg() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.trim().to_owned())
-        .unwrap_or_default()
-}
+use machine::loadavg;
 
 /// Runs the whole benchmark.
 pub fn run(cfg: &BenchConfig) -> Result<BenchReport, BenchError> {

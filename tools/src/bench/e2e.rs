@@ -1,0 +1,472 @@
+//! (d) The whole replay end to end: renders a flight-like bundle (the flight scenario
+//! with airframe vibration), times `irfront replay` on two run lengths of it (frame
+//! subsets of the same bundle) at each core count, and the same chain built from
+//! OpenCV primitives (`tools/bench/opencv_chain.py`) on the same frames; the cost per
+//! frame of each is the [`difference`](super::difference) of its two runs.
+//!
+//! `irfront` is a separate binary (it depends on this crate, not the other way), so it
+//! runs as a subprocess. "T threads" for the replay means the process is confined to T
+//! CPUs with `taskset` (the runtime sizes its pool from the CPUs it may run on, and the
+//! acquisition and writer threads share those CPUs too): the whole process, not only
+//! the pipeline's pool, gets T cores. For OpenCV it is `cv2.setNumThreads(T)`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::difference::{RunLength, per_frame_ms};
+use super::error::BenchError;
+use super::machine::{Machine, loadavg};
+use crate::sim::{SimOptions, write::write_bundle};
+
+/// Vibration of the bench scenario: rotation σ 0.3°, translation σ 3 mm (issue 15).
+pub const JITTER: (f64, f64) = (0.3, 3.0);
+
+/// Environment variable that makes `irfront replay` print its peak resident set.
+pub const RSS_ENV: &str = "IRFRONT_REPORT_RSS";
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct E2eConfig {
+    /// Square sensor, px.
+    pub sensor_px: usize,
+    /// Simulator seed.
+    pub seed: u64,
+    /// Replay run lengths (short, long), frames.
+    pub replay_frames: (usize, usize),
+    /// OpenCV chain run lengths (short, long), frames.
+    pub chain_frames: (usize, usize),
+    /// Thread (core) counts.
+    pub threads: Vec<usize>,
+    /// Runs per length and side; the fastest is kept (the least disturbed by other
+    /// load on a shared machine).
+    pub repeats: usize,
+    /// The `irfront` binary.
+    pub irfront: PathBuf,
+    /// Reuse (or create, if absent) the bundle here instead of a temporary one.
+    pub bundle: Option<PathBuf>,
+    /// Run the OpenCV chain.
+    pub opencv: bool,
+    /// Python interpreter.
+    pub python: String,
+    /// The chain script.
+    pub chain_script: PathBuf,
+}
+
+/// The chain script shipped beside this crate.
+pub fn default_chain_script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/opencv_chain.py")
+}
+
+/// `irfront` beside the running executable (the same target directory), if built.
+pub fn irfront_beside_exe() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let dir = exe.parent()?;
+    // Test binaries live one level down, in deps/.
+    [dir.join("irfront"), dir.join("../irfront")]
+        .into_iter()
+        .find(|p| p.is_file())
+}
+
+/// One side's runs at one thread count.
+#[derive(Debug, Clone, Serialize)]
+pub struct SideRuns {
+    /// Threads (cores).
+    pub threads: usize,
+    /// The short run.
+    pub short: RunLength,
+    /// The long run.
+    pub long: RunLength,
+    /// Cost per frame by difference, ms.
+    pub per_frame_ms: Option<f64>,
+    /// Peak resident set of the long runs (the largest), KiB (replay only; `VmHWM`).
+    pub peak_rss_kib: Option<u64>,
+}
+
+/// Everything the end-to-end part measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct E2eReport {
+    /// The machine.
+    pub machine: Machine,
+    /// `/proc/loadavg` at the start and the end.
+    pub loadavg: [String; 2],
+    /// Sensor, px.
+    pub sensor_px: usize,
+    /// Vibration (rotation σ °, translation σ mm).
+    pub jitter: (f64, f64),
+    /// Rendering the bundle, ms (0 when reused).
+    pub render_ms: f64,
+    /// `irfront replay` per thread count.
+    pub replay: Vec<SideRuns>,
+    /// The OpenCV chain per thread count (empty if not run).
+    pub opencv: Vec<SideRuns>,
+    /// `cv2.__version__`.
+    pub opencv_version: Option<String>,
+    /// What the chain reported besides times (posed fraction, fronts decided, …).
+    pub opencv_quality: Option<serde_json::Value>,
+    /// Why the chain did not run (if asked for).
+    pub opencv_error: Option<String>,
+    /// Whether the 1-thread replay could be confined to one CPU (`taskset`).
+    pub confined: bool,
+    /// Runs per length and side (fastest kept).
+    pub repeats: usize,
+}
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> BenchError {
+    let what = what.into();
+    move |source| BenchError::Io { what, source }
+}
+
+/// Renders the bench bundle (flight, [`JITTER`], 20-frame bursts, at least `frames`
+/// frames) into `dir` unless `dir/frames.csv` exists; returns the render time, ms.
+pub fn ensure_bundle(dir: &Path, sensor_px: usize, seed: u64, frames: usize) -> Result<f64, BenchError> {
+    if dir.join("frames.csv").is_file() {
+        return Ok(0.0);
+    }
+    let fpb = 20;
+    let opts = SimOptions {
+        seed,
+        bursts: frames.div_ceil(fpb),
+        frames_per_burst: fpb,
+        sensor_px: Some(sensor_px),
+        truth_samples: 0,
+        jitter: Some(JITTER),
+        ..SimOptions::default()
+    };
+    let t = Instant::now();
+    write_bundle("flight", &opts, dir)?;
+    Ok(t.elapsed().as_secs_f64() * 1e3)
+}
+
+/// Writes `sub/` as a bundle of the first `n` frames of `full/`: its own frames.csv,
+/// every other entry a symlink (nothing is copied).
+pub fn subset_bundle(full: &Path, sub: &Path, n: usize) -> Result<(), BenchError> {
+    std::fs::create_dir_all(sub).map_err(io(format!("creating {}", sub.display())))?;
+    let csv = std::fs::read_to_string(full.join("frames.csv"))
+        .map_err(io(format!("reading {}/frames.csv", full.display())))?;
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().into_iter().chain(lines.take(n)).collect();
+    if head.len() < n + 1 {
+        return Err(BenchError::Option {
+            name: "replay frames",
+            value: n.to_string(),
+            reason: "more frames than the bundle has",
+        });
+    }
+    std::fs::write(sub.join("frames.csv"), head.join("\n") + "\n")
+        .map_err(io(format!("writing {}/frames.csv", sub.display())))?;
+    let full = full
+        .canonicalize()
+        .map_err(io(format!("resolving {}", full.display())))?;
+    for entry in ["rig.toml", "frames", "calibration", "truth.json"] {
+        let (src, dst) = (full.join(entry), sub.join(entry));
+        if src.exists() && !dst.exists() {
+            std::os::unix::fs::symlink(&src, &dst)
+                .map_err(io(format!("linking {}", dst.display())))?;
+        }
+    }
+    Ok(())
+}
+
+/// Whether `taskset` is there to confine a run to fewer CPUs.
+pub fn taskset_available() -> bool {
+    Command::new("taskset")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Parses `irfront: peak RSS N KiB` from the replay's stderr.
+pub fn parse_peak_rss_kib(stderr: &str) -> Option<u64> {
+    stderr.lines().find_map(|l| {
+        l.strip_prefix("irfront: peak RSS ")?
+            .split_whitespace()
+            .next()?
+            .parse()
+            .ok()
+    })
+}
+
+/// Runs `irfront replay bundle` once (into `out`), confined to the first `threads`
+/// CPUs when `confine`; returns the wall time (ms) and the peak RSS (KiB).
+pub fn replay_once(
+    irfront: &Path,
+    bundle: &Path,
+    out: &Path,
+    threads: usize,
+    confine: bool,
+) -> Result<(f64, Option<u64>), BenchError> {
+    let mut cmd = if confine {
+        let mut c = Command::new("taskset");
+        c.arg("-c").arg(format!("0-{}", threads - 1)).arg(irfront);
+        c
+    } else {
+        Command::new(irfront)
+    };
+    cmd.arg("replay").arg(bundle).arg("--output").arg(out).env(RSS_ENV, "1");
+    let t = Instant::now();
+    let o = cmd
+        .output()
+        .map_err(io(format!("running {} replay", irfront.display())))?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    if !o.status.success() {
+        return Err(BenchError::Script(format!(
+            "{} replay {} exited with {}: {}",
+            irfront.display(),
+            bundle.display(),
+            o.status,
+            stderr.trim()
+        )));
+    }
+    Ok((ms, parse_peak_rss_kib(&stderr)))
+}
+
+/// A temporary directory removed on drop.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Runs the end-to-end part.
+pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
+    let (rs, rl) = cfg.replay_frames;
+    let (cs, cl) = cfg.chain_frames;
+    if rl <= rs || cl <= cs || rs == 0 || cs == 0 {
+        return Err(BenchError::Option {
+            name: "run lengths",
+            value: format!("{rs},{rl} / {cs},{cl}"),
+            reason: "need 0 < short < long",
+        });
+    }
+    let load0 = loadavg();
+    let tmp = TempDir(std::env::temp_dir().join(format!(
+        "irfront-e2e-{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    )));
+    std::fs::create_dir_all(&tmp.0).map_err(io(format!("creating {}", tmp.0.display())))?;
+    let full = cfg.bundle.clone().unwrap_or_else(|| tmp.0.join("bundle"));
+    let render_ms = ensure_bundle(&full, cfg.sensor_px, cfg.seed, rl.max(cl))?;
+    let (short_b, long_b) = (tmp.0.join(format!("n{rs}")), tmp.0.join(format!("n{rl}")));
+    subset_bundle(&full, &short_b, rs)?;
+    subset_bundle(&full, &long_b, rl)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let confined = taskset_available();
+    let out = tmp.0.join("run.mcap");
+    let mut replay = Vec::new();
+    for &t in &cfg.threads {
+        // Confine only below the machine's CPUs (taskset cannot add CPUs).
+        let confine = confined && t < cores;
+        let (mut s_ms, mut l_ms, mut rss) = (f64::INFINITY, f64::INFINITY, None);
+        for _ in 0..cfg.repeats.max(1) {
+            let (ms, _) = replay_once(&cfg.irfront, &short_b, &out, t, confine)?;
+            s_ms = s_ms.min(ms);
+            let (ms, r) = replay_once(&cfg.irfront, &long_b, &out, t, confine)?;
+            l_ms = l_ms.min(ms);
+            rss = rss.max(r);
+        }
+        let short = RunLength { frames: rs, wall_ms: s_ms };
+        let long = RunLength { frames: rl, wall_ms: l_ms };
+        replay.push(SideRuns {
+            threads: t,
+            short,
+            long,
+            per_frame_ms: per_frame_ms(short, long),
+            peak_rss_kib: rss,
+        });
+    }
+    let (mut opencv, mut opencv_version, mut opencv_quality, mut opencv_error) =
+        (Vec::new(), None, None, None);
+    if cfg.opencv {
+        match run_chain(cfg, &full) {
+            Ok((runs, v, q)) => {
+                opencv = runs;
+                opencv_version = Some(v);
+                opencv_quality = Some(q);
+            }
+            Err(e) => opencv_error = Some(e.to_string()),
+        }
+    }
+    Ok(E2eReport {
+        machine: Machine::detect(),
+        loadavg: [load0, loadavg()],
+        sensor_px: cfg.sensor_px,
+        jitter: JITTER,
+        render_ms,
+        replay,
+        opencv,
+        opencv_version,
+        opencv_quality,
+        opencv_error,
+        confined,
+        repeats: cfg.repeats.max(1),
+    })
+}
+
+type ChainResult = (Vec<SideRuns>, String, serde_json::Value);
+
+fn run_chain(cfg: &E2eConfig, bundle: &Path) -> Result<ChainResult, BenchError> {
+    let (cs, cl) = cfg.chain_frames;
+    let threads: Vec<String> = cfg.threads.iter().map(ToString::to_string).collect();
+    let o = Command::new(&cfg.python)
+        .arg(&cfg.chain_script)
+        .arg(bundle)
+        .arg("--frames")
+        .arg(format!("{cs},{cl}"))
+        .arg("--threads")
+        .arg(threads.join(","))
+        .arg("--repeats")
+        .arg(cfg.repeats.max(1).to_string())
+        .output()
+        .map_err(io(format!("running {} {}", cfg.python, cfg.chain_script.display())))?;
+    if !o.status.success() {
+        return Err(BenchError::Script(format!(
+            "{} exited with {}: {}",
+            cfg.chain_script.display(),
+            o.status,
+            String::from_utf8_lossy(&o.stderr).trim()
+        )));
+    }
+    parse_chain(&String::from_utf8_lossy(&o.stdout), cfg.chain_frames)
+}
+
+/// Parses the chain script's JSON (`{"version", "runs": {T: {N: ms}}, …}`) into runs
+/// per thread count; the other keys are returned as the quality value.
+pub fn parse_chain(stdout: &str, (cs, cl): (usize, usize)) -> Result<ChainResult, BenchError> {
+    let v: serde_json::Value = serde_json::from_str(stdout.trim())
+        .map_err(|e| BenchError::Script(format!("bad JSON ({e}): {}", stdout.trim())))?;
+    let mut runs = Vec::new();
+    for (t, per) in v["runs"].as_object().into_iter().flatten() {
+        let threads: usize = t
+            .parse()
+            .map_err(|_| BenchError::Script(format!("thread count {t:?}")))?;
+        let ms = |n: usize| per[n.to_string()].as_f64().unwrap_or(f64::NAN);
+        let short = RunLength { frames: cs, wall_ms: ms(cs) };
+        let long = RunLength { frames: cl, wall_ms: ms(cl) };
+        runs.push(SideRuns {
+            threads,
+            short,
+            long,
+            per_frame_ms: per_frame_ms(short, long),
+            peak_rss_kib: None,
+        });
+    }
+    runs.sort_by_key(|r| r.threads);
+    let mut quality = v.clone();
+    if let Some(q) = quality.as_object_mut() {
+        q.remove("runs");
+        q.remove("version");
+    }
+    Ok((runs, v["version"].as_str().unwrap_or("?").to_owned(), quality))
+}
+
+/// The end-to-end table: per thread count, replay and OpenCV ms per frame (and the
+/// runs they came from), the ratio OpenCV / replay (> 1: replay faster), and the
+/// scaling from the first thread count.
+pub fn format_e2e(r: &E2eReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let m = &r.machine;
+    let _ = writeln!(
+        s,
+        "end to end: {} ({}, {} cores), loadavg start [{}] end [{}]",
+        m.cpu_model, m.simd, m.cores, r.loadavg[0], r.loadavg[1]
+    );
+    let _ = writeln!(
+        s,
+        "bundle: flight {}², vibration σ {}° / {} mm, onto the rig's grid; replay writes MCAP as in flight; fastest of {} runs per length{}",
+        r.sensor_px,
+        r.jitter.0,
+        r.jitter.1,
+        r.repeats,
+        if r.confined { "; T cores = taskset -c 0..T-1" } else { "; taskset missing: replay not confined" }
+    );
+    if let Some(v) = &r.opencv_version {
+        let _ = writeln!(s, "OpenCV {v} chain (tools/bench/opencv_chain.py), cv2.setNumThreads(T)");
+    }
+    if let Some(e) = &r.opencv_error {
+        let _ = writeln!(s, "OpenCV chain failed: {e}");
+    }
+    let _ = writeln!(
+        s,
+        "{:>2}  {:>28}  {:>30}  {:>9}  {:>9}",
+        "T", "replay ms/frame (runs)", "OpenCV chain ms/frame (runs)", "cv/ours", "peak RSS"
+    );
+    let f = |x: Option<f64>| x.map_or("—".into(), |v| format!("{v:.1}"));
+    for rp in &r.replay {
+        let cv = r.opencv.iter().find(|c| c.threads == rp.threads);
+        let ratio = match (cv.and_then(|c| c.per_frame_ms), rp.per_frame_ms) {
+            (Some(c), Some(o)) if o > 0.0 => format!("{:.1}×", c / o),
+            _ => "—".into(),
+        };
+        let runs = |x: &SideRuns| {
+            format!(
+                "{} ({}f {:.0} / {}f {:.0} ms)",
+                f(x.per_frame_ms),
+                x.short.frames,
+                x.short.wall_ms,
+                x.long.frames,
+                x.long.wall_ms
+            )
+        };
+        let _ = writeln!(
+            s,
+            "{:>2}  {:>28}  {:>30}  {:>9}  {:>9}",
+            rp.threads,
+            runs(rp),
+            cv.map_or("—".into(), runs),
+            ratio,
+            rp.peak_rss_kib
+                .map_or("—".into(), |k| format!("{:.0} MiB", k as f64 / 1024.0))
+        );
+    }
+    let scale = |v: &[SideRuns]| -> Option<String> {
+        let a = v.first()?.per_frame_ms?;
+        let b = v.last()?.per_frame_ms?;
+        (v.len() > 1).then(|| format!("{:.2}×", a / b))
+    };
+    if let Some(x) = scale(&r.replay) {
+        let _ = write!(s, "scaling {}T→{}T: replay {x}", r.replay[0].threads, r.replay[r.replay.len() - 1].threads);
+        if let Some(c) = scale(&r.opencv) {
+            let _ = write!(s, ", OpenCV chain {c}");
+        }
+        let _ = writeln!(s);
+    }
+    if let Some(q) = &r.opencv_quality {
+        let _ = writeln!(s, "OpenCV chain quality: {q}");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_rss_and_chain() {
+        assert_eq!(
+            parse_peak_rss_kib("irfront: 24 frames\nirfront: peak RSS 151234 KiB (VmHWM)\n"),
+            Some(151_234)
+        );
+        assert_eq!(parse_peak_rss_kib("nothing"), None);
+        let (runs, v, q) = parse_chain(
+            r#"{"version": "5.1.0", "runs": {"2": {"4": 500.0, "16": 2900.0}, "1": {"4": 900, "16": 4500}}, "posed": 1.0}"#,
+            (4, 16),
+        )
+        .unwrap();
+        assert_eq!(v, "5.1.0");
+        assert_eq!(runs[0].threads, 1);
+        assert_eq!(runs[0].per_frame_ms, Some(300.0));
+        assert_eq!(runs[1].per_frame_ms, Some(200.0));
+        assert_eq!(q["posed"], 1.0);
+        assert!(parse_chain("Traceback", (4, 16)).is_err());
+    }
+}
