@@ -319,8 +319,9 @@ impl Pipeline {
                         self.front_matched = true;
                         let sigma = FrontDetector::sigma_for_footprint(&self.rig, s);
                         if sigma > self.front_detector.lowpass_sigma_px() as f64 * 1.05 {
-                            self.front_detector =
-                                FrontDetector::with_lowpass_sigma(&self.rig, sigma)?;
+                            // In place: a second detector would hold ≈ 60 MiB more
+                            // at the peak (docs/memory.md).
+                            self.front_detector.set_lowpass_sigma(sigma)?;
                         }
                     }
                 }

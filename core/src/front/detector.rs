@@ -133,6 +133,11 @@ pub fn wedge_half_angle_deg(angles_deg: &[f64]) -> f64 {
     }
 }
 
+/// Erosion radius of the valid mask: the median's and the low-pass's reach.
+fn erode_radius(wide_median: bool, sigma: f64) -> usize {
+    (if wide_median { 2 } else { 1 }) + 1 + (2.0 * sigma).ceil() as usize
+}
+
 /// Minimum front low-pass σ in sensor pixels (see [`FrontDetector::sigma_for_footprint`]).
 pub const SIGMA_PER_SENSOR_PIXEL: f64 = 0.6;
 
@@ -182,6 +187,21 @@ impl FrontDetector {
         Ok(d)
     }
 
+    /// Changes the low-pass σ (grid pixels) in place, with the same result as
+    /// [`Self::with_lowpass_sigma`] for that σ: only the blur (its σ-sized scratch)
+    /// and the erosion radius change; every grid-sized buffer and the coarse pass are
+    /// kept. The old blur's scratch is released before the new one is allocated, so
+    /// the change never holds two detectors (≈ 60 MiB at the rig's grid) at once.
+    pub fn set_lowpass_sigma(&mut self, sigma: f64) -> Result<(), CoreError> {
+        let sigma_f = sigma.max(0.3) as f32;
+        let (w, h) = (self.grid.width, self.grid.height);
+        // A 1×1 placeholder first, so the old scratch is freed before the new one.
+        self.blur = MaskedBlur::new(1, 1, sigma_f)?;
+        self.blur = MaskedBlur::new(w, h, sigma_f)?;
+        self.erode_r = erode_radius(self.wide_median, sigma);
+        Ok(())
+    }
+
     /// One scale of the chain, without the coarse pass.
     fn single(rig: &Rig, sigma: f64) -> Result<Self, CoreError> {
         rig.validate()?;
@@ -197,7 +217,7 @@ impl FrontDetector {
             median_half: ((1.0 / pitch).round() as usize).max(1),
         };
         let wide_median = pitch < 0.375;
-        let erode_r = if wide_median { 2 } else { 1 } + 1 + (2.0 * sigma).ceil() as usize;
+        let erode_r = erode_radius(wide_median, sigma);
         Ok(Self {
             grid,
             le_x0: rig.model.le_x0_mm,

@@ -228,6 +228,29 @@ fn parallel_equals_serial() {
     }
 }
 
+/// Changing σ in place gives bit for bit what a detector built for that σ gives.
+#[test]
+fn set_lowpass_sigma_equals_rebuild() {
+    let s = Synth {
+        x_range: (400.0, 600.0),
+        z_half: 30.0,
+        ..sawtooth()
+    };
+    let rig = s.rig(&[10.0, -10.0]);
+    let img = s.field();
+    let sigma = 6.5;
+    let mut rebuilt = FrontDetector::with_lowpass_sigma(&rig, sigma).expect("test");
+    let mut changed = FrontDetector::new(&rig).expect("test");
+    changed.set_lowpass_sigma(sigma).expect("test");
+    assert_eq!(changed.lowpass_sigma_px(), rebuilt.lowpass_sigma_px());
+    let (mut a, mut b) = (FrontLine::new(s.grid().height), FrontLine::new(s.grid().height));
+    rebuilt.detect(&img, &mut a).expect("test");
+    changed.detect(&img, &mut b).expect("test");
+    for (x, y) in a.x_mm.iter().zip(&b.x_mm) {
+        assert!(x.to_bits() == y.to_bits(), "{x} vs {y}");
+    }
+}
+
 /// Degenerate inputs give no front and no panic.
 #[test]
 fn empty_and_flat_images_have_no_front() {

@@ -41,6 +41,9 @@ use clock::{RunClock, SystemClock, WallClock};
 use faults::McapFaults;
 use space::SpacePolicy;
 
+/// Field number of `data` in `foxglove.RawImage` (`proto/foxglove/RawImage.proto`).
+const RAW_IMAGE_DATA_TAG: u32 = 6;
+
 /// Topic of the per-frame front.
 pub const TOPIC_FRONT: &str = "/irfront/front";
 /// Topic of the per-frame pose and fiducial corners.
@@ -586,7 +589,10 @@ impl McapSink {
         })
     }
 
-    /// `img` as a `foxglove.RawImage` (32FC1, little-endian) into `self.buf`.
+    /// `img` as a `foxglove.RawImage` (32FC1, little-endian) into `self.buf`. The
+    /// pixels go straight into `self.buf` as field 6 (`data`) after the other fields
+    /// (protobuf fields may come in any order): no second grid-sized copy (5.4 MB at
+    /// the rig's grid) is held while the message is built (docs/memory.md).
     fn raw_image(
         &mut self,
         img: &irfront_core::Image<f32>,
@@ -594,10 +600,6 @@ impl McapSink {
         frame_id: &str,
     ) -> Result<(), RuntimeError> {
         let (w, h) = img.size();
-        let mut data = Vec::with_capacity(w * h * 4);
-        for v in img.as_slice() {
-            data.extend_from_slice(&v.to_le_bytes());
-        }
         let raw = foxglove::RawImage {
             timestamp: Some(foxglove::Timestamp::from_ns(ns)),
             frame_id: frame_id.into(),
@@ -605,13 +607,25 @@ impl McapSink {
             height: h as u32,
             encoding: "32FC1".into(),
             step: (w * 4) as u32,
-            data,
+            data: Vec::new(),
         };
         self.buf.clear();
         raw.encode(&mut self.buf).map_err(|e| RuntimeError::Mcap {
             path: self.files.last().cloned().unwrap_or_default(),
             source: ::mcap::McapError::Io(std::io::Error::other(e)),
-        })
+        })?;
+        let len = w * h * 4;
+        ::prost::encoding::encode_key(
+            RAW_IMAGE_DATA_TAG,
+            ::prost::encoding::WireType::LengthDelimited,
+            &mut self.buf,
+        );
+        ::prost::encoding::encode_varint(len as u64, &mut self.buf);
+        self.buf.reserve(len);
+        for v in img.as_slice() {
+            self.buf.extend_from_slice(&v.to_le_bytes());
+        }
+        Ok(())
     }
 
     fn stamp(&mut self, t_s: f64) -> u64 {

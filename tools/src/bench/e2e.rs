@@ -213,7 +213,7 @@ pub fn replay_once(
     let ms = t.elapsed().as_secs_f64() * 1e3;
     let stderr = String::from_utf8_lossy(&o.stderr);
     if !o.status.success() {
-        return Err(BenchError::Script(format!(
+        return Err(BenchError::Replay(format!(
             "{} replay {} exited with {}: {}",
             irfront.display(),
             bundle.display(),

@@ -40,6 +40,9 @@ pub enum BenchError {
         /// The cause.
         source: std::io::Error,
     },
+    /// `irfront replay` failed (end-to-end part).
+    #[error("irfront replay: {0}")]
+    Replay(String),
     /// The OpenCV script failed or printed something that is not its JSON.
     #[error("OpenCV side-by-side script: {0}")]
     Script(String),
