@@ -28,7 +28,8 @@ fn chain_script_runs_on_a_tiny_bundle() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    let (runs, version, quality) = parse_chain(&String::from_utf8_lossy(&out.stdout), (1, 3)).unwrap();
+    let (runs, version, quality) =
+        parse_chain(&String::from_utf8_lossy(&out.stdout), (1, 3)).unwrap();
     assert!(!version.is_empty());
     assert_eq!(runs.len(), 1);
     assert_eq!(runs[0].threads, 1);

@@ -243,7 +243,10 @@ fn set_lowpass_sigma_equals_rebuild() {
     let mut changed = FrontDetector::new(&rig).expect("test");
     changed.set_lowpass_sigma(sigma).expect("test");
     assert_eq!(changed.lowpass_sigma_px(), rebuilt.lowpass_sigma_px());
-    let (mut a, mut b) = (FrontLine::new(s.grid().height), FrontLine::new(s.grid().height));
+    let (mut a, mut b) = (
+        FrontLine::new(s.grid().height),
+        FrontLine::new(s.grid().height),
+    );
     rebuilt.detect(&img, &mut a).expect("test");
     changed.detect(&img, &mut b).expect("test");
     for (x, y) in a.x_mm.iter().zip(&b.x_mm) {

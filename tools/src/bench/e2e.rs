@@ -121,7 +121,12 @@ fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> BenchError {
 
 /// Renders the bench bundle (flight, [`JITTER`], 20-frame bursts, at least `frames`
 /// frames) into `dir` unless `dir/frames.csv` exists; returns the render time, ms.
-pub fn ensure_bundle(dir: &Path, sensor_px: usize, seed: u64, frames: usize) -> Result<f64, BenchError> {
+pub fn ensure_bundle(
+    dir: &Path,
+    sensor_px: usize,
+    seed: u64,
+    frames: usize,
+) -> Result<f64, BenchError> {
     if dir.join("frames.csv").is_file() {
         return Ok(0.0);
     }
@@ -205,7 +210,11 @@ pub fn replay_once(
     } else {
         Command::new(irfront)
     };
-    cmd.arg("replay").arg(bundle).arg("--output").arg(out).env(RSS_ENV, "1");
+    cmd.arg("replay")
+        .arg(bundle)
+        .arg("--output")
+        .arg(out)
+        .env(RSS_ENV, "1");
     let t = Instant::now();
     let o = cmd
         .output()
@@ -273,8 +282,14 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
             l_ms = l_ms.min(ms);
             rss = rss.max(r);
         }
-        let short = RunLength { frames: rs, wall_ms: s_ms };
-        let long = RunLength { frames: rl, wall_ms: l_ms };
+        let short = RunLength {
+            frames: rs,
+            wall_ms: s_ms,
+        };
+        let long = RunLength {
+            frames: rl,
+            wall_ms: l_ms,
+        };
         replay.push(SideRuns {
             threads: t,
             short,
@@ -326,7 +341,11 @@ fn run_chain(cfg: &E2eConfig, bundle: &Path) -> Result<ChainResult, BenchError> 
         .arg("--repeats")
         .arg(cfg.repeats.max(1).to_string())
         .output()
-        .map_err(io(format!("running {} {}", cfg.python, cfg.chain_script.display())))?;
+        .map_err(io(format!(
+            "running {} {}",
+            cfg.python,
+            cfg.chain_script.display()
+        )))?;
     if !o.status.success() {
         return Err(BenchError::Script(format!(
             "{} exited with {}: {}",
@@ -349,8 +368,14 @@ pub fn parse_chain(stdout: &str, (cs, cl): (usize, usize)) -> Result<ChainResult
             .parse()
             .map_err(|_| BenchError::Script(format!("thread count {t:?}")))?;
         let ms = |n: usize| per[n.to_string()].as_f64().unwrap_or(f64::NAN);
-        let short = RunLength { frames: cs, wall_ms: ms(cs) };
-        let long = RunLength { frames: cl, wall_ms: ms(cl) };
+        let short = RunLength {
+            frames: cs,
+            wall_ms: ms(cs),
+        };
+        let long = RunLength {
+            frames: cl,
+            wall_ms: ms(cl),
+        };
         runs.push(SideRuns {
             threads,
             short,
@@ -365,7 +390,11 @@ pub fn parse_chain(stdout: &str, (cs, cl): (usize, usize)) -> Result<ChainResult
         q.remove("runs");
         q.remove("version");
     }
-    Ok((runs, v["version"].as_str().unwrap_or("?").to_owned(), quality))
+    Ok((
+        runs,
+        v["version"].as_str().unwrap_or("?").to_owned(),
+        quality,
+    ))
 }
 
 /// The end-to-end table: per thread count, replay and OpenCV ms per frame (and the
@@ -387,10 +416,17 @@ pub fn format_e2e(r: &E2eReport) -> String {
         r.jitter.0,
         r.jitter.1,
         r.repeats,
-        if r.confined { "; T cores = taskset -c 0..T-1" } else { "; taskset missing: replay not confined" }
+        if r.confined {
+            "; T cores = taskset -c 0..T-1"
+        } else {
+            "; taskset missing: replay not confined"
+        }
     );
     if let Some(v) = &r.opencv_version {
-        let _ = writeln!(s, "OpenCV {v} chain (tools/bench/opencv_chain.py), cv2.setNumThreads(T)");
+        let _ = writeln!(
+            s,
+            "OpenCV {v} chain (tools/bench/opencv_chain.py), cv2.setNumThreads(T)"
+        );
     }
     if let Some(e) = &r.opencv_error {
         let _ = writeln!(s, "OpenCV chain failed: {e}");
@@ -434,7 +470,12 @@ pub fn format_e2e(r: &E2eReport) -> String {
         (v.len() > 1).then(|| format!("{:.2}×", a / b))
     };
     if let Some(x) = scale(&r.replay) {
-        let _ = write!(s, "scaling {}T→{}T: replay {x}", r.replay[0].threads, r.replay[r.replay.len() - 1].threads);
+        let _ = write!(
+            s,
+            "scaling {}T→{}T: replay {x}",
+            r.replay[0].threads,
+            r.replay[r.replay.len() - 1].threads
+        );
         if let Some(c) = scale(&r.opencv) {
             let _ = write!(s, ", OpenCV chain {c}");
         }

@@ -185,7 +185,10 @@ fn main() -> anyhow::Result<()> {
     if let Some(p) = &a.json {
         let mut v = serde_json::to_value(&r).context("serialising the report")?;
         if let (Some(e), Some(o)) = (&e, v.as_object_mut()) {
-            o.insert("e2e".into(), serde_json::to_value(e).context("serialising e2e")?);
+            o.insert(
+                "e2e".into(),
+                serde_json::to_value(e).context("serialising e2e")?,
+            );
         }
         let s = serde_json::to_string_pretty(&v).context("serialising the report")?;
         std::fs::write(p, s).with_context(|| format!("writing {}", p.display()))?;
