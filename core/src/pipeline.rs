@@ -303,7 +303,12 @@ impl Pipeline {
                 self.fiducials.set_tracks(&used);
 
                 let t = Instant::now();
-                self.map.build(&self.camera, &est.pose, &self.surface);
+                self.map.build_interpolated(
+                    &self.camera,
+                    &est.pose,
+                    &self.surface,
+                    crate::resample::MAP_TOL_PX,
+                );
                 // The grid rows enter the burst sums as the remap finishes them.
                 self.lanczos.remap_accumulate(
                     &self.var,

@@ -29,9 +29,10 @@
 //!   compare-exchanges of the classic per-pixel 25-median network. Bands of `BAND5`
 //!   rows, blocks of `CW5` columns.
 //!
-//! On x86_64 the same band code is also compiled with AVX2 enabled (a `target_feature`
-//! copy, no intrinsics) and chosen at run time when the CPU has AVX2; tests run every
-//! copy the CPU can run against the scalar references.
+//! On x86_64 the same band code is also compiled with AVX2 + FMA and with AVX-512
+//! enabled (`target_feature` copies, no intrinsics), chosen once per process by
+//! [`Isa::detect`] (or forced: [`median3_with`], [`median5_with`]); tests run every copy
+//! the CPU can run against the scalar references, bit for bit.
 //!
 //! Measured (1024² f32, the bench's own °C frame and a synthetic one alike; this
 //! 2-core AMD EPYC (Zen 3) VM, shared, load average 10–14: minimum thread CPU time per
@@ -55,6 +56,7 @@ use rayon::prelude::*;
 
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
+use crate::kernels::dispatch::{Detected, Isa};
 
 fn median_n<const N: usize>(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
@@ -546,50 +548,49 @@ fn median5_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) 
     }
 }
 
-/// Which compiled copy of the band kernels runs. The code is the same portable Rust;
-/// on x86_64 it is also compiled with AVX2 enabled (8-lane min/max instead of SSE2's
-/// 4), picked at run time when the CPU has it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Isa {
-    /// The default target's code (SSE2 on x86_64, NEON on aarch64).
-    Portable,
-    /// The same code compiled with `target_feature(enable = "avx2")`.
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-}
-
-impl Isa {
-    /// The best copy this CPU can run.
-    fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            return Isa::Avx2;
-        }
-        Isa::Portable
-    }
-}
-
+/// The band code compiled with AVX2 + FMA (8 f32 lanes).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn median3_band_avx2(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
     median3_band(src, y0, out, s);
 }
 
+/// The band code compiled with AVX-512 F/BW (16 f32 lanes).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+fn median3_band_avx512(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
+    median3_band(src, y0, out, s);
+}
+
+/// The band code compiled with AVX2 + FMA (8 f32 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
 fn median5_band_avx2(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
+    median5_band(src, y0, out, s);
+}
+
+/// The band code compiled with AVX-512 F/BW (16 f32 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+fn median5_band_avx512(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
     median5_band(src, y0, out, s);
 }
 
 /// One band of the 3×3 median with the chosen copy of the code.
 #[allow(unsafe_code)]
-fn band3(isa: Isa, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
-    match isa {
+fn band3(isa: Detected, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) {
+    match isa.isa() {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if std::is_x86_feature_detected!("avx2") => {
-            // SAFETY: the only requirement of a `target_feature` function is that the
-            // CPU has the feature, checked on the line above.
+        Isa::Avx2 => {
+            // SAFETY: a `Detected` of `Avx2` is only made by `Isa::check` after
+            // `is_x86_feature_detected!` found avx2 and fma, all this copy enables.
             unsafe { median3_band_avx2(src, y0, out, s) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: a `Detected` of `Avx512` is only made by `Isa::check` after
+            // avx512f, avx512bw, avx2 and fma were detected, all this copy enables.
+            unsafe { median3_band_avx512(src, y0, out, s) }
         }
         _ => median3_band(src, y0, out, s),
     }
@@ -597,19 +598,30 @@ fn band3(isa: Isa, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch
 
 /// One band of the 5×5 median with the chosen copy of the code.
 #[allow(unsafe_code)]
-fn band5(isa: Isa, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
-    match isa {
+fn band5(isa: Detected, src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch5) {
+    match isa.isa() {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 if std::is_x86_feature_detected!("avx2") => {
-            // SAFETY: the only requirement of a `target_feature` function is that the
-            // CPU has the feature, checked on the line above.
+        Isa::Avx2 => {
+            // SAFETY: a `Detected` of `Avx2` is only made by `Isa::check` after
+            // `is_x86_feature_detected!` found avx2 and fma, all this copy enables.
             unsafe { median5_band_avx2(src, y0, out, s) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: a `Detected` of `Avx512` is only made by `Isa::check` after
+            // avx512f, avx512bw, avx2 and fma were detected, all this copy enables.
+            unsafe { median5_band_avx512(src, y0, out, s) }
         }
         _ => median5_band(src, y0, out, s),
     }
 }
 
-fn median3_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+/// [`median3`] with a given instruction set's copy of the code (tests, benches).
+pub fn median3_with(
+    isa: Detected,
+    src: &Image<f32>,
+    dst: &mut Image<f32>,
+) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
     let w = src.width();
     if w == 0 {
@@ -624,7 +636,12 @@ fn median3_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), 
     Ok(())
 }
 
-fn median5_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
+/// [`median5`] with a given instruction set's copy of the code (tests, benches).
+pub fn median5_with(
+    isa: Detected,
+    src: &Image<f32>,
+    dst: &mut Image<f32>,
+) -> Result<(), CoreError> {
     check_same_size("median src/dst", src, dst)?;
     let w = src.width();
     if w == 0 {
@@ -639,12 +656,12 @@ fn median5_with(isa: Isa, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), 
     Ok(())
 }
 
-/// 3×3 median of `src` into `dst` (fast path; finite input).
+/// 3×3 median of `src` into `dst` (fast path, [`Isa::detect`]'s copy; finite input).
 pub fn median3(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     median3_with(Isa::detect(), src, dst)
 }
 
-/// 5×5 median of `src` into `dst` (fast path; finite input).
+/// 5×5 median of `src` into `dst` (fast path, [`Isa::detect`]'s copy; finite input).
 pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
     median5_with(Isa::detect(), src, dst)
 }
@@ -690,13 +707,10 @@ mod tests {
         Image::from_vec(w, h, data).unwrap()
     }
 
-    /// Every copy of the code this CPU can run.
-    fn isas() -> Vec<Isa> {
-        let mut v = vec![Isa::Portable];
-        if Isa::detect() != Isa::Portable {
-            v.push(Isa::detect());
-        }
-        v
+    /// Every copy of the code this CPU can run (on this x86_64 machine: scalar, SSE2,
+    /// AVX2, AVX-512; NEON under the aarch64 qemu run).
+    fn isas() -> Vec<Detected> {
+        Isa::available().collect()
     }
 
     fn check(w: usize, h: usize, levels: u32) {

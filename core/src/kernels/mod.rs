@@ -5,6 +5,7 @@
 //! Every kernel has a scalar reference beside its fast path; tests compare the two.
 
 pub mod decimated;
+pub mod dispatch;
 pub mod gaussian;
 pub mod gaussian_fir;
 pub mod gaussian_reference;
@@ -14,8 +15,11 @@ pub mod recursive;
 pub mod sobel;
 
 pub use decimated::DecimatedGaussian;
+pub use dispatch::{Detected, Isa};
 pub use gaussian::GaussianBlur;
 pub use gaussian_reference::gaussian_reference;
 pub use histeq::HistEq;
-pub use median::{median3, median3_reference, median5, median5_reference};
+pub use median::{
+    median3, median3_reference, median3_with, median5, median5_reference, median5_with,
+};
 pub use sobel::{sobel, sobel_reference};

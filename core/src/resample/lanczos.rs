@@ -52,6 +52,7 @@ use super::map::GridMap;
 use crate::CoreError;
 use crate::burst::average::{BurstAverager, RowAcc};
 use crate::image::Image;
+use crate::kernels::dispatch::{Detected, Isa};
 
 /// Output rows per rayon task. A 1649-wide row is ~10 µs of work at a = 3; 4 rows per
 /// task keep scheduling overhead below 1 % while balancing two cores.
@@ -75,6 +76,8 @@ pub const MIN_VALID_WEIGHT: f32 = 0.6;
 pub struct Lanczos {
     a: usize,
     table: Vec<f32>,
+    /// The compiled copy of the row loop that runs ([`Isa::detect`] unless set).
+    isa: Detected,
 }
 
 /// Phases per pixel of the weight table.
@@ -156,7 +159,22 @@ impl Lanczos {
                 table[p * lanes + m] = (row[m] / sum) as f32;
             }
         }
-        Ok(Self { a, table })
+        Ok(Self {
+            a,
+            table,
+            isa: Isa::detect(),
+        })
+    }
+
+    /// The instruction set whose copy of the row loop runs.
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
+    }
+
+    /// Forces the instruction set (tests, benches); an error if this CPU cannot run it.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), CoreError> {
+        self.isa = isa.require()?;
+        Ok(())
     }
 
     /// The half-width a.
@@ -203,16 +221,16 @@ impl Lanczos {
         acc: Option<&mut BurstAverager>,
     ) -> Result<(), CoreError> {
         check_grid_size("Lanczos::remap dst vs grid", map, dst.size())?;
-        let t = &self.table;
+        let (t, i) = (&self.table, self.isa);
         match self.a {
-            1 => remap_n::<2, 8>(t, src, map, dst, acc),
-            2 => remap_n::<4, 8>(t, src, map, dst, acc),
-            3 => remap_n::<6, 8>(t, src, map, dst, acc),
-            4 => remap_n::<8, 8>(t, src, map, dst, acc),
-            5 => remap_n::<10, 16>(t, src, map, dst, acc),
-            6 => remap_n::<12, 16>(t, src, map, dst, acc),
-            7 => remap_n::<14, 16>(t, src, map, dst, acc),
-            _ => remap_n::<16, 16>(t, src, map, dst, acc),
+            1 => remap_n::<2, 8>(i, t, src, map, dst, acc),
+            2 => remap_n::<4, 8>(i, t, src, map, dst, acc),
+            3 => remap_n::<6, 8>(i, t, src, map, dst, acc),
+            4 => remap_n::<8, 8>(i, t, src, map, dst, acc),
+            5 => remap_n::<10, 16>(i, t, src, map, dst, acc),
+            6 => remap_n::<12, 16>(i, t, src, map, dst, acc),
+            7 => remap_n::<14, 16>(i, t, src, map, dst, acc),
+            _ => remap_n::<16, 16>(i, t, src, map, dst, acc),
         }
         Ok(())
     }
@@ -229,6 +247,7 @@ fn check_grid_size(
 }
 
 fn remap_n<const T: usize, const L: usize>(
+    isa: Detected,
     table: &[f32],
     src: &Image<f32>,
     map: &GridMap,
@@ -242,7 +261,8 @@ fn remap_n<const T: usize, const L: usize>(
         .enumerate();
     let rows = |chunk: usize, rows: &mut [f32], mut acc: Option<RowAcc<'_>>| {
         for (ri, out) in rows.chunks_mut(w).enumerate() {
-            remap_row::<T, L>(table, src, map.row(chunk * ROWS_PER_TASK + ri), out);
+            let pos = map.row(chunk * ROWS_PER_TASK + ri);
+            remap_row_with::<T, L>(isa, table, src, pos, out);
             if let Some(a) = acc.as_mut() {
                 a.add_row(ri, out);
             }
@@ -256,12 +276,74 @@ fn remap_n<const T: usize, const L: usize>(
     }
 }
 
-/// One output row. The interior test is done on the float position itself (a NaN
-/// fails it), so the common case needs neither `floor` nor integer range checks; the
-/// border, flagged taps and invalid cells go to the exact [`sample`].
+/// [`remap_row`] with the chosen instruction set's copy of the code.
+#[allow(unsafe_code)]
+#[inline]
+fn remap_row_with<const T: usize, const L: usize>(
+    isa: Detected,
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    match isa.isa() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            // SAFETY: a `Detected` of `Avx2` is only made by `Isa::check` after
+            // `is_x86_feature_detected!` found avx2 and fma, all this copy enables.
+            unsafe { remap_row_avx2::<T, L>(table, src, pos, out) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: a `Detected` of `Avx512` is only made by `Isa::check` after
+            // avx512f, avx512bw, avx2 and fma were detected, all this copy enables.
+            unsafe { remap_row_avx512::<T, L>(table, src, pos, out) }
+        }
+        _ => remap_row::<T, L>(table, src, pos, out),
+    }
+}
+
+/// [`remap_row_body`] compiled for the target's baseline (SSE2 / NEON).
 // Not inlined: one call per row is free and keeps the row loop visible to `perf`.
 #[inline(never)]
 fn remap_row<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    remap_row_body::<T, L>(table, src, pos, out);
+}
+
+/// [`remap_row_body`] compiled with AVX2 + FMA (8 f32 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn remap_row_avx2<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    remap_row_body::<T, L>(table, src, pos, out);
+}
+
+/// [`remap_row_body`] compiled with AVX-512 F/BW (16 f32 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+fn remap_row_avx512<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    pos: &[[f32; 2]],
+    out: &mut [f32],
+) {
+    remap_row_body::<T, L>(table, src, pos, out);
+}
+
+/// One output row. The interior test is done on the float position itself (a NaN
+/// fails it), so the common case needs neither `floor` nor integer range checks; the
+/// border, flagged taps and invalid cells go to the exact [`sample`].
+#[inline(always)]
+fn remap_row_body<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
@@ -705,14 +787,23 @@ mod tests {
     fn interior_fast_path_is_bit_identical_to_scalar_reference() {
         let src = src_image(96, 80);
         let (pts, map) = scattered_map(5, [8.0, 8.0], [76.0, 60.0]);
+        // Every compiled copy this CPU runs (here scalar, SSE2, AVX2, AVX-512; NEON
+        // under the aarch64 qemu run), bit for bit.
         let check = |a: usize, reference: &dyn Fn(&[f32], [f32; 2]) -> f32| {
-            let l = Lanczos::new(a).expect("test");
-            let mut dst = Image::new(80, 50, 0.0);
-            l.remap(&src, &map, &mut dst).expect("test");
-            for (n, p) in pts.iter().enumerate() {
-                let want = reference(&l.table, *p);
-                let got = dst.as_slice()[n];
-                assert_eq!(got.to_bits(), want.to_bits(), "a={a} cell {n} at {p:?}");
+            let mut l = Lanczos::new(a).expect("test");
+            for isa in Isa::available() {
+                l.set_isa(isa.isa()).expect("test");
+                let mut dst = Image::new(80, 50, 0.0);
+                l.remap(&src, &map, &mut dst).expect("test");
+                for (n, p) in pts.iter().enumerate() {
+                    let want = reference(&l.table, *p);
+                    let got = dst.as_slice()[n];
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "a={a} {isa:?} cell {n} at {p:?}"
+                    );
+                }
             }
         };
         check(3, &|t, p| interior_reference::<6, 8>(t, &src, p[0], p[1]));
@@ -745,8 +836,15 @@ mod tests {
             .collect();
         let map = custom_map(60, 50, |j, i| pts[i * 60 + j]);
         let mut dst = Image::new(60, 50, 0.0);
-        let l = Lanczos::new(3).expect("test");
+        let mut l = Lanczos::new(3).expect("test");
         l.remap(&src, &map, &mut dst).expect("test");
+        // Every compiled copy gives the same bits as the chosen one.
+        for isa in Isa::available() {
+            l.set_isa(isa.isa()).expect("test");
+            let mut other = Image::new(60, 50, 0.0);
+            l.remap(&src, &map, &mut other).expect("test");
+            assert_eq!(bits(&other), bits(&dst), "{isa:?}");
+        }
         let (mut nan, mut fin) = (0, 0);
         for (n, p) in pts.iter().enumerate() {
             let slow = sample::<6, 8>(&l.table, &src, p[0], p[1]);

@@ -1,20 +1,24 @@
 //! The per-frame map from grid cells to sensor positions.
 //!
-//! Built exactly per cell (no coarse lattice + interpolation: a curved surface table is
-//! only piecewise bilinear, and its kinks would break a ≤ 1e-3 px bound). Along a row
-//! the camera-frame point is affine in the column, so each cell costs one step add, one
-//! division for the perspective and one for the rational distortion. Speed (bench
-//! `resample`, 1649×813 cells, minimum per-call CPU): 14.2 → 5.8 ms on one thread, from
-//! the block-wise branch-free projection in `RowProjector` that vectorises. Session 3:
-//! the validity mask on `&` instead of `&&` (it had compiled to five branches per cell)
-//! and no radial-denominator division without rational distortion terms: 9.3 → 6.9 ms
-//! min wall on one thread (loaded box), same bits.
+//! [`GridMap::build`] projects every cell exactly. Along a row the camera-frame point
+//! is affine in the column, so each cell costs one step add, one division for the
+//! perspective and one for the rational distortion (none without k4..k6), in
+//! branch-free blocks that vectorise (`RowProjector`), compiled per instruction set
+//! ([`crate::kernels::dispatch`]; the copies give the same bits).
+//!
+//! [`GridMap::build_interpolated`] (what the pipeline runs, on a plane) projects exactly
+//! only on an adaptive lattice and fills the rest bilinearly, within a stated bound of
+//! the exact map ([`super::lattice`]). A curved surface table is only piecewise
+//! bilinear, and its kinks could hide between the check points, so there the exact
+//! build runs. Figures: `docs/bench.md`.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+use crate::CoreError;
 use crate::camera::CameraModel;
 use crate::grid::Grid;
+use crate::kernels::dispatch::{Detected, Isa};
 use crate::rig::Rig;
 use crate::surface::Surface;
 use crate::transform::Pose;
@@ -35,6 +39,8 @@ pub struct GridMap {
     /// `pos[i * width + j] = [u, v]`, pixels; `[NaN, NaN]` = invalid.
     pos: Vec<[f32; 2]>,
     valid: usize,
+    /// The compiled copy of the projection loop that runs ([`Isa::detect`] unless set).
+    isa: Detected,
 }
 
 impl GridMap {
@@ -49,7 +55,19 @@ impl GridMap {
             grid,
             pos: vec![[f32::NAN; 2]; grid.width * grid.height],
             valid: 0,
+            isa: Isa::detect(),
         }
+    }
+
+    /// The instruction set whose copy of the projection loop runs.
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
+    }
+
+    /// Forces the instruction set (tests, benches); an error if this CPU cannot run it.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), CoreError> {
+        self.isa = isa.require()?;
+        Ok(())
     }
 
     /// The grid this map covers.
@@ -101,30 +119,79 @@ impl GridMap {
     pub fn build(&mut self, camera: &CameraModel, pose: &Pose, surface: &Surface) {
         let grid = self.grid;
         let r = pose.rotation();
-        let proj = RowProjector::new(camera);
-        let plane = surface.is_plane();
+        let job = RowsJob {
+            grid,
+            proj: RowProjector::new(camera),
+            surface,
+            plane: surface.is_plane(),
+            // Camera-frame step per column: pitch·R[:,0] (x is affine in j).
+            step: r.column(0) * grid.pitch,
+            rx: r.column(0).into_owned(),
+            ry: r.column(1).into_owned(),
+            rz: r.column(2).into_owned(),
+            t: pose.t,
+        };
+        let isa = self.isa;
         let w = grid.width;
-        // Camera-frame step per column: pitch·R[:,0] (x is affine in j).
-        let step = r.column(0) * grid.pitch;
-        let ry = r.column(1).into_owned();
         self.valid = self
             .pos
             .par_chunks_mut(w * ROWS_PER_TASK)
             .enumerate()
-            .map(|(chunk, rows)| {
-                let mut n = 0usize;
-                for (ri, row) in rows.chunks_mut(w).enumerate() {
-                    let z = grid.z(chunk * ROWS_PER_TASK + ri);
-                    // pc(j) = R·(x_j, Y, z) + t = origin + j·step (+ Y·R[:,1]).
-                    let origin = r.column(2) * z + pose.t + r.column(0) * grid.x_min;
-                    n += if plane {
-                        proj.row(row, |j| origin + step * j as f64)
-                    } else {
-                        proj.row(row, |j| {
-                            origin + step * j as f64 + ry * surface.y(grid.x(j), z)
-                        })
-                    };
+            .map(|(chunk, rows)| job.fill_with(isa, chunk * ROWS_PER_TASK, rows))
+            .sum();
+    }
+
+    /// [`Self::build`], but exact only on an adaptive lattice and bilinear in between,
+    /// within `tol_px` of the exact map (see [`super::lattice`] for the bound and its
+    /// proof). Tiles of [`super::lattice::TILE`] cells are refined where the check
+    /// fails, down to exact rows. On a curved surface table (piecewise bilinear, with
+    /// kinks the check points can miss) this is [`Self::build`]. Does not allocate.
+    pub fn build_interpolated(
+        &mut self,
+        camera: &CameraModel,
+        pose: &Pose,
+        surface: &Surface,
+        tol_px: f64,
+    ) {
+        if !surface.is_plane() || !(tol_px > 0.0) {
+            return self.build(camera, pose, surface);
+        }
+        let grid = self.grid;
+        let r = pose.rotation();
+        let job = RowsJob {
+            grid,
+            proj: RowProjector::new(camera),
+            surface,
+            plane: true,
+            step: r.column(0) * grid.pitch,
+            rx: r.column(0).into_owned(),
+            ry: r.column(1).into_owned(),
+            rz: r.column(2).into_owned(),
+            t: pose.t,
+        };
+        let (w, h) = (grid.width, grid.height);
+        let tile = super::lattice::TILE;
+        self.valid = self
+            .pos
+            .par_chunks_mut(w * tile)
+            .enumerate()
+            .map(|(band, rows)| {
+                let i0 = band * tile;
+                let nrows = rows.len() / w;
+                let mut lat = super::lattice::Lattice {
+                    job: &job,
+                    rows,
+                    first_row: i0,
+                    tol: tol_px,
+                };
+                let mut n = 0;
+                let mut j0 = 0;
+                while j0 < w {
+                    let j1 = (j0 + tile).min(w) - 1;
+                    n += lat.tile(j0, j1, 0, nrows - 1);
+                    j0 = j1 + 1;
                 }
+                debug_assert!(i0 + nrows <= h);
                 n
             })
             .sum();
@@ -170,6 +237,115 @@ impl GridMap {
     }
 }
 
+/// What [`GridMap::build`] needs to fill a run of grid rows.
+pub(super) struct RowsJob<'a> {
+    grid: Grid,
+    proj: RowProjector,
+    surface: &'a Surface,
+    plane: bool,
+    step: Vector3<f64>,
+    rx: Vector3<f64>,
+    ry: Vector3<f64>,
+    rz: Vector3<f64>,
+    t: Vector3<f64>,
+}
+
+impl RowsJob<'_> {
+    /// Fills `rows` (whole grid rows from `first_row`) with the chosen instruction
+    /// set's copy of the code; returns the valid count.
+    #[allow(unsafe_code)]
+    pub(super) fn fill_with(
+        &self,
+        isa: Detected,
+        first_row: usize,
+        rows: &mut [[f32; 2]],
+    ) -> usize {
+        match isa.isa() {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => {
+                // SAFETY: a `Detected` of `Avx2` is only made by `Isa::check` after
+                // `is_x86_feature_detected!` found avx2 and fma, all this copy enables.
+                unsafe { self.fill_avx2(first_row, rows) }
+            }
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                // SAFETY: a `Detected` of `Avx512` is only made by `Isa::check` after
+                // avx512f, avx512bw, avx2 and fma were detected, all this copy enables.
+                unsafe { self.fill_avx512(first_row, rows) }
+            }
+            _ => self.fill(first_row, rows),
+        }
+    }
+
+    /// [`Self::fill_body`] for the target's baseline (SSE2 / NEON).
+    #[inline(never)]
+    fn fill(&self, first_row: usize, rows: &mut [[f32; 2]]) -> usize {
+        self.fill_body(first_row, rows)
+    }
+
+    /// [`Self::fill_body`] compiled with AVX2 + FMA (4 f64 lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn fill_avx2(&self, first_row: usize, rows: &mut [[f32; 2]]) -> usize {
+        self.fill_body(first_row, rows)
+    }
+
+    /// [`Self::fill_body`] compiled with AVX-512 F/BW (8 f64 lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+    fn fill_avx512(&self, first_row: usize, rows: &mut [[f32; 2]]) -> usize {
+        self.fill_body(first_row, rows)
+    }
+
+    /// Grid columns.
+    pub(super) fn grid_width(&self) -> usize {
+        self.grid.width
+    }
+
+    /// The camera-frame point of cell (j, i) on a plane, as [`Self::fill_body`]
+    /// computes it (same operations, same bits).
+    #[inline(always)]
+    fn plane_point(&self, j: usize, i: usize) -> Vector3<f64> {
+        let origin = self.rz * self.grid.z(i) + self.t + self.rx * self.grid.x_min;
+        origin + self.step * j as f64
+    }
+
+    /// The exact position of cell (j, i) on a plane, `None` if invalid: the bits
+    /// [`GridMap::build`] stores, before the f32 rounding.
+    pub(super) fn plane_cell(&self, j: usize, i: usize) -> Option<[f64; 2]> {
+        self.proj.point(self.plane_point(j, i))
+    }
+
+    /// Cells `j0..=j1` of row `i` (`row` is that row's `j0..=j1`) exactly, on a
+    /// plane (the baseline copy; every copy gives the same bits); returns the valid count.
+    pub(super) fn plane_segment(&self, i: usize, j0: usize, row: &mut [[f32; 2]]) -> usize {
+        let origin = self.rz * self.grid.z(i) + self.t + self.rx * self.grid.x_min;
+        let step = self.step;
+        self.proj.row(row, |k| origin + step * (j0 + k) as f64)
+    }
+
+    #[inline(always)]
+    fn fill_body(&self, first_row: usize, rows: &mut [[f32; 2]]) -> usize {
+        let grid = self.grid;
+        let (step, ry) = (self.step, self.ry);
+        let mut n = 0usize;
+        for (ri, row) in rows.chunks_mut(grid.width).enumerate() {
+            let z = grid.z(first_row + ri);
+            // pc(j) = R·(x_j, Y, z) + t = origin + j·step (+ Y·R[:,1]).
+            let origin = self.rz * z + self.t + self.rx * grid.x_min;
+            n += if self.plane {
+                self.proj.row(row, |j| origin + step * j as f64)
+            } else {
+                let surface = self.surface;
+                self.proj.row(row, |j| {
+                    origin + step * j as f64 + ry * surface.y(grid.x(j), z)
+                })
+            };
+        }
+        n
+    }
+}
+
 /// [`CameraModel::project_camera`] + [`CameraModel::contains`] flattened for the map's
 /// inner loop: the constants unpacked once, no `Option`, and a branch-free select of
 /// the result (the behind-camera and off-sensor tests become masks), which let LLVM
@@ -198,6 +374,30 @@ impl RowProjector {
             hi: [cam.width as f64 - 0.5, cam.height as f64 - 0.5],
             rational: cam.dist[5..].iter().any(|&k| k != 0.0),
         }
+    }
+
+    /// The position of one camera-frame point, `None` if invalid: the same formulas
+    /// in the same order as [`Self::row_impl`], so the same f64 result.
+    fn point(&self, p: Vector3<f64>) -> Option<[f64; 2]> {
+        let [k1, k2, p1, p2, k3, k4, k5, k6] = self.d;
+        let [hu, hv] = self.hi;
+        let iz = 1.0 / p.z;
+        let (x, y) = (p.x * iz, p.y * iz);
+        let r2 = x * x + y * y;
+        let r4 = r2 * r2;
+        let r6 = r4 * r2;
+        let num = 1.0 + k1 * r2 + k2 * r4 + k3 * r6;
+        let radial = if self.rational {
+            num / (1.0 + k4 * r2 + k5 * r4 + k6 * r6)
+        } else {
+            num
+        };
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        let u = self.f[0] * xd + self.c[0];
+        let v = self.f[1] * yd + self.c[1];
+        let ok = (p.z > 1e-9) & (u >= -0.5) & (v >= -0.5) & (u <= hu) & (v <= hv);
+        ok.then_some([u, v])
     }
 
     /// Fills `row[j]` from the camera-frame points `pc(j)`; returns the valid count.
@@ -497,5 +697,139 @@ mod tests {
         };
         assert_eq!(bits(&a), bits(&b));
         assert_eq!(a.valid_count(), b.valid_count());
+    }
+
+    /// Max |interpolated − exact| over the cells valid in both, after checking the
+    /// masks: every exactly valid cell is valid, and a cell valid only in the
+    /// interpolated map lies within `tol` of the sensor edge.
+    fn interpolated_vs_exact(cam: &CameraModel, pose: &Pose, grid: Grid, tol: f64) -> f64 {
+        let surface = Surface::plane();
+        let (mut exact, mut fast) = (GridMap::for_grid(grid), GridMap::for_grid(grid));
+        exact.build(cam, pose, &surface);
+        fast.build_interpolated(cam, pose, &surface, tol);
+        let mut worst = 0.0f64;
+        let mut extra = 0;
+        for i in 0..grid.height {
+            for j in 0..grid.width {
+                match (exact.at(j, i), fast.at(j, i)) {
+                    (Some(e), Some(f)) => {
+                        worst = worst
+                            .max((e[0] - f[0]).abs() as f64)
+                            .max((e[1] - f[1]).abs() as f64);
+                    }
+                    (Some(e), None) => panic!("({j}, {i}) valid at {e:?} but dropped"),
+                    (None, Some(f)) => {
+                        let pm = Vector3::new(grid.x(j), 0.0, grid.z(i));
+                        let uv = cam.project(pose, &pm).expect("in front");
+                        assert!(cam.contains(uv, -tol), "({j}, {i}): {uv:?} vs {f:?}");
+                        extra += 1;
+                    }
+                    (None, None) => {}
+                }
+            }
+        }
+        assert_eq!(fast.valid_count(), exact.valid_count() + extra);
+        assert!(
+            extra <= grid.width + grid.height,
+            "{extra} cells past the edge"
+        );
+        worst
+    }
+
+    /// The flight rig (1024² sensor, f = 2800 px, the real 1649 × 813 grid at 0.5 mm),
+    /// posed so the grid runs off two sensor edges, and the tunnel-like camera with
+    /// strong rational distortion viewing a plane obliquely (its corners, where the
+    /// distortion is strongest, on the sensor): every cell within 0.01 px of exact.
+    #[test]
+    fn interpolated_map_is_within_tolerance_of_exact() {
+        let tol = 0.01;
+        let flight = CameraModel {
+            fx: 2800.0,
+            fy: 2800.0,
+            cx: 511.5,
+            cy: 511.5,
+            dist: [-0.05, 0.01, 0.0005, -0.0003, 0.0, 0.0, 0.0, 0.0],
+            width: 1024,
+            height: 1024,
+        };
+        let base = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+        let grid = Grid::from(&GridSpec {
+            x_min_mm: 205.0,
+            x_max_mm: 1029.0,
+            z_min_mm: -203.0,
+            z_max_mm: 203.0,
+            pitch_mm: 0.5,
+        });
+        for (angles, centre) in [((0.02, -0.03, 0.05), 617.0), ((0.05, 0.1, -0.2), 800.0)] {
+            let r = nalgebra::Rotation3::from_euler_angles(angles.0, angles.1, angles.2)
+                .into_inner()
+                * base;
+            let t = Vector3::new(0.0, 0.0, 2800.0) - r * Vector3::new(centre, 0.0, 0.0);
+            let w = interpolated_vs_exact(&flight, &Pose::from_rt(&r, t), grid, tol);
+            assert!(w <= tol, "flight {angles:?}: worst {w}");
+        }
+        let tunnel = CameraModel {
+            fx: 700.0,
+            fy: 690.0,
+            cx: 330.0,
+            cy: 250.0,
+            dist: [-0.32, 0.12, 0.001, -0.002, -0.02, 0.05, 0.01, 0.002],
+            width: 640,
+            height: 512,
+        };
+        let r = nalgebra::Rotation3::from_euler_angles(0.35, -0.4, 0.1).into_inner() * base;
+        let t = Vector3::new(0.0, 0.0, 600.0) - r * Vector3::new(300.0, 0.0, 0.0);
+        let grid = Grid::from(&GridSpec {
+            x_min_mm: -300.0,
+            x_max_mm: 900.0,
+            z_min_mm: -500.0,
+            z_max_mm: 500.0,
+            pitch_mm: 1.0,
+        });
+        let w = interpolated_vs_exact(&tunnel, &Pose::from_rt(&r, t), grid, tol);
+        assert!(w <= tol, "tunnel: worst {w}");
+    }
+
+    /// Every compiled copy of the exact build gives the same bits (here scalar, SSE2,
+    /// AVX2, AVX-512; NEON under the aarch64 qemu run), also through the interpolated
+    /// build, and on a curved surface.
+    #[test]
+    fn every_isa_builds_the_same_map() {
+        let (cam, pose) = fronto_camera();
+        let grid = Grid::from(&GridSpec {
+            x_min_mm: -150.0,
+            x_max_mm: 150.0,
+            z_min_mm: -90.0,
+            z_max_mm: 90.0,
+            pitch_mm: 0.7,
+        });
+        let curved = Surface::from_spec(Some(&crate::rig::SurfaceSpec {
+            x_mm: vec![-150.0, 0.0, 150.0],
+            z_mm: vec![-90.0, 90.0],
+            y_mm: vec![vec![0.0, 12.0, 3.0], vec![1.0, 15.0, 2.0]],
+        }));
+        let bits = |m: &GridMap| -> Vec<u64> {
+            m.positions()
+                .iter()
+                .map(|p| (p[0].to_bits() as u64) << 32 | p[1].to_bits() as u64)
+                .collect()
+        };
+        for surface in [Surface::plane(), curved] {
+            let mut want = GridMap::for_grid(grid);
+            want.set_isa(Isa::Scalar).expect("test");
+            want.build(&cam, &pose, &surface);
+            let mut want_i = GridMap::for_grid(grid);
+            want_i.set_isa(Isa::Scalar).expect("test");
+            want_i.build_interpolated(&cam, &pose, &surface, 0.01);
+            for isa in Isa::available() {
+                let mut m = GridMap::for_grid(grid);
+                m.set_isa(isa.isa()).expect("test");
+                m.build(&cam, &pose, &surface);
+                assert_eq!(bits(&m), bits(&want), "{isa:?}");
+                assert_eq!(m.valid_count(), want.valid_count());
+                m.build_interpolated(&cam, &pose, &surface, 0.01);
+                assert_eq!(bits(&m), bits(&want_i), "{isa:?} interpolated");
+            }
+        }
     }
 }

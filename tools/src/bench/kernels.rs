@@ -17,7 +17,7 @@ use irfront_core::pose::PoseSolver;
 use irfront_core::quad::Quad;
 use irfront_core::radiometry::Radiometry;
 use irfront_core::records::{FrontLine, PoseEstimate};
-use irfront_core::resample::{GridMap, Lanczos};
+use irfront_core::resample::{GridMap, Lanczos, MAP_TOL_PX};
 use irfront_core::stats::FrameStats;
 use irfront_core::surface::Surface;
 use serde::Serialize;
@@ -217,7 +217,8 @@ pub fn run_kernels(
         set_tracks(&mut prev, est.as_ref(), &quads);
         if let Some(e) = &est {
             time(8, &mut || {
-                map.build(&camera, &e.pose, &surface);
+                // As the pipeline builds it (`resample::MAP_TOL_PX`).
+                map.build_interpolated(&camera, &e.pose, &surface, MAP_TOL_PX);
                 Ok(())
             })?;
             time(9, &mut || Ok(lanczos.remap(&var, &map, &mut grid_img)?))?;
