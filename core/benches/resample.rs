@@ -9,6 +9,7 @@ use std::time::Instant;
 use irfront_core::camera::CameraModel;
 use irfront_core::grid::Grid;
 use irfront_core::image::Image;
+use irfront_core::kernels::Isa;
 use irfront_core::resample::{GridMap, Lanczos};
 use irfront_core::rig::GridSpec;
 use irfront_core::surface::Surface;
@@ -84,6 +85,23 @@ fn main() {
                 grid.height,
                 map.valid_count()
             );
+            let (ti, ci) = time(20, || map.build_interpolated(&cam, &pose, &surface, 0.01));
+            println!(
+                "map build_interpolated (0.01 px), {threads} thread(s): {ti:.2} ms min wall, {ci:.2} ms min CPU of calling thread"
+            );
+            map.build(&cam, &pose, &surface);
+            for isa in Isa::available() {
+                let mut l = Lanczos::new(3).expect("a");
+                l.set_isa(isa.isa()).expect("isa");
+                let (tr, cr) = time(20, || l.remap(&src, &map, &mut dst).expect("remap"));
+                let mut m = GridMap::for_grid(grid);
+                m.set_isa(isa.isa()).expect("isa");
+                let (tb, cb) = time(20, || m.build(&cam, &pose, &surface));
+                println!(
+                    "{:?}: lanczos3 {tr:.2} ms wall / {cr:.2} ms CPU; exact map {tb:.2} / {cb:.2} ms ({threads} thread(s), minima)",
+                    isa.isa()
+                );
+            }
             for a in [3usize, 4] {
                 let l = Lanczos::new(a).expect("a");
                 let (tr, cr) = time(20, || l.remap(&src, &map, &mut dst).expect("remap"));

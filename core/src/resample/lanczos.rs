@@ -76,7 +76,7 @@ pub const MIN_VALID_WEIGHT: f32 = 0.6;
 pub struct Lanczos {
     a: usize,
     table: Vec<f32>,
-    /// The compiled copy of the row loop that runs ([`Isa::detect`] unless set).
+    /// The compiled copy of the row loop that runs (`default_isa` unless set).
     isa: Detected,
 }
 
@@ -162,7 +162,7 @@ impl Lanczos {
         Ok(Self {
             a,
             table,
-            isa: Isa::detect(),
+            isa: default_isa(),
         })
     }
 
@@ -233,6 +233,21 @@ impl Lanczos {
             _ => remap_n::<16, 16>(i, t, src, map, dst, acc),
         }
         Ok(())
+    }
+}
+
+/// The copy [`Lanczos::new`] picks: [`Isa::detect`], except that on x86_64 the AVX2 and
+/// AVX-512 copies are not the default. In the first measurements (irfront-bench,
+/// AMD EPYC, load average 15–19 on 2 cores, one run per ISA) they were slower than the
+/// SSE2 copy (Lanczos remap 1T median 94 / 99 ms against 58 ms), most likely because
+/// LLVM vectorises the per-cell window loop over cells with gathers, which are slow on
+/// this core. They stay selectable (`set_isa`) and bit-identical (tested); re-measure on
+/// an idle machine before making them the default.
+fn default_isa() -> Detected {
+    let d = Isa::detect();
+    match d.isa() {
+        Isa::Avx2 | Isa::Avx512 => Isa::Sse2.check().unwrap_or(d),
+        _ => d,
     }
 }
 
