@@ -153,7 +153,7 @@ impl GridMap {
         surface: &Surface,
         tol_px: f64,
     ) {
-        if !surface.is_plane() || !(tol_px > 0.0) {
+        if !surface.is_plane() || tol_px.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return self.build(camera, pose, surface);
         }
         let grid = self.grid;
