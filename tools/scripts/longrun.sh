@@ -95,7 +95,10 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil
 dev, out = sys.argv[1], sys.argv[2]
 seen = {"heartbeats": 0, "xtr_xc": 0, "xtr_unc": 0, "statustext": [], "reopens": 0,
-        "max_hb_gap_s": 0.0, "hb_gaps_over_3s": 0}
+        "max_hb_gap_s": 0.0, "hb_gaps_over_3s": 0, "bursts_distinct": 0, "bursts_late": 0}
+# Burst ids seen (XTR_BURST), and the highest so far: an id below it arrived late (sent
+# from irfront's backlog after a link outage).
+ids, top = set(), -1
 last_hb, last_dump, m = None, 0.0, None
 while True:
     now = time.time()
@@ -138,7 +141,15 @@ while True:
     elif t == "NAMED_VALUE_FLOAT":
         name = msg.name if isinstance(msg.name, str) else msg.name.decode()
         name = name.rstrip("\x00")
-        if name == "XTR_XC":
+        if name == "XTR_BURST":
+            b = int(msg.value)
+            if b not in ids:
+                ids.add(b)
+                seen["bursts_distinct"] = len(ids)
+                if b < top:
+                    seen["bursts_late"] += 1
+                top = max(top, b)
+        elif name == "XTR_XC":
             seen["xtr_xc"] += 1
         elif name == "XTR_UNC":
             seen["xtr_unc"] += 1
@@ -239,7 +250,7 @@ except Exception:
     g = {}
 k = lambda n: d.get(n, "")
 print(",".join(str(v) for v in [sys.argv[3], sys.argv[4], k("acquired"), k("processed"),
-      k("dropped"), k("corrupt"), k("bursts"), s["bursts_in_mcap"], g.get("xtr_xc", ""),
+      k("dropped"), k("corrupt"), k("bursts"), s["bursts_in_mcap"], g.get("bursts_distinct", g.get("xtr_xc", "")),
       g.get("heartbeats", ""), k("link_errors"), k("link_reconnects"), k("mav_unsent"),
       sys.argv[5], k("sink_errors"), s["files"], sys.argv[6]]))
 PY
@@ -273,7 +284,7 @@ if rss:
     print(f"RSS: first {rss[0]} KiB, after warm-up min {min(warm)} max {max(warm)} KiB, last {rss[-1]} KiB")
 print(f"frames acquired {d.get('acquired')} processed {d.get('processed')} dropped {d.get('dropped')} corrupt {d.get('corrupt')}")
 print(f"bursts closed {d.get('bursts')}, in the MCAP {fin['bursts_in_mcap']} ({fin['distinct']} distinct, in order: {fin['in_order']}) over {fin['files']} files")
-print(f"on the link: {g.get('xtr_xc')} XTR_XC, {g.get('heartbeats')} heartbeats; link pulled {rows[-1]['link_pulls'] if rows else 0} times, "
+print(f"on the link: {g.get('bursts_distinct')} distinct bursts ({g.get('bursts_late')} late, from the backlog), {g.get('xtr_xc')} XTR_XC, {g.get('heartbeats')} heartbeats; link pulled {rows[-1]['link_pulls'] if rows else 0} times, "
       f"link_errors {d.get('link_errors')} link_reconnects {d.get('link_reconnects')} mav_unsent {d.get('mav_unsent')}; "
       f"ground reopened {g.get('reopens')} times, max heartbeat gap {g.get('max_hb_gap_s', 0):.1f} s")
 print(f"sink_errors {d.get('sink_errors')}, stderr lines {rows[-1]['stderr_lines'] if rows else '?'}")
