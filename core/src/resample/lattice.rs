@@ -6,7 +6,7 @@
 //! all four are valid and the bilinear value is within `tol / 2` of the exact
 //! projection at five check cells: the centre and the four edge mid-points. Otherwise
 //! it is split in four (in two when one side is at most 2 cells) and each part is
-//! tried again; parts of at most [`EXACT_SIDE`] cells a side are computed exactly per
+//! tried again; parts of at most `EXACT_SIDE` (2) cells a side are computed exactly per
 //! cell, as [`super::GridMap::build`] does (same bits).
 //!
 //! **Why five checks bound the whole tile.** On a plane the map m(s, t) over a tile
