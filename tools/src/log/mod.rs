@@ -5,6 +5,7 @@
 
 pub mod error;
 pub mod export;
+pub mod guard;
 /// The Foxglove message types (one copy, shared with the aircraft).
 pub use irfront_wire::foxglove;
 pub mod info;

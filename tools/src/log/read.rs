@@ -137,7 +137,10 @@ fn decode_average(m: &RawImage) -> Result<GridImage, String> {
 
 /// The flattened record stream of a buffer, complete or cut short.
 fn records(buf: &[u8]) -> Result<ChunkFlattener<'_>, mcap::McapError> {
-    ChunkFlattener::new_with_options(buf, Options::IgnoreEndMagic | Options::ValidateChunkCrcs)
+    ChunkFlattener::new_with_options(
+        super::guard::consistent_prefix(buf),
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
 }
 
 /// The log time of a file's first message (for ordering rotated files).

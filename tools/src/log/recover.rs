@@ -38,7 +38,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
         }
     };
     let stream = ChunkFlattener::new_with_options(
-        &buf,
+        super::guard::consistent_prefix(&buf),
         Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
     )
     .map_err(merr(input))?;

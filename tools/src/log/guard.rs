@@ -1,0 +1,208 @@
+//! A pass over an MCAP file's top-level records before the `mcap` crate parses them:
+//! every length-prefixed string, map and byte field must fit inside its record. The
+//! crate reserves a string's declared length before reading it, so a corrupt length (a
+//! flipped bit in a metadata record) would make `irfront-log` ask for gigabytes; found
+//! by the `mcap_log` fuzz target. The file is read as cut short at the first record
+//! that fails, like any other broken record. Chunk contents are covered by their CRC
+//! (read with `ValidateChunkCrcs`).
+
+/// The MCAP magic at the start (and end) of a file.
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// One field of a record body.
+#[derive(Clone, Copy)]
+enum F {
+    /// Fixed-size bytes.
+    Fixed(usize),
+    /// `u32` length + UTF-8.
+    Str,
+    /// `u32` byte length + string→string entries.
+    StrMap,
+    /// `u32` byte length + fixed-size entries.
+    Arr32,
+    /// `u32` length + bytes.
+    Bytes32,
+    /// `u64` length + bytes.
+    Bytes64,
+}
+
+/// The fields of the record types the reader parses (MCAP spec), `None` for types that
+/// hold no length-prefixed field before their raw tail.
+fn layout(op: u8) -> Option<&'static [F]> {
+    use F::*;
+    Some(match op {
+        0x01 => &[Str, Str],                                   // Header
+        0x03 => &[Fixed(2), Str, Str, Bytes32],                // Schema
+        0x04 => &[Fixed(4), Str, Str, StrMap],                 // Channel
+        0x06 => &[Fixed(28), Str, Bytes64],                    // Chunk
+        0x07 => &[Fixed(2), Arr32],                            // MessageIndex
+        0x08 => &[Fixed(32), Arr32, Fixed(8), Str, Fixed(16)], // ChunkIndex
+        0x09 => &[Fixed(16), Str, Str, Bytes64, Fixed(4)],     // Attachment
+        0x0A => &[Fixed(40), Str, Str],                        // AttachmentIndex
+        0x0B => &[Fixed(42), Arr32],                           // Statistics
+        0x0C => &[Str, StrMap],                                // Metadata
+        0x0D => &[Fixed(16), Str],                             // MetadataIndex
+        _ => return None,
+    })
+}
+
+fn u32_at(b: &[u8], at: usize) -> Option<usize> {
+    let s = b.get(at..at.checked_add(4)?)?;
+    Some(u32::from_le_bytes([s[0], s[1], s[2], s[3]]) as usize)
+}
+
+fn u64_at(b: &[u8], at: usize) -> Option<usize> {
+    let s = b.get(at..at.checked_add(8)?)?;
+    usize::try_from(u64::from_le_bytes(s.try_into().ok()?)).ok()
+}
+
+/// Skips one `u32`-prefixed string at `at` inside `b`; the offset after it.
+fn string(b: &[u8], at: usize) -> Option<usize> {
+    let n = u32_at(b, at)?;
+    let end = at.checked_add(4)?.checked_add(n)?;
+    (end <= b.len()).then_some(end)
+}
+
+/// True if every length-prefixed field of a record body of type `op` fits in `body`.
+fn body_fits(op: u8, body: &[u8]) -> bool {
+    let Some(fields) = layout(op) else {
+        return true;
+    };
+    let mut at = 0usize;
+    for f in fields {
+        let next = match *f {
+            F::Fixed(n) => at.checked_add(n).filter(|&e| e <= body.len()),
+            F::Str => string(body, at),
+            F::Bytes32 => u32_at(body, at)
+                .and_then(|n| at.checked_add(4)?.checked_add(n))
+                .filter(|&e| e <= body.len()),
+            F::Bytes64 => u64_at(body, at)
+                .and_then(|n| at.checked_add(8)?.checked_add(n))
+                .filter(|&e| e <= body.len()),
+            F::Arr32 => u32_at(body, at)
+                .and_then(|n| at.checked_add(4)?.checked_add(n))
+                .filter(|&e| e <= body.len()),
+            F::StrMap => u32_at(body, at).and_then(|n| {
+                let start = at.checked_add(4)?;
+                let end = start.checked_add(n)?;
+                let map = body.get(..end)?;
+                let mut p = start;
+                while p < end {
+                    p = string(map, string(map, p)?)?;
+                }
+                Some(end)
+            }),
+        };
+        match next {
+            Some(n) => at = n,
+            None => return false,
+        }
+    }
+    true
+}
+
+/// The prefix of `buf` whose top-level records all have consistent field lengths: the
+/// whole buffer, or up to the first record that does not (or its cut-off start).
+pub fn consistent_prefix(buf: &[u8]) -> &[u8] {
+    if !buf.starts_with(MAGIC) {
+        return buf; // not an MCAP: the reader says so
+    }
+    let mut at = MAGIC.len();
+    loop {
+        let Some(&op) = buf.get(at) else {
+            return buf;
+        };
+        let Some(len) = u64_at(buf, at + 1) else {
+            return buf; // a cut header: the reader stops there
+        };
+        let Some(end) = (at + 9).checked_add(len).filter(|&e| e <= buf.len()) else {
+            return buf; // a cut record (or the end magic): the reader stops there
+        };
+        if !body_fits(op, &buf[at + 9..end]) {
+            return &buf[..at];
+        }
+        at = end;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(op: u8, body: &[u8]) -> Vec<u8> {
+        let mut r = vec![op];
+        r.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        r.extend_from_slice(body);
+        r
+    }
+
+    fn s(text: &str) -> Vec<u8> {
+        let mut v = (text.len() as u32).to_le_bytes().to_vec();
+        v.extend_from_slice(text.as_bytes());
+        v
+    }
+
+    fn metadata(name: &str, k: &str, v: &str) -> Vec<u8> {
+        let entries = [s(k), s(v)].concat();
+        let mut body = s(name);
+        body.extend_from_slice(&(entries.len() as u32).to_le_bytes());
+        body.extend_from_slice(&entries);
+        record(0x0C, &body)
+    }
+
+    #[test]
+    fn a_sound_file_is_kept_whole() {
+        let mut f = MAGIC.to_vec();
+        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        f.extend(metadata("irfront.rig", "rig.toml", "[camera]"));
+        assert_eq!(consistent_prefix(&f).len(), f.len());
+    }
+
+    /// The fuzz target's finding: a metadata string declaring 1.8 GB in a 13 KB file.
+    #[test]
+    fn a_string_longer_than_its_record_cuts_the_file_there() {
+        let mut f = MAGIC.to_vec();
+        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let good = f.len();
+        let mut bad = metadata("irfront.rig", "rig.toml", "[camera]");
+        // The map's first key length → 0x6FFF_FFFF.
+        let key_len_at = 9 + 4 + "irfront.rig".len() + 4;
+        bad[key_len_at..key_len_at + 4].copy_from_slice(&0x6FFF_FFFFu32.to_le_bytes());
+        f.extend(bad);
+        f.extend(metadata("later", "k", "v"));
+        assert_eq!(consistent_prefix(&f).len(), good);
+    }
+
+    /// Real logs (the fuzz seeds: a demo flight, whole and cut) are kept whole, summary
+    /// section (statistics, indexes) included.
+    #[test]
+    fn real_logs_are_kept_whole() {
+        for name in ["demo.mcap", "demo-cut.mcap"] {
+            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../fuzz/seeds/mcap_log")
+                .join(name);
+            let f = std::fs::read(&p).unwrap();
+            assert_eq!(consistent_prefix(&f).len(), f.len(), "{name}");
+        }
+    }
+
+    /// The fuzz target's input itself: read as cut before the broken record.
+    #[test]
+    fn the_fuzz_input_is_cut_before_its_broken_record() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/mcap-oom-metadata-string.mcap");
+        let f = std::fs::read(&p).unwrap();
+        let kept = consistent_prefix(&f).len();
+        assert!(kept < f.len(), "{kept} of {}", f.len());
+    }
+
+    #[test]
+    fn cut_records_and_other_bytes_are_left_to_the_reader() {
+        let mut f = MAGIC.to_vec();
+        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let n = f.len();
+        f.extend_from_slice(&[0x0C, 0xFF, 0xFF]);
+        assert_eq!(consistent_prefix(&f).len(), n + 3);
+        assert_eq!(consistent_prefix(b"not an mcap").len(), 11);
+    }
+}
