@@ -3,8 +3,16 @@
 //! crate reserves a string's declared length before reading it, so a corrupt length (a
 //! flipped bit in a metadata record) would make `irfront-log` ask for gigabytes; found
 //! by the `mcap_log` fuzz target. The file is read as cut short at the first record
-//! that fails, like any other broken record. Chunk contents are covered by their CRC
-//! (read with `ValidateChunkCrcs`).
+//! that fails, like any other broken record; so is a chunk declaring more than
+//! [`MAX_CHUNK_UNCOMPRESSED`] bytes uncompressed. Chunk contents are covered by their
+//! CRC (read with `ValidateChunkCrcs`).
+
+/// The largest uncompressed chunk read (1 GiB). irfront closes a chunk at least once
+/// per burst; its largest records are a burst's images (a 4× super-resolved average of
+/// a 1649 × 813 grid is 86 MB). The `mcap` crate zero-fills a chunk's declared
+/// uncompressed size before decompressing into it, so a corrupt size field would ask
+/// for exabytes (the fuzz target's second finding).
+pub const MAX_CHUNK_UNCOMPRESSED: usize = 1 << 30;
 
 /// The MCAP magic at the start (and end) of a file.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -68,6 +76,9 @@ fn body_fits(op: u8, body: &[u8]) -> bool {
     let Some(fields) = layout(op) else {
         return true;
     };
+    if op == 0x06 && u64_at(body, 16).is_none_or(|n| n > MAX_CHUNK_UNCOMPRESSED) {
+        return false;
+    }
     let mut at = 0usize;
     for f in fields {
         let next = match *f {
@@ -186,14 +197,34 @@ mod tests {
         }
     }
 
-    /// The fuzz target's input itself: read as cut before the broken record.
+    /// The fuzz target's inputs themselves: read as cut before the broken record.
+    /// (`mcap-huge-chunk.mcap`, its second finding, is not caught here: the bad length
+    /// is an inner record's, inside a chunk; docs/reliability.md.)
     #[test]
-    fn the_fuzz_input_is_cut_before_its_broken_record() {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/mcap-oom-metadata-string.mcap");
-        let f = std::fs::read(&p).unwrap();
-        let kept = consistent_prefix(&f).len();
-        assert!(kept < f.len(), "{kept} of {}", f.len());
+    fn the_fuzz_inputs_are_cut_before_their_broken_record() {
+        for name in ["mcap-oom-metadata-string.mcap"] {
+            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/fixtures")
+                .join(name);
+            let f = std::fs::read(&p).unwrap();
+            let kept = consistent_prefix(&f).len();
+            assert!(kept < f.len(), "{name}: {kept} of {}", f.len());
+        }
+    }
+
+    #[test]
+    fn a_chunk_declaring_more_than_a_gigabyte_cuts_the_file_there() {
+        let mut f = MAGIC.to_vec();
+        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let good = f.len();
+        let mut body = vec![0u8; 16];
+        body.extend_from_slice(&0x7265_6765_746e_692bu64.to_le_bytes());
+        body.extend_from_slice(&[0; 4]);
+        body.extend(s("zstd"));
+        body.extend_from_slice(&3u64.to_le_bytes());
+        body.extend_from_slice(&[1, 2, 3]);
+        f.extend(record(0x06, &body));
+        assert_eq!(consistent_prefix(&f).len(), good);
     }
 
     #[test]
