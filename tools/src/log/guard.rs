@@ -202,14 +202,13 @@ mod tests {
     /// is an inner record's, inside a chunk; docs/reliability.md.)
     #[test]
     fn the_fuzz_inputs_are_cut_before_their_broken_record() {
-        for name in ["mcap-oom-metadata-string.mcap"] {
-            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("tests/fixtures")
-                .join(name);
-            let f = std::fs::read(&p).unwrap();
-            let kept = consistent_prefix(&f).len();
-            assert!(kept < f.len(), "{name}: {kept} of {}", f.len());
-        }
+        let name = "mcap-oom-metadata-string.mcap";
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures")
+            .join(name);
+        let f = std::fs::read(&p).unwrap();
+        let kept = consistent_prefix(&f).len();
+        assert!(kept < f.len(), "{name}: {kept} of {}", f.len());
     }
 
     #[test]
