@@ -568,9 +568,9 @@ mod tests {
         worst
     }
 
-    #[test]
-    fn flight_map_matches_exact_projection() {
-        let cam = CameraModel {
+    /// The flight rig's 1024² camera with mild distortion (the map tests' camera).
+    fn flight_camera() -> CameraModel {
+        CameraModel {
             fx: 2800.0,
             fy: 2800.0,
             cx: 511.5,
@@ -578,7 +578,12 @@ mod tests {
             dist: [-0.05, 0.01, 0.0005, -0.0003, 0.0, 0.0, 0.0, 0.0],
             width: 1024,
             height: 1024,
-        };
+        }
+    }
+
+    #[test]
+    fn flight_map_matches_exact_projection() {
+        let cam = flight_camera();
         let base = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
         let r = nalgebra::Rotation3::from_euler_angles(0.02, -0.03, 0.05).into_inner() * base;
         let t = Vector3::new(0.0, 0.0, 2800.0) - r * Vector3::new(617.0, 0.0, 0.0);
@@ -743,15 +748,7 @@ mod tests {
     #[test]
     fn interpolated_map_is_within_tolerance_of_exact() {
         let tol = 0.01;
-        let flight = CameraModel {
-            fx: 2800.0,
-            fy: 2800.0,
-            cx: 511.5,
-            cy: 511.5,
-            dist: [-0.05, 0.01, 0.0005, -0.0003, 0.0, 0.0, 0.0, 0.0],
-            width: 1024,
-            height: 1024,
-        };
+        let flight = flight_camera();
         let base = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
         let grid = Grid::from(&GridSpec {
             x_min_mm: 205.0,
