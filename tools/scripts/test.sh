@@ -7,6 +7,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bash tools/scripts/setup.sh
+# Disk before each stage, so a run that fills the disk says where.
+disk() { echo "   (disk: $(df -h --output=avail . | tail -1 | tr -d ' ') free; target $(du -sh target 2>/dev/null | cut -f1))"; }
 
 echo "== fmt"
 cargo fmt --all --check
@@ -29,16 +31,19 @@ if echo "$tree" | grep -E "^(irfront-sim|irfront-tools|irfront-testkit|ratatui|p
 fi
 cargo build -q -p irfront --no-default-features
 echo "== tests"
+disk
 cargo test --workspace
 
 if [ "${IRFRONT_ARAVIS:-0}" = 1 ]; then
   echo "== aravis back-end against the fake GigE Vision camera (private network namespace): stream, camera loss"
+  disk
   cargo test -p irfront --features aravis --test aravis_fake
 fi
 
 if [ "${IRFRONT_FUZZ:-0}" = 1 ]; then
   if cargo +nightly --version >/dev/null 2>&1; then
     echo "== fuzz (bounded run of every target)"
+    disk
     FUZZ_SECONDS="${FUZZ_SECONDS:-10}" bash tools/scripts/fuzz.sh
   else
     echo "== fuzz: skipped (no nightly toolchain on this machine)"
@@ -47,6 +52,8 @@ fi
 
 if [ "${IRFRONT_AARCH64:-0}" = 1 ]; then
   echo "== aarch64 cross build, tests under qemu"
+  disk
   bash tools/scripts/aarch64.sh
 fi
+disk
 echo "== all tests passed"
