@@ -4,23 +4,8 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-use irfront_sim::SimOptions;
-
-/// Two bursts of three 96 px frames.
-fn bundle(dir: &Path) -> PathBuf {
-    let b = dir.join("bundle");
-    let opts = SimOptions {
-        bursts: 2,
-        frames_per_burst: 3,
-        sensor_px: Some(96),
-        ..SimOptions::default()
-    };
-    irfront_sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
-    b
-}
 
 /// Replays `b`; returns stderr lines and the summary CSV's rows (header dropped).
 fn replay(dir: &Path, b: &Path) -> (Vec<String>, Vec<String>) {
@@ -51,7 +36,7 @@ fn replay(dir: &Path, b: &Path) -> (Vec<String>, Vec<String>) {
 #[test]
 fn a_missing_frame_file_is_skipped_and_named() {
     let dir = common::scratch("bad-frame-missing");
-    let b = bundle(&dir);
+    let b = common::small_bundle(&dir);
     let rows = irfront_bundle::read_frames_csv(&b.join("frames.csv")).unwrap();
     std::fs::remove_file(b.join(&rows[2].file)).unwrap();
     let (stderr, summary) = replay(&dir, &b);
@@ -92,7 +77,7 @@ fn a_missing_frame_file_is_skipped_and_named() {
 #[test]
 fn an_unreadable_frame_file_is_skipped_and_named() {
     let dir = common::scratch("bad-frame-unreadable");
-    let b = bundle(&dir);
+    let b = common::small_bundle(&dir);
     let rows = irfront_bundle::read_frames_csv(&b.join("frames.csv")).unwrap();
     // A directory where the frame should be: it opens, but cannot be read (as root,
     // permissions would not stop the read).
@@ -116,7 +101,7 @@ fn an_unreadable_frame_file_is_skipped_and_named() {
 #[test]
 fn every_frame_missing_is_still_a_run_not_a_crash() {
     let dir = common::scratch("bad-frame-all");
-    let b = bundle(&dir);
+    let b = common::small_bundle(&dir);
     for r in irfront_bundle::read_frames_csv(&b.join("frames.csv")).unwrap() {
         std::fs::remove_file(b.join(&r.file)).unwrap();
     }

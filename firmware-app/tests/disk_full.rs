@@ -14,8 +14,10 @@
 
 mod common;
 
+use common::{Killed, ground, json_of, pty_pair};
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// A tmpfs mounted for the test; unmounted on drop.
@@ -44,58 +46,6 @@ impl Drop for Tmpfs {
     fn drop(&mut self) {
         let _ = Command::new("umount").arg(&self.0).status();
     }
-}
-
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// `socat` with two linked ptys `dir/air` and `dir/ground`.
-fn pty_pair(dir: &Path) -> (Killed, PathBuf, PathBuf) {
-    let (air, gnd) = (dir.join("air"), dir.join("ground"));
-    let child = Command::new("socat")
-        .arg(format!("pty,raw,echo=0,link={}", air.display()))
-        .arg(format!("pty,raw,echo=0,link={}", gnd.display()))
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("socat starts");
-    let child = Killed(child);
-    let t = Instant::now();
-    while !(air.exists() && gnd.exists()) {
-        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    (child, air, gnd)
-}
-
-/// The pymavlink ground (tests/python/ground_mavlink.py), started and listening.
-fn ground(dev: &Path, args: &[&str]) -> Child {
-    let ready = dev.with_extension("ready");
-    let child = Command::new("python3")
-        .arg(common::python_dir().join("ground_mavlink.py"))
-        .arg(dev)
-        .args(args)
-        .arg("--ready")
-        .arg(&ready)
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let t = Instant::now();
-    while !ready.exists() {
-        assert!(t.elapsed() < Duration::from_secs(20), "ground never ready");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child
-}
-
-fn json_of(out: &Output) -> serde_json::Value {
-    let text = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
 
 /// Every MCAP file in `dir`, oldest first (the names carry a sequence number).
@@ -422,14 +372,7 @@ fn replay_onto_a_full_card_is_a_one_line_error() {
         return;
     }
     let dir = common::scratch("disk-full-replay");
-    let b = dir.join("bundle");
-    let opts = irfront_sim::SimOptions {
-        bursts: 2,
-        frames_per_burst: 3,
-        sensor_px: Some(96),
-        ..irfront_sim::SimOptions::default()
-    };
-    irfront_sim::write::write_bundle("flight", &opts, &b).unwrap();
+    let b = common::small_bundle(&dir);
     let Some(card) = Tmpfs::mount(&dir.join("card"), "1m") else {
         return;
     };

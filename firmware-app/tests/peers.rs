@@ -5,45 +5,14 @@
 
 mod common;
 
+use common::{Killed, ground, json_of, pty_pair, spawn_socat};
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The `[bursts]` table of a burst every 5 frames.
 const FIVE_FRAME_BURSTS: &str = "mode = \"frames\"\nframes_per_burst = 5";
-
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `socat` with two linked ptys at the paths `a` and `b` and waits for both.
-fn spawn_socat(a: &Path, b: &Path) -> Killed {
-    let child = Command::new("socat")
-        .arg(format!("pty,raw,echo=0,link={}", a.display()))
-        .arg(format!("pty,raw,echo=0,link={}", b.display()))
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("socat starts");
-    let child = Killed(child);
-    let t = Instant::now();
-    while !(a.exists() && b.exists()) {
-        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child
-}
-
-/// Starts `socat` with two linked ptys `dir/air` and `dir/ground`.
-fn pty_pair(dir: &Path) -> (Killed, PathBuf, PathBuf) {
-    let air = dir.join("air");
-    let ground = dir.join("ground");
-    (spawn_socat(&air, &ground), air, ground)
-}
 
 /// Writes the rig and `dir/flight.toml` for `irfront run`: the 64×48 pattern source at
 /// `fps`, identity calibration, MCAP files in `dir/mcap` flushed every 0.2 s, MAVLink
@@ -120,35 +89,6 @@ fn only_mcap(dir: &Path) -> PathBuf {
         .collect();
     assert_eq!(files.len(), 1, "{files:?}");
     files.remove(0)
-}
-
-/// Starts the ground script and waits until it listens.
-fn ground(dev: &Path, args: &[&str]) -> Child {
-    let ready = dev.with_extension("ready");
-    let _ = std::fs::remove_file(&ready);
-    let child = Command::new("python3")
-        .arg(common::python_dir().join("ground_mavlink.py"))
-        .arg(dev)
-        .args(args)
-        .arg("--ready")
-        .arg(&ready)
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("python3 starts");
-    let t = Instant::now();
-    while !ready.exists() {
-        assert!(
-            t.elapsed() < Duration::from_secs(20),
-            "ground script never got ready"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child
-}
-
-fn json_of(out: &std::process::Output) -> serde_json::Value {
-    let text = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
 
 #[test]

@@ -6,24 +6,10 @@ mod common;
 
 use std::process::Command;
 
-use irfront_sim::SimOptions;
-
-fn bundle(dir: &std::path::Path) -> std::path::PathBuf {
-    let b = dir.join("bundle");
-    let opts = SimOptions {
-        bursts: 2,
-        frames_per_burst: 3,
-        sensor_px: Some(96),
-        ..SimOptions::default()
-    };
-    irfront_sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
-    b
-}
-
 #[test]
 fn replay_writes_csvs_and_skips_a_corrupt_frame() {
     let dir = common::scratch("replay");
-    let b = bundle(&dir);
+    let b = common::small_bundle(&dir);
     // Corrupt the third frame (row 2 of frames.csv).
     let rows = irfront_bundle::read_frames_csv(&b.join("frames.csv")).unwrap();
     std::fs::write(b.join(&rows[2].file), b"P5\n96 96\n65535\nshort").unwrap();
@@ -113,7 +99,7 @@ fn replay_superres_writes_the_refined_average_to_the_mcap() {
         return;
     }
     let dir = common::scratch("replay-superres");
-    let b = bundle(&dir);
+    let b = common::small_bundle(&dir);
     let m = replay_and_read(&b, &dir.join("run.mcap"), &["--superres", "2"]);
     let raw = m["raw"].as_array().unwrap();
     let of =

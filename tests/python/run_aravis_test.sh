@@ -15,41 +15,9 @@ IRFRONT=${1:-target/debug/irfront}
 MODE=${2:-stream}
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
-cat > "$DIR/rig.toml" <<TOML
-[camera]
-width = 128
-height = 96
-fx = 300.0
-fy = 300.0
-cx = 63.5
-cy = 47.5
-[model]
-chord_mm = 1000.0
-le_x0_mm = 0.0
-le_dxdz = 0.0
-[[fiducial]]
-corners_mm = [[100.0, 0.0, 100.0], [140.0, 0.0, 100.0], [140.0, 0.0, 140.0], [100.0, 0.0, 140.0]]
-[[fiducial]]
-corners_mm = [[100.0, 0.0, -140.0], [140.0, 0.0, -140.0], [140.0, 0.0, -100.0], [100.0, 0.0, -100.0]]
-[[fiducial]]
-corners_mm = [[800.0, 0.0, -20.0], [840.0, 0.0, -20.0], [840.0, 0.0, 20.0], [800.0, 0.0, 20.0]]
-[grid]
-x_min_mm = 200.0
-x_max_mm = 600.0
-z_min_mm = -100.0
-z_max_mm = 100.0
-pitch_mm = 10.0
-TOML
-cat > "$DIR/flight.toml" <<TOML
-rig = "$DIR/rig.toml"
-[source]
-kind = "aravis"
-device_id = "Aravis-Fake-GV01"
-pixel_format = "mono16"
-trigger = "free"
-fps = 20
-[calibration]
-identity = true
+. "$(dirname "$0")/../../tools/scripts/fake_camera.sh"
+fake_camera_rig 128 96 300.0 10.0 > "$DIR/rig.toml"
+{ echo "rig = \"$DIR/rig.toml\""; fake_camera_source 20; cat <<TOML
 [mcap]
 dir = "$DIR/mcap"
 flush_s = 0.2
@@ -60,6 +28,7 @@ frames_per_burst = 10
 kind = "fixed"
 value_c = 10.0
 TOML
+} > "$DIR/flight.toml"
 if [ "$MODE" = stream ]; then
 unshare -n sh -c "
   ip link set lo up

@@ -16,10 +16,7 @@ if [ "${1:-}" = long ]; then MODE=long; shift; fi
 SECS=${FUZZ_SECONDS:-$([ $MODE = long ] && echo 600 || echo 20)}
 TARGETS=("$@")
 if [ ${#TARGETS[@]} -eq 0 ]; then
-  # mcap_log is run by name only (`fuzz.sh mcap_log`): it still finds an unbounded
-  # allocation inside the mcap crate's chunk reader (an inner record's declared length;
-  # docs/reliability.md), so it would fail every bounded run until that is guarded.
-  TARGETS=(pgm tiff rig_toml frames_csv plates_csv mavlink_command flight_toml)
+  TARGETS=(pgm tiff rig_toml frames_csv plates_csv mavlink_command flight_toml mcap_log)
 fi
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked

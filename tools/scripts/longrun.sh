@@ -38,41 +38,9 @@ OUT=$(cd "$OUT" && pwd)
 # A private copy: a rebuild during the run must not swap the binary under it.
 cp "$IRFRONT" "$OUT/irfront"
 
-cat > "$OUT/rig.toml" <<TOML
-[camera]
-width = $W
-height = $H
-fx = 600.0
-fy = 600.0
-cx = $(( W / 2 )).5
-cy = $(( H / 2 )).5
-[model]
-chord_mm = 1000.0
-le_x0_mm = 0.0
-le_dxdz = 0.0
-[[fiducial]]
-corners_mm = [[100.0, 0.0, 100.0], [140.0, 0.0, 100.0], [140.0, 0.0, 140.0], [100.0, 0.0, 140.0]]
-[[fiducial]]
-corners_mm = [[100.0, 0.0, -140.0], [140.0, 0.0, -140.0], [140.0, 0.0, -100.0], [100.0, 0.0, -100.0]]
-[[fiducial]]
-corners_mm = [[800.0, 0.0, -20.0], [840.0, 0.0, -20.0], [840.0, 0.0, 20.0], [800.0, 0.0, 20.0]]
-[grid]
-x_min_mm = 200.0
-x_max_mm = 600.0
-z_min_mm = -100.0
-z_max_mm = 100.0
-pitch_mm = 5.0
-TOML
-cat > "$OUT/flight.toml" <<TOML
-rig = "$OUT/rig.toml"
-[source]
-kind = "aravis"
-device_id = "Aravis-Fake-GV01"
-pixel_format = "mono16"
-trigger = "free"
-fps = $FPS
-[calibration]
-identity = true
+. "$ROOT/tools/scripts/fake_camera.sh"
+fake_camera_rig "$W" "$H" 600.0 5.0 > "$OUT/rig.toml"
+{ echo "rig = \"$OUT/rig.toml\""; fake_camera_source "$FPS"; cat <<TOML
 [mcap]
 dir = "$OUT/mcap"
 rotate_s = 300
@@ -87,6 +55,7 @@ frames_per_burst = $FPB
 kind = "fixed"
 value_c = 10.0
 TOML
+} > "$OUT/flight.toml"
 
 # The ground: reopens the pty whenever it vanishes; rewrites ground.json every 2 s.
 cat > "$OUT/ground.py" <<'PY'

@@ -114,3 +114,85 @@ pub fn read_mcap(path: &Path, truncated: bool) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);
     serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
+
+/// A child process killed (and reaped) when dropped: a failing test leaves no peer
+/// running.
+pub struct Killed(pub std::process::Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `socat` with two linked ptys at the paths `a` and `b` and waits for both.
+pub fn spawn_socat(a: &Path, b: &Path) -> Killed {
+    use std::time::{Duration, Instant};
+    let child = std::process::Command::new("socat")
+        .arg(format!("pty,raw,echo=0,link={}", a.display()))
+        .arg(format!("pty,raw,echo=0,link={}", b.display()))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("socat starts");
+    let child = Killed(child);
+    let t = Instant::now();
+    while !(a.exists() && b.exists()) {
+        assert!(t.elapsed() < Duration::from_secs(5), "socat made no ptys");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
+/// `socat` with two linked ptys `dir/air` and `dir/ground`.
+pub fn pty_pair(dir: &Path) -> (Killed, PathBuf, PathBuf) {
+    let air = dir.join("air");
+    let ground = dir.join("ground");
+    (spawn_socat(&air, &ground), air, ground)
+}
+
+/// The pymavlink ground (tests/python/ground_mavlink.py) on the pty `dev` with `args`,
+/// started and listening (its stdout piped: the JSON it prints at the end).
+pub fn ground(dev: &Path, args: &[&str]) -> std::process::Child {
+    use std::time::{Duration, Instant};
+    let ready = dev.with_extension("ready");
+    let _ = std::fs::remove_file(&ready);
+    let child = std::process::Command::new("python3")
+        .arg(python_dir().join("ground_mavlink.py"))
+        .arg(dev)
+        .args(args)
+        .arg("--ready")
+        .arg(&ready)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("python3 starts");
+    let t = Instant::now();
+    while !ready.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "ground script never got ready"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
+/// A process's stdout as one JSON value (the ground script's report).
+pub fn json_of(out: &std::process::Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+/// A simulated flight bundle in `dir/bundle`: two bursts of three 96 px frames.
+#[cfg(feature = "sim")]
+pub fn small_bundle(dir: &Path) -> PathBuf {
+    let b = dir.join("bundle");
+    let opts = irfront_sim::SimOptions {
+        bursts: 2,
+        frames_per_burst: 3,
+        sensor_px: Some(96),
+        ..irfront_sim::SimOptions::default()
+    };
+    irfront_sim::write::write_bundle("flight", &opts, &b).expect("sim writes a bundle");
+    b
+}

@@ -4,8 +4,19 @@
 //! flipped bit in a metadata record) would make `irfront-log` ask for gigabytes; found
 //! by the `mcap_log` fuzz target. The file is read as cut short at the first record
 //! that fails, like any other broken record; so is a chunk declaring more than
-//! [`MAX_CHUNK_UNCOMPRESSED`] bytes uncompressed. Chunk contents are covered by their
-//! CRC (read with `ValidateChunkCrcs`).
+//! [`MAX_CHUNK_UNCOMPRESSED`] bytes uncompressed.
+//!
+//! Chunk contents are walked too: a chunk's CRC field may be 0 (not checked), and the
+//! crate's chunk reader zero-fills an inner record's declared length before it knows
+//! whether the chunk holds that much (the fuzz target's third finding:
+//! `tests/fixtures/mcap-huge-chunk.mcap`). Each chunk is decompressed as a stream
+//! (none, zstd, lz4), never held whole: every inner record must end inside the chunk's
+//! declared uncompressed size and inside the data the stream really holds, and its own
+//! length-prefixed fields must fit. Memory is the decoder's window plus the largest
+//! schema or channel record; message bodies are skipped, not buffered. The price is one
+//! extra decompression of every chunk (zstd ≈ 1 GB/s), paid once per file read.
+
+use std::io::Read;
 
 /// The largest uncompressed chunk read (1 GiB). irfront closes a chunk at least once
 /// per burst; its largest records are a burst's images (a 4× super-resolved average of
@@ -112,6 +123,69 @@ fn body_fits(op: u8, body: &[u8]) -> bool {
     true
 }
 
+/// True if the records inside a chunk body (already checked by [`body_fits`]) are
+/// consistent: each inner record's length ends inside the declared uncompressed size and
+/// inside the decompressed data, and its fields fit. An unknown compression is left to
+/// the reader (it says so).
+fn chunk_contents_fit(body: &[u8]) -> bool {
+    let (Some(declared), Some(after_name)) = (u64_at(body, 16), string(body, 28)) else {
+        return false;
+    };
+    let name = &body[32..after_name];
+    let Some(n) = u64_at(body, after_name) else {
+        return false;
+    };
+    let Some(records) = after_name
+        .checked_add(8)
+        .and_then(|s| body.get(s..s.checked_add(n)?))
+    else {
+        return false;
+    };
+    let stream: Box<dyn Read + '_> = match name {
+        b"" => Box::new(records),
+        b"zstd" => match zstd::stream::read::Decoder::with_buffer(records) {
+            Ok(d) => Box::new(d),
+            Err(_) => return false,
+        },
+        b"lz4" => match lz4::Decoder::new(records) {
+            Ok(d) => Box::new(d),
+            Err(_) => return false,
+        },
+        _ => return true,
+    };
+    inner_records_fit(stream, declared)
+}
+
+/// Walks `declared` bytes of inner records from `stream` (see [`chunk_contents_fit`]).
+fn inner_records_fit(mut stream: impl Read, declared: usize) -> bool {
+    let mut remaining = declared;
+    let mut body = Vec::new();
+    while remaining > 0 {
+        let mut head = [0u8; 9];
+        if remaining < head.len() || stream.read_exact(&mut head).is_err() {
+            return false;
+        }
+        remaining -= head.len();
+        let op = head[0];
+        let Some(len) = u64_at(&head, 1).filter(|&l| l <= remaining) else {
+            return false;
+        };
+        remaining -= len;
+        let mut part = (&mut stream).take(len as u64);
+        if layout(op).is_some() {
+            // Schema, channel (or a record that does not belong in a chunk): small, and
+            // read_to_end grows only with the bytes really there.
+            body.clear();
+            if part.read_to_end(&mut body).is_err() || body.len() != len || !body_fits(op, &body) {
+                return false;
+            }
+        } else if std::io::copy(&mut part, &mut std::io::sink()).ok() != Some(len as u64) {
+            return false;
+        }
+    }
+    true
+}
+
 /// The prefix of `buf` whose top-level records all have consistent field lengths: the
 /// whole buffer, or up to the first record that does not (or its cut-off start).
 pub fn consistent_prefix(buf: &[u8]) -> &[u8] {
@@ -129,7 +203,8 @@ pub fn consistent_prefix(buf: &[u8]) -> &[u8] {
         let Some(end) = (at + 9).checked_add(len).filter(|&e| e <= buf.len()) else {
             return buf; // a cut record (or the end magic): the reader stops there
         };
-        if !body_fits(op, &buf[at + 9..end]) {
+        let body = &buf[at + 9..end];
+        if !body_fits(op, body) || (op == 0x06 && !chunk_contents_fit(body)) {
             return &buf[..at];
         }
         at = end;
@@ -197,18 +272,103 @@ mod tests {
         }
     }
 
-    /// The fuzz target's inputs themselves: read as cut before the broken record.
-    /// (`mcap-huge-chunk.mcap`, its second finding, is not caught here: the bad length
-    /// is an inner record's, inside a chunk; docs/reliability.md.)
+    /// The fuzz target's inputs themselves: read as cut before the broken record (a
+    /// metadata string too long for its record; an inner record of a CRC-less chunk
+    /// declaring more than the chunk holds).
     #[test]
     fn the_fuzz_inputs_are_cut_before_their_broken_record() {
-        let name = "mcap-oom-metadata-string.mcap";
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures")
-            .join(name);
-        let f = std::fs::read(&p).unwrap();
-        let kept = consistent_prefix(&f).len();
-        assert!(kept < f.len(), "{name}: {kept} of {}", f.len());
+        for name in ["mcap-oom-metadata-string.mcap", "mcap-huge-chunk.mcap"] {
+            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/fixtures")
+                .join(name);
+            let f = std::fs::read(&p).unwrap();
+            let kept = consistent_prefix(&f).len();
+            assert!(kept < f.len(), "{name}: {kept} of {}", f.len());
+        }
+    }
+
+    /// A chunk body: times, declared uncompressed size, CRC 0, compression, records.
+    fn chunk(declared: u64, compression: &str, records: &[u8]) -> Vec<u8> {
+        let mut body = vec![0u8; 16];
+        body.extend_from_slice(&declared.to_le_bytes());
+        body.extend_from_slice(&[0; 4]);
+        body.extend(s(compression));
+        body.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        body.extend_from_slice(records);
+        record(0x06, &body)
+    }
+
+    fn message(data: &[u8]) -> Vec<u8> {
+        let mut body = vec![0u8; 22];
+        body.extend_from_slice(data);
+        record(0x05, &body)
+    }
+
+    #[test]
+    fn inner_records_must_end_inside_their_chunk() {
+        let mut head = MAGIC.to_vec();
+        head.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let good = head.len();
+        let inner = [message(b"abc"), message(b"defg")].concat();
+        // Sound, uncompressed and zstd: kept whole.
+        let zstd = zstd::encode_all(&inner[..], 3).unwrap();
+        for (c, bytes) in [("", inner.clone()), ("zstd", zstd.clone())] {
+            let f = [head.clone(), chunk(inner.len() as u64, c, &bytes)].concat();
+            assert_eq!(consistent_prefix(&f).len(), f.len(), "{c:?}");
+        }
+        // A message declaring ~1 TB inside a 60-byte chunk (the fixture's kind).
+        let mut huge = inner.clone();
+        huge[1..9].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        let f = [head.clone(), chunk(inner.len() as u64, "", &huge)].concat();
+        assert_eq!(consistent_prefix(&f).len(), good);
+        // A chunk declaring more than its stream decompresses to.
+        let f = [head.clone(), chunk(inner.len() as u64 + 100, "zstd", &zstd)].concat();
+        assert_eq!(consistent_prefix(&f).len(), good);
+        // Corrupt compressed bytes.
+        let mut bad = zstd.clone();
+        let mid = bad.len() / 2;
+        bad[mid] ^= 0xFF;
+        bad.truncate(mid + 1);
+        let f = [head.clone(), chunk(inner.len() as u64, "zstd", &bad)].concat();
+        assert_eq!(consistent_prefix(&f).len(), good);
+        // A schema inside a chunk whose name runs past the schema.
+        let schema = record(
+            0x03,
+            &[vec![1, 0], s("x"), s("protobuf"), vec![9, 0, 0, 0]].concat(),
+        );
+        let f = [head, chunk(schema.len() as u64, "", &schema)].concat();
+        assert_eq!(consistent_prefix(&f).len(), good);
+    }
+
+    /// Chunks as the mcap crate writes them with each compression are kept whole.
+    #[test]
+    fn chunks_of_every_compression_are_kept_whole() {
+        for c in [
+            None,
+            Some(mcap::Compression::Zstd),
+            Some(mcap::Compression::Lz4),
+        ] {
+            let mut out = std::io::Cursor::new(Vec::new());
+            let mut w = mcap::WriteOptions::new()
+                .compression(c)
+                .chunk_size(Some(4096))
+                .create(&mut out)
+                .unwrap();
+            let ch = w.add_channel(0, "/t", "raw", &Default::default()).unwrap();
+            for i in 0..200u32 {
+                let header = mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: i,
+                    log_time: u64::from(i),
+                    publish_time: u64::from(i),
+                };
+                w.write_to_known_channel(&header, &[i as u8; 300]).unwrap();
+            }
+            w.finish().unwrap();
+            drop(w);
+            let f = out.into_inner();
+            assert_eq!(consistent_prefix(&f).len(), f.len(), "{c:?}");
+        }
     }
 
     #[test]
