@@ -123,52 +123,84 @@ fn body_fits(op: u8, body: &[u8]) -> bool {
     true
 }
 
-/// True if the records inside a chunk body (already checked by [`body_fits`]) are
-/// consistent: each inner record's length ends inside the declared uncompressed size and
-/// inside the decompressed data, and its fields fit. An unknown compression is left to
-/// the reader (it says so).
-fn chunk_contents_fit(body: &[u8]) -> bool {
-    let (Some(declared), Some(after_name)) = (u64_at(body, 16), string(body, 28)) else {
+/// How a walk of a chunk's inner records ended.
+#[derive(PartialEq)]
+enum Walk {
+    /// Every declared byte read, every record consistent.
+    Whole,
+    /// The data (or the decoder) ended before the declared size: right for a chunk the
+    /// file cuts short, wrong for a whole one.
+    Short,
+    /// An inner record that cannot be: longer than what the chunk declares is left, or
+    /// with fields that do not fit.
+    Broken,
+}
+
+/// True if the records inside a chunk body are consistent: each inner record's length
+/// ends inside the declared uncompressed size and inside the decompressed data, and its
+/// fields fit. `cut`: the file ends inside this chunk, so `body` is only its start (the
+/// reader decompresses what is there); then running out of data is no fault, but an
+/// inner record longer than the chunk declares still is, and so is an uncompressed chunk
+/// declaring another size than its records'. An unknown compression is left to the
+/// reader (it says so).
+fn chunk_contents_fit(body: &[u8], cut: bool) -> bool {
+    let Some(declared) = u64_at(body, 16) else {
+        return cut; // a cut header: the reader stops there
+    };
+    if declared > MAX_CHUNK_UNCOMPRESSED {
         return false;
+    }
+    let Some(after_name) = string(body, 28) else {
+        return cut;
     };
     let name = &body[32..after_name];
     let Some(n) = u64_at(body, after_name) else {
-        return false;
+        return cut;
     };
-    let Some(records) = after_name
-        .checked_add(8)
-        .and_then(|s| body.get(s..s.checked_add(n)?))
-    else {
+    if name.is_empty() && n != declared {
         return false;
+    }
+    let start = after_name + 8;
+    let records = match start.checked_add(n).and_then(|e| body.get(start..e)) {
+        Some(r) => r,
+        None if cut => &body[start..],
+        None => return false,
     };
     let stream: Box<dyn Read + '_> = match name {
         b"" => Box::new(records),
         b"zstd" => match zstd::stream::read::Decoder::with_buffer(records) {
             Ok(d) => Box::new(d),
-            Err(_) => return false,
+            Err(_) => return cut,
         },
         b"lz4" => match lz4::Decoder::new(records) {
             Ok(d) => Box::new(d),
-            Err(_) => return false,
+            Err(_) => return cut,
         },
         _ => return true,
     };
-    inner_records_fit(stream, declared)
+    match walk_inner_records(stream, declared) {
+        Walk::Whole => true,
+        Walk::Short => cut,
+        Walk::Broken => false,
+    }
 }
 
 /// Walks `declared` bytes of inner records from `stream` (see [`chunk_contents_fit`]).
-fn inner_records_fit(mut stream: impl Read, declared: usize) -> bool {
+fn walk_inner_records(mut stream: impl Read, declared: usize) -> Walk {
     let mut remaining = declared;
     let mut body = Vec::new();
     while remaining > 0 {
         let mut head = [0u8; 9];
-        if remaining < head.len() || stream.read_exact(&mut head).is_err() {
-            return false;
+        if remaining < head.len() {
+            return Walk::Broken;
+        }
+        if stream.read_exact(&mut head).is_err() {
+            return Walk::Short;
         }
         remaining -= head.len();
         let op = head[0];
         let Some(len) = u64_at(&head, 1).filter(|&l| l <= remaining) else {
-            return false;
+            return Walk::Broken;
         };
         remaining -= len;
         let mut part = (&mut stream).take(len as u64);
@@ -176,14 +208,17 @@ fn inner_records_fit(mut stream: impl Read, declared: usize) -> bool {
             // Schema, channel (or a record that does not belong in a chunk): small, and
             // read_to_end grows only with the bytes really there.
             body.clear();
-            if part.read_to_end(&mut body).is_err() || body.len() != len || !body_fits(op, &body) {
-                return false;
+            if part.read_to_end(&mut body).is_err() || body.len() != len {
+                return Walk::Short;
+            }
+            if !body_fits(op, &body) {
+                return Walk::Broken;
             }
         } else if std::io::copy(&mut part, &mut std::io::sink()).ok() != Some(len as u64) {
-            return false;
+            return Walk::Short;
         }
     }
-    true
+    Walk::Whole
 }
 
 /// The prefix of `buf` whose top-level records all have consistent field lengths: the
@@ -201,10 +236,13 @@ pub fn consistent_prefix(buf: &[u8]) -> &[u8] {
             return buf; // a cut header: the reader stops there
         };
         let Some(end) = (at + 9).checked_add(len).filter(|&e| e <= buf.len()) else {
-            return buf; // a cut record (or the end magic): the reader stops there
+            // A cut record (or the end magic): the reader stops there, but it decompresses
+            // the start of a cut chunk, sized by the chunk's own header.
+            let cut_chunk_fits = op != 0x06 || chunk_contents_fit(&buf[at + 9..], true);
+            return if cut_chunk_fits { buf } else { &buf[..at] };
         };
         let body = &buf[at + 9..end];
-        if !body_fits(op, body) || (op == 0x06 && !chunk_contents_fit(body)) {
+        if !body_fits(op, body) || (op == 0x06 && !chunk_contents_fit(body, false)) {
             return &buf[..at];
         }
         at = end;
@@ -277,7 +315,11 @@ mod tests {
     /// declaring more than the chunk holds).
     #[test]
     fn the_fuzz_inputs_are_cut_before_their_broken_record() {
-        for name in ["mcap-oom-metadata-string.mcap", "mcap-huge-chunk.mcap"] {
+        for name in [
+            "mcap-oom-metadata-string.mcap",
+            "mcap-huge-chunk.mcap",
+            "mcap-cut-chunk-size.mcap",
+        ] {
             let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("tests/fixtures")
                 .join(name);
@@ -338,6 +380,38 @@ mod tests {
         );
         let f = [head, chunk(schema.len() as u64, "", &schema)].concat();
         assert_eq!(consistent_prefix(&f).len(), good);
+    }
+
+    /// A chunk the file cuts short is decompressed as far as it goes: its header must
+    /// still be sane (the fuzz target's fourth finding: a cut chunk declaring 8 EB
+    /// uncompressed), and so must the inner records that are there.
+    #[test]
+    fn a_cut_chunk_is_checked_as_far_as_it_goes() {
+        let mut head = MAGIC.to_vec();
+        head.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let good = head.len();
+        let inner = [message(b"abc"), message(b"defg")].concat();
+        let zstd = zstd::encode_all(&inner[..], 3).unwrap();
+        // Cut inside its records: kept (the reader reads what is there).
+        for (c, bytes) in [("", inner.clone()), ("zstd", zstd.clone())] {
+            let mut f = [head.clone(), chunk(inner.len() as u64, c, &bytes)].concat();
+            f.truncate(f.len() - 5);
+            assert_eq!(consistent_prefix(&f).len(), f.len(), "{c:?}");
+        }
+        // Cut, declaring 8 EB uncompressed.
+        let mut f = [head.clone(), chunk(0x7373 << 48, "zstd", &zstd)].concat();
+        f.truncate(f.len() - 5);
+        assert_eq!(consistent_prefix(&f).len(), good);
+        // Cut, an inner record longer than the chunk.
+        let mut huge = inner.clone();
+        huge[1..9].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        let mut f = [head.clone(), chunk(inner.len() as u64, "", &huge)].concat();
+        f.truncate(f.len() - 5);
+        assert_eq!(consistent_prefix(&f).len(), good);
+        // Cut in the chunk's own header: left to the reader.
+        let mut f = [head, chunk(inner.len() as u64, "", &inner)].concat();
+        f.truncate(good + 9 + 10);
+        assert_eq!(consistent_prefix(&f).len(), f.len());
     }
 
     /// Chunks as the mcap crate writes them with each compression are kept whole.
