@@ -64,11 +64,12 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil
 dev, out = sys.argv[1], sys.argv[2]
 seen = {"heartbeats": 0, "xtr_xc": 0, "xtr_unc": 0, "statustext": [], "reopens": 0,
-        "max_hb_gap_s": 0.0, "hb_gaps_over_3s": 0, "bursts_distinct": 0, "bursts_late": 0}
+        "max_hb_gap_s": 0.0, "hb_gaps_over_3s": 0, "bursts_distinct": 0, "bursts_late": 0,
+        "watchdog_reopens": 0}
 # Burst ids seen (XTR_BURST), and the highest so far: an id below it arrived late (sent
 # from irfront's backlog after a link outage).
 ids, top = set(), -1
-last_hb, last_dump, m = None, 0.0, None
+last_hb, last_dump, m, last_rx = None, 0.0, None, None
 while True:
     now = time.time()
     if now - last_dump > 2:
@@ -96,7 +97,18 @@ while True:
         time.sleep(0.5)
         continue
     if msg is None:
+        # A ground station's watchdog: irfront beats at 1 Hz, so 3 s of silence means
+        # this end holds a dead pty (socat SIGKILLed leaves its link pointing at a pty
+        # that may be reused) while the air side is back: reopen.
+        if last_rx is not None and time.time() - last_rx > 3:
+            try:
+                m.close()
+            except Exception:
+                pass
+            m, last_rx = None, None
+            seen["watchdog_reopens"] += 1
         continue
+    last_rx = time.time()
     t = msg.get_type()
     if t == "HEARTBEAT" and msg.get_srcComponent() == 100:
         seen["heartbeats"] += 1
