@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use crate::bad_pixels::classify;
 pub use crate::error::CalibError;
 use crate::planck_fit::fit_planck;
-use crate::plate_stats::{median, temporal_stats};
+use crate::plate_stats::{TemporalStats, median, temporal_stats};
 
 /// Kelvin at 0 °C.
 const ZERO_C_K: f64 = 273.15;
@@ -29,6 +29,19 @@ pub struct PlateStack {
     pub temp_c: f64,
     /// Raw frames of the plate.
     pub frames: Vec<Image<u16>>,
+}
+
+/// One plate reduced to its per-pixel temporal statistics (e.g. by
+/// [`crate::plate_stats::TemporalAccumulator`] while its frames are read one at a
+/// time): what [`fit_moments`] needs of it.
+#[derive(Debug, Clone)]
+pub struct PlateMoments {
+    /// Plate temperature, °C.
+    pub temp_c: f64,
+    /// Frames the statistics were taken over.
+    pub frames: usize,
+    /// Per-pixel temporal mean and variance.
+    pub stats: TemporalStats,
 }
 
 fn check_input(plates: &[PlateStack]) -> Result<(usize, usize), CalibError> {
@@ -88,6 +101,56 @@ pub fn fit_rendered(
 /// Fits gain/offset, the bad-pixel map and the counts → temperature curve.
 pub fn fit(plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> {
     let (w, h) = check_input(plates)?;
+    let moments = plates
+        .iter()
+        .map(|p| PlateMoments {
+            temp_c: p.temp_c,
+            frames: p.frames.len(),
+            stats: temporal_stats(&p.frames),
+        })
+        .collect();
+    fit_moments(w, h, moments)
+}
+
+/// [`fit`] on plates already reduced to their temporal statistics (`width × height`
+/// each): the same checks and the same result as [`fit`] on the frames, without the
+/// frames (at the rig's sizes 30 frames of 2 MiB fewer held at once; docs/memory.md).
+/// Residuals come back in the order of `plates`.
+pub fn fit_moments(
+    width: usize,
+    height: usize,
+    plates: Vec<PlateMoments>,
+) -> Result<RadiometricCalibration, CalibError> {
+    let (w, h) = (width, height);
+    if plates.len() < 3 {
+        return Err(CalibError::NotEnoughData {
+            need: "at least 3 plates",
+            got: format!("{} plates", plates.len()),
+        });
+    }
+    for p in &plates {
+        if p.frames < 2 {
+            return Err(CalibError::NotEnoughData {
+                need: "at least 2 frames per plate",
+                got: format!("{} at {} °C", p.frames, p.temp_c),
+            });
+        }
+        if !p.temp_c.is_finite() {
+            return Err(CalibError::NotEnoughData {
+                need: "finite plate temperatures",
+                got: format!("{}", p.temp_c),
+            });
+        }
+        if p.stats.mean.len() != w * h || p.stats.var.len() != w * h {
+            return Err(CalibError::SizeMismatch {
+                what: format!("plate statistics at {} °C", p.temp_c),
+                expected_w: w * h,
+                expected_h: 1,
+                got_w: p.stats.mean.len().min(p.stats.var.len()),
+                got_h: 1,
+            });
+        }
+    }
     let mut order: Vec<usize> = (0..plates.len()).collect();
     order.sort_by(|&a, &b| plates[a].temp_c.total_cmp(&plates[b].temp_c));
     let (tc, tw) = (
@@ -100,10 +163,10 @@ pub fn fit(plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> 
             got: format!("{tc} °C and {tw} °C"),
         });
     }
-    let stats: Vec<_> = order
-        .iter()
-        .map(|&i| temporal_stats(&plates[i].frames))
-        .collect();
+    let temps: Vec<f64> = plates.iter().map(|p| p.temp_c).collect();
+    // The statistics coldest first (moved, not copied).
+    let mut slots: Vec<Option<TemporalStats>> = plates.into_iter().map(|p| Some(p.stats)).collect();
+    let stats: Vec<TemporalStats> = order.iter().filter_map(|&i| slots[i].take()).collect();
     let bad = classify(&stats);
     let (cold, warm) = (&stats[0], &stats[stats.len() - 1]);
     let n = w * h;
@@ -136,7 +199,7 @@ pub fn fit(plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> 
         .iter()
         .map(|p| good.par_iter().map(|&i| corrected(p, i)).sum::<f64>() / good.len() as f64)
         .collect();
-    let t_k: Vec<f64> = order.iter().map(|&i| plates[i].temp_c + ZERO_C_K).collect();
+    let t_k: Vec<f64> = order.iter().map(|&i| temps[i] + ZERO_C_K).collect();
     let curve = fit_planck(&t_k, &s)?;
     let sorted_residual: Vec<f64> = stats
         .iter()
@@ -150,7 +213,7 @@ pub fn fit(plates: &[PlateStack]) -> Result<RadiometricCalibration, CalibError> 
         })
         .collect();
     // Residuals in the caller's plate order.
-    let mut plate_residual_k = vec![0.0; plates.len()];
+    let mut plate_residual_k = vec![0.0; temps.len()];
     for (k, &i) in order.iter().enumerate() {
         plate_residual_k[i] = sorted_residual[k];
     }

@@ -238,6 +238,13 @@ impl Pipeline {
         self.fiducials.counts()
     }
 
+    /// Frames whose front detection's coarse pass failed (the fine pass then decided
+    /// them alone), cumulative since the pipeline was built
+    /// ([`FrontDetector::coarse_failures`]).
+    pub fn front_coarse_failures(&self) -> u64 {
+        self.front_detector.coarse_failures()
+    }
+
     /// The sensor-sized temperature image of the last frame, °C.
     pub fn temperature(&self) -> &Image<f32> {
         &self.temp

@@ -70,6 +70,12 @@ pub struct Stats {
     /// [`irfront_core::faults::BurstFaults`] and records of another size); each burst
     /// with any also writes one warning log line.
     pub burst_faults: AtomicU64,
+    /// Frames whose front detection's coarse pass failed, so the fine pass decided the
+    /// frame alone (the pipeline's own total, [`Pipeline::front_coarse_failures`]:
+    /// stored, not added).
+    ///
+    /// [`Pipeline::front_coarse_failures`]: irfront_core::pipeline::Pipeline::front_coarse_failures
+    pub front_coarse_failures: AtomicU64,
 }
 
 impl Stats {
@@ -94,6 +100,11 @@ impl Stats {
         self.fiducials_tracked.store(c.tracked, Ordering::Relaxed);
         self.fiducials_full.store(c.full, Ordering::Relaxed);
         self.fiducials_fallback.store(c.fallback, Ordering::Relaxed);
+    }
+
+    /// Takes the pipeline's cumulative count of failed coarse front passes (stored).
+    pub fn set_front_coarse_failures(&self, n: u64) {
+        self.front_coarse_failures.store(n, Ordering::Relaxed);
     }
 
     /// A consistent-enough copy of every counter.
@@ -143,6 +154,7 @@ impl Stats {
             },
             cpu_temp_c: None,
             burst_faults: g(&self.burst_faults),
+            front_coarse_failures: g(&self.front_coarse_failures),
         }
     }
 }
@@ -223,6 +235,8 @@ pub struct Diagnostics {
     pub cpu_temp_c: Option<f64>,
     /// See [`Stats::burst_faults`].
     pub burst_faults: u64,
+    /// See [`Stats::front_coarse_failures`].
+    pub front_coarse_failures: u64,
 }
 
 /// The hottest `/sys/class/thermal/thermal_zone*/temp`, °C (`None` if none is readable).
@@ -261,5 +275,13 @@ mod tests {
             ..StageTimings::default()
         });
         assert_eq!(s.snapshot().mean_stage_ms.pose, 2.0);
+    }
+
+    #[test]
+    fn coarse_failures_are_stored_not_added() {
+        let s = Stats::default();
+        s.set_front_coarse_failures(3);
+        s.set_front_coarse_failures(5);
+        assert_eq!(s.snapshot().front_coarse_failures, 5);
     }
 }

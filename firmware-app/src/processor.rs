@@ -61,6 +61,8 @@ impl Processor {
                 self.stats.add_timings(&out.timings);
                 self.stats
                     .set_fiducial_counts(&self.pipeline.fiducial_counts());
+                self.stats
+                    .set_front_coarse_failures(self.pipeline.front_coarse_failures());
                 Ok(())
             }
             Err(e) => {

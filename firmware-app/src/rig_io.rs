@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use irfront_bundle::Bundle;
-use irfront_calib::radiometric::{PlateStack, fit, fit_rendered};
+use irfront_calib::plate_stats::TemporalAccumulator;
+use irfront_calib::radiometric::{PlateMoments, PlateStack, fit, fit_moments, fit_rendered};
 use irfront_core::radiometry::{BadPixel, PlanckCurve, RadiometricCalibration};
 use irfront_core::{Image, Rig};
 
@@ -33,19 +34,41 @@ pub fn group_plates(frames: Vec<(f64, Image<u16>)>) -> Vec<PlateStack> {
     stacks
 }
 
-/// Fits the calibration from the plates of an opened bundle.
+/// Fits the calibration from the plates of an opened bundle. The frames are read one
+/// at a time into per-plate running sums ([`TemporalAccumulator`]; plates grouped by
+/// temperature in order of first appearance, as [`group_plates`]): one frame is held
+/// at a time instead of all 30 (docs/memory.md); the result is bit for bit the batch
+/// fit's.
 pub fn calibration_from_bundle(b: &Bundle) -> Result<RadiometricCalibration, RuntimeError> {
-    let mut frames = Vec::with_capacity(b.plates.len());
+    // Sized by the rig before anything is allocated (FORMAT.md §6).
+    let size = (b.rig.camera.width, b.rig.camera.height);
+    let path = || b.root.join("calibration/plates.csv");
+    let mut groups: Vec<(f64, Vec<usize>)> = Vec::new();
     for (i, p) in b.plates.iter().enumerate() {
-        // Sized by the rig before anything is allocated (FORMAT.md §6).
-        let size = (b.rig.camera.width, b.rig.camera.height);
-        frames.push((
-            p.temp_c,
-            irfront_bundle::read_frame_sized(&b.plate_path(i), size)?,
-        ));
+        match groups.iter_mut().find(|g| g.0 == p.temp_c) {
+            Some(g) => g.1.push(i),
+            None => groups.push((p.temp_c, vec![i])),
+        }
     }
-    fit(&group_plates(frames)).map_err(|source| RuntimeError::Calibration {
-        path: b.root.join("calibration/plates.csv"),
+    let mut plates = Vec::with_capacity(groups.len());
+    for (temp_c, rows) in groups {
+        let mut acc = TemporalAccumulator::new(size.0, size.1);
+        for i in rows {
+            let frame = irfront_bundle::read_frame_sized(&b.plate_path(i), size)?;
+            acc.add(&frame, &b.plates[i].file)
+                .map_err(|source| RuntimeError::Calibration {
+                    path: path(),
+                    source,
+                })?;
+        }
+        plates.push(PlateMoments {
+            temp_c,
+            frames: acc.frames(),
+            stats: acc.finish(),
+        });
+    }
+    fit_moments(size.0, size.1, plates).map_err(|source| RuntimeError::Calibration {
+        path: path(),
         source,
     })
 }

@@ -21,8 +21,18 @@ pub struct BoxBlur3 {
 }
 
 impl BoxBlur3 {
-    /// A blur approximating a Gaussian of standard deviation `sigma` px.
+    /// A blur approximating a Gaussian of standard deviation `sigma` px, with its own
+    /// intermediate image.
     pub fn new(width: usize, height: usize, sigma: f32) -> Result<Self, CoreError> {
+        let mut b = Self::without_scratch(width, height, sigma)?;
+        b.tmp = Image::new(width, height, 0.0);
+        Ok(b)
+    }
+
+    /// [`Self::new`] without the intermediate image: for a caller that lends a dead
+    /// plane of its own to [`Self::process_using`] ([`Self::process`] then returns
+    /// [`CoreError::SizeMismatch`]).
+    pub fn without_scratch(width: usize, height: usize, sigma: f32) -> Result<Self, CoreError> {
         if !(sigma.is_finite() && sigma > 0.0) {
             return Err(CoreError::InvalidParameter {
                 name: "sigma",
@@ -37,7 +47,7 @@ impl BoxBlur3 {
             .max(1.0) as usize;
         Ok(Self {
             radius: r,
-            tmp: Image::new(width, height, 0.0),
+            tmp: Image::new(0, 0, 0.0),
             colsum: vec![0.0; width * height.div_ceil(BAND_ROWS).max(1)],
         })
     }
@@ -56,15 +66,43 @@ impl BoxBlur3 {
     pub fn process(&mut self, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
         check_same_size("BoxBlur3 src/dst", src, dst)?;
         check_same_size("BoxBlur3 src/scratch", src, &self.tmp)?;
-        for pass in 0..PASSES {
-            if pass == 0 {
-                horizontal(src, &mut self.tmp, self.radius);
-            } else {
-                horizontal(dst, &mut self.tmp, self.radius);
-            }
-            vertical(&self.tmp, dst, &mut self.colsum, self.radius);
-        }
+        passes(src, &mut self.tmp, dst, &mut self.colsum, self.radius);
         Ok(())
+    }
+
+    /// [`Self::process`] through `tmp`, a plane of the image's size that the caller
+    /// lends (overwritten).
+    pub fn process_using(
+        &mut self,
+        src: &Image<f32>,
+        tmp: &mut Image<f32>,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
+        check_same_size("BoxBlur3 src/dst", src, dst)?;
+        check_same_size("BoxBlur3 src/tmp", src, tmp)?;
+        if self.colsum.len() < src.width() * src.height().div_ceil(BAND_ROWS).max(1) {
+            return Err(CoreError::SizeMismatch {
+                what: "BoxBlur3 column sums",
+                expected_w: self.colsum.len(),
+                expected_h: 1,
+                got_w: src.width() * src.height().div_ceil(BAND_ROWS).max(1),
+                got_h: 1,
+            });
+        }
+        passes(src, tmp, dst, &mut self.colsum, self.radius);
+        Ok(())
+    }
+}
+
+/// The [`PASSES`] box passes from `src` into `dst` through `tmp`.
+fn passes(src: &Image<f32>, tmp: &mut Image<f32>, dst: &mut Image<f32>, colsum: &mut [f64], r: usize) {
+    for pass in 0..PASSES {
+        if pass == 0 {
+            horizontal(src, tmp, r);
+        } else {
+            horizontal(dst, tmp, r);
+        }
+        vertical(tmp, dst, colsum, r);
     }
 }
 

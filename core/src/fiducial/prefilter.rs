@@ -4,7 +4,8 @@
 
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
-use crate::kernels::{GaussianBlur, median3, median5, sobel};
+use crate::kernels::dispatch::{Detected, Isa};
+use crate::kernels::{GaussianBlur, median3_with, median5_with, sobel};
 use crate::rig::Polarity;
 
 use rayon::prelude::*;
@@ -30,14 +31,23 @@ pub enum HighPass {
 }
 
 /// Buffers and filters for one image size (the full sensor, or a tracking window).
+///
+/// Five planes of the image's size: the two blurs hold none of their own but borrow
+/// whichever of `a`, `b` is dead at their step (the high-pass's box blur runs through
+/// `b` into `a`; the Gaussian through `a` once the median has read it), two planes
+/// fewer than with their own scratch (docs/memory.md).
 #[derive(Debug, Clone)]
 pub struct Prefilter {
     sign: f32,
     highpass: HighPass,
     median: MedianSize,
+    /// The compiled copy of the median that runs ([`Isa::detect`] unless set).
+    isa: Detected,
     lowpass: BoxBlur3,
     smooth: GaussianBlur,
+    /// The high-passed image (also the Gaussian's intermediate after the median).
     a: Image<f32>,
+    /// The median of `a` (also the box blur's intermediate before it).
     b: Image<f32>,
     /// The filtered image: high-passed, fiducials bright, median and Gaussian smoothed.
     pub filtered: Image<f32>,
@@ -68,14 +78,27 @@ impl Prefilter {
                 Polarity::Dark => -1.0,
             },
             median: cfg.median,
-            lowpass: BoxBlur3::new(lw, lh, cfg.highpass_sigma_px)?,
-            smooth: GaussianBlur::new(width, height, cfg.smooth_sigma_px)?,
+            isa: Isa::detect(),
+            lowpass: BoxBlur3::without_scratch(lw, lh, cfg.highpass_sigma_px)?,
+            smooth: GaussianBlur::without_scratch(width, height, cfg.smooth_sigma_px)?,
             a: img(),
             b: img(),
             filtered: img(),
             gx: img(),
             gy: img(),
         })
+    }
+
+    /// Forces the instruction set of the median (tests, benches); an error if this CPU
+    /// cannot run it.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), CoreError> {
+        self.isa = isa.require()?;
+        Ok(())
+    }
+
+    /// The compiled copy of the median that runs.
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
     }
 
     /// `(width, height)` this filter bank works on.
@@ -100,7 +123,8 @@ impl Prefilter {
         let sign = self.sign;
         match self.highpass {
             HighPass::Blur => {
-                self.lowpass.process(src, &mut self.a)?;
+                // `b` is not needed before the median: the box blur's intermediate.
+                self.lowpass.process_using(src, &mut self.b, &mut self.a)?;
                 let chunk = (src.width() * ROWS_PER_TASK).max(1);
                 self.a
                     .as_mut_slice()
@@ -120,18 +144,22 @@ impl Prefilter {
                 }
             }
         }
-        let smoothed_from = match self.median {
-            MedianSize::None => &self.a,
-            MedianSize::Three => {
-                median3(&self.a, &mut self.b)?;
-                &self.b
+        match self.median {
+            MedianSize::None => {
+                self.smooth
+                    .process_using(&self.a, &mut self.b, &mut self.filtered)?;
             }
-            MedianSize::Five => {
-                median5(&self.a, &mut self.b)?;
-                &self.b
+            MedianSize::Three | MedianSize::Five => {
+                if self.median == MedianSize::Three {
+                    median3_with(self.isa, &self.a, &mut self.b)?;
+                } else {
+                    median5_with(self.isa, &self.a, &mut self.b)?;
+                }
+                // `a` is dead once the median has read it: the Gaussian's intermediate.
+                self.smooth
+                    .process_using(&self.b, &mut self.a, &mut self.filtered)?;
             }
-        };
-        self.smooth.process(smoothed_from, &mut self.filtered)?;
+        }
         sobel(&self.filtered, &mut self.gx, &mut self.gy)?;
         Ok(())
     }

@@ -23,7 +23,8 @@ use std::time::{Duration, Instant};
 use crate::CoreError;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::kernels::{HistEq, median3, median5};
+use crate::kernels::dispatch::{Detected, Isa};
+use crate::kernels::{HistEq, median3_with, median5_with};
 use crate::records::FrontLine;
 use crate::rig::{Rig, ValidRig};
 
@@ -101,15 +102,21 @@ pub struct FrontDetector {
     blur: MaskedBlur,
     dirs: Directions,
     select: Selector,
+    /// The compiled copy of the median that runs ([`Isa::detect`] unless set).
+    isa: Detected,
+    /// The median's output, then the feature image (Sobel projection) of the frame.
     a: Image<f32>,
+    /// The equalised image, then the low-passed one. Two planes serve the chain's four
+    /// steps: each step's input is dead once it has run (docs/memory.md).
     b: Image<f32>,
-    c: Image<f32>,
-    d: Image<f32>,
     valid: Vec<u8>,
     valid_tmp: Vec<u8>,
     holes: Vec<bool>,
     erode_r: usize,
     coarse: Option<Box<Coarse>>,
+    /// Frames whose coarse pass failed (its selection then counts as empty: the fine
+    /// pass decides alone). Cumulative since the detector was built.
+    coarse_failures: u64,
     noise: Vec<f32>,
     fused: Vec<f32>,
     fused_tmp: Vec<f32>,
@@ -227,15 +234,15 @@ impl FrontDetector {
             blur: MaskedBlur::new(w, h, sigma.max(0.3) as f32)?,
             dirs: Directions::for_detection(&rig.detection.angles_deg)?,
             select: Selector::new(h, cfg),
+            isa: Isa::detect(),
             a: Image::new(w, h, 0.0),
             b: Image::new(w, h, 0.0),
-            c: Image::new(w, h, 0.0),
-            d: Image::new(w, h, 0.0),
             valid: vec![0; w * h],
             valid_tmp: vec![0; w * h],
             holes: vec![false; h],
             erode_r,
             coarse: None,
+            coarse_failures: 0,
             noise: vec![0.0; h],
             fused: vec![f32::NAN; h],
             fused_tmp: vec![f32::NAN; h],
@@ -253,6 +260,27 @@ impl FrontDetector {
         self.blur.sigma()
     }
 
+    /// The compiled copy of the median that runs.
+    pub fn isa(&self) -> Isa {
+        self.isa.isa()
+    }
+
+    /// Forces the instruction set of the median (tests, benches; the coarse pass's
+    /// too); an error if this CPU cannot run it.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), CoreError> {
+        self.isa = isa.require()?;
+        if let Some(c) = self.coarse.as_deref_mut() {
+            c.det.isa = self.isa;
+        }
+        Ok(())
+    }
+
+    /// Frames whose coarse pass returned an error since the detector was built (the
+    /// fine pass then decided those frames alone; [`super::coarse`]).
+    pub fn coarse_failures(&self) -> u64 {
+        self.coarse_failures
+    }
+
     /// The feature image of the last [`Self::detect`] (per mm; 0 = none).
     pub fn feature(&self) -> &Image<f32> {
         &self.a
@@ -263,7 +291,7 @@ impl FrontDetector {
         self.heq.scratch_bytes()
             + self.blur.scratch_bytes()
             + self.select.scratch_bytes()
-            + 4 * self.a.bytes()
+            + 2 * self.a.bytes()
             + self.valid.capacity()
             + self.valid_tmp.capacity()
             + self.holes.capacity()
@@ -326,9 +354,9 @@ impl FrontDetector {
         self.heq.process_fill(grid_img, &mut self.b, 0.5)?;
         let t1 = Instant::now();
         if self.wide_median {
-            median5(&self.b, &mut self.c)?;
+            median5_with(self.isa, &self.b, &mut self.a)?;
         } else {
-            median3(&self.b, &mut self.c)?;
+            median3_with(self.isa, &self.b, &mut self.a)?;
         }
         let t2 = Instant::now();
         // Validity erosion and per-row hole flags (the low-pass reads the flags).
@@ -340,11 +368,13 @@ impl FrontDetector {
             &mut self.holes,
         );
         let t2e = Instant::now();
+        // The equalised image in `b` is dead: the low-pass overwrites it (every pixel).
         self.blur
-            .process_filled(&self.c, grid_img, &self.holes, &mut self.d)?;
+            .process_filled(&self.a, grid_img, &self.holes, &mut self.b)?;
         let t3 = Instant::now();
+        // The median in `a` is dead: the projection overwrites it (every pixel).
         sobel_project(
-            &self.d,
+            &self.b,
             &self.valid,
             &self.dirs,
             self.grid.pitch,
@@ -393,6 +423,7 @@ impl FrontDetector {
         decimate2(grid_img, &mut c.img);
         // The coarse detector's own chain and selection (its `fused` unused).
         if c.det.chain(&c.img).is_err() {
+            self.coarse_failures += 1;
             c.det.select.clear();
         }
         row_means(&c.det.a, &mut c.noise);

@@ -33,10 +33,11 @@ pub struct MaskedBlur {
 }
 
 impl MaskedBlur {
-    /// For `width × height` images, σ in pixels.
+    /// For `width × height` images, σ in pixels. Holds no scratch image for σ ≤
+    /// [`DIRECT_MAX_SIGMA`] (the one-pass path needs none; [`GaussianBlur::masked_only`]).
     pub fn new(width: usize, height: usize, sigma: f32) -> Result<Self, CoreError> {
         Ok(Self {
-            blur: GaussianBlur::new(width, height, sigma)?,
+            blur: GaussianBlur::masked_only(width, height, sigma)?,
         })
     }
 

@@ -25,7 +25,7 @@ use super::gaussian_fir::{FIR_MAX_SIGMA, fir_horizontal, fir_masked, fir_vertica
 use super::gaussian_reference::{gaussian_kernel, gaussian_reference};
 use super::recursive::RecursiveGaussian;
 use crate::CoreError;
-use crate::image::{Image, check_same_size};
+use crate::image::Image;
 
 /// Below this normalised-convolution weight the masked blur gives NaN: the pixel has
 /// (almost) no valid neighbours within ~3σ.
@@ -53,8 +53,35 @@ pub struct GaussianBlur {
 }
 
 impl GaussianBlur {
-    /// A blur of standard deviation `sigma` (pixels) for `width × height` images.
+    /// A blur of standard deviation `sigma` (pixels) for `width × height` images, with
+    /// its own scratch: the intermediate image, and for σ > [`FIR_MAX_SIGMA`] the
+    /// masked variant's weights (the small-σ masked path needs none).
     pub fn new(width: usize, height: usize, sigma: f32) -> Result<Self, CoreError> {
+        let mut g = Self::without_scratch(width, height, sigma)?;
+        g.tmp = Image::new(width, height, 0.0);
+        if sigma > FIR_MAX_SIGMA {
+            g.mask = Image::new(width, height, 0.0);
+        }
+        Ok(g)
+    }
+
+    /// A blur for the masked variants only ([`Self::process_masked`],
+    /// [`Self::process_masked_by`]): for σ ≤ [`FIR_MAX_SIGMA`] they run the one-pass
+    /// [`fir_masked`] and need no scratch image, so none is allocated (two planes
+    /// fewer; docs/memory.md); above it, as [`Self::new`]. The plain blurs of such a
+    /// blur at small σ return [`CoreError::SizeMismatch`] (no scratch).
+    pub fn masked_only(width: usize, height: usize, sigma: f32) -> Result<Self, CoreError> {
+        if sigma > FIR_MAX_SIGMA {
+            Self::new(width, height, sigma)
+        } else {
+            Self::without_scratch(width, height, sigma)
+        }
+    }
+
+    /// A blur without scratch images, for callers that lend a dead plane of their own
+    /// ([`Self::process_using`]); the methods that need the blur's own scratch return
+    /// [`CoreError::SizeMismatch`], except the small-σ masked path.
+    pub fn without_scratch(width: usize, height: usize, sigma: f32) -> Result<Self, CoreError> {
         if !(sigma.is_finite() && sigma > 0.0) {
             return Err(CoreError::InvalidParameter {
                 name: "sigma",
@@ -68,8 +95,8 @@ impl GaussianBlur {
             height,
             rec: RecursiveGaussian::new(sigma as f64),
             kernel: gaussian_kernel(sigma),
-            tmp: Image::new(width, height, 0.0),
-            mask: Image::new(width, height, 0.0),
+            tmp: Image::new(0, 0, 0.0),
+            mask: Image::new(0, 0, 0.0),
             holes: vec![false; height],
         })
     }
@@ -85,21 +112,63 @@ impl GaussianBlur {
     }
 
     fn check(&self, what: &'static str, im: &Image<f32>) -> Result<(), CoreError> {
-        check_same_size(what, &self.tmp, im)
+        check_size(what, (self.width, self.height), im)
+    }
+
+    /// Whether this blur's own scratch (`tmp`, and `mask` with `with_mask`) is there.
+    fn check_scratch(&self, with_mask: bool) -> Result<(), CoreError> {
+        self.check("GaussianBlur scratch", &self.tmp)?;
+        if with_mask {
+            self.check("GaussianBlur mask scratch", &self.mask)?;
+        }
+        Ok(())
     }
 
     /// The two passes from `src` into `dst` (they may not alias): direct FIR for small
     /// σ, the recursive filter otherwise.
     fn run(&mut self, src: &[f32], dst: &mut [f32]) {
-        let (w, h) = (self.width, self.height);
-        let tmp = self.tmp.as_mut_slice();
-        if self.sigma <= FIR_MAX_SIGMA {
-            fir_horizontal(src, w, &self.kernel, tmp);
-            fir_vertical(tmp, w, h, &self.kernel, dst);
-        } else {
-            self.rec.vertical_to_blocks(src, w, h, tmp);
-            self.rec.horizontal_from_blocks(tmp, w, h, dst);
-        }
+        run_through(
+            self.sigma,
+            &self.rec,
+            &self.kernel,
+            (self.width, self.height),
+            src,
+            self.tmp.as_mut_slice(),
+            dst,
+        );
+    }
+}
+
+/// `width × height` images only.
+fn check_size(what: &'static str, (w, h): (usize, usize), im: &Image<f32>) -> Result<(), CoreError> {
+    if im.size() != (w, h) {
+        return Err(CoreError::SizeMismatch {
+            what,
+            expected_w: w,
+            expected_h: h,
+            got_w: im.width(),
+            got_h: im.height(),
+        });
+    }
+    Ok(())
+}
+
+/// The two passes from `src` into `dst` through `tmp` (none may alias).
+fn run_through(
+    sigma: f32,
+    rec: &RecursiveGaussian,
+    kernel: &[f32],
+    (w, h): (usize, usize),
+    src: &[f32],
+    tmp: &mut [f32],
+    dst: &mut [f32],
+) {
+    if sigma <= FIR_MAX_SIGMA {
+        fir_horizontal(src, w, kernel, tmp);
+        fir_vertical(tmp, w, h, kernel, dst);
+    } else {
+        rec.vertical_to_blocks(src, w, h, tmp);
+        rec.horizontal_from_blocks(tmp, w, h, dst);
     }
 }
 
@@ -128,7 +197,32 @@ impl GaussianBlur {
     pub fn process(&mut self, src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> {
         self.check("GaussianBlur src", src)?;
         self.check("GaussianBlur dst", dst)?;
+        self.check_scratch(false)?;
         self.run(src.as_slice(), dst.as_mut_slice());
+        Ok(())
+    }
+
+    /// [`Self::process`] through `tmp`, a `width × height` plane the caller lends (its
+    /// content is overwritten; e.g. a plane of the caller's that is dead at this
+    /// step), so a blur made [`Self::without_scratch`] holds no image of its own.
+    pub fn process_using(
+        &self,
+        src: &Image<f32>,
+        tmp: &mut Image<f32>,
+        dst: &mut Image<f32>,
+    ) -> Result<(), CoreError> {
+        self.check("GaussianBlur src", src)?;
+        self.check("GaussianBlur tmp", tmp)?;
+        self.check("GaussianBlur dst", dst)?;
+        run_through(
+            self.sigma,
+            &self.rec,
+            &self.kernel,
+            (self.width, self.height),
+            src.as_slice(),
+            tmp.as_mut_slice(),
+            dst.as_mut_slice(),
+        );
         Ok(())
     }
 
@@ -155,6 +249,7 @@ impl GaussianBlur {
         self.check("GaussianBlur::process_then src", src)?;
         self.check("GaussianBlur::process_then dst", dst)?;
         self.check("GaussianBlur::process_then aux", aux)?;
+        self.check_scratch(false)?;
         let (w, h) = (self.width, self.height);
         if self.sigma <= FIR_MAX_SIGMA {
             self.run(src.as_slice(), dst.as_mut_slice());
@@ -184,6 +279,7 @@ impl GaussianBlur {
     /// Blurs `buf` in place (the first pass reads all of it before the second writes).
     pub fn process_in_place(&mut self, buf: &mut Image<f32>) -> Result<(), CoreError> {
         self.check("GaussianBlur buf", buf)?;
+        self.check_scratch(false)?;
         let (w, h) = (self.width, self.height);
         run_in_place(
             self.sigma,
@@ -203,6 +299,7 @@ impl GaussianBlur {
         src: &Image<f32>,
         dst: &mut Image<f32>,
     ) -> Result<(), CoreError> {
+        self.check_scratch(false)?;
         gaussian_reference(src, dst, &mut self.tmp, &self.kernel)
     }
 
@@ -257,6 +354,7 @@ impl GaussianBlur {
             fir_masked(src, mask, hs, &self.kernel, keep_holes, dst);
             return Ok(());
         }
+        self.check_scratch(true)?;
         let chunk = (w * ROWS_PER_TASK).max(1);
         dst.as_mut_slice()
             .par_chunks_mut(chunk)

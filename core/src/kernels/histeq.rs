@@ -209,10 +209,14 @@ pub struct HistEq {
 }
 
 impl HistEq {
-    /// For images of `width × height` pixels.
+    /// For images of `width × height` pixels (the fast paths need no per-pixel
+    /// scratch, so the size only documents the use).
     pub fn new(width: usize, height: usize) -> Self {
+        let _ = (width, height);
         Self {
-            idx: Vec::with_capacity(width * height),
+            // The sort index of the reference path only: allocated by its first call
+            // (the fast paths never read it; one grid-sized u32 plane less at run time).
+            idx: Vec::new(),
             hist: vec![vec![0u32; BINS + 1]; PARTS],
             cum: vec![0.0; BINS + 1],
         }
@@ -308,16 +312,9 @@ impl HistEq {
     ) -> Result<(), CoreError> {
         check_same_size("HistEq src/dst", src, dst)?;
         let s = src.as_slice();
-        if self.idx.capacity() < s.len() {
-            return Err(CoreError::SizeMismatch {
-                what: "HistEq scratch",
-                expected_w: self.idx.capacity(),
-                expected_h: 1,
-                got_w: s.len(),
-                got_h: 1,
-            });
-        }
+        // Allocates on the first call (the reference is not on the frame path).
         self.idx.clear();
+        self.idx.reserve(s.len());
         self.idx
             .extend((0..s.len() as u32).filter(|&i| s[i as usize].is_finite()));
         self.idx
