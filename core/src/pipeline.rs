@@ -399,7 +399,8 @@ impl Pipeline {
             // One-time construction (see the module docs): σ of the normalisation
             // low-pass, in grid pixels.
             let sigma = self.rig.processing.lowpass_sigma_px * scale;
-            match HumanImage::new(self.grid, sigma) {
+            // Without a plane of its own: it borrows the front detector's dead one.
+            match HumanImage::sharing(self.grid, sigma) {
                 Ok(h) => self.human_stage = Some(h),
                 Err(e) => self.faults.record(BurstFault::HumanStage, e),
             }
@@ -407,13 +408,20 @@ impl Pipeline {
         // The average is written by the human image's first pass (one pass over the
         // sums); without a human image it is computed alone.
         let rendered = match self.human_stage.as_mut() {
-            Some(h) if self.summary.n_used > 0 => match h.render_burst(
-                &self.averager,
-                &self.burst_front,
-                None,
-                &mut self.average,
-                &mut self.human,
-            ) {
+            Some(h) if self.summary.n_used > 0 => match {
+                // The front's low-pass plane is dead between frames: lent for the
+                // render's `average + DC` plane, and taken back.
+                std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
+                let r = h.render_burst(
+                    &self.averager,
+                    &self.burst_front,
+                    None,
+                    &mut self.average,
+                    &mut self.human,
+                );
+                std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
+                r
+            } {
                 Ok(_) => true,
                 Err(e) => {
                     self.faults.record(BurstFault::HumanRender, e);

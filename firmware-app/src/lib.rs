@@ -28,6 +28,7 @@ pub mod demo;
 pub mod detect;
 pub mod diagnostics;
 pub mod error;
+pub mod malloc;
 pub mod mcap_log;
 pub mod processor;
 pub mod records;

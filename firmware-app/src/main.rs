@@ -26,6 +26,8 @@ fn report_peak_rss() {
 }
 
 fn main() {
+    // Before anything large is allocated (docs/memory.md).
+    irfront::malloc::pin_mmap_threshold();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Replay {

@@ -71,6 +71,8 @@ pub struct HumanImage {
     /// Partial histograms ([`PARTS`] × (`BINS` + 1)), the first one becoming the
     /// cumulative counts.
     hist: Vec<Vec<u32>>,
+    /// `average + DC`, grid-sized; written in full by every render before it is read.
+    /// Empty in a stage made by [`Self::sharing`] until a caller lends a plane.
     lp: Image<f32>,
     coarse: Image<f32>,
     coarse_lp: Image<f32>,
@@ -176,6 +178,10 @@ impl HumanImage {
     /// For `grid`, with the normalisation low-pass σ already in grid pixels.
     /// Grids of more than 2^24 cells are rejected (ranks are exact in f32 up to 2^24).
     pub fn new(grid: Grid, sigma_grid_px: f64) -> Result<Self, CoreError> {
+        Self::new_with_plane(grid, sigma_grid_px, true)
+    }
+
+    fn new_with_plane(grid: Grid, sigma_grid_px: f64, plane: bool) -> Result<Self, CoreError> {
         let (w, h) = (grid.width, grid.height);
         if w * h > 1 << 24 {
             return Err(CoreError::InvalidParameter {
@@ -191,12 +197,31 @@ impl HumanImage {
             factor,
             blur: MaskedBlur::new(cw, ch, (sigma_grid_px / factor as f64) as f32)?,
             hist: vec![vec![0u32; BINS + 1]; PARTS],
-            lp: Image::new(w, h, 0.0),
+            lp: if plane {
+                Image::new(w, h, 0.0)
+            } else {
+                Image::new(0, 0, 0.0)
+            },
             coarse: Image::new(cw, ch, 0.0),
             coarse_lp: Image::new(cw, ch, 0.0),
             coarse_x: Image::new(w, ch, 0.0),
             col_lerp: (0..w).map(|j| lerp_at(j, factor, cw)).collect(),
         })
+    }
+
+    /// [`Self::new`] without its grid-sized `average + DC` plane: the caller lends a
+    /// grid-sized plane that is dead while the burst is rendered by swapping it into
+    /// [`Self::plane_mut`] around each render (the pipeline lends the front detector's
+    /// low-pass plane, [`crate::front::FrontDetector::dead_plane_mut`]: one grid plane,
+    /// 5.1 MiB at the rig's grid, fewer; docs/memory.md). A render without a lent plane
+    /// returns [`CoreError::SizeMismatch`].
+    pub fn sharing(grid: Grid, sigma_grid_px: f64) -> Result<Self, CoreError> {
+        Self::new_with_plane(grid, sigma_grid_px, false)
+    }
+
+    /// The grid-sized `average + DC` plane's slot (see [`Self::sharing`]).
+    pub fn plane_mut(&mut self) -> &mut Image<f32> {
+        &mut self.lp
     }
 
     /// The normalisation σ (`processing.lowpass_sigma_px`, sensor pixels) in grid
@@ -339,6 +364,7 @@ impl HumanImage {
         avg_row: impl Fn(&mut B, usize, usize) -> &[f32] + Sync,
         dst: &mut Image<u16>,
     ) -> Result<f32, CoreError> {
+        self.check_size("HumanImage average + DC plane (lent?)", self.lp.size())?;
         let d = if d.is_finite() { d } else { 0.0 };
         self.build_dc(front, d)?;
         let w = self.grid.width;

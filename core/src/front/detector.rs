@@ -260,6 +260,16 @@ impl FrontDetector {
         self.blur.sigma()
     }
 
+    /// The grid-sized low-pass plane, whose content is dead between two
+    /// [`Self::detect`] calls (the next one overwrites all of it first): another stage
+    /// that runs between frames may swap it out and back in as its own scratch (the
+    /// pipeline's human image does, [`crate::burst::HumanImage::sharing`]). A plane of
+    /// another size left in makes the next `detect` fail with
+    /// [`CoreError::SizeMismatch`].
+    pub fn dead_plane_mut(&mut self) -> &mut Image<f32> {
+        &mut self.b
+    }
+
     /// The compiled copy of the median that runs.
     pub fn isa(&self) -> Isa {
         self.isa.isa()
