@@ -193,8 +193,20 @@ mod tests {
             acc.add(f, "frame").unwrap();
         }
         let run = acc.finish();
-        assert!(batch.mean.iter().zip(&run.mean).all(|(a, b)| a.to_bits() == b.to_bits()));
-        assert!(batch.var.iter().zip(&run.var).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(
+            batch
+                .mean
+                .iter()
+                .zip(&run.mean)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert!(
+            batch
+                .var
+                .iter()
+                .zip(&run.var)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
         let mut acc = TemporalAccumulator::new(w, h);
         assert!(acc.add(&Image::new(w, h + 1, 0u16), "odd").is_err());
     }

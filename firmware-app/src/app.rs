@@ -109,6 +109,9 @@ pub fn replay_with(
     let pipe = pipeline(&b.rig, &calib, &b.root.join("rig.toml"))?;
     let grid = pipe.grid();
     let info = run_info(&b.rig, &calib, &format!("replay {}", bundle.display()))?;
+    // The pipeline holds its own tables: the fit's gain/offset/bad map (9 MiB at
+    // 1024²) would stay resident through the run otherwise (docs/memory.md).
+    drop(calib);
     let mcap = McapSink::create(McapOptions::file(output), grid, info)?;
     let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap)];
     if csv.summary.is_some() || csv.fronts.is_some() || csv.poses.is_some() {
@@ -226,6 +229,8 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
         grid,
         run_info(&rig, &calib, &format!("run {}", config.display()))?,
     )?;
+    // As in `replay_with`: the pipeline holds its own tables.
+    drop(calib);
     let mut sinks: Vec<Box<dyn RecordSink>> = vec![Box::new(mcap)];
     let stats = Arc::new(Stats::default());
     let telemetry = match &cfg.telemetry {

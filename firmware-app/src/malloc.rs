@@ -25,7 +25,8 @@ pub fn pin_mmap_threshold() -> bool {
         // memory owned by Rust code, and `M_MMAP_THRESHOLD` with a value below the
         // 32 MiB maximum is a documented, valid request. No invariant of ours is at
         // stake: later allocations keep their contract whichever way they are served.
-        let r = unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES as libc::c_int) };
+        let r =
+            unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES as libc::c_int) };
         r == 1
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]

@@ -574,6 +574,37 @@ mod tests {
         assert!(out.get(c - 40, i) > out.get((c + 120).min(g.width - 1), i));
     }
 
+    /// A stage without its own plane renders the same image through a lent plane
+    /// (taken back unchanged in size), and refuses to render without one.
+    #[test]
+    fn sharing_stage_renders_through_a_lent_plane() {
+        let s = Synth {
+            x_range: (400.0, 600.0),
+            z_half: 30.0,
+            ..crate::front::tests::sawtooth()
+        };
+        let g = s.grid();
+        let avg = s.field();
+        let mut front = FrontLine::new(g.height);
+        for i in 0..g.height {
+            front.x_mm[i] = s.front_x(g.z(i)) as f32;
+        }
+        let mut own = HumanImage::new(g, 12.0).expect("test");
+        let mut want = Image::new(g.width, g.height, 0u16);
+        own.render(&avg, &front, None, &mut want).expect("test");
+        let mut shared = HumanImage::sharing(g, 12.0).expect("test");
+        let mut got = Image::new(g.width, g.height, 0u16);
+        assert!(shared.render(&avg, &front, None, &mut got).is_err());
+        let mut lent = Image::new(g.width, g.height, 123.0f32);
+        std::mem::swap(shared.plane_mut(), &mut lent);
+        shared.render(&avg, &front, None, &mut got).expect("test");
+        std::mem::swap(shared.plane_mut(), &mut lent);
+        assert_eq!(lent.size(), (g.width, g.height));
+        assert_eq!(shared.plane_mut().size(), (0, 0));
+        assert_eq!(got.as_slice(), want.as_slice());
+        assert!(shared.scratch_bytes() + g.width * g.height * 4 <= own.scratch_bytes());
+    }
+
     /// The previous (unfused) implementation, literally: per-cell bilinear DC, the
     /// float equalisation of `HistEq::process`, then scaling with `f32::round`.
     fn reference_render(

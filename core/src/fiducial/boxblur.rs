@@ -95,7 +95,13 @@ impl BoxBlur3 {
 }
 
 /// The [`PASSES`] box passes from `src` into `dst` through `tmp`.
-fn passes(src: &Image<f32>, tmp: &mut Image<f32>, dst: &mut Image<f32>, colsum: &mut [f64], r: usize) {
+fn passes(
+    src: &Image<f32>,
+    tmp: &mut Image<f32>,
+    dst: &mut Image<f32>,
+    colsum: &mut [f64],
+    r: usize,
+) {
     for pass in 0..PASSES {
         if pass == 0 {
             horizontal(src, tmp, r);

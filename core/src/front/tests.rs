@@ -275,3 +275,34 @@ fn empty_and_flat_images_have_no_front() {
     let wrong = crate::image::Image::new(g.width + 1, g.height, 0.0f32);
     assert!(det.detect(&wrong, &mut front).is_err());
 }
+
+/// Every instruction set the CPU runs gives the same front (the median's copies are
+/// bit-identical), forced through `set_isa`; an unavailable one is refused.
+#[test]
+fn forced_isa_gives_the_same_front() {
+    let s = sawtooth();
+    let rig = s.rig(&[10.0, -10.0]);
+    let img = s.field();
+    let mut want: Option<FrontLine> = None;
+    for isa in crate::kernels::Isa::available() {
+        let mut det = FrontDetector::new(&rig.to_valid().unwrap()).expect("test");
+        det.set_isa(isa.isa()).expect("test");
+        assert_eq!(det.isa(), isa.isa());
+        let mut front = FrontLine::new(s.grid().height);
+        det.detect(&img, &mut front).expect("test");
+        assert_eq!(det.coarse_failures(), 0);
+        match &want {
+            None => want = Some(front),
+            Some(w) => {
+                for (a, b) in w.x_mm.iter().zip(&front.x_mm) {
+                    assert!(a == b || (a.is_nan() && b.is_nan()), "{isa:?}: {a} vs {b}");
+                }
+            }
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut det = FrontDetector::new(&rig.to_valid().unwrap()).expect("test");
+        assert!(det.set_isa(crate::kernels::Isa::Neon).is_err());
+    }
+}

@@ -140,7 +140,11 @@ impl GaussianBlur {
 }
 
 /// `width × height` images only.
-fn check_size(what: &'static str, (w, h): (usize, usize), im: &Image<f32>) -> Result<(), CoreError> {
+fn check_size(
+    what: &'static str,
+    (w, h): (usize, usize),
+    im: &Image<f32>,
+) -> Result<(), CoreError> {
     if im.size() != (w, h) {
         return Err(CoreError::SizeMismatch {
             what,
@@ -459,6 +463,35 @@ pub(crate) mod tests {
             .zip(b.as_slice())
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f32::max)
+    }
+
+    /// A blur without scratch gives through a lent plane what `new`'s gives; the
+    /// masked-only blur holds no plane at small σ yet masks the same, and its plain
+    /// blur is refused rather than run without scratch.
+    #[test]
+    fn lent_scratch_and_masked_only_match_new() {
+        for &(sigma, w, h) in &[(1.2f32, 61usize, 37usize), (6.0, 80, 53)] {
+            let mut src = test_image(w, h, 7);
+            let mut full = GaussianBlur::new(w, h, sigma).unwrap();
+            let (mut a, mut b) = (Image::new(w, h, 0.0), Image::new(w, h, 0.0));
+            full.process(&src, &mut a).unwrap();
+            let bare = GaussianBlur::without_scratch(w, h, sigma).unwrap();
+            let mut tmp = Image::new(w, h, 9.0);
+            bare.process_using(&src, &mut tmp, &mut b).unwrap();
+            assert_eq!(a.as_slice(), b.as_slice());
+            src.set(3, 4, f32::NAN);
+            full.process_masked(&src, &mut a).unwrap();
+            let mut masked = GaussianBlur::masked_only(w, h, sigma).unwrap();
+            masked.process_masked(&src, &mut b).unwrap();
+            for (x, y) in a.as_slice().iter().zip(b.as_slice()) {
+                assert!(x == y || (x.is_nan() && y.is_nan()), "{x} vs {y}");
+            }
+            if sigma <= FIR_MAX_SIGMA {
+                assert!(masked.scratch_bytes() < w * h);
+                assert!(masked.process(&src, &mut b).is_err());
+            }
+            assert!(bare.scratch_bytes() < w * h);
+        }
     }
 
     /// Max abs error of the recursive path against the exact kernel, relative to the

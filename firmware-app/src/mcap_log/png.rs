@@ -65,7 +65,11 @@ mod tests {
                 s ^= s << 13;
                 s ^= s >> 7;
                 s ^= s << 17;
-                im.set(x, y, ((x * 97 + y * 31) as u16).wrapping_add((s >> 60) as u16));
+                im.set(
+                    x,
+                    y,
+                    ((x * 97 + y * 31) as u16).wrapping_add((s >> 60) as u16),
+                );
             }
         }
         let mut out = Vec::new();
