@@ -408,7 +408,7 @@ impl Pipeline {
         // The average is written by the human image's first pass (one pass over the
         // sums); without a human image it is computed alone.
         let rendered = match self.human_stage.as_mut() {
-            Some(h) if self.summary.n_used > 0 => match {
+            Some(h) if self.summary.n_used > 0 => {
                 // The front's low-pass plane is dead between frames: lent for the
                 // render's `average + DC` plane, and taken back.
                 std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
@@ -420,14 +420,14 @@ impl Pipeline {
                     &mut self.human,
                 );
                 std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
-                r
-            } {
-                Ok(_) => true,
-                Err(e) => {
-                    self.faults.record(BurstFault::HumanRender, e);
-                    false
+                match r {
+                    Ok(_) => true,
+                    Err(e) => {
+                        self.faults.record(BurstFault::HumanRender, e);
+                        false
+                    }
                 }
-            },
+            }
             _ => false,
         };
         if !rendered {
