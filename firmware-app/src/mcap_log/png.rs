@@ -7,7 +7,7 @@ const IDAT_CHUNK: usize = 256 * 1024;
 
 /// Encodes `img` as a 16-bit greyscale PNG into `out` (cleared first), one row at a
 /// time: the big-endian samples go through a one-row buffer into the PNG stream
-/// writer, whose compressed output goes in [`IDAT_CHUNK`]-sized chunks straight into
+/// writer, whose compressed output goes in 256 KiB IDAT chunks straight into
 /// `out`. No image-sized intermediate is held (the whole-image encoder held a
 /// big-endian copy, G × 2 B, and the whole compressed stream a second time:
 /// ≈ 8 MB transient at the rig's grid; docs/memory.md).
