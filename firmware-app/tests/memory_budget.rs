@@ -7,10 +7,10 @@ use std::process::Command;
 
 use irfront_sim::{SimOptions, write::write_bundle};
 
-/// The bound, MiB: the target (peak RSS ≤ 160 MiB at 1024² and the
-/// 1649×813 grid). Measured 151–153 MiB (dev build, 2026-12-20, docs/memory.md), so
-/// the bound is 5 % above the figure: tighter than the figure + 10 % (168 MiB).
-const BOUND_MIB: f64 = 160.0;
+/// The bound, MiB: the measured peak of docs/memory.md (141.1–144.1 MiB, dev build,
+/// 2026-12-20; the highest of 4 runs) plus 10 %, under the target (peak RSS
+/// ≤ 160 MiB at 1024² and the 1649×813 grid).
+const BOUND_MIB: f64 = 158.0;
 
 #[test]
 fn replay_peak_rss_within_budget() {
