@@ -238,6 +238,13 @@ impl Pipeline {
         self.fiducials.counts()
     }
 
+    /// Frames whose front detection's coarse pass failed (the fine pass then decided
+    /// them alone), cumulative since the pipeline was built
+    /// ([`FrontDetector::coarse_failures`]).
+    pub fn front_coarse_failures(&self) -> u64 {
+        self.front_detector.coarse_failures()
+    }
+
     /// The sensor-sized temperature image of the last frame, °C.
     pub fn temperature(&self) -> &Image<f32> {
         &self.temp
@@ -392,7 +399,8 @@ impl Pipeline {
             // One-time construction (see the module docs): σ of the normalisation
             // low-pass, in grid pixels.
             let sigma = self.rig.processing.lowpass_sigma_px * scale;
-            match HumanImage::new(self.grid, sigma) {
+            // Without a plane of its own: it borrows the front detector's dead one.
+            match HumanImage::sharing(self.grid, sigma) {
                 Ok(h) => self.human_stage = Some(h),
                 Err(e) => self.faults.record(BurstFault::HumanStage, e),
             }
@@ -400,19 +408,26 @@ impl Pipeline {
         // The average is written by the human image's first pass (one pass over the
         // sums); without a human image it is computed alone.
         let rendered = match self.human_stage.as_mut() {
-            Some(h) if self.summary.n_used > 0 => match h.render_burst(
-                &self.averager,
-                &self.burst_front,
-                None,
-                &mut self.average,
-                &mut self.human,
-            ) {
-                Ok(_) => true,
-                Err(e) => {
-                    self.faults.record(BurstFault::HumanRender, e);
-                    false
+            Some(h) if self.summary.n_used > 0 => {
+                // The front's low-pass plane is dead between frames: lent for the
+                // render's `average + DC` plane, and taken back.
+                std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
+                let r = h.render_burst(
+                    &self.averager,
+                    &self.burst_front,
+                    None,
+                    &mut self.average,
+                    &mut self.human,
+                );
+                std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
+                match r {
+                    Ok(_) => true,
+                    Err(e) => {
+                        self.faults.record(BurstFault::HumanRender, e);
+                        false
+                    }
                 }
-            },
+            }
             _ => false,
         };
         if !rendered {
