@@ -184,18 +184,15 @@ pub(crate) fn write_text(path: &Path, text: &str) -> Result<(), BundleError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use irfront_testkit::fixtures::p;
 
     const H: [&str; 2] = ["file", "temp_c"];
-
-    fn p() -> &'static Path {
-        Path::new("x.csv")
-    }
 
     #[test]
     fn tolerant_of_crlf_bom_whitespace_and_blank_lines() {
         let rows = parse(
             "\u{feff}file , temp_c\r\n a.pgm ,1\r\n\r\nb.pgm,2\r\n\n",
-            p(),
+            p("x.csv"),
             H,
         )
         .unwrap();
@@ -204,36 +201,44 @@ mod tests {
 
     #[test]
     fn strict_about_fields_and_header() {
-        let e = parse("file,temp_c\na,1,2\n", p(), H)
+        let e = parse("file,temp_c\na,1,2\n", p("x.csv"), H)
             .unwrap_err()
             .to_string();
         assert_eq!(e, "x.csv line 2: expected 2 fields (file,temp_c), found 3");
-        let e = parse("file,temp_c\na\n", p(), H).unwrap_err().to_string();
+        let e = parse("file,temp_c\na\n", p("x.csv"), H)
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "x.csv line 2: expected 2 fields (file,temp_c), found 1");
-        let e = parse("file,temp\na,1\n", p(), H).unwrap_err().to_string();
+        let e = parse("file,temp\na,1\n", p("x.csv"), H)
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "x.csv line 1: header must be `file,temp_c`, found `file,temp`"
         );
-        let e = parse("file,temp_c\n\"a\",1\n", p(), H)
+        let e = parse("file,temp_c\n\"a\",1\n", p("x.csv"), H)
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("x.csv line 2: quoted fields"), "{e}");
-        let e = parse(" \n", p(), H).unwrap_err().to_string();
+        let e = parse(" \n", p("x.csv"), H).unwrap_err().to_string();
         assert!(e.starts_with("x.csv: empty file"), "{e}");
-        let e = parse("file,temp_c\n", p(), H).unwrap_err().to_string();
+        let e = parse("file,temp_c\n", p("x.csv"), H)
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "x.csv: no rows after the header");
     }
 
     #[test]
     fn field_parsers() {
-        assert_eq!(number(" 1e3", p(), 1, "t").ok(), None);
-        assert_eq!(number("1e3", p(), 1, "t").unwrap(), 1000.0);
-        let e = number("inf", p(), 3, "t").unwrap_err().to_string();
+        assert_eq!(number(" 1e3", p("x.csv"), 1, "t").ok(), None);
+        assert_eq!(number("1e3", p("x.csv"), 1, "t").unwrap(), 1000.0);
+        let e = number("inf", p("x.csv"), 3, "t").unwrap_err().to_string();
         assert_eq!(e, "x.csv line 3: field t: \"inf\" is not a finite number");
-        let e = integer("2.5", p(), 3, "burst").unwrap_err().to_string();
+        let e = integer("2.5", p("x.csv"), 3, "burst")
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "x.csv line 3: field burst: \"2.5\" is not an integer");
-        let e = relative_file("/a.pgm", p(), 3, "file")
+        let e = relative_file("/a.pgm", p("x.csv"), 3, "file")
             .unwrap_err()
             .to_string();
         assert!(e.contains("must be relative"), "{e}");

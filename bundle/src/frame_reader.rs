@@ -2,9 +2,9 @@
 //! name) into caller-owned images.
 //!
 //! The PGM path streams the file through a fixed 32 KiB stack buffer straight into the
-//! destination image: no heap allocation, and cache-friendly. (Reading the whole file
-//! into a reused 2 MB buffer first was measured at 0.37–0.80 ms per 1024 × 1024 frame
-//! against 0.20–0.30 ms streamed, on this loaded 2-core machine, page cache warm.)
+//! destination image: no heap allocation, and cache-friendly (it measured faster than
+//! reading the whole file into a reused 2 MB buffer first: `docs/bench.md`, § Figures
+//! moved from source comments).
 //!
 //! [`FrameReader`] is what the replay loop holds: it adds a reusable joined-path buffer
 //! (so errors and opens can use the bundle-relative name without allocating) and
@@ -247,12 +247,8 @@ mod tests {
     use super::*;
     use crate::pgm::write_pgm16;
     use crate::test_dir::TestDir;
+    use crate::test_image::ramp;
     use crate::tiff::write_tiff16;
-
-    fn ramp(w: usize, h: usize) -> Image<u16> {
-        let data = (0..w * h).map(|i| (i * 31 % 65536) as u16).collect();
-        Image::from_vec(w, h, data).unwrap()
-    }
 
     #[test]
     fn pgm_and_tiff_round_trip_detected_by_magic() {

@@ -114,13 +114,12 @@ pub fn write_frames_csv(path: &Path, rows: &[FrameRow]) -> Result<(), BundleErro
 mod tests {
     use super::*;
     use crate::test_dir::TestDir;
-
-    fn p() -> &'static Path {
-        Path::new("frames.csv")
-    }
+    use irfront_testkit::fixtures::p;
 
     fn err(text: &str) -> String {
-        let e = parse_frames_csv(text, p()).unwrap_err().to_string();
+        let e = parse_frames_csv(text, p("frames.csv"))
+            .unwrap_err()
+            .to_string();
         assert!(!e.contains('\n'), "{e}");
         e
     }
@@ -147,7 +146,7 @@ mod tests {
     #[test]
     fn reads_the_format_example_shape() {
         let text = "file,t_s,burst,freestream_c\r\nframes/a.pgm, 0.0 ,0,-20.5\r\nframes/b.pgm,0.04,0,-20\r\n";
-        let r = parse_frames_csv(text, p()).unwrap();
+        let r = parse_frames_csv(text, p("frames.csv")).unwrap();
         assert_eq!(r.len(), 2);
         assert_eq!(r[1].0, 3);
         assert_eq!(r[1].1.freestream_c, -20.0);
@@ -225,9 +224,9 @@ mod tests {
                 freestream_c: -20.0,
             })
             .collect();
-        let text = frames_csv_text(&rows, p()).unwrap();
+        let text = frames_csv_text(&rows, p("frames.csv")).unwrap();
         let t = std::time::Instant::now();
-        let back = parse_frames_csv(&text, p()).unwrap();
+        let back = parse_frames_csv(&text, p("frames.csv")).unwrap();
         assert_eq!(back.len(), 100_000);
         // A guard against super-linear parsing, not a timing target (this also runs under
         // qemu and on loaded machines): 100 000 rows in well under 20 s.
@@ -238,7 +237,9 @@ mod tests {
     fn unwritable_names_are_refused() {
         let mut r = rows();
         r[2].file = "a,b.pgm".into();
-        let e = frames_csv_text(&r, p()).unwrap_err().to_string();
+        let e = frames_csv_text(&r, p("frames.csv"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("frames.csv: cannot write: row 2"), "{e}");
     }
 }

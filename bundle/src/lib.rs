@@ -44,6 +44,8 @@ mod props;
 pub mod rig_toml;
 #[cfg(test)]
 mod test_dir;
+#[cfg(test)]
+mod test_image;
 pub mod tiff;
 pub mod tiff_guard;
 

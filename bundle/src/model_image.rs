@@ -235,6 +235,8 @@ fn decode_tiff(bytes: &[u8], path: &Path) -> Result<Image<f32>, BundleError> {
 mod tests {
     use super::*;
     use crate::test_dir::TestDir;
+    use irfront_testkit::fixtures::p;
+    use irfront_testkit::rng::{Generator, Lcg};
     use tiff::encoder::{TiffEncoder, colortype};
 
     fn png_bytes(w: u32, h: u32, ct: png::ColorType, depth: png::BitDepth, data: &[u8]) -> Vec<u8> {
@@ -249,25 +251,21 @@ mod tests {
         out
     }
 
-    fn p(name: &str) -> std::path::PathBuf {
-        std::path::PathBuf::from(name)
-    }
-
     #[test]
     fn pgm_8_and_16_bit() {
         let mut b = b"P5\n3 2\n# c\n255\n".to_vec();
         b.extend([0, 1, 2, 3, 4, 255]);
-        let img = decode_model_image(&b, &p("a.pgm")).unwrap();
+        let img = decode_model_image(&b, p("a.pgm")).unwrap();
         assert_eq!(img.size(), (3, 2));
         assert_eq!(img.as_slice(), &[0.0, 1.0, 2.0, 3.0, 4.0, 255.0]);
         let mut b = b"P5 2 1 65535\n".to_vec();
         b.extend([0x12, 0x34, 0xff, 0xfe]);
-        let img = decode_model_image(&b, &p("b.pgm")).unwrap();
+        let img = decode_model_image(&b, p("b.pgm")).unwrap();
         assert_eq!(img.as_slice(), &[4660.0, 65534.0]);
         // One byte short.
         let mut b = b"P5\n3 2\n255\n".to_vec();
         b.extend([0, 1, 2, 3, 4]);
-        let e = decode_model_image(&b, &p("c.pgm")).unwrap_err().to_string();
+        let e = decode_model_image(&b, p("c.pgm")).unwrap_err().to_string();
         assert!(e.contains("c.pgm") && e.contains("truncated"), "{e}");
     }
 
@@ -281,7 +279,7 @@ mod tests {
             &[7, 200],
         );
         assert_eq!(
-            decode_model_image(&g, &p("g.png")).unwrap().as_slice(),
+            decode_model_image(&g, p("g.png")).unwrap().as_slice(),
             &[7.0, 200.0]
         );
         let rgb = png_bytes(
@@ -291,7 +289,7 @@ mod tests {
             png::BitDepth::Eight,
             &[9, 9, 9, 255, 0, 0],
         );
-        let img = decode_model_image(&rgb, &p("c.png")).unwrap();
+        let img = decode_model_image(&rgb, p("c.png")).unwrap();
         assert_eq!(img.get(0, 0), 9.0);
         assert!((img.get(1, 0) - 0.299 * 255.0).abs() < 1e-3);
         let rgba = png_bytes(
@@ -301,7 +299,7 @@ mod tests {
             png::BitDepth::Eight,
             &[0, 100, 0, 17],
         );
-        let v = decode_model_image(&rgba, &p("a.png")).unwrap().get(0, 0);
+        let v = decode_model_image(&rgba, p("a.png")).unwrap().get(0, 0);
         assert!((v - 58.7).abs() < 1e-3, "{v}");
         let g16 = png_bytes(
             2,
@@ -311,7 +309,7 @@ mod tests {
             &[0x01, 0x00, 0xff, 0xff],
         );
         assert_eq!(
-            decode_model_image(&g16, &p("g16.png")).unwrap().as_slice(),
+            decode_model_image(&g16, p("g16.png")).unwrap().as_slice(),
             &[256.0, 65535.0]
         );
         // Palette expanded to its colours.
@@ -325,10 +323,10 @@ mod tests {
             wr.write_image_data(&[1, 0]).unwrap();
         }
         assert_eq!(
-            decode_model_image(&out, &p("i.png")).unwrap().as_slice(),
+            decode_model_image(&out, p("i.png")).unwrap().as_slice(),
             &[50.0, 10.0]
         );
-        let e = decode_model_image(&g[..g.len() - 20], &p("t.png"))
+        let e = decode_model_image(&g[..g.len() - 20], p("t.png"))
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("t.png: PNG"), "{e}");
@@ -352,7 +350,7 @@ mod tests {
             .unwrap()
             .write_image::<colortype::Gray16>(1, 2, &[3, 60000])
             .unwrap();
-        let img = decode_model_image(cur.get_ref(), &p("g.tif")).unwrap();
+        let img = decode_model_image(cur.get_ref(), p("g.tif")).unwrap();
         assert_eq!(
             (img.size(), img.as_slice()),
             ((1, 2), &[3.0f32, 60000.0][..])
@@ -362,7 +360,7 @@ mod tests {
             .unwrap()
             .write_image::<colortype::GrayI16>(1, 1, &[-3])
             .unwrap();
-        let e = decode_model_image(cur.get_ref(), &p("s.tif"))
+        let e = decode_model_image(cur.get_ref(), p("s.tif"))
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("s.tif: "), "{e}");
@@ -373,7 +371,7 @@ mod tests {
             (&b"P5\n0 1\n255\n"[..], "width is 0"),
             (&b"II*\0\x08\0\0\0"[..], "TIFF"),
         ] {
-            let e = decode_model_image(bytes, &p("x.img"))
+            let e = decode_model_image(bytes, p("x.img"))
                 .unwrap_err()
                 .to_string();
             assert!(e.starts_with("x.img: ") && e.contains(what), "{e}");
@@ -387,13 +385,8 @@ mod tests {
     /// TIFF (RGB8, Gray16) makes the reader panic; errors stay on one line.
     #[test]
     fn corrupted_images_never_panic() {
-        let mut state = 7u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            state >> 17
-        };
+        let mut rng = Lcg::new(7);
+        let mut next = move || rng.next_u64() >> 17;
         let (w, h) = (11u32, 7u32);
         let px: Vec<u8> = (0..w * h * 6).map(|i| (i * 37 % 251) as u8).collect();
         let mut pgm8 = format!("P5\n{w} {h}\n255\n").into_bytes();
@@ -434,7 +427,7 @@ mod tests {
             tif_g.into_inner(),
         ];
         for v in &valid {
-            assert_eq!(decode_model_image(v, &p("ok")).unwrap().size(), (11, 7));
+            assert_eq!(decode_model_image(v, p("ok")).unwrap().size(), (11, 7));
         }
         for _ in 0..1500 {
             for v in &valid {
@@ -452,7 +445,7 @@ mod tests {
                         b[i] ^= 1 << (next() % 8);
                     }
                 }
-                if let Err(e) = decode_model_image(&b, &p("x.img")) {
+                if let Err(e) = decode_model_image(&b, p("x.img")) {
                     let e = e.to_string();
                     assert!(e.starts_with("x.img: ") && !e.contains('\n'), "{e}");
                 }

@@ -271,21 +271,12 @@ pub fn write_pgm16(path: &Path, img: &Image<u16>) -> Result<(), BundleError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn p() -> &'static Path {
-        Path::new("frames/x.pgm")
-    }
-
-    fn ramp(w: usize, h: usize) -> Image<u16> {
-        let data = (0..w * h)
-            .map(|i| ((i as u32).wrapping_mul(2654435761) >> 16) as u16)
-            .collect();
-        Image::from_vec(w, h, data).unwrap()
-    }
+    use crate::test_image::ramp;
+    use irfront_testkit::fixtures::p;
 
     fn err(bytes: &[u8], w: usize, h: usize) -> String {
         let mut dst = Image::new(w, h, 0u16);
-        let e = decode_pgm16_into(bytes, p(), &mut dst)
+        let e = decode_pgm16_into(bytes, p("frames/x.pgm"), &mut dst)
             .unwrap_err()
             .to_string();
         assert!(!e.contains('\n'), "{e}");
@@ -301,7 +292,7 @@ mod tests {
         assert!(bytes.starts_with(b"P5\n7 5\n65535\n"));
         assert_eq!(bytes.len(), 13 + 7 * 5 * 2);
         let mut back = Image::new(7, 5, 0u16);
-        decode_pgm16_into(&bytes, p(), &mut back).unwrap();
+        decode_pgm16_into(&bytes, p("frames/x.pgm"), &mut back).unwrap();
         assert_eq!(back, img);
     }
 
@@ -309,7 +300,7 @@ mod tests {
     fn samples_are_big_endian() {
         let bytes = b"P5 2 1 65535\n\x12\x34\xff\x00";
         let mut dst = Image::new(2, 1, 0u16);
-        decode_pgm16_into(bytes, p(), &mut dst).unwrap();
+        decode_pgm16_into(bytes, p("frames/x.pgm"), &mut dst).unwrap();
         assert_eq!(dst.as_slice(), &[0x1234, 0xff00]);
     }
 
@@ -317,10 +308,10 @@ mod tests {
     fn header_with_comments_and_odd_whitespace() {
         let bytes =
             b"P5#c1\n# full line\r\n\t2 # after width\n1\r\n#x\n 4095#tail\n\x00\x01\x0f\xff";
-        let h = parse_pgm_header(bytes, p()).unwrap();
+        let h = parse_pgm_header(bytes, p("frames/x.pgm")).unwrap();
         assert_eq!((h.width, h.height, h.maxval), (2, 1, 4095));
         let mut dst = Image::new(2, 1, 0u16);
-        decode_pgm16_into(bytes, p(), &mut dst).unwrap();
+        decode_pgm16_into(bytes, p("frames/x.pgm"), &mut dst).unwrap();
         assert_eq!(dst.as_slice(), &[1, 0x0fff]);
     }
 
@@ -329,7 +320,7 @@ mod tests {
         // Only ONE whitespace after maxval: the sample 0x0a20 ("\n ") must be kept.
         let bytes = b"P5\n1 1\n65535\n\n ";
         let mut dst = Image::new(1, 1, 0u16);
-        decode_pgm16_into(bytes, p(), &mut dst).unwrap();
+        decode_pgm16_into(bytes, p("frames/x.pgm"), &mut dst).unwrap();
         assert_eq!(dst.get(0, 0), 0x0a20);
     }
 
@@ -399,7 +390,7 @@ mod tests {
         encode_pgm16(&img, &mut bytes);
         bytes.extend_from_slice(b"P5 more");
         let mut back = Image::new(3, 2, 0u16);
-        decode_pgm16_into(&bytes, p(), &mut back).unwrap();
+        decode_pgm16_into(&bytes, p("frames/x.pgm"), &mut back).unwrap();
         assert_eq!(back, img);
     }
 }

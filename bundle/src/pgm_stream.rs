@@ -117,6 +117,7 @@ pub(crate) fn stream_pgm16_into(
 mod tests {
     use super::*;
     use crate::pgm::encode_pgm16;
+    use crate::test_image::ramp;
 
     /// A reader that hands out at most `step` bytes per call, to exercise odd splits.
     struct Trickle<'a> {
@@ -131,11 +132,6 @@ mod tests {
             self.data = &self.data[n..];
             Ok(n)
         }
-    }
-
-    fn ramp(w: usize, h: usize) -> Image<u16> {
-        let data = (0..w * h).map(|i| (i as u16).wrapping_mul(40503)).collect();
-        Image::from_vec(w, h, data).unwrap()
     }
 
     fn stream(bytes: &[u8], step: usize, w: usize, h: usize) -> Result<Image<u16>, BundleError> {

@@ -83,10 +83,7 @@ pub fn write_plates_csv(path: &Path, rows: &[PlateRow]) -> Result<(), BundleErro
 mod tests {
     use super::*;
     use crate::test_dir::TestDir;
-
-    fn p() -> &'static Path {
-        Path::new("calibration/plates.csv")
-    }
+    use irfront_testkit::fixtures::p;
 
     #[test]
     fn round_trip() {
@@ -104,18 +101,18 @@ mod tests {
 
     #[test]
     fn bad_rows() {
-        let e = parse_plates_csv("file,temp_c\na.pgm,warm\n", p())
+        let e = parse_plates_csv("file,temp_c\na.pgm,warm\n", p("calibration/plates.csv"))
             .unwrap_err()
             .to_string();
         assert_eq!(
             e,
             "calibration/plates.csv line 2: field temp_c: \"warm\" is not a number"
         );
-        let e = parse_plates_csv("file,temp_c\na.pgm,-300\n", p())
+        let e = parse_plates_csv("file,temp_c\na.pgm,-300\n", p("calibration/plates.csv"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("below absolute zero"), "{e}");
-        let e = parse_plates_csv("file,t_s\na.pgm,1\n", p())
+        let e = parse_plates_csv("file,t_s\na.pgm,1\n", p("calibration/plates.csv"))
             .unwrap_err()
             .to_string();
         assert_eq!(

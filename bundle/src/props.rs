@@ -1,11 +1,12 @@
-//! Property tests (hand-rolled, seeded, no extra dependency): every writer's output reads
-//! back to the same value for many random inputs, and no random corruption of a valid
-//! file makes a reader panic.
+//! Property tests (hand-rolled, seeded by irfront-testkit's SplitMix64): every writer's
+//! output reads back to the same value for many random inputs, and no random corruption
+//! of a valid file makes a reader panic.
 
 use std::path::Path;
 
 use irfront_core::Image;
 use irfront_core::rig::SurfaceSpec;
+use irfront_testkit::rng::{Generator, SplitMix64};
 
 use crate::frames_csv::{FrameRow, frames_csv_text, parse_frames_csv};
 use crate::pgm::{decode_pgm16_into, encode_pgm16};
@@ -13,45 +14,29 @@ use crate::plates_csv::{PlateRow, parse_plates_csv, plates_csv_text};
 use crate::rig_toml::{parse_rig, rig_to_toml, tests::example_rig};
 use crate::tiff::{decode_tiff16_into, encode_tiff16};
 
-/// SplitMix64: tiny, seedable, good enough for test inputs.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Any finite f64, from its bit pattern (subnormals, huge exponents, -0.0 included).
-    fn any_finite(&mut self) -> f64 {
-        loop {
-            let v = f64::from_bits(self.next());
-            if v.is_finite() {
-                return v;
-            }
+/// Any finite f64, from a random bit pattern (subnormals, huge exponents, -0.0 included).
+fn any_finite(rng: &mut SplitMix64) -> f64 {
+    loop {
+        let v = f64::from_bits(rng.next_u64());
+        if v.is_finite() {
+            return v;
         }
     }
-    fn image(&mut self, w: usize, h: usize) -> Image<u16> {
-        let data = (0..w * h).map(|_| self.next() as u16).collect();
-        Image::from_vec(w, h, data).unwrap()
-    }
+}
+
+/// A `w × h` image of random samples.
+fn image(rng: &mut SplitMix64, w: usize, h: usize) -> Image<u16> {
+    let data = (0..w * h).map(|_| rng.next_u64() as u16).collect();
+    Image::from_vec(w, h, data).unwrap()
 }
 
 #[test]
 fn pgm_round_trips_any_image() {
-    let mut rng = Rng(1);
+    let mut rng = SplitMix64::new(1);
     let mut bytes = Vec::new();
     for _ in 0..200 {
-        let (w, h) = (1 + rng.below(40) as usize, 1 + rng.below(40) as usize);
-        let img = rng.image(w, h);
+        let (w, h) = (1 + rng.below(40), 1 + rng.below(40));
+        let img = image(&mut rng, w, h);
         encode_pgm16(&img, &mut bytes);
         let mut back = Image::new(w, h, 0u16);
         decode_pgm16_into(&bytes, Path::new("x.pgm"), &mut back).unwrap();
@@ -61,12 +46,12 @@ fn pgm_round_trips_any_image() {
 
 #[test]
 fn pgm_header_layouts_per_netpbm() {
-    let mut rng = Rng(2);
+    let mut rng = SplitMix64::new(2);
     let ws = [" ", "\t", "\n", "\r\n", "  \n", " # a comment\n", "\n#c\r"];
     for _ in 0..200 {
-        let (w, h) = (1 + rng.below(9) as usize, 1 + rng.below(9) as usize);
-        let img = rng.image(w, h);
-        let mut pick = || ws[rng.below(ws.len() as u64) as usize];
+        let (w, h) = (1 + rng.below(9), 1 + rng.below(9));
+        let img = image(&mut rng, w, h);
+        let mut pick = || ws[rng.below(ws.len())];
         let mut bytes = format!("P5{}{w}{}{h}{}65535", pick(), pick(), pick()).into_bytes();
         bytes.push(b"\n \t\r"[(w + h) % 4]);
         for v in img.as_slice() {
@@ -80,11 +65,11 @@ fn pgm_header_layouts_per_netpbm() {
 
 #[test]
 fn tiff_round_trips_any_image() {
-    let mut rng = Rng(3);
+    let mut rng = SplitMix64::new(3);
     let (mut bytes, mut scratch) = (Vec::new(), Vec::new());
     for _ in 0..40 {
-        let (w, h) = (1 + rng.below(40) as usize, 1 + rng.below(40) as usize);
-        let img = rng.image(w, h);
+        let (w, h) = (1 + rng.below(40), 1 + rng.below(40));
+        let img = image(&mut rng, w, h);
         encode_tiff16(&img, &mut bytes, Path::new("x.tif")).unwrap();
         let mut back = Image::new(w, h, 0u16);
         decode_tiff16_into(&bytes, Path::new("x.tif"), &mut back, &mut scratch).unwrap();
@@ -94,8 +79,8 @@ fn tiff_round_trips_any_image() {
 
 #[test]
 fn corrupted_frames_never_panic() {
-    let mut rng = Rng(4);
-    let img = rng.image(12, 9);
+    let mut rng = SplitMix64::new(4);
+    let img = image(&mut rng, 12, 9);
     let (mut pgm, mut tif) = (Vec::new(), Vec::new());
     encode_pgm16(&img, &mut pgm);
     encode_tiff16(&img, &mut tif, Path::new("x.tif")).unwrap();
@@ -105,15 +90,15 @@ fn corrupted_frames_never_panic() {
         for (src, tiff) in [(&pgm, false), (&tif, true)] {
             let mut b = src.clone();
             match rng.below(3) {
-                0 => b.truncate(rng.below(b.len() as u64) as usize),
+                0 => b.truncate(rng.below(b.len())),
                 1 => {
                     for _ in 0..1 + rng.below(4) {
-                        let i = rng.below(b.len().min(64) as u64) as usize;
-                        b[i] = rng.next() as u8;
+                        let i = rng.below(b.len().min(64));
+                        b[i] = rng.next_u64() as u8;
                     }
                 }
                 _ => {
-                    let i = rng.below(b.len() as u64) as usize;
+                    let i = rng.below(b.len());
                     b[i] ^= 1 << rng.below(8);
                 }
             }
@@ -131,15 +116,15 @@ fn corrupted_frames_never_panic() {
 
 #[test]
 fn csvs_round_trip_any_finite_numbers() {
-    let mut rng = Rng(5);
+    let mut rng = SplitMix64::new(5);
     let path = Path::new("frames.csv");
     for _ in 0..50 {
-        let n = 1 + rng.below(20) as usize;
-        let mut t = rng.unit() * 100.0;
+        let n = 1 + rng.below(20);
+        let mut t = rng.uniform() * 100.0;
         let mut burst = rng.below(1000) as i64 - 500;
         let rows: Vec<FrameRow> = (0..n)
             .map(|i| {
-                t += rng.unit();
+                t += rng.uniform();
                 if rng.below(4) == 0 {
                     burst += 1;
                 }
@@ -147,7 +132,7 @@ fn csvs_round_trip_any_finite_numbers() {
                     file: format!("frames/run {i} é.pgm"),
                     t_s: t,
                     burst,
-                    freestream_c: rng.any_finite(),
+                    freestream_c: any_finite(&mut rng),
                 }
             })
             .collect();
@@ -164,7 +149,7 @@ fn csvs_round_trip_any_finite_numbers() {
         let plates: Vec<PlateRow> = (0..n)
             .map(|i| PlateRow {
                 file: format!("calibration/p{i}.pgm"),
-                temp_c: -273.15 + rng.unit() * 1000.0,
+                temp_c: -273.15 + rng.uniform() * 1000.0,
             })
             .collect();
         let text = plates_csv_text(&plates, path).unwrap();
@@ -179,12 +164,12 @@ fn csvs_round_trip_any_finite_numbers() {
 
 #[test]
 fn csv_garbage_never_panics() {
-    let mut rng = Rng(6);
+    let mut rng = SplitMix64::new(6);
     let alphabet = b"file,t_s,burst,freestream_c\r\n 0123456789.-e\"#";
     for _ in 0..3000 {
-        let n = rng.below(80) as usize;
+        let n = rng.below(80);
         let s: String = (0..n)
-            .map(|_| alphabet[rng.below(alphabet.len() as u64) as usize] as char)
+            .map(|_| alphabet[rng.below(alphabet.len())] as char)
             .collect();
         let s = format!("file,t_s,burst,freestream_c\n{s}");
         if let Err(e) = parse_frames_csv(&s, Path::new("frames.csv")) {
@@ -195,40 +180,40 @@ fn csv_garbage_never_panics() {
 
 #[test]
 fn rigs_round_trip() {
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64::new(7);
     let path = Path::new("rig.toml");
     for _ in 0..100 {
         let mut rig = example_rig();
-        rig.camera.fx = 100.0 + rng.unit() * 5000.0;
-        rig.camera.fy = rig.camera.fx * (0.9 + 0.2 * rng.unit());
-        rig.camera.cx = rng.unit() * 1023.0;
-        rig.camera.cy = rng.unit() * 1023.0;
+        rig.camera.fx = 100.0 + rng.uniform() * 5000.0;
+        rig.camera.fy = rig.camera.fx * (0.9 + 0.2 * rng.uniform());
+        rig.camera.cx = rng.uniform() * 1023.0;
+        rig.camera.cy = rng.uniform() * 1023.0;
         for d in &mut rig.camera.dist {
-            *d = (rng.unit() - 0.5) * 10f64.powi(-(rng.below(8) as i32));
+            *d = (rng.uniform() - 0.5) * 10f64.powi(-(rng.below(8) as i32));
         }
-        let (dx, dz) = ((rng.unit() - 0.5) * 50.0, (rng.unit() - 0.5) * 50.0);
+        let (dx, dz) = ((rng.uniform() - 0.5) * 50.0, (rng.uniform() - 0.5) * 50.0);
         for f in &mut rig.fiducial {
             for c in &mut f.corners_mm {
                 c[0] += dx;
-                c[1] = (rng.unit() - 0.5) * 3.0;
+                c[1] = (rng.uniform() - 0.5) * 3.0;
                 c[2] += dz;
             }
         }
-        rig.model.chord_mm = 100.0 + rng.unit() * 3000.0;
-        rig.model.le_dxdz = rng.unit() - 0.5;
+        rig.model.chord_mm = 100.0 + rng.uniform() * 3000.0;
+        rig.model.le_dxdz = rng.uniform() - 0.5;
         if rng.below(2) == 0 {
-            let nx = 1 + rng.below(5) as usize;
-            let nz = 1 + rng.below(4) as usize;
+            let nx = 1 + rng.below(5);
+            let nz = 1 + rng.below(4);
             rig.model.surface = Some(SurfaceSpec {
-                x_mm: (0..nx).map(|i| i as f64 * 333.3 + rng.unit()).collect(),
+                x_mm: (0..nx).map(|i| i as f64 * 333.3 + rng.uniform()).collect(),
                 z_mm: (0..nz).map(|i| i as f64 * 150.0 - 300.0).collect(),
                 y_mm: (0..nz)
-                    .map(|_| (0..nx).map(|_| (rng.unit() - 0.5) * 10.0).collect())
+                    .map(|_| (0..nx).map(|_| (rng.uniform() - 0.5) * 10.0).collect())
                     .collect(),
             });
         }
         rig.detection.angles_deg = (0..1 + rng.below(4))
-            .map(|_| (rng.unit() - 0.5) * 180.0)
+            .map(|_| (rng.uniform() - 0.5) * 180.0)
             .collect();
         let text = rig_to_toml(&rig, path).unwrap();
         assert_eq!(parse_rig(&text, path).unwrap(), rig, "{text}");

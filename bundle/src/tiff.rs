@@ -145,26 +145,22 @@ pub fn write_tiff16(path: &Path, img: &Image<u16>) -> Result<(), BundleError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn p() -> &'static Path {
-        Path::new("frames/x.tif")
-    }
-
-    fn ramp(w: usize, h: usize) -> Image<u16> {
-        let data = (0..w * h).map(|i| (i * 977 % 65536) as u16).collect();
-        Image::from_vec(w, h, data).unwrap()
-    }
+    use crate::test_image::ramp;
+    use irfront_testkit::fixtures::p;
 
     #[test]
     fn round_trip_bytes() {
         let img = ramp(33, 17);
         let mut bytes = Vec::new();
-        encode_tiff16(&img, &mut bytes, p()).unwrap();
+        encode_tiff16(&img, &mut bytes, p("frames/x.tif")).unwrap();
         assert!(is_tiff(&bytes));
-        assert_eq!(tiff16_dimensions(&bytes, p()).unwrap(), (33, 17));
+        assert_eq!(
+            tiff16_dimensions(&bytes, p("frames/x.tif")).unwrap(),
+            (33, 17)
+        );
         let mut back = Image::new(33, 17, 0u16);
         let mut scratch = Vec::new();
-        decode_tiff16_into(&bytes, p(), &mut back, &mut scratch).unwrap();
+        decode_tiff16_into(&bytes, p("frames/x.tif"), &mut back, &mut scratch).unwrap();
         assert_eq!(back, img);
     }
 
@@ -177,7 +173,7 @@ mod tests {
             .unwrap();
         let bytes = cur.into_inner();
         let mut dst = Image::new(4, 4, 0u16);
-        let e = decode_tiff16_into(&bytes, p(), &mut dst, &mut Vec::new())
+        let e = decode_tiff16_into(&bytes, p("frames/x.tif"), &mut dst, &mut Vec::new())
             .unwrap_err()
             .to_string();
         assert_eq!(
@@ -186,8 +182,8 @@ mod tests {
         );
 
         let mut bytes = Vec::new();
-        encode_tiff16(&ramp(8, 4), &mut bytes, p()).unwrap();
-        let e = decode_tiff16_into(&bytes, p(), &mut dst, &mut Vec::new())
+        encode_tiff16(&ramp(8, 4), &mut bytes, p("frames/x.tif")).unwrap();
+        let e = decode_tiff16_into(&bytes, p("frames/x.tif"), &mut dst, &mut Vec::new())
             .unwrap_err()
             .to_string();
         assert_eq!(
@@ -199,10 +195,10 @@ mod tests {
     #[test]
     fn corrupt_tiff_is_one_line() {
         let mut bytes = Vec::new();
-        encode_tiff16(&ramp(8, 8), &mut bytes, p()).unwrap();
+        encode_tiff16(&ramp(8, 8), &mut bytes, p("frames/x.tif")).unwrap();
         bytes.truncate(20);
         let mut dst = Image::new(8, 8, 0u16);
-        let e = decode_tiff16_into(&bytes, p(), &mut dst, &mut Vec::new())
+        let e = decode_tiff16_into(&bytes, p("frames/x.tif"), &mut dst, &mut Vec::new())
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("frames/x.tif: TIFF: "), "{e}");

@@ -18,6 +18,8 @@ use irfront_core::radiometry::lut::PlanckLut;
 use irfront_core::radiometry::{BadPixel, PlanckCurve, RadiometricCalibration, Radiometry};
 use irfront_core::rig::ProcessingSpec;
 use irfront_testkit::CountingAllocator;
+use irfront_testkit::bench::thread_cpu_ns;
+use irfront_testkit::rng::{Generator, XorShift64};
 
 #[global_allocator]
 static A: CountingAllocator = CountingAllocator::new();
@@ -38,14 +40,6 @@ fn time(mut f: impl FnMut()) -> (f64, f64) {
     }
     let allocs = (A.allocations() - a0) as f64 / runs as f64;
     (best.as_secs_f64() * 1e3, allocs)
-}
-
-/// CPU time of the calling thread, ns (Linux `/proc/thread-self/schedstat`; 0 elsewhere).
-fn thread_cpu_ns() -> u64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
-        .unwrap_or(0)
 }
 
 /// Best on-CPU time per call, ms, of `f` run on the calling thread (use inside a
@@ -69,15 +63,11 @@ fn once(mut f: impl FnMut()) -> f64 {
 }
 
 fn image() -> Image<f32> {
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    let mut rng = XorShift64::new(0x2545_F491_4F6C_DD1D);
     let data = (0..N * N)
         .map(|i| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
             let (x, y) = ((i % N) as f32, (i / N) as f32);
-            20.0 + 5.0 * (x * 0.01).sin() * (y * 0.013).cos()
-                + (s >> 40) as f32 / (1u64 << 24) as f32
+            20.0 + 5.0 * (x * 0.01).sin() * (y * 0.013).cos() + rng.uniform_f32()
         })
         .collect();
     Image::from_vec(N, N, data).unwrap_or_else(|_| Image::new(N, N, 0.0))

@@ -10,6 +10,7 @@ use irfront_core::rig::{
     CameraSpec, DetectionSpec, FiducialSpec, FiducialsSpec, GridSpec, ModelSpec, ProcessingSpec,
     Rig,
 };
+use irfront_testkit::bench::thread_cpu_ns;
 use serde_json::Value;
 
 fn f(v: &Value) -> f64 {
@@ -92,17 +93,6 @@ fn quads_of(c: &Value, distractors: usize) -> Vec<Quad> {
     q
 }
 
-/// This thread's CPU time (user + system), s, from `/proc/thread-self/stat` (10 ms
-/// ticks; the machine is shared, so wall time overstates the cost). `None` off Linux.
-fn thread_cpu_s() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14, 15.
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
-
 fn main() {
     micro();
     let path = format!("{}/tests/fixtures/pnp.json", env!("CARGO_MANIFEST_DIR"));
@@ -118,7 +108,8 @@ fn main() {
         let mut per_case = Vec::new();
         let mut lm_iters = 0u64;
         let mut lm_runs = 0u64;
-        let cpu0 = thread_cpu_s();
+        // The machine is shared: wall time overstates the cost, so CPU time is printed too.
+        let cpu0 = thread_cpu_ns();
         let wall0 = Instant::now();
         for c in &cases {
             let rig = rig_of(c);
@@ -138,10 +129,11 @@ fn main() {
             per_case.push((t0.elapsed().as_secs_f64() / REPS as f64 * 1e6, ok));
         }
         let n_solves = (REPS * cases.len()) as f64;
-        if let (Some(a), Some(b)) = (cpu0, thread_cpu_s()) {
+        let cpu1 = thread_cpu_ns();
+        if cpu1 > 0 {
             println!(
                 "  CPU time per solve {:.1} us (wall {:.1} us; includes set-up)",
-                (b - a) / n_solves * 1e6,
+                (cpu1 - cpu0) as f64 * 1e-9 / n_solves * 1e6,
                 wall0.elapsed().as_secs_f64() / n_solves * 1e6
             );
         }

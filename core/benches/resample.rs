@@ -14,16 +14,8 @@ use irfront_core::resample::{GridMap, Lanczos};
 use irfront_core::rig::GridSpec;
 use irfront_core::surface::Surface;
 use irfront_core::transform::Pose;
+use irfront_testkit::bench::thread_cpu_ns;
 use nalgebra::{Matrix3, Rotation3, Vector3};
-
-/// On-CPU time of the calling thread, ns (Linux schedstat; 0 elsewhere). On a loaded
-/// shared machine this is the fair single-thread figure; wall time is printed too.
-fn thread_cpu_ns() -> u64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
-        .unwrap_or(0)
-}
 
 /// (minimum wall ms, minimum calling-thread CPU ms) per call. The machine is shared
 /// and loaded: the minima over the calls are the least-disturbed figures.

@@ -9,6 +9,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use irfront_testkit::rng::{Generator, Lcg};
+
 /// The steepest-descent reading of the real image's front (fixture README): x/c.
 const REAL_READING_XC: f64 = 0.188;
 /// InfraDet-LTT's own figure for the same image (straight-line map, smoothed gradient).
@@ -269,15 +271,9 @@ fn steepest_drop(xf: f64) -> f64 {
 /// A `w × h` rendering, row `r`'s front at `front_px(r)`, with uniform noise of
 /// ±`noise` (values in 0..=1, scaled by the writers).
 fn render(w: usize, h: usize, front_px: impl Fn(usize) -> f64, noise: f64, seed: u64) -> Vec<f64> {
-    let mut state = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    let mut rnd = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let mut rng = Lcg::new(seed);
+    rng.next_u64(); // the numbers this test was tuned on start one step in
+    let mut rnd = || rng.range(-1.0, 1.0);
     let mut v = Vec::with_capacity(w * h);
     for r in 0..h {
         let xf = front_px(r);

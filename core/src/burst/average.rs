@@ -249,6 +249,7 @@ fn mean(s: f32, missing: u16, frames: usize) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, Lcg};
 
     #[test]
     fn nan_aware_mean() {
@@ -279,13 +280,8 @@ mod tests {
     #[test]
     fn matches_scalar_reference() {
         let (w, h) = (37, 23);
-        let mut rng = 12345u64;
-        let mut next = move || {
-            rng = rng
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (rng >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = Lcg::new(12345);
+        let mut next = move || rng.uniform_f32();
         let mut a = BurstAverager::new(w, h);
         for burst in 0..2 {
             a.reset();

@@ -20,9 +20,9 @@
 //! (f² − 1)/12 px² to σ² (σ 48.00 → 48.05) and the interpolation error is ≈ f²/8 · |D″|
 //! ≤ 1e-3 · |D|; test `coarse_dc_matches_full_resolution` bounds the whole difference
 //! to the full-resolution masked blur: ≤ 5.4 % of |D| within σ of the border (the
-//! edge replication acts on cell means instead of fine rows), ≤ 2.5 % beyond. (Measured
-//! then, 1649×813, σ 48, 2 threads, loaded machine: render 31–37 ms with two
-//! full-resolution recursive blurs → 18–25 ms.)
+//! edge replication acts on cell means instead of fine rows), ≤ 2.5 % beyond. (It
+//! replaced two full-resolution recursive blurs; the render times are in
+//! `docs/bench.md`, § Figures moved from source comments.)
 //!
 //! **Three passes over the grid** ([`HumanImage::render_burst`], what the pipeline
 //! runs; [`HumanImage::render`] is the same from a finished average):

@@ -179,25 +179,23 @@ impl Motion {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, XorShift64};
 
-    /// A deterministic ±1 pseudo-random sequence scaled to `amp` (xorshift).
-    fn jitter(seed: &mut u64, amp: f64) -> f64 {
-        *seed ^= *seed << 13;
-        *seed ^= *seed >> 7;
-        *seed ^= *seed << 17;
-        amp * ((*seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0)
+    /// A deterministic ±1 pseudo-random sequence scaled to `amp`.
+    fn jitter(rng: &mut XorShift64, amp: f64) -> f64 {
+        amp * rng.range(-1.0, 1.0)
     }
 
     #[test]
     fn independent_jitter_is_predicted_by_the_mean_and_covered_by_the_reach() {
-        let mut seed = 0x1234_5678_9abc_def0;
+        let mut rng = XorShift64::new(0x1234_5678_9abc_def0);
         let base = [300.0, 200.0];
         let mut m = Motion::new(base, 20.0);
         let (mut worst_excess, mut mean_err, mut hold_err) = (f64::MIN, 0.0, 0.0);
         for i in 0..400 {
             let c = [
-                base[0] + jitter(&mut seed, 15.0),
-                base[1] + jitter(&mut seed, 15.0),
+                base[0] + jitter(&mut rng, 15.0),
+                base[1] + jitter(&mut rng, 15.0),
             ];
             let p = m.predict();
             let e = (c[0] - p[0]).abs().max((c[1] - p[1]).abs());

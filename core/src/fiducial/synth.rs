@@ -5,6 +5,7 @@
 //!
 //! Rendering allocates; it is not part of the frame loop.
 
+use irfront_testkit::rng::{Generator, SplitMix64};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::camera::CameraModel;
@@ -298,9 +299,9 @@ impl Scene {
                 }
             }
         }
-        let mut rng = SplitMix(self.seed);
+        let mut rng = SplitMix64::new(self.seed);
         for (o, t) in img.as_mut_slice().iter_mut().zip(&temp) {
-            *o = (t + self.netd_k * rng.gauss()) as f32;
+            *o = (t + self.netd_k * gauss(&mut rng)) as f32;
         }
         img
     }
@@ -360,21 +361,11 @@ fn pixel_coverage(poly: &[[f64; 2]], u: f64, v: f64) -> f64 {
     (0.5 * area).abs().min(1.0)
 }
 
-/// SplitMix64 with Box–Muller (no dependency; reproducible across platforms).
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-
-    fn gauss(&mut self) -> f64 {
-        let (a, b) = (self.next_f64(), self.next_f64());
-        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
-    }
+/// A standard normal by Box–Muller on two SplitMix64 draws mapped to the open interval
+/// (0, 1) (mid-points of the 2⁻⁵³ cells, so no clamp; the numbers this scene has always
+/// drawn).
+fn gauss(rng: &mut SplitMix64) -> f64 {
+    let mut open = || ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64);
+    let (a, b) = (open(), open());
+    (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
 }

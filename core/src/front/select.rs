@@ -384,6 +384,7 @@ pub fn span_median(front: &mut [f32], tmp: &mut [f32], half: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, XorShift64};
 
     fn cfg() -> SelectConfig {
         SelectConfig {
@@ -427,13 +428,8 @@ mod tests {
     #[test]
     fn local_band_update_equals_full_rescan() {
         let (w, h) = (200, 300);
-        let mut st = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = || {
-            st ^= st << 13;
-            st ^= st >> 7;
-            st ^= st << 17;
-            (st >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = XorShift64::new(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = || rng.uniform_f32();
         for trial in 0..4 {
             let mut f = Image::new(w, h, 0.0f32);
             for i in 0..h {

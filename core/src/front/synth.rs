@@ -6,6 +6,8 @@
 //! front, then `var = ΔT / L − 1` with L a wide low-pass (≈ 24 mm, three box passes) and
 //! additive Gaussian noise.
 
+use irfront_testkit::rng::{Fmix64Weyl, GOLDEN_GAMMA, Generator, fmix64, unit};
+
 use crate::grid::Grid;
 use crate::image::Image;
 use crate::rig::{
@@ -99,7 +101,7 @@ impl Synth {
                 let mut z0 = -1000.0;
                 let mut k = 0u64;
                 loop {
-                    let span = 2.0 + 8.0 * unit(k.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 77);
+                    let span = 2.0 + 8.0 * unit(fmix64(k.wrapping_mul(GOLDEN_GAMMA) ^ 77));
                     if z < z0 + span {
                         let d = (span / 2.0 - (z - z0 - span / 2.0).abs()) / t;
                         break root - d;
@@ -177,7 +179,7 @@ impl Synth {
             box_rows(&mut l, r, &mut tmp);
             box_cols(&mut l, r, &mut tmp);
         }
-        let mut rng = self.seed.wrapping_add(0x1234_5678);
+        let mut rng = Fmix64Weyl::new(self.seed.wrapping_add(0x1234_5678));
         let mut out = Image::new(w, h, 0.0f32);
         for ((o, &d), &lv) in out
             .as_mut_slice()
@@ -185,27 +187,10 @@ impl Synth {
             .zip(dt.as_slice())
             .zip(l.as_slice())
         {
-            *o = (d as f64 / lv as f64 - 1.0 + self.noise * gauss(&mut rng)) as f32;
+            *o = (d as f64 / lv as f64 - 1.0 + self.noise * rng.normal()) as f32;
         }
         out
     }
-}
-
-fn unit(mut x: u64) -> f64 {
-    x ^= x >> 33;
-    x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
-    x ^= x >> 33;
-    x = x.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
-    x ^= x >> 33;
-    (x >> 11) as f64 / (1u64 << 53) as f64
-}
-
-fn gauss(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let u1 = unit(*state).max(1e-300);
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let u2 = unit(*state);
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
 }
 
 fn box_line(get: impl Fn(usize) -> f32, n: usize, r: usize, tmp: &mut [f64]) {

@@ -310,6 +310,7 @@ impl GaussianBlur {
 #[allow(clippy::unwrap_used)]
 pub(crate) mod tests {
     use super::*;
+    use irfront_testkit::rng::{GOLDEN_GAMMA, Generator, XorShift64};
 
     /// A test image: smooth random-ish field, a step, an impulse; values in [0, 100].
     pub(crate) fn test_image(w: usize, h: usize, seed: u64) -> Image<f32> {
@@ -318,13 +319,8 @@ pub(crate) mod tests {
 
     /// The test image with `noise` amplitude of white noise and optionally the impulse.
     pub fn test_image_with(w: usize, h: usize, seed: u64, noise: f32, impulse: bool) -> Image<f32> {
-        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = XorShift64::new(seed.wrapping_mul(GOLDEN_GAMMA) | 1);
+        let mut next = move || rng.uniform_f32();
         let mut im = Image::new(w, h, 0.0f32);
         for y in 0..h {
             for x in 0..w {

@@ -391,6 +391,7 @@ impl HistEq {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, XorShift64};
 
     #[test]
     fn monotone_and_unit_range() {
@@ -413,13 +414,10 @@ mod tests {
     #[test]
     fn fast_close_to_exact() {
         let (w, h) = (300, 200);
-        let mut s = 99u64;
+        let mut rng = XorShift64::new(99);
         let data: Vec<f32> = (0..w * h)
             .map(|i| {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                let u = (s >> 40) as f32 / (1u64 << 24) as f32;
+                let u = rng.uniform_f32();
                 match i % 97 {
                     0 => f32::NAN,
                     1 => 1000.0,                    // outliers stretch the range
@@ -450,15 +448,12 @@ mod tests {
     #[test]
     fn fast_close_to_exact_smooth_and_fill() {
         let (w, h) = (257, 190);
-        let mut s = 7u64;
+        let mut rng = XorShift64::new(7);
         let data: Vec<f32> = (0..w * h)
             .map(|i| {
                 let mut u = 0.0f32;
                 for _ in 0..4 {
-                    s ^= s << 13;
-                    s ^= s >> 7;
-                    s ^= s << 17;
-                    u += (s >> 40) as f32 / (1u64 << 24) as f32;
+                    u += rng.uniform_f32();
                 }
                 if i % 53 == 0 {
                     f32::NAN

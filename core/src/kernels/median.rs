@@ -670,6 +670,7 @@ pub fn median5(src: &Image<f32>, dst: &mut Image<f32>) -> Result<(), CoreError> 
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, XorShift64};
 
     #[test]
     fn removes_impulse() {
@@ -695,14 +696,9 @@ mod tests {
     }
 
     fn noisy(w: usize, h: usize, levels: u32) -> Image<f32> {
-        let mut s = 0x1234_5678_9abc_def1u64;
+        let mut rng = XorShift64::new(0x1234_5678_9abc_def1);
         let data = (0..w * h)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                ((s >> 33) as u32 % levels) as f32
-            })
+            .map(|_| ((rng.next_u64() >> 33) as u32 % levels) as f32)
             .collect();
         Image::from_vec(w, h, data).unwrap()
     }

@@ -69,8 +69,8 @@ fn hartley(pts: &[[f64; 2]]) -> Matrix3<f64> {
 /// Least-squares homography `plane → image` from at least four correspondences:
 /// normalised DLT with `h₃₃ = 1` (Hartley-normalised, so the plane origin is the
 /// points' centroid, which is in view and keeps `h₃₃` away from 0), solved from the
-/// 8×8 normal equations by Cholesky. Measured 10.8 µs with a 9×9 symmetric
-/// eigen-decomposition instead; this is ~1 µs and is only a start for the LM.
+/// 8×8 normal equations by Cholesky: several times cheaper than a 9×9 symmetric
+/// eigen-decomposition (figures in `docs/bench.md`), and only a start for the LM.
 pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
     if plane.len() != image.len() || plane.len() < 4 {
         return None;

@@ -2,6 +2,7 @@
 //! pose plus noise, handed over as quads with random first corners in random order.
 #![allow(clippy::unwrap_used)]
 
+use irfront_testkit::rng::{Generator, XorShift64Star};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::*;
@@ -82,28 +83,9 @@ pub(super) fn rig(text: &str) -> Rig {
     r
 }
 
-/// xorshift64* with Box–Muller normals: deterministic, dependency-free.
-pub(super) struct Rng(u64);
-
-impl Rng {
-    pub(super) fn new(seed: u64) -> Self {
-        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    pub(super) fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub(super) fn normal(&mut self) -> f64 {
-        let u = self.uniform().max(1e-300);
-        let v = self.uniform();
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
-    pub(super) fn below(&mut self, n: usize) -> usize {
-        ((self.uniform() * n as f64) as usize).min(n - 1)
-    }
-}
+/// The tests' generator: xorshift64* with Box–Muller normals (the tests are tuned on
+/// its numbers).
+pub(super) type Rng = XorShift64Star;
 
 /// A camera at `centre` (model frame) looking at `target`, rolled by `roll_deg` about
 /// its optical axis (0: model +X right, +Z up in the image).

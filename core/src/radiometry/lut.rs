@@ -3,12 +3,11 @@
 //! The table spans the corrected counts a 14-bit raw value can produce on any good pixel
 //! (`gain · [0, 16383] + offset`) with [`LUT_SIZE`] knots and linear interpolation.
 //! Outside it the exact inverse is evaluated. 4096 knots (16 KiB, so the gather stays in
-//! L1; the earlier 65 536 knots were 256 KiB, an L2 gather per pixel: 2.26 ms vs
-//! 2.5–3.0 ms per 1 M pixels, both on a loaded core) keep the
-//! interpolation error near 1e-5 K over the whole 14-bit range for the curves we fly
-//! (test `lut_matches_exact`; 2500× below a 25 mK NETD); the lookup is cheaper than `ln` in f64
-//! (see `core/benches/kernels.rs`, "radiometry LUT vs exact": 2.26 ms vs 5.0–5.2 ms per
-//! 1 M pixels on one loaded core, i.e. 2.3× faster than `ln` in f64).
+//! L1; the earlier 65 536 knots were 256 KiB, an L2 gather per pixel, and measured
+//! slower) keep the interpolation error near 1e-5 K over the whole 14-bit range for the
+//! curves we fly (test `lut_matches_exact`; 2500× below a 25 mK NETD); the lookup is
+//! cheaper than `ln` in f64 (`core/benches/kernels.rs`, "radiometry LUT vs exact";
+//! figures in `docs/bench.md`, § Figures moved from source comments).
 
 use super::calibration::PlanckCurve;
 

@@ -9,33 +9,27 @@
 //!
 //! The weights come from a table of L at 1/1024-pixel phases, linearly interpolated at
 //! the exact fractional offset: max |error| ≈ h²/8 · max|L''| < 1e-6 (tested), i.e.
-//! exact to f32 working precision without a per-tap sine or division. (A per-pixel
-//! polynomial sine was measured 2× slower than OpenCV's table lookup.)
+//! exact to f32 working precision without a per-tap sine or division (a per-pixel
+//! polynomial sine measured slower than a table lookup).
 //!
-//! Speed (`cargo bench --bench resample`, 1024² sensor → 1649×813 grid, release, SSE2
-//! baseline, on the shared loaded 2-core dev box; minimum per-call CPU of the calling
-//! thread): Lanczos-3 39.7 → 25–28 ms on one thread, 17.4 → 12–14 ms per thread on
-//! two; Lanczos-4 51.8 → 28–31 ms; cv2.remap(INTER_LANCZOS4) on the same map, same
-//! metric (`opencv_remap.py`, OpenCV with AVX-512 dispatch): 34.4 ms / 16.0 ms. What paid, measured
-//! one at a time: testing the interior on the float position (no floor, no integer
-//! range checks; NaN fails the test) and a pairwise final dot (−12 %); two passes over
-//! 64-cell blocks, coordinates first (−5…10 %, noisy); the kernel on explicit `[f32; 4]`
-//! groups (−15 %: LLVM had picked 2-lane ops for `[f32; 8]`). A per-output "window
-//! valid" flag was not needed: one `is_finite` on the result sends the rare window
-//! holding a flagged pixel to the exact path. Session 3: the kernel's horizontal
-//! reduction moved out to a third pass over the block (four lane sums per cell stored,
-//! then reduced in the same order), which put the kernel back on full 4-lane SSE2
-//! vectors: Lanczos-3 31.4 → 22.1 ms, Lanczos-4 35.9 → 27.2 ms on one thread
-//! (15.9 → 10.4 and 17.2 → 12.4 ms per thread on two; same metric, loaded box), the
-//! output bit for bit the same (test `interior_fast_path_is_bit_identical_to_scalar_reference`).
+//! Speed: `cargo bench --bench resample` and `irfront-bench`; the figures of each step
+//! below are in `docs/bench.md` (§ Figures moved from source comments). What paid,
+//! measured one at a time: testing the interior on the float position (no floor, no
+//! integer range checks; NaN fails the test) and a pairwise final dot; two passes over
+//! 64-cell blocks, coordinates first; the kernel on explicit `[f32; 4]` groups (LLVM had
+//! picked 2-lane ops for `[f32; 8]`). A per-output "window valid" flag was not needed:
+//! one `is_finite` on the result sends the rare window holding a flagged pixel to the
+//! exact path. Session 3: the kernel's horizontal reduction moved out to a third pass
+//! over the block (four lane sums per cell stored, then reduced in the same order),
+//! which put the kernel back on full 4-lane SSE2 vectors, the output bit for bit the
+//! same (test `interior_fast_path_is_bit_identical_to_scalar_reference`).
 //! Then the per-cell scalar work around the kernel went: pass 1 also computes the table
 //! phase and fraction of both axes, with an exact magic-number floor that vectorises
 //! (`split_floor`; `as i32` had been four saturating scalar conversions per cell), the
 //! weights of both axes get their own vector pass (LLVM had built the row weights from
 //! scalar ops), the per-row window bounds tests are hoisted to one test per output row,
-//! and the block arrays are initialised once per row: Lanczos-3 23.3 → 19.1 ms,
-//! Lanczos-4 28.2 → 22.1 ms min wall on one thread (loaded box; instruction counts in
-//! the commit log), the output again bit for bit the same.
+//! and the block arrays are initialised once per row (instruction counts in the commit
+//! log), the output again bit for bit the same.
 //!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums
@@ -237,9 +231,9 @@ impl Lanczos {
 }
 
 /// The copy [`Lanczos::new`] picks: [`Isa::detect`], except that on x86_64 the AVX2 and
-/// AVX-512 copies are not the default. In the first measurements (irfront-bench,
-/// AMD EPYC, load average 15–19 on 2 cores, one run per ISA) they were slower than the
-/// SSE2 copy (Lanczos remap 1T median 94 / 99 ms against 58 ms), most likely because
+/// AVX-512 copies are not the default. In the first measurements (irfront-bench, one
+/// run per ISA on a loaded machine; `docs/bench.md`) they were slower than the SSE2
+/// copy, most likely because
 /// LLVM vectorises the per-cell window loop over cells with gathers, which are slow on
 /// this core. They stay selectable (`set_isa`) and bit-identical (tested); re-measure on
 /// an idle machine before making them the default.
@@ -601,6 +595,7 @@ fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f3
 mod tests {
     use super::*;
     use crate::grid::Grid;
+    use irfront_testkit::rng::{Generator, Lcg};
 
     fn analytic(u: f64, v: f64) -> f64 {
         (2.0 * std::f64::consts::PI * u / 37.0).sin()
@@ -716,23 +711,15 @@ mod tests {
         assert!((dst.get(2, 0) - 1.0).abs() < 1e-6);
     }
 
-    /// A small deterministic generator for the tests.
-    fn lcg(state: &mut u64) -> f32 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*state >> 40) as f32 / (1u64 << 24) as f32
-    }
-
     /// An 80 × 50 map of uniformly scattered positions in `lo + [0, span)` (seeded), and
     /// the positions in cell order.
     fn scattered_map(seed: u64, lo: [f32; 2], span: [f32; 2]) -> (Vec<[f32; 2]>, GridMap) {
-        let mut st = seed;
+        let mut rng = Lcg::new(seed);
         let pts: Vec<[f32; 2]> = (0..4000)
             .map(|_| {
                 [
-                    lo[0] + span[0] * lcg(&mut st),
-                    lo[1] + span[1] * lcg(&mut st),
+                    lo[0] + span[0] * rng.uniform_f32(),
+                    lo[1] + span[1] * rng.uniform_f32(),
                 ]
             })
             .collect();
@@ -832,11 +819,11 @@ mod tests {
         // pixels — must equal the exact renormalising sample (the fast path only runs
         // where it gives the same value).
         let mut src = src_image(64, 64);
-        let mut st = 11u64;
+        let mut rng = Lcg::new(11);
         for _ in 0..60 {
             let (x, y) = (
-                (lcg(&mut st) * 64.0) as usize,
-                (lcg(&mut st) * 64.0) as usize,
+                (rng.uniform_f32() * 64.0) as usize,
+                (rng.uniform_f32() * 64.0) as usize,
             );
             src.set(x.min(63), y.min(63), f32::NAN);
         }
@@ -845,7 +832,10 @@ mod tests {
                 if n % 97 == 0 {
                     [f32::NAN; 2]
                 } else {
-                    [-3.0 + 70.0 * lcg(&mut st), -3.0 + 70.0 * lcg(&mut st)]
+                    [
+                        -3.0 + 70.0 * rng.uniform_f32(),
+                        -3.0 + 70.0 * rng.uniform_f32(),
+                    ]
                 }
             })
             .collect();

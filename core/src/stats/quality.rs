@@ -262,6 +262,7 @@ impl QualityStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, XorShift64};
 
     fn grid(h: usize) -> Grid {
         Grid {
@@ -306,14 +307,11 @@ mod tests {
     #[test]
     fn netd_from_white_noise() {
         let (w, h) = (256, 256);
-        let mut st = 0x1234_5678_9abc_def0u64;
+        let mut rng = XorShift64::new(0x1234_5678_9abc_def0);
         let mut gauss = || {
             let mut s = 0.0;
             for _ in 0..12 {
-                st ^= st << 13;
-                st ^= st >> 7;
-                st ^= st << 17;
-                s += (st >> 11) as f64 / (1u64 << 53) as f64;
+                s += rng.uniform();
             }
             (s - 6.0) as f32
         };

@@ -1,7 +1,15 @@
-//! Test support shared by the irfront crates' tests and benches.
+//! Test support shared by the irfront crates' tests, benches and simulator.
 //!
-//! Only std, so that `irfront-core`, `-bundle`, `-tools`, `irfront` and the
-//! integration tests can all take it as a dev-dependency without a cycle.
+//! Only std, so that `irfront-core`, `-bundle`, `-tools`, `-sim`, `irfront` and the
+//! integration tests can all take it without a cycle (core's synthetic scenes take it
+//! through core's `test-utils` feature, the simulator as a normal dependency; neither is
+//! in the aircraft build).
+//!
+//! * [`rng`]: the one copy of each seeded generator (counter-based SplitMix64 hash, and
+//!   the sequential generators behind [`rng::Generator`]).
+//! * [`bench`]: [`bench::thread_cpu_ns`] for the plain-binary benches.
+//! * [`fixtures`]: small test inputs ([`fixtures::p`], [`fixtures::ramp_u16`]).
+//! * [`CountingAllocator`]: a counting global allocator.
 //!
 //! [`CountingAllocator`] proves that a steady-state frame loop does not allocate. Each
 //! test binary declares it as its global allocator and measures around the loop:
@@ -25,6 +33,9 @@
 //! ```
 
 #![deny(missing_docs)]
+pub mod bench;
 mod counting;
+pub mod fixtures;
+pub mod rng;
 
 pub use counting::{CountingAllocator, RECORDED_SIZES};
