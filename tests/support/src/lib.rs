@@ -7,7 +7,7 @@
 //!
 //! * [`rng`]: the one copy of each seeded generator (counter-based SplitMix64 hash, and
 //!   the sequential generators behind [`rng::Generator`]).
-//! * [`bench`]: [`bench::thread_cpu_ns`] for the plain-binary benches.
+//! * [`mod@bench`]: [`bench::thread_cpu_ns`] for the plain-binary benches.
 //! * [`fixtures`]: small test inputs ([`fixtures::p`], [`fixtures::ramp_u16`]).
 //! * [`CountingAllocator`]: a counting global allocator.
 //!

@@ -102,7 +102,7 @@ pub trait Generator {
     /// Next raw 64 bits.
     fn next_u64(&mut self) -> u64;
 
-    /// Uniform in [0, 1) (top 53 bits, [`unit`]).
+    /// Uniform in [0, 1) (top 53 bits, [`unit()`]).
     #[inline]
     fn uniform(&mut self) -> f64 {
         unit(self.next_u64())
