@@ -70,6 +70,10 @@ pub struct Stats {
     /// [`irfront_core::faults::BurstFaults`] and records of another size); each burst
     /// with any also writes one warning log line.
     pub burst_faults: AtomicU64,
+    /// Log lines from the processing thread (a burst's fault line, a frame the
+    /// pipeline rejected) lost because the writer's queue was full; the event itself
+    /// is still counted where it belongs.
+    pub log_lines_dropped: AtomicU64,
 }
 
 impl Stats {
@@ -143,6 +147,7 @@ impl Stats {
             },
             cpu_temp_c: None,
             burst_faults: g(&self.burst_faults),
+            log_lines_dropped: g(&self.log_lines_dropped),
         }
     }
 }
@@ -223,6 +228,8 @@ pub struct Diagnostics {
     pub cpu_temp_c: Option<f64>,
     /// See [`Stats::burst_faults`].
     pub burst_faults: u64,
+    /// See [`Stats::log_lines_dropped`].
+    pub log_lines_dropped: u64,
 }
 
 /// The hottest `/sys/class/thermal/thermal_zone*/temp`, °C (`None` if none is readable).

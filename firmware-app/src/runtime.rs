@@ -181,6 +181,7 @@ pub fn run(
         let acq_out = out_tx.clone();
         let acq_opts = opts.clone();
         let proc_out = out_tx;
+        let proc_stats = stats.clone();
         let report = opts.report_to_stderr;
         let workers = std::thread::available_parallelism().map_or(2, |n| n.get()) + 2;
         let pool = rayon::ThreadPoolBuilder::new()
@@ -213,6 +214,7 @@ pub fn run(
                             rec_free_rx,
                             burst_free_rx,
                             proc_out,
+                            &proc_stats,
                             report,
                         );
                     });
@@ -339,6 +341,14 @@ fn send_poll<T>(tx: &SyncSender<T>, mut v: T) -> Result<(), T> {
                 }
             }
         }
+    }
+}
+
+/// Queues a warning line from the processing thread without waiting: a full queue
+/// loses the line (counted in [`Stats::log_lines_dropped`]), never the frame's time.
+fn try_log(tx: &SyncSender<WriterMsg>, stats: &Stats, text: String) {
+    if let Err(TrySendError::Full(_)) = tx.try_send(WriterMsg::Log(LogLevel::Warning, text)) {
+        Stats::inc(&stats.log_lines_dropped);
     }
 }
 
@@ -490,6 +500,7 @@ fn processing(
     rec_free_rx: Receiver<FrameRecord>,
     burst_free_rx: Receiver<BurstRecord>,
     out_tx: SyncSender<WriterMsg>,
+    stats: &Stats,
     report: bool,
 ) {
     let log_tx = out_tx.clone();
@@ -511,8 +522,8 @@ fn processing(
                     eprintln!("irfront: {text}");
                 }
                 // The burst's record still goes out; a full queue loses only this line
-                // (the count is in the diagnostics).
-                let _ = out_tx.try_send(WriterMsg::Log(LogLevel::Warning, text));
+                // (counted: `log_lines_dropped`).
+                try_log(&out_tx, stats, text);
             }
             send_poll(&out_tx, WriterMsg::Burst(b)).is_ok()
         } else {
@@ -544,7 +555,7 @@ fn processing(
                         if report {
                             eprintln!("irfront: {text}");
                         }
-                        let _ = log_tx.try_send(WriterMsg::Log(LogLevel::Warning, text));
+                        try_log(&log_tx, stats, text);
                         spare_rec = Some(rec);
                     }
                 }
@@ -564,4 +575,23 @@ fn processing(
         }
     }
     let _ = send_poll(&log_tx, WriterMsg::End);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_writer_queue_counts_the_lost_log_line() {
+        let stats = Stats::default();
+        let (tx, rx) = sync_channel::<WriterMsg>(1);
+        try_log(&tx, &stats, "first".into());
+        try_log(&tx, &stats, "second".into());
+        assert_eq!(stats.snapshot().log_lines_dropped, 1);
+        assert!(matches!(rx.try_recv(), Ok(WriterMsg::Log(_, t)) if t == "first"));
+        // A writer that has gone is not a full queue: nothing is counted.
+        drop(rx);
+        try_log(&tx, &stats, "third".into());
+        assert_eq!(stats.snapshot().log_lines_dropped, 1);
+    }
 }

@@ -89,6 +89,7 @@ pub fn diagnostics_schema() -> String {
         "bursts_resent",
         "bursts_unsent",
         "burst_faults",
+        "log_lines_dropped",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
