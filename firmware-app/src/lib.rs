@@ -36,5 +36,6 @@ pub mod runtime;
 pub mod sink;
 pub mod source;
 pub mod telemetry;
+pub mod threads;
 
 pub use error::RuntimeError;

@@ -59,6 +59,9 @@ fn main() {
                 r.wall_s,
                 output.display()
             );
+            if std::env::var_os(irfront::threads::THREADS_ENV).is_some() {
+                eprintln!("irfront: {}", r.cpu.describe());
+            }
             report_peak_rss();
         }),
         #[cfg(feature = "sim")]

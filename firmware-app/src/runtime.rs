@@ -6,7 +6,13 @@
 //!   NEWEST frame is the one lost); a file source waits instead.
 //! * **processing** owns the [`Processor`] (the pipeline); it copies every output into a
 //!   recycled [`FrameRecord`] / [`BurstRecord`] and hands the slot back.
-//! * **writer** runs the [`RecordSink`]s and hands the records back.
+//! * **writer** runs the [`RecordSink`]s and hands the records back; it is its own
+//!   thread at the lowest priority ([`crate::threads::WRITER_NICE`]), so the sinks'
+//!   compression runs on what the frame loop leaves idle and never holds up a frame.
+//!
+//! Acquisition and processing are jobs of one rayon pool whose other workers run the
+//! stages' parallel loops: one per CPU beyond the first ([`pool_workers`]), so the
+//! loops use every CPU without more runnable threads than CPUs.
 //!
 //! All channels are bounded `sync_channel`s of owned, preallocated slots and records
 //! (moving them moves three words; nothing is allocated per frame).
@@ -28,6 +34,7 @@ use crate::processor::Processor;
 use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::{FaultReporter, LogLevel, RecordSink};
 use crate::source::{FrameSource, SourceError};
+use crate::threads::{self, ThreadCpu};
 
 /// One frame slot of the ring.
 #[derive(Debug)]
@@ -106,6 +113,8 @@ pub struct RunReport {
     pub diagnostics: Diagnostics,
     /// Wall time, s.
     pub wall_s: f64,
+    /// CPU time of the run's threads.
+    pub cpu: ThreadCpu,
 }
 
 enum AcqMsg {
@@ -130,7 +139,7 @@ enum WriterMsg {
 pub fn run(
     mut source: Box<dyn FrameSource>,
     pipeline: Pipeline,
-    mut sinks: Vec<Box<dyn RecordSink>>,
+    sinks: Vec<Box<dyn RecordSink>>,
     opts: RunOptions,
 ) -> Result<RunReport, RuntimeError> {
     let t0 = Instant::now();
@@ -183,7 +192,12 @@ pub fn run(
         let proc_out = out_tx;
         let proc_stats = stats.clone();
         let report = opts.report_to_stderr;
-        let workers = std::thread::available_parallelism().map_or(2, |n| n.get()) + 2;
+        // Two workers hold acquisition and processing; the others only ever run the
+        // stages' parallel loops, so with one per CPU besides processing's own, the
+        // loops get every CPU and never more threads than CPUs (a 1-CPU run has none:
+        // the loops run inline, without a context switch per split).
+        let cpus = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let workers = threads::pool_workers_override(cpus).unwrap_or(pool_workers(cpus));
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(workers)
             .thread_name(|i| format!("irfront-w{i}"))
@@ -193,9 +207,12 @@ pub fn run(
             .name("irfront-loop".into())
             .spawn_scoped(scope, move || {
                 let mut acq_result = Ok(());
+                let (mut acq_cpu, mut proc_cpu) = (None, None);
                 let r = &mut acq_result;
+                let (ac, pc) = (&mut acq_cpu, &mut proc_cpu);
                 pool.scope(|s| {
                     s.spawn(move |_| {
+                        threads::name_current(c"irfront-acq");
                         *r = acquisition(
                             source.as_mut(),
                             free_rx,
@@ -205,8 +222,10 @@ pub fn run(
                             &acq_opts,
                             (w, h),
                         );
+                        *ac = threads::current_thread_cpu();
                     });
                     s.spawn(move |_| {
+                        threads::name_current(c"irfront-proc");
                         processing(
                             &mut processor,
                             full_rx,
@@ -217,63 +236,40 @@ pub fn run(
                             &proc_stats,
                             report,
                         );
+                        *pc = threads::current_thread_cpu();
                     });
                 });
-                acq_result
+                (acq_result, acq_cpu, proc_cpu)
             })
             .map_err(|_| RuntimeError::Thread("frame loop"))?;
 
-        // ---------------- writer (this thread) ----------------
-        // Each kind of sink fault is said once, then counted (a full disk must not
-        // fill stderr with one line per message).
-        let mut faults = FaultReporter::new(opts.report_to_stderr);
-        for s in sinks.iter_mut() {
-            s.attach_stats(stats.clone());
-        }
-        let mut last_tick = Instant::now();
-        loop {
-            match out_rx.recv_timeout(opts.tick.min(Duration::from_millis(250))) {
-                Ok(WriterMsg::Frame(rec)) => {
-                    for (i, s) in sinks.iter_mut().enumerate() {
-                        if let Err(e) = s.frame(&rec) {
-                            faults.note(i, e, &stats);
-                        }
-                    }
-                    let _ = rec_free_tx.send(rec);
-                }
-                Ok(WriterMsg::Burst(rec)) => {
-                    for (i, s) in sinks.iter_mut().enumerate() {
-                        if let Err(e) = s.burst(&rec) {
-                            faults.note(i, e, &stats);
-                        }
-                    }
-                    let _ = burst_free_tx.send(rec);
-                }
-                Ok(WriterMsg::Log(level, text)) => {
-                    for (i, s) in sinks.iter_mut().enumerate() {
-                        if let Err(e) = s.log(level, &text) {
-                            faults.note(i, e, &stats);
-                        }
-                    }
-                }
-                Ok(WriterMsg::End) | Err(RecvTimeoutError::Disconnected) => break,
-                Err(RecvTimeoutError::Timeout) => {}
-            }
-            if last_tick.elapsed() >= opts.tick {
-                last_tick = Instant::now();
-                let mut d = stats.snapshot();
-                d.cpu_temp_c = cpu_temperature_c();
-                for (i, s) in sinks.iter_mut().enumerate() {
-                    if let Err(e) = s.tick(&d) {
-                        faults.note(i, e, &stats);
-                    }
-                }
-            }
-            faults.broadcast(&mut sinks, &stats);
-        }
-        let acq_result = frame_loop
+        // ---------------- writer (its own thread, lowest priority) ----------------
+        // The sinks' work (JSON, zstd, PNG) runs when the frame loop leaves a core
+        // idle: at nice 19 a waking pipeline thread preempts it (crate::threads).
+        let writer_nice = threads::writer_nice();
+        let writer_stats = stats.clone();
+        let writer_opts = opts.clone();
+        let writer = std::thread::Builder::new()
+            .name("irfront-writer".into())
+            .spawn_scoped(scope, move || {
+                threads::lower_current_priority(writer_nice);
+                let r = write_records(
+                    sinks,
+                    out_rx,
+                    rec_free_tx,
+                    burst_free_tx,
+                    &writer_stats,
+                    &writer_opts,
+                );
+                (r, threads::current_thread_cpu())
+            })
+            .map_err(|_| RuntimeError::Thread("writer"))?;
+        let (acq_result, acq_cpu, proc_cpu) = frame_loop
             .join()
             .map_err(|_| RuntimeError::Thread("frame loop"))?;
+        let ((mut sinks, mut faults), writer_cpu) = writer
+            .join()
+            .map_err(|_| RuntimeError::Thread("writer"))?;
         let mut d = stats.snapshot();
         d.cpu_temp_c = cpu_temperature_c();
         for (i, s) in sinks.iter_mut().enumerate() {
@@ -295,30 +291,130 @@ pub fn run(
         Ok(RunReport {
             diagnostics: stats.snapshot(),
             wall_s: t0.elapsed().as_secs_f64(),
+            cpu: ThreadCpu {
+                acquisition_ms: threads::ms(acq_cpu),
+                processing_ms: threads::ms(proc_cpu),
+                writer_ms: threads::ms(writer_cpu),
+                process_ms: threads::ms(threads::process_cpu()),
+            },
         })
     })
 }
 
-/// Blocking receive by polling: `try_recv`, then short sleeps (≤ 50 µs latency).
+/// Workers of the frame loop's pool on `cpus` CPUs: acquisition, processing, and one
+/// per further CPU for the stages' parallel loops.
+pub fn pool_workers(cpus: usize) -> usize {
+    2 + cpus.max(1) - 1
+}
+
+/// The writer thread: every record through every sink, the counters to the sinks once
+/// per `opts.tick`, records back to their pools; until the processing thread's `End`.
+/// Returns the sinks (finished by the caller after the frame loop has ended) and the
+/// fault reporter.
+fn write_records(
+    mut sinks: Vec<Box<dyn RecordSink>>,
+    out_rx: Receiver<WriterMsg>,
+    rec_free_tx: SyncSender<FrameRecord>,
+    burst_free_tx: SyncSender<BurstRecord>,
+    stats: &Arc<Stats>,
+    opts: &RunOptions,
+) -> (Vec<Box<dyn RecordSink>>, FaultReporter) {
+    // Each kind of sink fault is said once, then counted (a full disk must not
+    // fill stderr with one line per message).
+    let mut faults = FaultReporter::new(opts.report_to_stderr);
+    for s in sinks.iter_mut() {
+        s.attach_stats(stats.clone());
+    }
+    let mut last_tick = Instant::now();
+    loop {
+        match out_rx.recv_timeout(opts.tick.min(Duration::from_millis(250))) {
+            Ok(WriterMsg::Frame(rec)) => {
+                for (i, s) in sinks.iter_mut().enumerate() {
+                    if let Err(e) = s.frame(&rec) {
+                        faults.note(i, e, stats);
+                    }
+                }
+                let _ = rec_free_tx.send(rec);
+            }
+            Ok(WriterMsg::Burst(rec)) => {
+                for (i, s) in sinks.iter_mut().enumerate() {
+                    if let Err(e) = s.burst(&rec) {
+                        faults.note(i, e, stats);
+                    }
+                }
+                let _ = burst_free_tx.send(rec);
+            }
+            Ok(WriterMsg::Log(level, text)) => {
+                for (i, s) in sinks.iter_mut().enumerate() {
+                    if let Err(e) = s.log(level, &text) {
+                        faults.note(i, e, stats);
+                    }
+                }
+            }
+            Ok(WriterMsg::End) | Err(RecvTimeoutError::Disconnected) => break,
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        if last_tick.elapsed() >= opts.tick {
+            last_tick = Instant::now();
+            let mut d = stats.snapshot();
+            d.cpu_temp_c = cpu_temperature_c();
+            for (i, s) in sinks.iter_mut().enumerate() {
+                if let Err(e) = s.tick(&d) {
+                    faults.note(i, e, stats);
+                }
+            }
+        }
+        faults.broadcast(&mut sinks, stats);
+    }
+    (sinks, faults)
+}
+
+/// How a frame-loop thread waits: 64 spins, then sleeps from [`POLL_FIRST_SLEEP`]
+/// doubling to [`POLL_MAX_SLEEP`]. A short wait is still answered within ~50 µs; a
+/// long one (acquisition ahead of the pipeline with the ring full, for a whole frame)
+/// wakes about once per millisecond instead of every 50 µs (×2 with the kernel's timer
+/// slack), which on two cores was a context switch into the pipeline's loops ~10 000
+/// times a second.
+#[derive(Debug, Default)]
+struct PollBackoff {
+    spins: u32,
+    sleep: Duration,
+}
+
+/// First sleep of a [`PollBackoff`].
+const POLL_FIRST_SLEEP: Duration = Duration::from_micros(50);
+/// Longest sleep of a [`PollBackoff`] (the added latency of a long wait, at most).
+const POLL_MAX_SLEEP: Duration = Duration::from_millis(1);
+
+impl PollBackoff {
+    fn wait(&mut self) {
+        if self.spins < 64 {
+            self.spins += 1;
+            std::hint::spin_loop();
+        } else {
+            self.sleep = if self.sleep.is_zero() {
+                POLL_FIRST_SLEEP
+            } else {
+                (self.sleep * 2).min(POLL_MAX_SLEEP)
+            };
+            std::thread::sleep(self.sleep);
+        }
+    }
+}
+
+/// Blocking receive by polling: `try_recv`, then sleeps ([`PollBackoff`]).
 ///
 /// `std::sync::mpmc` allocates its waiter context and waker entry lazily, the first time
 /// a thread blocks on a channel; in the frame loop that first block can come at any
 /// time (a pool that only runs dry under load), so the frame-loop threads never block
 /// inside the channel. Measured by `tests/no_alloc.rs`.
 fn recv_poll<T>(rx: &Receiver<T>) -> Result<T, RecvError> {
-    let mut spins = 0u32;
+    let mut backoff = PollBackoff::default();
     loop {
         match rx.try_recv() {
             Ok(v) => return Ok(v),
             Err(TryRecvError::Disconnected) => return Err(RecvError),
-            Err(TryRecvError::Empty) => {
-                if spins < 64 {
-                    spins += 1;
-                    std::hint::spin_loop();
-                } else {
-                    std::thread::sleep(Duration::from_micros(50));
-                }
-            }
+            Err(TryRecvError::Empty) => backoff.wait(),
         }
     }
 }
@@ -326,19 +422,14 @@ fn recv_poll<T>(rx: &Receiver<T>) -> Result<T, RecvError> {
 /// Blocking send by polling (see [`recv_poll`]); hands the value back if the receiver
 /// has gone.
 fn send_poll<T>(tx: &SyncSender<T>, mut v: T) -> Result<(), T> {
-    let mut spins = 0u32;
+    let mut backoff = PollBackoff::default();
     loop {
         match tx.try_send(v) {
             Ok(()) => return Ok(()),
             Err(TrySendError::Disconnected(back)) => return Err(back),
             Err(TrySendError::Full(back)) => {
                 v = back;
-                if spins < 64 {
-                    spins += 1;
-                    std::hint::spin_loop();
-                } else {
-                    std::thread::sleep(Duration::from_micros(50));
-                }
+                backoff.wait();
             }
         }
     }
@@ -593,5 +684,27 @@ mod tests {
         drop(rx);
         try_log(&tx, &stats, "third".into());
         assert_eq!(stats.snapshot().log_lines_dropped, 1);
+    }
+
+    #[test]
+    fn poll_backoff_doubles_to_its_cap() {
+        let mut b = PollBackoff {
+            spins: 64,
+            ..PollBackoff::default()
+        };
+        let mut seen = Vec::new();
+        for _ in 0..7 {
+            b.wait();
+            seen.push(b.sleep.as_micros());
+        }
+        assert_eq!(seen, [50, 100, 200, 400, 800, 1000, 1000]);
+    }
+
+    #[test]
+    fn one_loop_thread_per_cpu() {
+        // 1 CPU: the loops run inline in processing; 2 CPUs: one helper.
+        assert_eq!(pool_workers(1), 2);
+        assert_eq!(pool_workers(2), 3);
+        assert_eq!(pool_workers(0), 2);
     }
 }

@@ -27,6 +27,62 @@ pub const JITTER: (f64, f64) = (0.3, 3.0);
 /// Environment variable that makes `irfront replay` print its peak resident set.
 pub const RSS_ENV: &str = "IRFRONT_REPORT_RSS";
 
+/// Environment variable that makes `irfront replay` print its threads' CPU time
+/// (`irfront::threads::THREADS_ENV`).
+pub const THREADS_ENV: &str = "IRFRONT_REPORT_THREADS";
+
+/// CPU time of one replay by thread, ms (the `irfront: cpu ms: …` line), or per frame
+/// by difference of two runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct CpuSplit {
+    /// Acquisition thread (reading and decoding the frames).
+    pub acquisition: f64,
+    /// Processing thread (the pipeline and its share of the parallel loops).
+    pub processing: f64,
+    /// Writer thread (MCAP: JSON, zstd, PNG).
+    pub writer: f64,
+    /// Everything else: the pool's other workers (parallel loops), start-up.
+    pub rest: f64,
+    /// The whole process.
+    pub process: f64,
+}
+
+impl CpuSplit {
+    /// `(long − short) / frames`, field by field.
+    pub fn per_frame(short: &Self, long: &Self, frames: usize) -> Self {
+        let n = frames.max(1) as f64;
+        let d = |a: f64, b: f64| (b - a) / n;
+        Self {
+            acquisition: d(short.acquisition, long.acquisition),
+            processing: d(short.processing, long.processing),
+            writer: d(short.writer, long.writer),
+            rest: d(short.rest, long.rest),
+            process: d(short.process, long.process),
+        }
+    }
+}
+
+/// Parses `irfront: cpu ms: acquisition A, processing P, writer W, rest R, process T`.
+pub fn parse_cpu_split(stderr: &str) -> Option<CpuSplit> {
+    let line = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("irfront: cpu ms: "))?;
+    let mut c = CpuSplit::default();
+    for part in line.split(", ") {
+        let (k, v) = part.rsplit_once(' ')?;
+        let v: f64 = v.parse().ok()?;
+        match k {
+            "acquisition" => c.acquisition = v,
+            "processing" => c.processing = v,
+            "writer" => c.writer = v,
+            "rest" => c.rest = v,
+            "process" => c.process = v,
+            _ => {}
+        }
+    }
+    Some(c)
+}
+
 /// What to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct E2eConfig {
@@ -83,6 +139,10 @@ pub struct SideRuns {
     pub per_frame_ms: Option<f64>,
     /// Peak resident set of the long runs (the largest), KiB (replay only; `VmHWM`).
     pub peak_rss_kib: Option<u64>,
+    /// CPU time per frame by thread, ms, by difference of the fastest short and long
+    /// runs (replay only). Less disturbed by other load than wall time: it tells where
+    /// the work is even when the wall times cannot be read.
+    pub cpu_per_frame_ms: Option<CpuSplit>,
 }
 
 /// Everything the end-to-end part measured.
@@ -194,15 +254,26 @@ pub fn parse_peak_rss_kib(stderr: &str) -> Option<u64> {
     })
 }
 
+/// One replay run: wall time, peak RSS, CPU by thread.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayRun {
+    /// Wall time of the process, ms.
+    pub wall_ms: f64,
+    /// Peak resident set, KiB.
+    pub peak_rss_kib: Option<u64>,
+    /// CPU time by thread, ms.
+    pub cpu: Option<CpuSplit>,
+}
+
 /// Runs `irfront replay bundle` once (into `out`), confined to the first `threads`
-/// CPUs when `confine`; returns the wall time (ms) and the peak RSS (KiB).
+/// CPUs when `confine`.
 pub fn replay_once(
     irfront: &Path,
     bundle: &Path,
     out: &Path,
     threads: usize,
     confine: bool,
-) -> Result<(f64, Option<u64>), BenchError> {
+) -> Result<ReplayRun, BenchError> {
     let mut cmd = if confine {
         let mut c = Command::new("taskset");
         c.arg("-c").arg(format!("0-{}", threads - 1)).arg(irfront);
@@ -214,7 +285,8 @@ pub fn replay_once(
         .arg(bundle)
         .arg("--output")
         .arg(out)
-        .env(RSS_ENV, "1");
+        .env(RSS_ENV, "1")
+        .env(THREADS_ENV, "1");
     let t = Instant::now();
     let o = cmd
         .output()
@@ -230,7 +302,11 @@ pub fn replay_once(
             stderr.trim()
         )));
     }
-    Ok((ms, parse_peak_rss_kib(&stderr)))
+    Ok(ReplayRun {
+        wall_ms: ms,
+        peak_rss_kib: parse_peak_rss_kib(&stderr),
+        cpu: parse_cpu_split(&stderr),
+    })
 }
 
 /// A temporary directory removed on drop.
@@ -270,25 +346,42 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let confined = taskset_available();
     let out = tmp.0.join("run.mcap");
-    let mut replay = Vec::new();
-    for &t in &cfg.threads {
-        // Confine only below the machine's CPUs (taskset cannot add CPUs).
-        let confine = confined && t < cores;
-        let (mut s_ms, mut l_ms, mut rss) = (f64::INFINITY, f64::INFINITY, None);
-        for _ in 0..cfg.repeats.max(1) {
-            let (ms, _) = replay_once(&cfg.irfront, &short_b, &out, t, confine)?;
-            s_ms = s_ms.min(ms);
-            let (ms, r) = replay_once(&cfg.irfront, &long_b, &out, t, confine)?;
-            l_ms = l_ms.min(ms);
-            rss = rss.max(r);
+    // The thread counts take turns within each repeat, so a change of the machine's
+    // load over the bench falls on every count alike; the fastest run of each length
+    // is kept.
+    let counts: Vec<usize> = cfg.threads.clone();
+    let mut best: Vec<(Option<ReplayRun>, Option<ReplayRun>, Option<u64>)> =
+        vec![(None, None, None); counts.len()];
+    let faster = |a: Option<ReplayRun>, b: ReplayRun| match a {
+        Some(a) if a.wall_ms <= b.wall_ms => Some(a),
+        _ => Some(b),
+    };
+    for _ in 0..cfg.repeats.max(1) {
+        for (i, &t) in counts.iter().enumerate() {
+            // Confine only below the machine's CPUs (taskset cannot add CPUs).
+            let confine = confined && t < cores;
+            let s = replay_once(&cfg.irfront, &short_b, &out, t, confine)?;
+            let l = replay_once(&cfg.irfront, &long_b, &out, t, confine)?;
+            let b = &mut best[i];
+            b.0 = faster(b.0, s);
+            b.1 = faster(b.1, l);
+            b.2 = b.2.max(l.peak_rss_kib);
         }
+    }
+    let mut replay = Vec::new();
+    for (&t, (s, l, rss)) in counts.iter().zip(best) {
+        let wall = |r: Option<ReplayRun>| r.map_or(f64::NAN, |r| r.wall_ms);
         let short = RunLength {
             frames: rs,
-            wall_ms: s_ms,
+            wall_ms: wall(s),
         };
         let long = RunLength {
             frames: rl,
-            wall_ms: l_ms,
+            wall_ms: wall(l),
+        };
+        let cpu = match (s.and_then(|r| r.cpu), l.and_then(|r| r.cpu)) {
+            (Some(a), Some(b)) => Some(CpuSplit::per_frame(&a, &b, rl - rs)),
+            _ => None,
         };
         replay.push(SideRuns {
             threads: t,
@@ -296,6 +389,7 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
             long,
             per_frame_ms: per_frame_ms(short, long),
             peak_rss_kib: rss,
+            cpu_per_frame_ms: cpu,
         });
     }
     let (mut opencv, mut opencv_version, mut opencv_quality, mut opencv_error) =
@@ -382,6 +476,7 @@ pub fn parse_chain(stdout: &str, (cs, cl): (usize, usize)) -> Result<ChainResult
             long,
             per_frame_ms: per_frame_ms(short, long),
             peak_rss_kib: None,
+            cpu_per_frame_ms: None,
         });
     }
     runs.sort_by_key(|r| r.threads);
@@ -469,10 +564,25 @@ pub fn format_e2e(r: &E2eReport) -> String {
         let b = v.last()?.per_frame_ms?;
         (v.len() > 1).then(|| format!("{:.2}×", a / b))
     };
+    for rp in &r.replay {
+        if let Some(c) = &rp.cpu_per_frame_ms {
+            let _ = writeln!(
+                s,
+                "{:>2}  cpu ms/frame: acquisition {:.1}, processing {:.1}, writer {:.1}, other workers {:.1}; process {:.1} ({:.2} CPUs busy)",
+                rp.threads,
+                c.acquisition,
+                c.processing,
+                c.writer,
+                c.rest,
+                c.process,
+                rp.per_frame_ms.map_or(f64::NAN, |w| c.process / w)
+            );
+        }
+    }
     if let Some(x) = scale(&r.replay) {
         let _ = write!(
             s,
-            "scaling {}T→{}T: replay {x}",
+            "scaling {}T→{}T: replay {x} (issue 15 target ≥ 1.70×)",
             r.replay[0].threads,
             r.replay[r.replay.len() - 1].threads
         );
@@ -498,6 +608,17 @@ mod tests {
             Some(151_234)
         );
         assert_eq!(parse_peak_rss_kib("nothing"), None);
+        let c = parse_cpu_split(
+            "irfront: 24 frames\nirfront: cpu ms: acquisition 12, processing 340, writer 56, rest 78, process 486\n",
+        )
+        .unwrap();
+        assert_eq!(
+            (c.acquisition, c.processing, c.writer, c.rest, c.process),
+            (12.0, 340.0, 56.0, 78.0, 486.0)
+        );
+        let d = CpuSplit::per_frame(&CpuSplit::default(), &c, 2);
+        assert_eq!(d.processing, 170.0);
+        assert_eq!(parse_cpu_split("irfront: cpu ms: nonsense"), None);
         let (runs, v, q) = parse_chain(
             r#"{"version": "5.1.0", "runs": {"2": {"4": 500.0, "16": 2900.0}, "1": {"4": 900, "16": 4500}}, "posed": 1.0}"#,
             (4, 16),
