@@ -267,9 +267,8 @@ pub fn run(
         let (acq_result, acq_cpu, proc_cpu) = frame_loop
             .join()
             .map_err(|_| RuntimeError::Thread("frame loop"))?;
-        let ((mut sinks, mut faults), writer_cpu) = writer
-            .join()
-            .map_err(|_| RuntimeError::Thread("writer"))?;
+        let ((mut sinks, mut faults), writer_cpu) =
+            writer.join().map_err(|_| RuntimeError::Thread("writer"))?;
         let mut d = stats.snapshot();
         d.cpu_temp_c = cpu_temperature_c();
         for (i, s) in sinks.iter_mut().enumerate() {

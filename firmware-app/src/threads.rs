@@ -180,6 +180,9 @@ mod tests {
             writer_ms: 3.0,
             process_ms: ms(process_cpu()).max(10.0),
         };
-        assert!(c.describe().starts_with("cpu ms: acquisition 1, processing 2, writer 3, rest "));
+        assert!(
+            c.describe()
+                .starts_with("cpu ms: acquisition 1, processing 2, writer 3, rest ")
+        );
     }
 }
