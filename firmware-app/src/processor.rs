@@ -37,6 +37,11 @@ impl Processor {
         &self.pipeline
     }
 
+    /// The run's counters this processor updates.
+    pub fn stats(&self) -> &Arc<Stats> {
+        &self.stats
+    }
+
     /// True if `meta` belongs to another burst than the open one (the caller then closes
     /// the open burst first).
     pub fn starts_new_burst(&self, meta: &FrameMeta) -> bool {

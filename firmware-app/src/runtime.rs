@@ -190,7 +190,6 @@ pub fn run(
         let acq_out = out_tx.clone();
         let acq_opts = opts.clone();
         let proc_out = out_tx;
-        let proc_stats = stats.clone();
         let report = opts.report_to_stderr;
         // Two workers hold acquisition and processing; the others only ever run the
         // stages' parallel loops, so with one per CPU besides processing's own, the
@@ -233,7 +232,6 @@ pub fn run(
                             rec_free_rx,
                             burst_free_rx,
                             proc_out,
-                            &proc_stats,
                             report,
                         );
                         *pc = threads::current_thread_cpu();
@@ -590,9 +588,10 @@ fn processing(
     rec_free_rx: Receiver<FrameRecord>,
     burst_free_rx: Receiver<BurstRecord>,
     out_tx: SyncSender<WriterMsg>,
-    stats: &Stats,
     report: bool,
 ) {
+    let stats = processor.stats().clone();
+    let stats = &*stats;
     let log_tx = out_tx.clone();
     let mut spare_rec: Option<FrameRecord> = None;
     let mut spare_burst: Option<BurstRecord> = None;
