@@ -76,6 +76,10 @@ pub struct Stats {
     ///
     /// [`Pipeline::front_coarse_failures`]: irfront_core::pipeline::Pipeline::front_coarse_failures
     pub front_coarse_failures: AtomicU64,
+    /// Log lines from the processing thread (a burst's fault line, a frame the
+    /// pipeline rejected) lost because the writer's queue was full; the event itself
+    /// is still counted where it belongs.
+    pub log_lines_dropped: AtomicU64,
 }
 
 impl Stats {
@@ -155,6 +159,7 @@ impl Stats {
             cpu_temp_c: None,
             burst_faults: g(&self.burst_faults),
             front_coarse_failures: g(&self.front_coarse_failures),
+            log_lines_dropped: g(&self.log_lines_dropped),
         }
     }
 }
@@ -237,6 +242,8 @@ pub struct Diagnostics {
     pub burst_faults: u64,
     /// See [`Stats::front_coarse_failures`].
     pub front_coarse_failures: u64,
+    /// See [`Stats::log_lines_dropped`].
+    pub log_lines_dropped: u64,
 }
 
 /// The hottest `/sys/class/thermal/thermal_zone*/temp`, °C (`None` if none is readable).

@@ -90,6 +90,7 @@ pub fn diagnostics_schema() -> String {
         "bursts_unsent",
         "burst_faults",
         "front_coarse_failures",
+        "log_lines_dropped",
     ] {
         props.push_str(&format!(r#""{k}":{{"type":"integer","minimum":0}},"#));
     }
