@@ -13,6 +13,5 @@ pub mod npy;
 pub mod planck_fit;
 pub mod plate_stats;
 pub mod radiometric;
-pub mod synth;
 
 pub use error::CalibError;

@@ -1,23 +1,77 @@
-//! End-to-end radiometric accuracy on a synthetic sensor with the simulator's model
-//! (`irfront_calib::synth`): fit from plates, then apply with the core stage.
+//! End-to-end radiometric accuracy on the simulator's sensor
+//! (`irfront_sim::sensor::Sensor`: Planck response, gain/offset non-uniformity,
+//! vignetting, dead/stuck/flickering pixels, temporal noise at a NETD, 14-bit clip):
+//! fit from plates, then apply with the core stage.
 #![allow(clippy::unwrap_used)]
 
-use irfront_calib::radiometric::fit;
-use irfront_calib::synth::SyntheticSensor;
+use irfront_calib::radiometric::{PlateStack, fit};
 use irfront_core::Image;
 use irfront_core::kernels::GaussianBlur;
 use irfront_core::radiometry::{BadPixel, Radiometry};
 use irfront_core::rig::ProcessingSpec;
+use irfront_sim::rng::Stream;
+use irfront_sim::sensor::{CURVE, Sensor};
 
 const W: usize = 160;
 const H: usize = 128;
 
-fn sensor() -> SyntheticSensor {
-    // 0.3 % of each bad kind (≈ 60 per kind) so the detection rate is measurable.
-    SyntheticSensor::new(W, H, 42, 0.003, 0.025)
+/// The simulator's sensor seen through scenes given as a temperature per pixel; every
+/// frame draws its own temporal noise (a frame counter keys the noise stream).
+struct SimSensor {
+    sensor: Sensor,
+    width: usize,
+    height: usize,
+    frames: u64,
 }
 
-fn calibrated(s: &mut SyntheticSensor) -> irfront_core::radiometry::RadiometricCalibration {
+impl SimSensor {
+    fn new(width: usize, height: usize, seed: u64, bad_fraction: f64, netd_k: f64) -> Self {
+        Self {
+            sensor: Sensor::with_bad_fraction(width, height, seed, netd_k, bad_fraction),
+            width,
+            height,
+            frames: 0,
+        }
+    }
+
+    /// The injected bad-pixel map (the truth).
+    fn bad(&self) -> &[BadPixel] {
+        self.sensor.bad()
+    }
+
+    fn expose(&mut self, stream: Stream, t_k: impl Fn(usize, usize) -> f64) -> Image<u16> {
+        let (w, h) = (self.width, self.height);
+        let ideal: Vec<f32> = (0..w * h)
+            .map(|i| CURVE.counts(t_k(i % w, i / w)) as f32)
+            .collect();
+        let mut im = Image::new(w, h, 0u16);
+        self.sensor.expose(&ideal, stream, self.frames, &mut im, true);
+        self.frames += 1;
+        im
+    }
+
+    /// One raw frame of the scene `t_k(x, y)` (kelvin).
+    fn frame(&mut self, t_k: impl Fn(usize, usize) -> f64) -> Image<u16> {
+        self.expose(Stream::FrameNoise, t_k)
+    }
+
+    /// `frames` frames of a uniform plate at `temp_c`.
+    fn plate(&mut self, temp_c: f64, frames: usize) -> PlateStack {
+        PlateStack {
+            temp_c,
+            frames: (0..frames)
+                .map(|_| self.expose(Stream::PlateNoise, |_, _| temp_c + 273.15))
+                .collect(),
+        }
+    }
+}
+
+fn sensor() -> SimSensor {
+    // 0.3 % of each bad kind (≈ 60 per kind) so the detection rate is measurable.
+    SimSensor::new(W, H, 42, 0.003, 0.025)
+}
+
+fn calibrated(s: &mut SimSensor) -> irfront_core::radiometry::RadiometricCalibration {
     let plates: Vec<_> = [-20.0, 10.0, 40.0].iter().map(|&t| s.plate(t, 8)).collect();
     fit(&plates).unwrap()
 }
@@ -27,19 +81,19 @@ fn calibrated(s: &mut SyntheticSensor) -> irfront_core::radiometry::RadiometricC
 fn bad_pixels_found() {
     let mut s = sensor();
     let c = calibrated(&mut s);
-    let injected = s.bad.iter().filter(|&&b| b != BadPixel::Good).count();
+    let injected = s.bad().iter().filter(|&&b| b != BadPixel::Good).count();
     let found = (0..W * H)
-        .filter(|&i| s.bad[i] != BadPixel::Good && c.bad[i] != BadPixel::Good)
+        .filter(|&i| s.bad()[i] != BadPixel::Good && c.bad[i] != BadPixel::Good)
         .count();
     let false_alarms = (0..W * H)
-        .filter(|&i| s.bad[i] == BadPixel::Good && c.bad[i] != BadPixel::Good)
+        .filter(|&i| s.bad()[i] == BadPixel::Good && c.bad[i] != BadPixel::Good)
         .count();
     eprintln!("injected {injected}, found {found}, false alarms {false_alarms}");
     assert!(found as f64 >= 0.99 * injected as f64);
     assert!((false_alarms as f64) < 0.001 * (W * H) as f64);
     // Reasons: flickering pixels are called flickering; no-response ones dead or stuck.
     for i in 0..W * H {
-        match s.bad[i] {
+        match s.bad()[i] {
             BadPixel::Flickering => assert_eq!(c.bad[i], BadPixel::Flickering),
             BadPixel::Dead => assert_eq!(c.bad[i], BadPixel::Dead),
             BadPixel::Stuck => assert_eq!(c.bad[i], BadPixel::Stuck),
@@ -68,7 +122,7 @@ fn temperature_rms_within_50_mk() {
     for y in 0..H {
         for x in 0..W {
             let e = temp.get(x, y) as f64 + 273.15 - truth(x, y);
-            if s.bad[y * W + x] == BadPixel::Good {
+            if s.bad()[y * W + x] == BadPixel::Good {
                 ss += e * e;
                 n += 1;
             } else {
@@ -125,7 +179,7 @@ fn variation_matches_truth() {
         .unwrap();
     let (mut ss, mut sum, mut n) = (0.0f64, 0.0f64, 0usize);
     for i in 0..W * H {
-        if s.bad[i] != BadPixel::Good {
+        if s.bad()[i] != BadPixel::Good {
             continue;
         }
         let t = d.as_slice()[i] / l.as_slice()[i] - 1.0;
@@ -161,7 +215,7 @@ fn cooled_model_variation() {
 #[test]
 #[ignore]
 fn fit_speed_1024() {
-    let mut s = SyntheticSensor::new(1024, 1024, 7, 0.001, 0.025);
+    let mut s = SimSensor::new(1024, 1024, 7, 0.001, 0.025);
     let plates: Vec<_> = [-20.0, 10.0, 40.0].iter().map(|&t| s.plate(t, 8)).collect();
     let t = std::time::Instant::now();
     let c = fit(&plates).unwrap();

@@ -22,12 +22,9 @@ pub const CURVE: PlanckCurve = PlanckCurve {
     o: -2350.0,
 };
 
-/// Fraction of dead pixels.
-const DEAD_FRACTION: f64 = 0.0004;
-/// Fraction of stuck pixels.
-const STUCK_FRACTION: f64 = 0.0004;
-/// Fraction of flickering pixels.
-const FLICKER_FRACTION: f64 = 0.0004;
+/// The simulator's fraction of each bad-pixel kind (dead, stuck, flickering): 0.04 %
+/// each, 0.12 % in all. [`Sensor::with_bad_fraction`] sets another density.
+pub const BAD_FRACTION: f64 = 0.0004;
 /// Probability that a flickering pixel jumps in a given frame.
 const FLICKER_PROB: f64 = 0.3;
 
@@ -53,8 +50,28 @@ pub struct Sensor {
 }
 
 impl Sensor {
-    /// A `width × height` sensor; fixed-pattern effects are a function of `seed`.
+    /// A `width × height` sensor; fixed-pattern effects are a function of `seed`, with
+    /// [`BAD_FRACTION`] of each bad-pixel kind.
     pub fn new(width: usize, height: usize, seed: u64, netd_k: f64) -> Self {
+        Self::with_bad_fraction(width, height, seed, netd_k, BAD_FRACTION)
+    }
+
+    /// As [`Self::new`] with `bad_fraction` of each of dead, stuck and flickering pixels
+    /// (each pixel draws its kind independently, so the counts are binomial around
+    /// `bad_fraction · width · height`). Clamped to `0 ..= 1/3`. The pixels bad at a
+    /// lower density stay bad at a higher one.
+    pub fn with_bad_fraction(
+        width: usize,
+        height: usize,
+        seed: u64,
+        netd_k: f64,
+        bad_fraction: f64,
+    ) -> Self {
+        let f = if bad_fraction.is_finite() {
+            bad_fraction.clamp(0.0, 1.0 / 3.0)
+        } else {
+            0.0
+        };
         let n = width * height;
         let mut gain = vec![1f32; n];
         let mut offset = vec![0f32; n];
@@ -73,13 +90,13 @@ impl Sensor {
             offset[i] = (120.0 * rng::normal(seed, Stream::Sensor, i as u64, 2)) as f32;
             let kind = rng::unit(rng::hash(seed, Stream::Sensor, i as u64, 3));
             let h = rng::hash(seed, Stream::Sensor, i as u64, 4);
-            if kind < DEAD_FRACTION {
+            if kind < f {
                 bad[i] = BadPixel::Dead;
                 fixed[i] = 10 + (h % 40) as u16;
-            } else if kind < DEAD_FRACTION + STUCK_FRACTION {
+            } else if kind < 2.0 * f {
                 bad[i] = BadPixel::Stuck;
                 fixed[i] = 6000 + (h % 4000) as u16;
-            } else if kind < DEAD_FRACTION + STUCK_FRACTION + FLICKER_FRACTION {
+            } else if kind < 3.0 * f {
                 bad[i] = BadPixel::Flickering;
             }
         }
@@ -190,5 +207,25 @@ mod tests {
         }
         let netd = (acc / n / 2.0).sqrt() / slope(t);
         assert!((netd - 0.025).abs() < 0.004, "{netd}");
+    }
+
+    #[test]
+    fn bad_fraction_knob() {
+        let count = |s: &Sensor, kind: BadPixel| s.bad().iter().filter(|&&b| b == kind).count();
+        // The default density is the knob at BAD_FRACTION: the same sensor.
+        let a = Sensor::new(200, 150, 9, 0.025);
+        let b = Sensor::with_bad_fraction(200, 150, 9, 0.025, BAD_FRACTION);
+        assert_eq!(a.bad(), b.bad());
+        assert_eq!(a.offset(), b.offset());
+        // 0.3 % of 30 000 pixels: 90 of each kind expected (binomial σ ≈ 9.5).
+        let d = Sensor::with_bad_fraction(200, 150, 9, 0.025, 0.003);
+        for kind in [BadPixel::Dead, BadPixel::Stuck, BadPixel::Flickering] {
+            let k = count(&d, kind);
+            assert!((60..=120).contains(&k), "{kind:?}: {k}");
+        }
+        // Denser keeps every pixel that was bad; zero density has none.
+        assert!((0..a.bad().len()).all(|i| a.bad()[i] == BadPixel::Good || d.bad()[i] != BadPixel::Good));
+        let none = Sensor::with_bad_fraction(200, 150, 9, 0.025, 0.0);
+        assert!(none.bad().iter().all(|&b| b == BadPixel::Good));
     }
 }

@@ -17,6 +17,22 @@
 //!   is assembled from per-view blocks; the dense `J` is never formed.
 //!
 //! Stops when a step gains less than [`REL_TOL`] of the cost.
+//!
+//! Why this is not core's pose LM (`irfront_core::pose::pnp::refine_pose_lm`), and why
+//! the two are not one generic solver: they share only the damping loop (about forty
+//! lines), and everything around it differs on purpose. The flight pose has six
+//! parameters, runs every frame and must not allocate, so it works in fixed-size
+//! `nalgebra` matrices (`6×6` `JᵀJ` accumulated point by point) with Nielsen's
+//! gain-ratio damping and x/f/g tolerances tuned for parity with `cv2.solvePnP`. Here
+//! the problem has `n_free + 6·views` parameters (12 intrinsics at most, six per view),
+//! known only at run time: dynamic matrices assembled from per-view blocks, Jacobi
+//! column scaling (fx ~10³ px beside k6 multiplying r⁶ ~10⁻³), a ×10 damping schedule
+//! with the step re-solved until the cost falls, and the scaled system's
+//! eigen-decomposition afterwards for the covariance and its degenerate directions. One
+//! solver generic over the matrix dimension would put that generic machinery (and a
+//! trait for the problem) into the flight loop for forty shared lines, and would change
+//! either the flight pose's validated convergence (its 1e-8 px parity with
+//! `cv2.solvePnP`) or this one's.
 
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;

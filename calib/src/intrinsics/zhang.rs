@@ -3,78 +3,20 @@
 //! each view's pose from its homography. When the closed form is ill-posed (near
 //! fronto-parallel views) the principal point is taken at the image centre and only
 //! the focal lengths are solved for, as OpenCV's `initIntrinsicParams2D` does.
+//!
+//! The homography fit (Hartley-normalised DLT) and its decomposition into a pose are
+//! core's ([`irfront_core::pose::homography`]), shared with the flight pose's start.
 
+use irfront_core::pose::homography::{decompose, fit_dlt};
 use irfront_core::transform::Pose;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3};
 
-/// Hartley normalisation: centroid to origin, mean distance √2.
-fn normaliser(p: &[[f64; 2]]) -> Matrix3<f64> {
-    let n = p.len() as f64;
-    let (mx, my) = p
-        .iter()
-        .fold((0.0, 0.0), |(a, b), q| (a + q[0] / n, b + q[1] / n));
-    let d = p.iter().map(|q| (q[0] - mx).hypot(q[1] - my)).sum::<f64>() / n;
-    let s = if d > 0.0 {
-        std::f64::consts::SQRT_2 / d
-    } else {
-        1.0
-    };
-    Matrix3::new(s, 0.0, -s * mx, 0.0, s, -s * my, 0.0, 0.0, 1.0)
-}
-
-fn apply(m: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
-    let v = m * Vector3::new(p[0], p[1], 1.0);
-    [v.x / v.z, v.y / v.z]
-}
-
-/// The homography `img ∝ H · [obj; 1]`, `None` if degenerate.
+/// The homography `img ∝ H · [obj; 1]` scaled to `h₃₃ = 1`, `None` if degenerate:
+/// core's normalised DLT ([`fit_dlt`], the one copy in the workspace).
 pub(crate) fn homography(obj: &[[f64; 2]], img: &[[f64; 2]]) -> Option<Matrix3<f64>> {
-    if obj.len() < 4 || obj.len() != img.len() {
-        return None;
-    }
-    let (to, ti) = (normaliser(obj), normaliser(img));
-    let mut a = DMatrix::zeros(2 * obj.len(), 9);
-    for (k, (o, i)) in obj.iter().zip(img).enumerate() {
-        let (x, y) = {
-            let q = apply(&to, *o);
-            (q[0], q[1])
-        };
-        let (u, v) = {
-            let q = apply(&ti, *i);
-            (q[0], q[1])
-        };
-        let r0 = [-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u];
-        let r1 = [0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v];
-        for c in 0..9 {
-            a[(2 * k, c)] = r0[c];
-            a[(2 * k + 1, c)] = r1[c];
-        }
-    }
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let (imin, smin) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .fold((0, f64::MAX), |b, (i, &s)| if s < b.1 { (i, s) } else { b });
-    let smax = svd.singular_values.max();
-    if !(smin.is_finite() && smax > 0.0) {
-        return None;
-    }
-    let h = vt.row(imin);
-    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
-    let hm = ti.try_inverse()? * hn * to;
-    let s = hm[(2, 2)];
-    if s.abs() < 1e-300 {
-        return None;
-    }
-    // The second-smallest singular value must be clearly non-zero (rank 8).
-    let mut sv: Vec<f64> = svd.singular_values.iter().copied().collect();
-    sv.sort_by(f64::total_cmp);
-    if sv[1] < 1e-9 * smax {
-        return None;
-    }
-    Some(hm / s)
+    let h = fit_dlt(obj, img)?;
+    let s = h[(2, 2)];
+    (s.abs() > 1e-300).then(|| h / s)
 }
 
 fn vij(h: &Matrix3<f64>, i: usize, j: usize) -> [f64; 6] {
@@ -153,7 +95,8 @@ pub(crate) fn focal_with_centre(hs: &[Matrix3<f64>], cx: f64, cy: f64) -> Option
     Some([1.0 / x[0].sqrt(), 1.0 / x[1].sqrt(), cx, cy])
 }
 
-/// The board pose from its homography and `K = [fx, fy, cx, cy]`.
+/// The board pose from its homography and `K = [fx, fy, cx, cy]`: core's
+/// decomposition ([`decompose`]) of the normalised-image homography `K⁻¹·H`.
 pub(crate) fn pose_from_homography(h: &Matrix3<f64>, k: [f64; 4]) -> Option<Pose> {
     let kinv = Matrix3::new(
         1.0 / k[0],
@@ -166,40 +109,15 @@ pub(crate) fn pose_from_homography(h: &Matrix3<f64>, k: [f64; 4]) -> Option<Pose
         0.0,
         1.0,
     );
-    let m = kinv * h;
-    let (m1, m2, m3) = (
-        m.column(0).into_owned(),
-        m.column(1).into_owned(),
-        m.column(2),
-    );
-    let n1 = m1.norm();
-    let n2 = m2.norm();
-    if n1 < 1e-300 || n2 < 1e-300 {
-        return None;
-    }
-    let mut lam = 2.0 / (n1 + n2);
-    if m3[2] * lam < 0.0 {
-        lam = -lam;
-    }
-    let r1 = m1 * lam;
-    let r2 = m2 * lam;
-    let t = m3 * lam;
-    let r = Matrix3::from_columns(&[r1, r2, r1.cross(&r2)]);
-    let svd = r.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
-    let mut rot = u * vt;
-    if rot.determinant() < 0.0 {
-        let mut u2 = u;
-        u2.column_mut(2).neg_mut();
-        rot = u2 * vt;
-    }
+    let (rot, t) = decompose(&(kinv * h))?;
     Some(Pose::from_rt(&rot, t))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Rotation3;
+    use irfront_core::pose::homography::apply;
+    use nalgebra::{Rotation3, Vector3};
 
     fn views() -> (Vec<[f64; 2]>, Vec<Matrix3<f64>>, [f64; 4]) {
         let k = [800.0, 790.0, 330.0, 245.0];

@@ -5,6 +5,10 @@
 //! straight to the camera (Zhang's decomposition). Two fits: the exact four-point map
 //! (Heckbert's square-to-quad closed form, ~40 flops, used per fiducial) and the
 //! least-squares DLT with Hartley normalisation (used for the 12-corner start).
+//!
+//! [`fit_dlt`] and [`decompose`] are the workspace's one copy of the normalised DLT and
+//! of Zhang's decomposition: the chessboard calibration (`irfront-calib`'s Zhang start)
+//! calls them with pixel coordinates and with `K⁻¹·H` respectively.
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
@@ -66,10 +70,20 @@ fn hartley(pts: &[[f64; 2]]) -> Matrix3<f64> {
     Matrix3::new(s, 0.0, -s * cx, 0.0, s, -s * cy, 0.0, 0.0, 1.0)
 }
 
+/// A Cholesky pivot of the DLT's 8×8 normal matrix below this fraction of the largest
+/// means the correspondences do not determine a homography (collinear points, or all
+/// but one collinear): the smallest pivot bounds the smallest eigenvalue from above,
+/// so a well-posed system (eigenvalue ratio above this) is never refused, while an
+/// exactly rank-deficient one leaves a pivot at rounding level (≈ 1e-16 relative).
+pub const DLT_MIN_PIVOT_RATIO: f64 = 1e-12;
+
 /// Least-squares homography `plane → image` from at least four correspondences:
 /// normalised DLT with `h₃₃ = 1` (Hartley-normalised, so the plane origin is the
 /// points' centroid, which is in view and keeps `h₃₃` away from 0), solved from the
-/// 8×8 normal equations by Cholesky. Measured 10.8 µs with a 9×9 symmetric
+/// 8×8 normal equations by Cholesky. `None` if the points are degenerate (see
+/// [`DLT_MIN_PIVOT_RATIO`]) or the result is not finite. Any units: the
+/// normalisation makes the fit the same for pixels and normalised coordinates; the
+/// returned matrix has an arbitrary scale. Measured 10.8 µs with a 9×9 symmetric
 /// eigen-decomposition instead; this is ~1 µs and is only a start for the LM.
 pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
     if plane.len() != image.len() || plane.len() < 4 {
@@ -105,7 +119,17 @@ pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
         ata += r1 * r1.transpose() + r2 * r2.transpose();
         atb += r1 * b[0] + r2 * b[1];
     }
-    let h = ata.cholesky()?.solve(&atb);
+    let chol = ata.cholesky()?;
+    let (mut pmin, mut pmax) = (f64::INFINITY, 0.0f64);
+    for i in 0..8 {
+        let p = chol.l_dirty()[(i, i)].powi(2);
+        pmin = pmin.min(p);
+        pmax = pmax.max(p);
+    }
+    if !(pmin > DLT_MIN_PIVOT_RATIO * pmax) {
+        return None;
+    }
+    let h = chol.solve(&atb);
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0);
     let ti_inv = ti.try_inverse()?;
     let m = ti_inv * hn * tp;
@@ -181,6 +205,25 @@ mod tests {
         let (r3, t3) = decompose(&hd).unwrap();
         assert!((r3 - r).abs().max() < 1e-7);
         assert!((t3 - t).norm() < 1e-4);
+    }
+
+    #[test]
+    fn dlt_refuses_collinear_and_nearly_collinear_points() {
+        let plane: Vec<[f64; 2]> = (0..8).map(|i| [i as f64 * 10.0, 0.0]).collect();
+        let image: Vec<[f64; 2]> = (0..8).map(|i| [0.1 * i as f64, 0.02]).collect();
+        assert!(fit_dlt(&plane, &image).is_none());
+        // All but one collinear: rank 7.
+        let mut p2 = plane.clone();
+        let mut i2 = image.clone();
+        p2[7] = [30.0, 40.0];
+        i2[7] = [0.3, 0.5];
+        assert!(fit_dlt(&p2, &i2).is_none());
+        // A tilted line (no exact zeros after the normalisation) is refused as well.
+        let pl: Vec<[f64; 2]> = (0..8).map(|i| [i as f64 * 7.3, i as f64 * 3.1]).collect();
+        let im: Vec<[f64; 2]> = (0..8)
+            .map(|i| [0.05 + 0.011 * i as f64, -0.2 + 0.017 * i as f64])
+            .collect();
+        assert!(fit_dlt(&pl, &im).is_none());
     }
 
     #[test]

@@ -5,6 +5,16 @@
 //!
 //! Nothing is allocated: `JᵀJ` (6×6) and `Jᵀr` are accumulated point by point instead
 //! of forming the 2N×6 Jacobian.
+//!
+//! The calibration's LM (`irfront-calib`, `intrinsics::lm`: intrinsics and every board
+//! pose jointly) is a separate solver on purpose. It has `n_free + 6·views`
+//! parameters known only at run time, so it needs dynamic matrices, per-view block
+//! assembly, Jacobi column scaling and an eigen-decomposition for its covariance;
+//! this one has six parameters, runs every frame and must not allocate. The two share
+//! only the damping loop (about forty lines): a solver generic over the dimension would
+//! bring a problem trait and nalgebra's allocator bounds into the flight loop for that,
+//! and would change the convergence one of them was validated with (this one's
+//! parity with `cv2.solvePnP`, the calibration's with `cv2.calibrateCamera`).
 
 use nalgebra::{SMatrix, Vector3, Vector6};
 
