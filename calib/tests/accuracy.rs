@@ -45,7 +45,8 @@ impl SimSensor {
             .map(|i| CURVE.counts(t_k(i % w, i / w)) as f32)
             .collect();
         let mut im = Image::new(w, h, 0u16);
-        self.sensor.expose(&ideal, stream, self.frames, &mut im, true);
+        self.sensor
+            .expose(&ideal, stream, self.frames, &mut im, true);
         self.frames += 1;
         im
     }

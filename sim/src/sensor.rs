@@ -224,7 +224,10 @@ mod tests {
             assert!((60..=120).contains(&k), "{kind:?}: {k}");
         }
         // Denser keeps every pixel that was bad; zero density has none.
-        assert!((0..a.bad().len()).all(|i| a.bad()[i] == BadPixel::Good || d.bad()[i] != BadPixel::Good));
+        assert!(
+            (0..a.bad().len())
+                .all(|i| a.bad()[i] == BadPixel::Good || d.bad()[i] != BadPixel::Good)
+        );
         let none = Sensor::with_bad_fraction(200, 150, 9, 0.025, 0.0);
         assert!(none.bad().iter().all(|&b| b == BadPixel::Good));
     }

@@ -6,8 +6,8 @@
 use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
-use nalgebra::{Matrix3, Vector3};
 use irfront_sim::rng::{self, Stream};
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::filter::gaussian_blur;
