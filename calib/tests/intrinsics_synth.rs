@@ -65,12 +65,8 @@ fn corners_are_accurate_at_moderate_noise_and_blur_any_rotation() {
         eprintln!("view {v}: corner rms {rms:.4} px");
         worst = worst.max(rms);
     }
-    // Per view 0.03–0.054 px (gradient orthogonality alone: 0.055–0.07). The worst
-    // of eight views depends on the noise draw: over six draws it was 0.046–0.056 px
-    // with calib's former xorshift noise (0.05 held on the draw this test used, not on
-    // four of the other five) and 0.053–0.056 px with the simulator's RNG (0.054 on
-    // this one), so the bound is 0.06 px.
-    assert!(worst <= 0.06, "worst corner rms {worst} px");
+    // Measured 0.031–0.039 px per view (gradient orthogonality alone: 0.055–0.07).
+    assert!(worst <= 0.05, "worst corner rms {worst} px");
 }
 
 #[test]

@@ -11,9 +11,8 @@
 //! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them;
 //!   [`opencv_yaml`], [`ros_yaml`], [`convert`]: the other camera-file forms;
 //!   [`write_report`]: residual pictures and the text report.
-//! - `synth`: rendered chessboards for tests; `synth_set`: the hard infrared
-//!   calibration set of issue 12 with its truth (both behind the `test-utils`
-//!   feature: their noise comes from the simulator's RNG, `irfront_sim::rng`).
+//! - [`synth`]: rendered chessboards for tests; [`synth_set`]: the hard infrared
+//!   calibration set of issue 12 with its truth.
 //!
 //! The whole workflow is described in `docs/calibration.md`.
 //!
@@ -49,9 +48,7 @@ mod saddle;
 mod select;
 mod subpix;
 mod symmetry;
-#[cfg(feature = "test-utils")]
 pub mod synth;
-#[cfg(feature = "test-utils")]
 pub mod synth_set;
 pub mod trust;
 mod zhang;

@@ -1,12 +1,10 @@
 //! Synthetic chessboard images for tests and simulation: a planar board rendered
 //! through a [`CameraModel`] and [`Pose`] with area-sampled (supersampled) edges,
-//! then Gaussian blur and Gaussian noise (deterministic, seeded: the simulator's
-//! counter-based [`irfront_sim::rng`], keyed by the seed and the pixel).
+//! then Gaussian blur and Gaussian noise (deterministic, seeded).
 
 use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
-use irfront_sim::rng::{self, Stream};
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
@@ -65,6 +63,22 @@ pub fn true_corners(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Vec<[f64
         .iter()
         .filter_map(|p| cam.project(pose, &Vector3::new(p[0], p[1], 0.0)))
         .collect()
+}
+
+/// A small xorshift generator with Box–Muller normals (no dependency needed for
+/// test noise).
+pub(crate) struct Rng(pub(crate) u64);
+impl Rng {
+    pub(crate) fn next_f64(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    pub(crate) fn normal(&mut self) -> f64 {
+        let (u, v) = (self.next_f64(), self.next_f64());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
 }
 
 /// Renders the board seen by `cam` from `pose`.
@@ -166,8 +180,9 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
         });
     let mut img = gaussian_blur(&img, r.blur_sigma);
     if r.noise_sigma > 0.0 {
-        for (i, v) in img.as_mut_slice().iter_mut().enumerate() {
-            *v += r.noise_sigma * rng::normal(r.seed, Stream::FrameNoise, 0, i as u64) as f32;
+        let mut rng = Rng(r.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+        for v in img.as_mut_slice() {
+            *v += r.noise_sigma * rng.normal() as f32;
         }
     }
     img

@@ -20,8 +20,7 @@ use irfront_core::transform::Pose;
 use nalgebra::{Rotation3, Unit, Vector3};
 
 use super::IntrinsicsError;
-use super::synth::{BoardRender, render_board};
-use irfront_sim::rng::{self, Rng, Stream};
+use super::synth::{BoardRender, Rng, render_board};
 
 /// Every knob of the simulated set. [`Default`] is the set of issue 12.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,17 +205,17 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
         let frac = k as f64 / (c.n_views + c.n_partial).max(2) as f64;
         let tilt = c.max_tilt_deg.to_radians() * (0.35 + 0.65 * ((frac * 7.3).fract()));
         let tilt = if k % 2 == 0 { tilt } else { -tilt };
-        let axis = std::f64::consts::PI * rng.uniform();
+        let axis = std::f64::consts::PI * rng.next_f64();
         // Off-centre views keep the board's edges roughly along the image's (within
         // ±12°), so that its outer corners reach into the image corners.
         let roll = if reg == [0.0, 0.0] {
-            std::f64::consts::TAU * rng.uniform()
+            std::f64::consts::TAU * rng.next_f64()
         } else {
             std::f64::consts::FRAC_PI_2 * (k % 4) as f64
-                + (24.0 * rng.uniform() - 12.0).to_radians()
+                + (24.0 * rng.next_f64() - 12.0).to_radians()
         };
         // A view filling 50..85 % of the image diagonal when fronto-parallel.
-        let fill = 0.5 + 0.35 * rng.uniform();
+        let fill = 0.5 + 0.35 * rng.next_f64();
         let mut z = cam.fx * diag / (fill * w.hypot(h));
         let mut pose = board_pose(c, centre, z, roll, tilt, axis);
         for _ in 0..60 {
@@ -273,10 +272,8 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
 
 /// Renders the set described by `c` (deterministic for a given seed).
 pub fn ir_set(c: &IrSetConfig) -> IrSet {
-    // Independent streams of the simulator's RNG: the poses, the sensor's fixed
-    // pattern, each view's temporal noise.
-    let poses = poses(c, &mut Rng::new(c.seed, Stream::Jitter, 0));
-    let mut pattern = Rng::new(c.seed, Stream::Sensor, 0);
+    let mut rng = Rng(c.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let poses = poses(c, &mut rng);
     let cam = &c.camera;
     let (w, h) = (cam.width, cam.height);
     // Fixed-pattern non-uniformity and vignetting of the sensor.
@@ -290,9 +287,9 @@ pub fn ir_set(c: &IrSetConfig) -> IrSet {
             let rho2 = (dx * dx + dy * dy) / rmax2;
             // cos⁴-like falloff scaled so the corners lose `vignetting`.
             let vig = 1.0 - c.vignetting * rho2 * (2.0 - rho2);
-            gain.push(vig * (1.0 + c.gain_nu * pattern.normal()));
+            gain.push(vig * (1.0 + c.gain_nu * rng.normal()));
             let ramp = 2.0 * c.offset_nu_counts * (dx / cxs.max(1.0));
-            offset.push(c.offset_counts + ramp + c.offset_nu_counts * pattern.normal());
+            offset.push(c.offset_counts + ramp + c.offset_nu_counts * rng.normal());
         }
     }
     let t = |eps: f64| eps * c.plate_c + (1.0 - eps) * c.room_c;
@@ -315,14 +312,13 @@ pub fn ir_set(c: &IrSetConfig) -> IrSet {
             light_slope: [slope as f32, (slope / 3.0) as f32],
         };
         let radiance = render_board(cam, &pose, &r);
+        let mut noise = Rng((c.seed ^ (k as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)) | 1);
         let px = radiance
             .as_slice()
             .iter()
             .zip(gain.iter().zip(&offset))
-            .enumerate()
-            .map(|(i, (&l, (&g, &o)))| {
-                let n = rng::normal(c.seed, Stream::FrameNoise, k as u64, i as u64);
-                let v = o + g * c.counts_per_k * l as f64 + c.noise_counts * n;
+            .map(|(&l, (&g, &o))| {
+                let v = o + g * c.counts_per_k * l as f64 + c.noise_counts * noise.normal();
                 v.round().clamp(0.0, 65535.0) as u16
             })
             .collect();
@@ -402,7 +398,8 @@ mod tests {
             supersample: 1,
             ..IrSetConfig::default()
         };
-        let ps = poses(&c, &mut Rng::new(3, Stream::Jitter, 0));
+        let mut rng = Rng(3);
+        let ps = poses(&c, &mut rng);
         assert_eq!(ps.len(), 11);
         let cam = &c.camera;
         for (k, p) in ps.iter().enumerate() {
