@@ -126,7 +126,7 @@ pub fn fit_dlt(plane: &[[f64; 2]], image: &[[f64; 2]]) -> Option<Matrix3<f64>> {
         pmin = pmin.min(p);
         pmax = pmax.max(p);
     }
-    if !(pmin > DLT_MIN_PIVOT_RATIO * pmax) {
+    if !pmin.is_finite() || pmin <= DLT_MIN_PIVOT_RATIO * pmax {
         return None;
     }
     let h = chol.solve(&atb);
