@@ -53,11 +53,7 @@ pub fn factor_for_sigma(sigma: f32) -> usize {
     ((sigma / SIGMA_PER_FACTOR).floor() as usize).clamp(1, MAX_FACTOR)
 }
 
-/// `x · 0 == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
-#[inline(always)]
-fn finite(x: f32) -> bool {
-    x * 0.0 == 0.0
-}
+use super::finite::finite;
 
 /// One interpolation tap: the lower small-grid index and the weight of the next one.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -54,11 +54,7 @@ const CHUNK: usize = 1 << 14;
 /// Lanes of the per-pixel loops (bin index and interpolation run as whole lanes).
 const LANES: usize = 8;
 
-/// `x · 0 == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
-#[inline(always)]
-fn finite(x: f32) -> bool {
-    x * 0.0 == 0.0
-}
+use super::finite::finite;
 
 /// The cumulative histogram of the finite values of `s` into `hist[0]` (exclusive
 /// prefix sums over [`BINS`] bins, the total in the extra last slot), with `bin(v)`

@@ -6,6 +6,7 @@
 
 pub mod decimated;
 pub mod dispatch;
+pub(crate) mod finite;
 pub mod gaussian;
 pub mod gaussian_fir;
 pub mod gaussian_reference;

@@ -49,11 +49,7 @@ const ROWS_PER_TASK: usize = 4;
 /// Lanes of the vectorised element-wise loops.
 const LANES: usize = 8;
 
-/// `x · 0 == 0` is the finite test in a form that vectorises (NaN and ±∞ give NaN).
-#[inline(always)]
-fn finite(x: f32) -> bool {
-    x * 0.0 == 0.0
-}
+use crate::kernels::finite::finite;
 
 /// Corrected counts in `t` → °C in place; returns how many are not finite.
 #[inline]
