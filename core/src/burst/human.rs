@@ -547,8 +547,9 @@ mod tests {
     use super::*;
     use crate::front::synth::Synth;
 
-    #[test]
-    fn human_image_is_full_range_and_turbulent_darker() {
+    /// The sawtooth front over x 400–600 mm, ±30 mm span: the scene, its grid, its
+    /// averaged field and its true front line.
+    fn sawtooth_scene() -> (Synth, Grid, Image<f32>, FrontLine) {
         let s = Synth {
             x_range: (400.0, 600.0),
             z_half: 30.0,
@@ -560,6 +561,12 @@ mod tests {
         for i in 0..g.height {
             front.x_mm[i] = s.front_x(g.z(i)) as f32;
         }
+        (s, g, avg, front)
+    }
+
+    #[test]
+    fn human_image_is_full_range_and_turbulent_darker() {
+        let (s, g, avg, front) = sawtooth_scene();
         let mut h = HumanImage::new(g, 12.0).expect("test");
         let level = h.dc_level_from_jump(&avg, &front);
         // ΔT ratio turbulent/laminar ≈ 1/2.5 in the synthetic field: D ≈ −0.6.
@@ -578,17 +585,7 @@ mod tests {
     /// (taken back unchanged in size), and refuses to render without one.
     #[test]
     fn sharing_stage_renders_through_a_lent_plane() {
-        let s = Synth {
-            x_range: (400.0, 600.0),
-            z_half: 30.0,
-            ..crate::front::tests::sawtooth()
-        };
-        let g = s.grid();
-        let avg = s.field();
-        let mut front = FrontLine::new(g.height);
-        for i in 0..g.height {
-            front.x_mm[i] = s.front_x(g.z(i)) as f32;
-        }
+        let (_, g, avg, front) = sawtooth_scene();
         let mut own = HumanImage::new(g, 12.0).expect("test");
         let mut want = Image::new(g.width, g.height, 0u16);
         own.render(&avg, &front, None, &mut want).expect("test");

@@ -260,6 +260,13 @@ mod tests {
         r
     }
 
+    /// The magic and a header record: the start of every test file.
+    fn file_start() -> Vec<u8> {
+        let mut f = MAGIC.to_vec();
+        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        f
+    }
+
     fn s(text: &str) -> Vec<u8> {
         let mut v = (text.len() as u32).to_le_bytes().to_vec();
         v.extend_from_slice(text.as_bytes());
@@ -276,8 +283,7 @@ mod tests {
 
     #[test]
     fn a_sound_file_is_kept_whole() {
-        let mut f = MAGIC.to_vec();
-        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let mut f = file_start();
         f.extend(metadata("irfront.rig", "rig.toml", "[camera]"));
         assert_eq!(consistent_prefix(&f).len(), f.len());
     }
@@ -285,8 +291,7 @@ mod tests {
     /// The fuzz target's finding: a metadata string declaring 1.8 GB in a 13 KB file.
     #[test]
     fn a_string_longer_than_its_record_cuts_the_file_there() {
-        let mut f = MAGIC.to_vec();
-        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let mut f = file_start();
         let good = f.len();
         let mut bad = metadata("irfront.rig", "rig.toml", "[camera]");
         // The map's first key length → 0x6FFF_FFFF.
@@ -348,8 +353,7 @@ mod tests {
 
     #[test]
     fn inner_records_must_end_inside_their_chunk() {
-        let mut head = MAGIC.to_vec();
-        head.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let head = file_start();
         let good = head.len();
         let inner = [message(b"abc"), message(b"defg")].concat();
         // Sound, uncompressed and zstd: kept whole.
@@ -387,8 +391,7 @@ mod tests {
     /// uncompressed), and so must the inner records that are there.
     #[test]
     fn a_cut_chunk_is_checked_as_far_as_it_goes() {
-        let mut head = MAGIC.to_vec();
-        head.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let head = file_start();
         let good = head.len();
         let inner = [message(b"abc"), message(b"defg")].concat();
         let zstd = zstd::encode_all(&inner[..], 3).unwrap();
@@ -447,8 +450,7 @@ mod tests {
 
     #[test]
     fn a_chunk_declaring_more_than_a_gigabyte_cuts_the_file_there() {
-        let mut f = MAGIC.to_vec();
-        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let mut f = file_start();
         let good = f.len();
         let mut body = vec![0u8; 16];
         body.extend_from_slice(&0x7265_6765_746e_692bu64.to_le_bytes());
@@ -462,8 +464,7 @@ mod tests {
 
     #[test]
     fn cut_records_and_other_bytes_are_left_to_the_reader() {
-        let mut f = MAGIC.to_vec();
-        f.extend(record(0x01, &[s(""), s("irfront")].concat()));
+        let mut f = file_start();
         let n = f.len();
         f.extend_from_slice(&[0x0C, 0xFF, 0xFF]);
         assert_eq!(consistent_prefix(&f).len(), n + 3);
