@@ -84,27 +84,22 @@ impl Rng {
 mod tests {
     use super::*;
 
+    /// Streams key distinct numbers, and the simulator's draws are testkit's for the
+    /// stream's id (whose moments `irfront_testkit::rng`'s own tests check).
     #[test]
-    fn deterministic_and_roughly_normal() {
-        assert_eq!(
-            hash(3, Stream::FrameNoise, 7, 9),
-            hash(3, Stream::FrameNoise, 7, 9)
-        );
+    fn streams_are_distinct_and_draws_are_testkits() {
         assert_ne!(
             hash(3, Stream::FrameNoise, 7, 9),
             hash(3, Stream::PlateNoise, 7, 9)
         );
-        let n = 20000;
-        let (mut s, mut s2) = (0.0, 0.0);
-        for i in 0..n {
-            let x = normal(1, Stream::FrameNoise, i, 0);
-            s += x;
-            s2 += x * x;
+        for i in 0..1000 {
+            let s = Stream::FrameNoise;
+            assert_eq!(hash(1, s, i, 2), kit::hash(1, s as u64, i, 2));
+            assert_eq!(
+                normal(1, s, i, 0).to_bits(),
+                kit::normal(1, s as u64, i, 0).to_bits()
+            );
         }
-        let mean = s / n as f64;
-        let var = s2 / n as f64 - mean * mean;
-        assert!(mean.abs() < 0.03, "{mean}");
-        assert!((var - 1.0).abs() < 0.05, "{var}");
     }
 
     /// The numbers of the hand-written generator this module had before the move (its
