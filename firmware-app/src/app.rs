@@ -279,6 +279,10 @@ pub fn run_flight(config: &Path) -> Result<RunReport, RuntimeError> {
             .map_err(|e| RuntimeError::io(Path::new("signal handler"), e))?;
     }
     let report = runtime::run(source, pipe, sinks, opts);
+    if let (Some(_), Some(t)) = (&telemetry, &cfg.telemetry) {
+        // The link stays up a moment: the ground may still ask for the last bursts.
+        std::thread::sleep(std::time::Duration::from_secs_f64(t.linger_s));
+    }
     drop(telemetry);
     report
 }

@@ -63,6 +63,10 @@ pub struct Stats {
     pub bursts_resent: AtomicU64,
     /// Burst groups never sent: the backlog was full and they gave way to newer ones.
     pub bursts_unsent: AtomicU64,
+    /// Burst groups sent again because the ground asked for them (it missed them).
+    pub bursts_requested: AtomicU64,
+    /// Ground requests for bursts no longer (or never) kept in the telemetry history.
+    pub bursts_request_unknown: AtomicU64,
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
@@ -149,6 +153,8 @@ impl Stats {
             fiducials_fallback: g(&self.fiducials_fallback),
             bursts_resent: g(&self.bursts_resent),
             bursts_unsent: g(&self.bursts_unsent),
+            bursts_requested: g(&self.bursts_requested),
+            bursts_request_unknown: g(&self.bursts_request_unknown),
             mean_stage_ms: StageMs {
                 radiometry: mean(0),
                 fiducials: mean(1),
@@ -234,6 +240,10 @@ pub struct Diagnostics {
     pub bursts_resent: u64,
     /// See [`Stats::bursts_unsent`].
     pub bursts_unsent: u64,
+    /// See [`Stats::bursts_requested`].
+    pub bursts_requested: u64,
+    /// See [`Stats::bursts_request_unknown`].
+    pub bursts_request_unknown: u64,
     /// Mean time per stage over processed frames.
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.

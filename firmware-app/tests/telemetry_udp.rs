@@ -114,3 +114,82 @@ fn signing_rejects_and_counts_unsigned_commands() {
     assert!(acked(&msgs), "a signed command was not answered");
     assert_eq!(stats.mav_rejected.load(Ordering::Relaxed), 1);
 }
+
+fn request_burst(id: f32) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        param1: 251.0,
+        param2: id,
+        target_system: 1,
+        target_component: 100,
+        ..Default::default()
+    })
+}
+
+/// `(name, value, time_boot_ms)` of the `NAMED_VALUE_FLOAT`s in `msgs`.
+fn named(msgs: &[MavMessage]) -> Vec<(String, f32, u32)> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            MavMessage::NAMED_VALUE_FLOAT(n) => Some((
+                String::from_utf8_lossy(n.name.as_slice())
+                    .trim_end_matches('\0')
+                    .to_string(),
+                n.value,
+                n.time_boot_ms,
+            )),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_burst_the_ground_missed_is_sent_again_on_request() {
+    use irfront::records::BurstRecord;
+    use irfront::sink::RecordSink;
+    let (t, ground, stats, air) = start(None);
+    let grid = irfront_core::grid::Grid {
+        x_min: 0.0,
+        z_max: 0.0,
+        pitch: 1.0,
+        width: 4,
+        height: 4,
+    };
+    let mut sink = t.sink();
+    let mut rec = BurstRecord::new(&grid);
+    for id in [3, 4] {
+        rec.summary.burst = id;
+        rec.summary.dominant_xc = 0.3 + id as f64 / 100.0;
+        sink.burst(&rec).unwrap();
+    }
+    let first = named(&collect(&ground, Duration::from_millis(1300)));
+    let stamp_of_3 = first
+        .iter()
+        .find(|(n, v, _)| n == "XTR_BURST" && *v == 3.0)
+        .unwrap()
+        .2;
+    std::thread::sleep(Duration::from_millis(50));
+    let mut gcs = MavFramer::new(255, 190, None, 0);
+    send(&ground, air, &mut gcs, &request_burst(3.0));
+    send(&ground, air, &mut gcs, &request_burst(99.0));
+    let msgs = collect(&ground, Duration::from_millis(1300));
+    assert!(acked(&msgs), "ACCEPTED for the burst kept");
+    assert!(
+        msgs.iter().any(|m| matches!(m, MavMessage::COMMAND_ACK(a)
+            if a.result == MavResult::MAV_RESULT_FAILED)),
+        "FAILED for the burst never closed"
+    );
+    let again = named(&msgs);
+    let names: Vec<&str> = again.iter().map(|(n, _, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        ["XTR_BURST", "XTR_CNR", "XTR_WDG", "XTR_LOST", "XTR_UNC", "XTR_XC"],
+        "the whole group, once"
+    );
+    assert!(again.iter().all(|(_, _, t)| *t == stamp_of_3), "its first time_boot_ms");
+    assert_eq!(again[0].1, 3.0);
+    assert_eq!(again[5].1, 0.33f32);
+    // The heartbeat tells the newest burst closed (+1).
+    assert!(msgs.iter().any(|m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == 5)));
+    let d = stats.snapshot();
+    assert_eq!((d.bursts_requested, d.bursts_request_unknown), (1, 1));
+}

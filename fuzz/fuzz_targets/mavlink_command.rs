@@ -35,6 +35,7 @@ fuzz_target!(|data: &[u8]| {
             capture: &capture,
             time_boot_ms: 1234,
             freestream_name: Some("OAT"),
+            heartbeat_mode: 7,
         };
         let (replies, effect) = handle(&ctx, &msg);
         for r in &replies {
@@ -42,8 +43,10 @@ fuzz_target!(|data: &[u8]| {
             let n = framer.encode(r, &mut buf);
             assert!(n <= MAX_FRAME);
         }
-        if let Effect::Freestream(v) = effect {
-            let _ = v;
+        match effect {
+            Effect::Freestream(v) => assert!(v.is_finite()),
+            Effect::Resend(id) => assert!(id <= 16_777_216),
+            Effect::None => {}
         }
     }
 });

@@ -6,8 +6,16 @@ reads), dropping and corrupting bytes on the way.
 Every --every-th byte (counting from a seeded random start) is mangled: alternately
 dropped, or XORed with a non-zero value, or replaced by a burst of garbage bytes
 (including 0xFD, the MAVLink 2 start byte). With --every 0 the bytes pass unchanged.
-Prints one JSON object at the end (bytes in/out, dropped, flipped, garbage inserted)
-and exits after --timeout seconds, on SIGTERM or when IN hangs up.
+
+With --drop-bursts 2,5 it drops whole MAVLink frames instead: the NAMED_VALUE_FLOAT
+group (XTR_BURST .. XTR_XC) of those burst ids the first time each goes by (a radio
+losing packets while both serial ports stay up); a group sent again passes. With
+--drop-every K the same for every burst id with id % K == K - 1. Bytes the
+ground writes into OUT go back to IN unchanged (its requests for missed bursts).
+
+Prints one JSON object at the end (bytes in/out, dropped, flipped, garbage inserted,
+groups dropped, bytes sent back) and exits after --timeout seconds, on SIGTERM or when
+IN hangs up.
 """
 import argparse
 import json
@@ -36,7 +44,12 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--ready", default=None)
+    ap.add_argument("--drop-bursts", default="")
+    ap.add_argument("--drop-every", type=int, default=0)
+    ap.add_argument("--stats", default=None, help="also rewrite this JSON file every 5 s")
     a = ap.parse_args()
+    if a.drop_bursts or a.drop_every:
+        return drop_groups(a)
     rng = random.Random(a.seed)
     fi = os.open(a.inp, os.O_RDONLY | os.O_NOCTTY)
     fo = os.open(a.out, os.O_WRONLY | os.O_NOCTTY)
@@ -84,6 +97,85 @@ def main():
             out.append(b)
         os.write(fo, bytes(out))
         stats["out"] += len(out)
+    print(json.dumps(stats))
+    sys.stdout.flush()
+
+
+def dump(path, stats):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(stats, f)
+    os.replace(tmp, path)
+
+
+def drop_groups(a):
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink.dialects.v20 import common as mav
+
+    drop = {int(x) for x in a.drop_bursts.split(",") if x}
+    fi = os.open(a.inp, os.O_RDWR | os.O_NOCTTY)
+    fo = os.open(a.out, os.O_RDWR | os.O_NOCTTY)
+    raw(fi)
+    raw(fo)
+    if a.ready:
+        open(a.ready, "w").close()
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    stats = {"in": 0, "out": 0, "groups_dropped": [], "frames_dropped": 0, "back": 0}
+    last_dump = 0.0
+    dropping, done = False, set()
+    t0 = time.time()
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    while time.time() - t0 < a.timeout and not stop:
+        try:
+            r, _, _ = select.select([fi, fo], [], [], 0.2)
+        except InterruptedError:
+            continue
+        if fo in r:
+            try:
+                back = os.read(fo, 4096)
+            except OSError:
+                back = b""
+            if back:
+                os.write(fi, back)
+                stats["back"] += len(back)
+        if fi not in r:
+            continue
+        try:
+            data = os.read(fi, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        stats["in"] += len(data)
+        out = bytearray()
+        for m in parser.parse_buffer(data) or []:
+            buf = bytes(m.get_msgbuf())
+            if m.get_type() == "NAMED_VALUE_FLOAT":
+                name = m.name if isinstance(m.name, str) else m.name.decode()
+                name = name.rstrip("\x00")
+                if name == "XTR_BURST":
+                    b = int(m.value)
+                    hit = b in drop or (a.drop_every > 0 and b % a.drop_every == a.drop_every - 1)
+                    dropping = hit and b not in done
+                    if dropping:
+                        done.add(b)
+                        stats["groups_dropped"].append(b)
+                if dropping:
+                    stats["frames_dropped"] += 1
+                    if name == "XTR_XC":
+                        dropping = False
+                    continue
+            out += buf
+        if out:
+            os.write(fo, bytes(out))
+            stats["out"] += len(out)
+        if a.stats and time.time() - last_dump > 5:
+            dump(a.stats, stats)
+            last_dump = time.time()
+    if a.stats:
+        dump(a.stats, stats)
     print(json.dumps(stats))
     sys.stdout.flush()
 

@@ -42,7 +42,17 @@ fn assert_rows_are_what_was_sent(csv: &str, sent: &[Vec<String>]) -> usize {
         "burst,dominant_xc,uncertainty_xc,cnr,wedges,span_lost,time_boot_ms,received_unix_s"
     );
     let mut complete = 0;
-    let mut last_t = 0u64;
+    // A burst asked for again comes late with its first time_boot_ms: in burst order the
+    // aircraft's stamps go forward.
+    let mut stamps: Vec<(i64, u64)> = rows
+        .iter()
+        .map(|r| (r[0].parse().unwrap(), r[6].parse().unwrap()))
+        .collect();
+    stamps.sort_unstable();
+    assert!(
+        stamps.windows(2).all(|w| w[1].1 >= w[0].1),
+        "time_boot_ms goes forward with the burst id: {stamps:?}"
+    );
     for r in &rows {
         let s = sent
             .iter()
@@ -63,9 +73,6 @@ fn assert_rows_are_what_was_sent(csv: &str, sent: &[Vec<String>]) -> usize {
         if r[1..6].iter().all(|c| !c.is_empty()) {
             complete += 1;
         }
-        let t: u64 = r[6].parse().unwrap();
-        assert!(t >= last_t, "time_boot_ms goes forward");
-        last_t = t;
         let unix: f64 = r[7].parse().unwrap();
         assert!(unix > 1.0e9, "received_unix_s {unix}");
     }
@@ -398,5 +405,126 @@ fn udp_receiver_records_a_burst_and_exits_after_bursts_n() {
         rows[0][..7],
         ["4", "0.3125", "0.001", "12.5", "0", "0.05", "700"]
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The MCAP files `irfront run` wrote into `dir`, one summary row list.
+fn sent_in_dir(dir: &Path) -> Vec<Vec<String>> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    files.sort();
+    files.iter().flat_map(|p| sent(p)).collect()
+}
+
+#[test]
+fn bursts_lost_on_a_link_that_stays_up_are_asked_for_and_recorded_once() {
+    if !common::peers_or_skip(&["socat", "python3"]) {
+        return;
+    }
+    let dir = scratch("ground-resend");
+    let (air, relay_in) = (dir.join("air"), dir.join("relay_in"));
+    let (relay_out, gnd) = (dir.join("relay_out"), dir.join("ground"));
+    let (csv, mcap) = (dir.join("bursts.csv"), dir.join("mcap"));
+    let _a = pty_pair(&air, &relay_in);
+    let _b = pty_pair(&relay_out, &gnd);
+    let ready = dir.join("relay.ready");
+    // The radio loses bursts 2 and 5 whole (both ports stay up: irfront's backlog never
+    // sees an outage); what the ground writes goes back to the aircraft.
+    let relay = Killed(
+        Command::new("python3")
+            .arg(common::python_dir().join("mangle_relay.py"))
+            .arg(&relay_in)
+            .arg(&relay_out)
+            .args(["--drop-bursts", "2,5", "--timeout", "90"])
+            .arg("--ready")
+            .arg(&ready)
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    wait_for(Duration::from_secs(10), || ready.exists(), "the relay");
+    let bursts = 8;
+    let ground = Killed(
+        Command::new(ground_bin())
+            .arg("--serial")
+            .arg(&gnd)
+            .arg("--csv")
+            .arg(&csv)
+            .args(["--bursts", &bursts.to_string()])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let cfg = dir.join("flight.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[source]\nkind = \"sim\"\nbursts = {bursts}\nframes_per_burst = 5\nsensor_px = 256\npace = \"fast\"\n\
+             [mcap]\ndir = \"{}\"\n[telemetry]\nserial = \"{}\"\nlinger_s = 6\n",
+            mcap.display(),
+            air.display()
+        ),
+    )
+    .unwrap();
+    let run = Command::new(common::irfront_bin())
+        .args(["run", "--config"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // The ground exits once it has every burst.
+    let mut ground = ground;
+    let t = std::time::Instant::now();
+    while ground.0.try_wait().unwrap().is_none() && t.elapsed() < Duration::from_secs(15) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut relay = relay;
+    run_ok(
+        Command::new("kill")
+            .arg("-TERM")
+            .arg(relay.0.id().to_string()),
+    );
+    let mut out = String::new();
+    std::io::Read::read_to_string(relay.0.stdout.as_mut().unwrap(), &mut out).unwrap();
+    let stats: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(
+        stats["groups_dropped"],
+        serde_json::json!([2, 5]),
+        "{stats}"
+    );
+    assert!(
+        stats["back"].as_u64().unwrap() > 0,
+        "the ground asked: {stats}"
+    );
+
+    let sent = sent_in_dir(&mcap);
+    assert_eq!(sent.len(), bursts, "irfront closed every burst");
+    let text = std::fs::read_to_string(&csv).unwrap_or_default();
+    let complete = assert_rows_are_what_was_sent(&text, &sent);
+    let (_, rows) = csv_rows(&text);
+    let ids: Vec<i64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
+    let mut sorted = ids.clone();
+    sorted.sort_unstable();
+    assert_eq!(
+        sorted,
+        (0..bursts as i64).collect::<Vec<_>>(),
+        "every burst once, the lost ones asked for again: {ids:?}\n{text}"
+    );
+    assert_eq!(complete, bursts, "{text}");
+    for late in [2, 5] {
+        let at = ids.iter().position(|&i| i == late).unwrap();
+        assert!(
+            ids[..at].iter().any(|&i| i > late),
+            "burst {late} came late (asked for), not in its turn: {ids:?}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

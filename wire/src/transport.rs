@@ -7,6 +7,7 @@ use std::io::{self, Read, Write};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Read timeout on either transport (how often a reader thread looks up from the link).
@@ -26,6 +27,10 @@ pub fn open_serial(path: &Path, baud: u32) -> io::Result<SerialHalves> {
     Ok((Box::new(port), Box::new(w)))
 }
 
+/// The address datagrams last came from, shared by a [`UdpReader`] that records it and
+/// a [`UdpReplyWriter`] that answers there.
+pub type PeerSlot = Arc<Mutex<Option<SocketAddr>>>;
+
 /// Datagrams as a byte stream (each datagram holds whole MAVLink frames).
 #[derive(Debug)]
 pub struct UdpReader {
@@ -33,6 +38,7 @@ pub struct UdpReader {
     buf: Vec<u8>,
     start: usize,
     end: usize,
+    peer: Option<PeerSlot>,
 }
 
 impl UdpReader {
@@ -43,6 +49,15 @@ impl UdpReader {
             buf: vec![0; max_datagram],
             start: 0,
             end: 0,
+            peer: None,
+        }
+    }
+
+    /// As [`UdpReader::new`], recording each datagram's sender in `peer`.
+    pub fn with_peer(s: UdpSocket, max_datagram: usize, peer: PeerSlot) -> Self {
+        Self {
+            peer: Some(peer),
+            ..Self::new(s, max_datagram)
         }
     }
 }
@@ -50,7 +65,14 @@ impl UdpReader {
 impl Read for UdpReader {
     fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
         if self.start == self.end {
-            let n = self.s.recv(&mut self.buf)?;
+            let n = match &self.peer {
+                None => self.s.recv(&mut self.buf)?,
+                Some(slot) => {
+                    let (n, from) = self.s.recv_from(&mut self.buf)?;
+                    *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(from);
+                    n
+                }
+            };
             self.start = 0;
             self.end = n;
         }
@@ -78,6 +100,34 @@ impl UdpWriter {
 impl Write for UdpWriter {
     fn write(&mut self, b: &[u8]) -> io::Result<usize> {
         self.s.send_to(b, self.remote)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+/// One datagram per write to the address a [`UdpReader::with_peer`] last heard from;
+/// while nobody has been heard, writes are dropped (and reported written).
+#[derive(Debug)]
+pub struct UdpReplyWriter {
+    s: UdpSocket,
+    peer: PeerSlot,
+}
+
+impl UdpReplyWriter {
+    /// Sends through `s` to whoever `peer` names.
+    pub fn new(s: UdpSocket, peer: PeerSlot) -> Self {
+        Self { s, peer }
+    }
+}
+
+impl Write for UdpReplyWriter {
+    fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+        let to = *self.peer.lock().unwrap_or_else(|p| p.into_inner());
+        match to {
+            Some(a) => self.s.send_to(b, a),
+            None => Ok(b.len()),
+        }
     }
     fn flush(&mut self) -> io::Result<()> {
         Ok(())
@@ -120,6 +170,24 @@ mod tests {
             got.extend_from_slice(&b[..n]);
         }
         assert_eq!(got, b"helloworld");
+    }
+
+    #[test]
+    fn a_reply_goes_to_whoever_last_sent() {
+        let rx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        rx.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        let peer = PeerSlot::default();
+        let mut back = UdpReplyWriter::new(rx.try_clone().unwrap(), peer.clone());
+        back.write_all(b"nobody yet").unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        tx.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        tx.send_to(b"hi", rx.local_addr().unwrap()).unwrap();
+        let mut r = UdpReader::with_peer(rx, 2048, peer);
+        let mut b = [0u8; 8];
+        assert_eq!(r.read(&mut b).unwrap(), 2);
+        back.write_all(b"ask").unwrap();
+        let n = tx.recv(&mut b).unwrap();
+        assert_eq!(&b[..n], b"ask");
     }
 
     #[test]

@@ -326,6 +326,10 @@ mod tests {
                 "calibration",
             ),
             (
+                "[telemetry]\nserial = \"/dev/x\"\nlinger_s = 90\n",
+                "telemetry.linger_s",
+            ),
+            (
                 "[telemetry]\nudp_remote = \"nowhere\"\n",
                 "telemetry.udp_remote",
             ),

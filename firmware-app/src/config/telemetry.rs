@@ -29,7 +29,15 @@ pub struct TelemetrySettings {
     pub echo: bool,
     /// `[telemetry.warnings]`.
     pub warnings: Warnings,
+    /// `linger_s`: how long the link stays up after the run ends (source finished,
+    /// SIGTERM), so that the ground can still ask for the last bursts it missed.
+    /// 0..=60 s, default 3.
+    pub linger_s: f64,
 }
+
+/// Default [`TelemetrySettings::linger_s`]: the ground's grace before asking (2 s) and
+/// one answer.
+pub const DEFAULT_LINGER_S: f64 = 3.0;
 
 #[derive(Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -44,6 +52,7 @@ struct TelemetryToml {
     link_id: u8,
     echo: bool,
     warnings: Warnings,
+    linger_s: f64,
 }
 
 impl Default for TelemetryToml {
@@ -59,6 +68,7 @@ impl Default for TelemetryToml {
             link_id: 0,
             echo: false,
             warnings: Warnings::default(),
+            linger_s: DEFAULT_LINGER_S,
         }
     }
 }
@@ -102,7 +112,14 @@ impl TryFrom<TelemetryToml> for TelemetrySettings {
             None => None,
             Some(h) => Some(parse_key(h).map_err(|r| KeyError::new("telemetry.signing_key", r))?),
         };
+        if !(0.0..=60.0).contains(&t.linger_s) {
+            return Err(KeyError::new(
+                "telemetry.linger_s",
+                "must be 0..=60 seconds",
+            ));
+        }
         Ok(Self {
+            linger_s: t.linger_s,
             link,
             system_id: t.system_id,
             component_id: t.component_id,

@@ -88,6 +88,8 @@ pub fn diagnostics_schema() -> String {
         "fiducials_fallback",
         "bursts_resent",
         "bursts_unsent",
+        "bursts_requested",
+        "bursts_request_unknown",
         "burst_faults",
         "front_coarse_failures",
         "log_lines_dropped",

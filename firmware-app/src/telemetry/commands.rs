@@ -3,13 +3,16 @@
 
 use mavlink::dialects::common::{MavCmd, MavMessage, MavResult};
 
-use super::frames;
+use super::{frames, history};
 use crate::burst::CaptureControl;
 
 /// Message ids answerable through `MAV_CMD_REQUEST_MESSAGE`.
 pub const HEARTBEAT_ID: u32 = 0;
 /// `CAMERA_CAPTURE_STATUS` id.
 pub const CAMERA_CAPTURE_STATUS_ID: u32 = 262;
+/// `NAMED_VALUE_FLOAT` id: requested with `param2` = a burst id, it asks for that
+/// burst's group again (the ground missed it).
+pub const NAMED_VALUE_FLOAT_ID: u32 = 251;
 
 /// Up to three replies to one message.
 pub type Replies = heapless::Vec<MavMessage, 3>;
@@ -29,6 +32,8 @@ pub struct CommandContext<'a> {
     pub time_boot_ms: u32,
     /// Name of a `NAMED_VALUE_FLOAT` carrying the freestream temperature (°C), if any.
     pub freestream_name: Option<&'a str>,
+    /// The heartbeat's `custom_mode`: the newest burst id closed plus one (0: none yet).
+    pub heartbeat_mode: u32,
 }
 
 /// The effect of one message besides its replies.
@@ -38,6 +43,9 @@ pub enum Effect {
     None,
     /// A new freestream temperature, °C.
     Freestream(f64),
+    /// The ground asks for the group of this burst again; the caller acks it
+    /// (`ACCEPTED` and the group if kept, `FAILED` if not) — the history is not here.
+    Resend(u32),
 }
 
 fn addressed_to_us(ctx: &CommandContext<'_>, sys: u8, comp: u8) -> bool {
@@ -76,8 +84,14 @@ pub fn handle(ctx: &CommandContext<'_>, msg: &MavMessage) -> (Replies, Effect) {
                 MavCmd::MAV_CMD_REQUEST_MESSAGE => match c.param1 as u32 {
                     HEARTBEAT_ID => {
                         let _ = out.push(ack(MavResult::MAV_RESULT_ACCEPTED));
-                        let _ = out.push(frames::heartbeat());
+                        let _ = out.push(frames::heartbeat_with(ctx.heartbeat_mode));
                     }
+                    NAMED_VALUE_FLOAT_ID => match history::whole_id(c.param2) {
+                        Some(id) => effect = Effect::Resend(id),
+                        None => {
+                            let _ = out.push(ack(MavResult::MAV_RESULT_DENIED));
+                        }
+                    },
                     CAMERA_CAPTURE_STATUS_ID => {
                         let _ = out.push(ack(MavResult::MAV_RESULT_ACCEPTED));
                         let _ = out.push(frames::camera_capture_status(
@@ -131,6 +145,7 @@ mod tests {
             capture: c,
             time_boot_ms: 5,
             freestream_name: Some("OAT"),
+            heartbeat_mode: 8,
         }
     }
 
@@ -174,6 +189,33 @@ mod tests {
         assert!(
             matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_UNSUPPORTED)
         );
+    }
+
+    #[test]
+    fn a_burst_asked_for_again_is_an_effect_and_a_bad_id_is_denied() {
+        let c = CaptureControl::default();
+        let mut m = cmd(MavCmd::MAV_CMD_REQUEST_MESSAGE, 251.0, 0.0, 100);
+        if let MavMessage::COMMAND_LONG(d) = &mut m {
+            d.param2 = 7.0;
+        }
+        let (r, e) = handle(&ctx(&c, false), &m);
+        assert!(r.is_empty(), "acked by the caller, who has the history");
+        assert_eq!(e, Effect::Resend(7));
+        for bad in [-1.0, 2.5, f32::NAN, 1e9] {
+            if let MavMessage::COMMAND_LONG(d) = &mut m {
+                d.param2 = bad;
+            }
+            let (r, e) = handle(&ctx(&c, false), &m);
+            assert_eq!(e, Effect::None, "{bad}");
+            assert!(
+                matches!(&r[0], MavMessage::COMMAND_ACK(a) if a.result == MavResult::MAV_RESULT_DENIED)
+            );
+        }
+        let (r, _) = handle(
+            &ctx(&c, false),
+            &cmd(MavCmd::MAV_CMD_REQUEST_MESSAGE, 0.0, 0.0, 100),
+        );
+        assert!(matches!(&r[1], MavMessage::HEARTBEAT(h) if h.custom_mode == 8));
     }
 
     #[test]

@@ -80,10 +80,16 @@ impl MavFramer {
     }
 }
 
-/// `HEARTBEAT` of an active camera component.
+/// `HEARTBEAT` of an active camera component (`custom_mode` 0).
 pub fn heartbeat() -> MavMessage {
+    heartbeat_with(0)
+}
+
+/// `HEARTBEAT` whose `custom_mode` is the newest burst id closed plus one (0: none yet),
+/// so that the ground can tell it missed the last bursts even when no newer one follows.
+pub fn heartbeat_with(custom_mode: u32) -> MavMessage {
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
+        custom_mode,
         mavtype: MavType::MAV_TYPE_CAMERA,
         autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
         base_mode: MavModeFlag::empty(),

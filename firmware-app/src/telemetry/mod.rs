@@ -10,12 +10,20 @@
 //! [`Telemetry::send`]; while the link is down messages are dropped and counted, and the
 //! run goes on. Burst groups that could not go out are kept ([`backlog`], fixed
 //! capacity) and sent, oldest first and with their first `time_boot_ms`, right after the
-//! `STATUSTEXT` that says the link is back.
+//! `STATUSTEXT` that says the link is back. The ground can also ask for a burst it
+//! missed while the link stayed up (a radio dropping packets):
+//! `MAV_CMD_REQUEST_MESSAGE` with `param1` 251 (`NAMED_VALUE_FLOAT`) and `param2` the
+//! burst id is answered from the [`history`] of recent groups (`COMMAND_ACK` then the
+//! group with its first `time_boot_ms`, or `MAV_RESULT_FAILED` when it is no longer
+//! kept); each heartbeat's `custom_mode` is the newest burst id plus one, so a ground
+//! that missed the last bursts knows it even if no newer burst follows. A group goes
+//! out whole: groups sent from two threads never interleave.
 
 pub mod backlog;
 pub mod burst_group;
 pub mod commands;
 pub mod frames;
+pub mod history;
 pub mod link;
 
 use std::io::Write;
@@ -73,6 +81,9 @@ struct Shared {
     stop: AtomicBool,
     boot: Instant,
     backlog: Mutex<backlog::Backlog>,
+    history: Mutex<history::History>,
+    /// Held while a burst group goes out, so that two groups never interleave.
+    group: Mutex<()>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -84,8 +95,17 @@ impl Shared {
         self.boot.elapsed().as_millis() as u32
     }
 
-    /// Sends one burst's group; true if all of it went out.
+    /// The heartbeat's `custom_mode`: the newest burst id closed plus one (0: none).
+    fn heartbeat_mode(&self) -> u32 {
+        lock(&self.history)
+            .last_id()
+            .map_or(0, |i| i.saturating_add(1))
+    }
+
+    /// Sends one burst's group, whole (no other group interleaves); true if all of it
+    /// went out.
     fn send_group(&self, g: &backlog::PendingGroup) -> bool {
+        let _whole = lock(&self.group);
         let mut ok = true;
         for m in &burst_group::group_of(&g.values, g.time_boot_ms) {
             ok &= self.send(m);
@@ -175,6 +195,8 @@ impl Telemetry {
             stop: AtomicBool::new(false),
             boot: Instant::now(),
             backlog: Mutex::new(backlog::Backlog::default()),
+            history: Mutex::new(history::History::default()),
+            group: Mutex::new(()),
         });
         let s = shared.clone();
         let thread = std::thread::Builder::new()
@@ -308,7 +330,7 @@ fn link_loop(s: &Shared) {
                 return;
             }
             if Instant::now() >= next_hb {
-                s.send(&frames::heartbeat());
+                s.send(&frames::heartbeat_with(s.heartbeat_mode()));
                 next_hb += Duration::from_secs(1);
                 if next_hb < Instant::now() {
                     next_hb = Instant::now() + Duration::from_secs(1);
@@ -374,13 +396,36 @@ fn on_raw(s: &Shared, raw: &MAVLinkMessageRaw, signing: Option<&SigningData>) {
         capture: &s.capture,
         time_boot_ms: s.time_boot_ms(),
         freestream_name: name,
+        heartbeat_mode: s.heartbeat_mode(),
     };
     let (replies, effect) = commands::handle(&ctx, &msg);
     for r in &replies {
         s.send(r);
     }
-    if let commands::Effect::Freestream(v) = effect {
-        s.freestream.store(v.to_bits(), Ordering::Relaxed);
+    match effect {
+        commands::Effect::Freestream(v) => s.freestream.store(v.to_bits(), Ordering::Relaxed),
+        commands::Effect::Resend(id) => resend_requested(s, id),
+        commands::Effect::None => {}
+    }
+}
+
+/// Answers the ground's request for burst `id`'s group: the group again from the
+/// history, with its first `time_boot_ms`, or `MAV_RESULT_FAILED` if it is not kept.
+fn resend_requested(s: &Shared, id: u32) {
+    use mavlink::dialects::common::{MavCmd, MavResult};
+    let found = lock(&s.history).find(id);
+    let ack = |r| frames::command_ack(MavCmd::MAV_CMD_REQUEST_MESSAGE, r);
+    match found {
+        Some(g) => {
+            s.send(&ack(MavResult::MAV_RESULT_ACCEPTED));
+            if s.send_group(&g) {
+                Stats::inc(&s.stats.bursts_requested);
+            }
+        }
+        None => {
+            Stats::inc(&s.stats.bursts_request_unknown);
+            s.send(&ack(MavResult::MAV_RESULT_FAILED));
+        }
     }
 }
 
@@ -427,6 +472,7 @@ impl RecordSink for TelemetrySink {
             values: burst_group::values(s),
             time_boot_ms: t,
         };
+        lock(&self.shared.history).record(g);
         if !self.shared.send_group(&g) {
             self.shared.keep(g);
         }

@@ -6,12 +6,13 @@
 //!
 //! Shows the latest bursts (dominant x/c ± uncertainty, CNR, wedges, span lost, age,
 //! warnings) and the link's health in the terminal, and appends one CSV row per burst.
-//! Without a terminal on stdout it prints one line per burst instead.
+//! Without a terminal on stdout it prints one line per burst instead. Bursts missed on
+//! the link are asked for again (`MAV_CMD_REQUEST_MESSAGE`, see
+//! `irfront_tools::ground::resend`) and recorded once, when they come.
 
 use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::{Duration, Instant};
@@ -19,10 +20,12 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::Parser;
 use crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use irfront_tools::ground::ask::Asker;
 use irfront_tools::ground::csv::BurstCsv;
 use irfront_tools::ground::link::{self, LinkEvent, LinkSpec};
 use irfront_tools::ground::state::{GroundState, Received};
-use irfront_tools::ground::ui::{self, ViewInfo};
+use irfront_tools::ground::ui::{self, HEARTBEAT_STALE, ViewInfo};
+use std::sync::Arc;
 
 /// The ground crew's live receiver of irfront telemetry.
 #[derive(Debug, Parser)]
@@ -48,6 +51,29 @@ struct Args {
 
 /// How often the view is redrawn.
 const FRAME: Duration = Duration::from_millis(250);
+/// How often missed bursts are asked for.
+const ASK_EVERY: Duration = Duration::from_millis(500);
+
+/// Asks the processor for the bursts due (only while the link is up and the processor
+/// beats: a request into a dead link would spend a try for nothing).
+fn ask_missed(st: &mut GroundState, uplink: &link::Uplink, asker: &mut Asker) {
+    let now = Instant::now();
+    let beating = st
+        .last_heartbeat
+        .is_some_and(|t| now.duration_since(t) < HEARTBEAT_STALE);
+    let Some(target) = st.processor.filter(|_| beating) else {
+        return;
+    };
+    let mut up = uplink.lock().unwrap_or_else(|p| p.into_inner());
+    let Some(w) = up.as_mut() else {
+        return;
+    };
+    for id in st.resend.due(now) {
+        if asker.ask(w.as_mut(), target, id).is_err() {
+            return; // the reader thread sees the link fail and reopens it
+        }
+    }
+}
 
 fn plain_line(r: &Received) -> String {
     let b = &r.row;
@@ -62,6 +88,9 @@ fn plain_line(r: &Received) -> String {
         f(b.span_lost),
         b.time_boot_ms
     );
+    if r.late {
+        s.push_str(" (late)");
+    }
     for w in &r.warnings {
         s.push_str(&format!(" WARNING: {w}"));
     }
@@ -84,11 +113,12 @@ fn main() -> anyhow::Result<()> {
     };
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = mpsc::channel();
+    let uplink = link::Uplink::default();
     let reader = {
-        let (spec, stop) = (spec.clone(), stop.clone());
+        let (spec, stop, up) = (spec.clone(), stop.clone(), uplink.clone());
         std::thread::Builder::new()
             .name("irfront-ground-link".into())
-            .spawn(move || link::run(&spec, &stop, &tx))
+            .spawn(move || link::run(&spec, &stop, &tx, &up))
             .context("starting the link thread")?
     };
     let info = ViewInfo {
@@ -99,6 +129,7 @@ fn main() -> anyhow::Result<()> {
     let mut term = if tty { Some(ratatui::init()) } else { None };
     let mut st = GroundState::new();
     let mut last_draw = Instant::now() - FRAME;
+    let (mut asker, mut last_ask) = (Asker::default(), Instant::now());
     let result = (|| -> anyhow::Result<()> {
         loop {
             match rx.recv_timeout(Duration::from_millis(50)) {
@@ -122,6 +153,10 @@ fn main() -> anyhow::Result<()> {
                 }
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the link thread ended"),
+            }
+            if last_ask.elapsed() >= ASK_EVERY {
+                ask_missed(&mut st, &uplink, &mut asker);
+                last_ask = Instant::now();
             }
             if let Some(t) = term.as_mut() {
                 while event::poll(Duration::ZERO)? {

@@ -3,16 +3,18 @@
 //! backoff whenever it fails (radio unplugged, pty gone). It never stops on bad bytes:
 //! the `mavlink` parser skips garbage and frames with a bad CRC.
 
-use std::io::{self, Read};
+use std::io::{self, Read, Write};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 pub use irfront_wire::transport::READ_TIMEOUT;
-use irfront_wire::transport::{UdpReader, is_timeout, open_serial, sleep_unless};
+use irfront_wire::transport::{
+    PeerSlot, UdpReader, UdpReplyWriter, is_timeout, open_serial, sleep_unless,
+};
 use mavlink::dialects::common::MavMessage;
 use mavlink::error::MessageReadError;
 use mavlink::{MavHeader, MavlinkReader};
@@ -53,25 +55,35 @@ pub enum LinkEvent {
     Message(MavHeader, Box<MavMessage>),
 }
 
-/// Opens the link for reading.
-pub fn open(spec: &LinkSpec) -> io::Result<Box<dyn Read + Send>> {
+/// The way back to the aircraft while the link is open (`None` while it is down): the
+/// receiver writes its requests for missed bursts there.
+pub type Uplink = Arc<Mutex<Option<Box<dyn Write + Send>>>>;
+
+/// Opens the link: its reader, and a writer back to the aircraft (for UDP, to the
+/// address the telemetry last came from).
+pub fn open(spec: &LinkSpec) -> io::Result<(Box<dyn Read + Send>, Box<dyn Write + Send>)> {
     match spec {
-        LinkSpec::Serial { path, baud } => Ok(open_serial(path, *baud)?.0),
+        LinkSpec::Serial { path, baud } => open_serial(path, *baud),
         LinkSpec::Udp(addr) => {
             let s = UdpSocket::bind(addr)?;
             s.set_read_timeout(Some(READ_TIMEOUT))?;
-            Ok(Box::new(UdpReader::new(s, 65_536)))
+            let peer = PeerSlot::default();
+            let w = UdpReplyWriter::new(s.try_clone()?, peer.clone());
+            Ok((Box::new(UdpReader::with_peer(s, 65_536, peer)), Box::new(w)))
         }
     }
 }
 
-/// Reads `spec` until `stop`, sending every event to `tx`; returns when `stop` is set or
-/// the receiver is gone.
-pub fn run(spec: &LinkSpec, stop: &Arc<AtomicBool>, tx: &Sender<LinkEvent>) {
+/// Reads `spec` until `stop`, sending every event to `tx` and keeping `uplink` set to
+/// the open link's writer; returns when `stop` is set or the receiver is gone.
+pub fn run(spec: &LinkSpec, stop: &Arc<AtomicBool>, tx: &Sender<LinkEvent>, uplink: &Uplink) {
+    let set = |w: Option<Box<dyn Write + Send>>| {
+        *uplink.lock().unwrap_or_else(|p| p.into_inner()) = w;
+    };
     let mut backoff = BACKOFF_MIN;
     let mut last_down: Option<String> = None;
     while !stop.load(Ordering::Relaxed) {
-        let port = match open(spec) {
+        let (port, back) = match open(spec) {
             Ok(p) => p,
             Err(e) => {
                 let why = format!("{spec}: {e}");
@@ -88,6 +100,7 @@ pub fn run(spec: &LinkSpec, stop: &Arc<AtomicBool>, tx: &Sender<LinkEvent>) {
         };
         backoff = BACKOFF_MIN;
         last_down = None;
+        set(Some(back));
         if tx.send(LinkEvent::Up).is_err() {
             return;
         }
@@ -107,6 +120,7 @@ pub fn run(spec: &LinkSpec, stop: &Arc<AtomicBool>, tx: &Sender<LinkEvent>) {
                 Err(MessageReadError::Parse(_)) => {}
             }
         };
+        set(None);
         if tx.send(LinkEvent::Down(why)).is_err() {
             return;
         }

@@ -8,8 +8,10 @@
 //! from the sequence numbers. Each completed burst is appended to the CSV ([`csv`]);
 //! the terminal view ([`ui`]) draws the state with ratatui.
 
+pub mod ask;
 pub mod csv;
 pub mod group;
 pub mod link;
+pub mod resend;
 pub mod state;
 pub mod ui;

@@ -9,6 +9,7 @@ use mavlink::dialects::common::{MavMessage, MavType};
 
 use super::group::{BurstRow, GroupAssembler};
 use super::link::LinkEvent;
+use super::resend::{Arrival, Resend};
 
 /// Bursts kept for the view.
 pub const KEEP_BURSTS: usize = 200;
@@ -26,6 +27,8 @@ pub struct Received {
     pub unix_s: f64,
     /// STATUSTEXT warnings that followed this burst.
     pub warnings: Vec<String>,
+    /// It arrived after newer bursts (asked for again, or from the aircraft's backlog).
+    pub late: bool,
 }
 
 /// A `STATUSTEXT` received.
@@ -72,6 +75,10 @@ pub struct GroundState {
     pub link_drops: u64,
     /// The group assembler.
     pub groups: GroupAssembler,
+    /// The bursts missed and asked for again.
+    pub resend: Resend,
+    /// System and component id of the processor (from its heartbeat): where requests go.
+    pub processor: Option<(u8, u8)>,
     seqs: HashMap<(u32, u8), Seq>,
     started: Instant,
 }
@@ -103,6 +110,8 @@ impl GroundState {
             link_error: None,
             link_drops: 0,
             groups: GroupAssembler::default(),
+            resend: Resend::default(),
+            processor: None,
             seqs: HashMap::new(),
             started: Instant::now(),
         }
@@ -165,6 +174,8 @@ impl GroundState {
                 // The processor's (a camera component); an autopilot sharing the radio
                 // does not make a dead processor look alive.
                 self.last_heartbeat = Some(Instant::now());
+                self.processor = u8::try_from(h.system_id).ok().map(|s| (s, h.component_id));
+                self.resend.on_heartbeat_mode(d.custom_mode, Instant::now());
                 None
             }
             MavMessage::STATUSTEXT(d) => {
@@ -193,11 +204,20 @@ impl GroundState {
                     .trim_end_matches('\0')
                     .to_string();
                 let row = self.groups.push(&name, d.value, d.time_boot_ms)?;
+                let late = match self
+                    .resend
+                    .on_burst(row.burst, row.time_boot_ms, Instant::now())
+                {
+                    Arrival::Duplicate => return None, // recorded once
+                    Arrival::Late => true,
+                    Arrival::Fresh => false,
+                };
                 let r = Received {
                     row,
                     at: Instant::now(),
                     unix_s: unix_now(),
                     warnings: Vec::new(),
+                    late,
                 };
                 self.bursts_total += 1;
                 self.bursts.push_back(r.clone());
@@ -228,6 +248,41 @@ mod tests {
                 ..HEARTBEAT_DATA::default()
             })),
         )
+    }
+
+    fn nvf(seq: u8, name: &str, value: f32, t: u32) -> LinkEvent {
+        use mavlink::dialects::common::NAMED_VALUE_FLOAT_DATA;
+        let mut n = [0u8; 10];
+        n[..name.len()].copy_from_slice(name.as_bytes());
+        LinkEvent::Message(
+            MavHeader {
+                system_id: 1,
+                component_id: 100,
+                sequence: seq,
+            },
+            Box::new(MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+                time_boot_ms: t,
+                name: n.into(),
+                value,
+            })),
+        )
+    }
+
+    #[test]
+    fn a_burst_sent_twice_is_recorded_once_and_a_late_one_is_marked() {
+        let mut st = GroundState::new();
+        let group = |st: &mut GroundState, id: f32, t: u32| {
+            st.on_event(nvf(0, "XTR_BURST", id, t));
+            st.on_event(nvf(0, "XTR_XC", 0.4, t))
+        };
+        assert!(group(&mut st, 0.0, 10).is_some_and(|r| !r.late));
+        assert!(group(&mut st, 2.0, 30).is_some());
+        assert_eq!(st.resend.missing(), 1);
+        assert!(group(&mut st, 1.0, 20).is_some_and(|r| r.late));
+        assert!(group(&mut st, 1.0, 20).is_none(), "a duplicate: not recorded again");
+        assert_eq!((st.bursts_total, st.resend.duplicates), (3, 1));
+        st.on_event(hb(1));
+        assert_eq!(st.processor, Some((1, 100)));
     }
 
     #[test]

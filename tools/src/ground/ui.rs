@@ -139,8 +139,12 @@ pub fn draw(f: &mut Frame<'_>, st: &GroundState, info: &ViewInfo) {
     f.render_widget(
         Table::new(rows, widths).header(header).block(
             Block::default().borders(Borders::ALL).title(format!(
-                " bursts: {} received, {} incomplete (lost on the link) ",
-                st.bursts_total, st.groups.incomplete
+                " bursts: {} received ({} late), {} incomplete (lost on the link), {} missing, {} given up ",
+                st.bursts_total,
+                st.resend.recovered,
+                st.groups.incomplete,
+                st.resend.missing(),
+                st.resend.given_up
             )),
         ),
         table,
