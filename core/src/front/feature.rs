@@ -129,9 +129,8 @@ const BLOCK: usize = 64;
 
 /// [`crate::kernels::sobel()`] of `src` then [`project`], fused in one row-parallel pass
 /// without the two gradient images; identical results (same arithmetic in the same
-/// order). Measured (`benches/front.rs`, 1649×813, 2 threads, shared machine at load
-/// 5–8, A/B against the previous commit in the same minute): erosion + Sobel + project
-/// 9–13 ms → erosion + fused 4–7 ms.
+/// order). Fused so the two gradient images are neither written nor read back; the
+/// measured gain is in docs/bench.md ("Figures moved from source comments").
 pub fn sobel_project(
     src: &Image<f32>,
     valid: &[u8],

@@ -8,9 +8,8 @@
 //! blurs and a division above. [`MaskedBlur::process_filled`] takes an image whose
 //! holes were already filled (the median's output) plus the image that says where the
 //! holes are, so the detector needs no restore pass after the median. Tested against a
-//! scalar 2-D reference (1e-5). Measured on the rig's grid image (1649×813, σ 1.2;
-//! `irfront-bench` row `front: low-pass`, 1 thread, idle machine): 2.7 ms (was 26 ms as
-//! four passes: mask split, H, V, divide).
+//! scalar 2-D reference (1e-5). One pass replaces four (mask split, H, V, divide);
+//! its cost is in docs/bench.md ("Figures moved from source comments").
 
 use crate::CoreError;
 use crate::image::Image;

@@ -296,9 +296,8 @@ impl Selector {
     /// while the new cone moves by exactly `slope` — once it is inside the band it stays
     /// inside further out. Bands of decided rows are kept up to date (never read) so
     /// that this holds for every row. This replaces a full O(rows) rescan per accepted
-    /// point. With the max tree and the block pre-filter of candidates, selection on
-    /// 1649×813 (`benches/front.rs`, A/B on the loaded shared machine) went from
-    /// 8.1–10.5 ms to 1.7–3.2 ms.
+    /// point. Its cost, with the max tree and the block pre-filter of candidates, is in
+    /// docs/bench.md ("Figures moved from source comments").
     fn tighten(&mut self, r: usize, x0: f32) {
         let rows = self.ncand.len();
         let (slope, margin) = (self.cfg.slope_limit, self.cfg.margin_px);
