@@ -167,22 +167,18 @@ pub fn median_and_robust_sigma(v: &[f64]) -> (f64, f64) {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+    use irfront_testkit::rng::{Generator, XorShift64};
 
     /// The running sums give bit for bit the batch statistics on a noisy stack larger
     /// than one chunk, and a frame of another size is refused.
     #[test]
     fn accumulator_equals_batch_stats() {
         let (w, h) = (37, 61);
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = XorShift64::new(0x9e37_79b9_7f4a_7c15);
         let frames: Vec<Image<u16>> = (0..7)
             .map(|_| {
                 let data = (0..w * h)
-                    .map(|i| {
-                        s ^= s << 13;
-                        s ^= s >> 7;
-                        s ^= s << 17;
-                        (3000 + (i % 97) as u64 * 11 + (s >> 54)) as u16
-                    })
+                    .map(|i| (3000 + (i % 97) as u64 * 11 + (rng.next_u64() >> 54)) as u16)
                     .collect();
                 Image::from_vec(w, h, data).unwrap()
             })

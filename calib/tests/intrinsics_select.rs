@@ -6,6 +6,7 @@
 use irfront_calib::intrinsics::synth_set::{IrSetConfig, ir_set};
 use irfront_calib::intrinsics::{DistortionModel, TIE_FRACTION, object_points, select_model};
 use irfront_core::camera::CameraModel;
+use irfront_testkit::rng::{Generator, XorShift64};
 
 /// The true corners of the set's boards seen through `camera`, plus noise.
 fn corners(camera: CameraModel, sigma: f64) -> Vec<Vec<[f64; 2]>> {
@@ -14,17 +15,7 @@ fn corners(camera: CameraModel, sigma: f64) -> Vec<Vec<[f64; 2]>> {
         supersample: 1,
         ..IrSetConfig::default()
     };
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
-    let mut normal = move || {
-        let mut u = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let (a, b) = (u(), u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    };
+    let mut rng = XorShift64::new(0x2545_F491_4F6C_DD1D);
     ir_set(&c)
         .views
         .iter()
@@ -33,7 +24,7 @@ fn corners(camera: CameraModel, sigma: f64) -> Vec<Vec<[f64; 2]>> {
                 .iter()
                 .map(|q| {
                     let q = q.unwrap();
-                    [q[0] + sigma * normal(), q[1] + sigma * normal()]
+                    [q[0] + sigma * rng.normal(), q[1] + sigma * rng.normal()]
                 })
                 .collect()
         })

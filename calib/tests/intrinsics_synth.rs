@@ -6,6 +6,7 @@
 use irfront_calib::intrinsics::synth::{BoardRender, render_board, true_corners};
 use irfront_calib::intrinsics::{DistortionModel, calibrate, find_chessboard_corners};
 use irfront_core::camera::CameraModel;
+use irfront_testkit::rng::{Generator, XorShift64};
 use irfront_core::transform::Pose;
 
 mod common;
@@ -147,13 +148,8 @@ fn calibration_time_30_views_rational() {
     };
     let r = BoardRender::default();
     let mut pts = Vec::new();
-    let mut state = 12345u64;
-    let mut rnd = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = XorShift64::new(12345);
+    let mut rnd = || rng.uniform();
     while pts.len() < 30 {
         let p = pose(
             &r,

@@ -9,33 +9,21 @@ use irfront_calib::intrinsics::synth::BoardRender;
 use irfront_calib::intrinsics::synth_set::{IrSetConfig, ir_set};
 use irfront_calib::intrinsics::{DistortionModel, IntrinsicsResult, calibrate};
 use irfront_core::camera::CameraModel;
+use irfront_testkit::rng::{Generator, XorShift64};
 use nalgebra::Vector3;
 
 mod common;
 use common::pose;
 
-/// Seeded Gaussian noise (xorshift + Box–Muller).
-struct Noise(u64);
-impl Noise {
-    fn next(&mut self) -> f64 {
-        let mut u = || {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let (a, b) = (u(), u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-}
-
+/// The corners of `views` plus Gaussian noise of σ `sigma` px (xorshift64 +
+/// Box–Muller, seeded).
 fn noisy(views: &[Vec<[f64; 2]>], sigma: f64, seed: u64) -> Vec<Vec<[f64; 2]>> {
-    let mut n = Noise(seed | 1);
+    let mut n = XorShift64::new(seed | 1);
     views
         .iter()
         .map(|v| {
             v.iter()
-                .map(|p| [p[0] + sigma * n.next(), p[1] + sigma * n.next()])
+                .map(|p| [p[0] + sigma * n.normal(), p[1] + sigma * n.normal()])
                 .collect()
         })
         .collect()

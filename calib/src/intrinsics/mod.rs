@@ -11,8 +11,8 @@
 //! - [`run`], [`load_image`], [`write_camera_toml`]: the command around them;
 //!   [`opencv_yaml`], [`ros_yaml`], [`convert`]: the other camera-file forms;
 //!   [`write_report`]: residual pictures and the text report.
-//! - [`synth`]: rendered chessboards for tests; [`synth_set`]: the hard infrared
-//!   calibration set of issue 12 with its truth.
+//! - `synth`: rendered chessboards for tests; `synth_set`: the hard infrared
+//!   calibration set of issue 12 with its truth (both behind the feature `test-utils`).
 //!
 //! The whole workflow is described in `docs/calibration.md`.
 //!
@@ -48,7 +48,9 @@ mod saddle;
 mod select;
 mod subpix;
 mod symmetry;
+#[cfg(any(test, feature = "test-utils"))]
 pub mod synth;
+#[cfg(any(test, feature = "test-utils"))]
 pub mod synth_set;
 pub mod trust;
 mod zhang;

@@ -6,6 +6,7 @@ use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
 use nalgebra::{Matrix3, Vector3};
+use irfront_testkit::rng::{GOLDEN_GAMMA, Generator, XorShift64};
 use rayon::prelude::*;
 
 use super::filter::gaussian_blur;
@@ -65,20 +66,10 @@ pub fn true_corners(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Vec<[f64
         .collect()
 }
 
-/// A small xorshift generator with Box–Muller normals (no dependency needed for
-/// test noise).
-pub(crate) struct Rng(pub(crate) u64);
-impl Rng {
-    pub(crate) fn next_f64(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    pub(crate) fn normal(&mut self) -> f64 {
-        let (u, v) = (self.next_f64(), self.next_f64());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
+/// The renderer's generator for `seed`: the workspace's xorshift64 ([`XorShift64`])
+/// from a non-zero state spread over the bits (`seed · GOLDEN_GAMMA | 1`).
+pub(crate) fn seeded(seed: u64) -> XorShift64 {
+    XorShift64::new(seed.wrapping_mul(GOLDEN_GAMMA) | 1)
 }
 
 /// Renders the board seen by `cam` from `pose`.
@@ -180,10 +171,61 @@ pub fn render_board(cam: &CameraModel, pose: &Pose, r: &BoardRender) -> Image<f3
         });
     let mut img = gaussian_blur(&img, r.blur_sigma);
     if r.noise_sigma > 0.0 {
-        let mut rng = Rng(r.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+        let mut rng = seeded(r.seed);
         for v in img.as_mut_slice() {
             *v += r.noise_sigma * rng.normal() as f32;
         }
     }
     img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The inline xorshift the renderer used before (calib's own `Rng`, session 6),
+    /// from the same seeding.
+    struct Inline(u64);
+    impl Inline {
+        fn step(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn unit(&mut self) -> f64 {
+            ((self.step() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        }
+        fn normal(&mut self) -> f64 {
+            let (u, v) = (self.unit(), self.unit());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        }
+    }
+
+    /// The renderer's generator against the inline form it replaced: the same 64-bit
+    /// states draw for draw; the uniforms differ only in the mapping (the inline form
+    /// took the middle of each 2⁻⁵³ step, `(s >> 11) + 0.5`, rounded to f64 above ½;
+    /// [`Generator::uniform`] takes its lower end), by at most 2⁻⁵³; the Box–Muller
+    /// normals agree to 1e-12.
+    #[test]
+    fn draws_are_the_inline_xorshift_it_replaced() {
+        let step = 1.0 / (1u64 << 53) as f64;
+        for seed in [1u64, 3, 6, 12, 0xdead_beef] {
+            let inline = || Inline(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+            let (mut a, mut b) = (inline(), seeded(seed));
+            for _ in 0..10_000 {
+                assert_eq!(b.next_u64(), a.step());
+            }
+            let (mut a, mut b) = (inline(), seeded(seed));
+            for _ in 0..10_000 {
+                let d = a.unit() - b.uniform();
+                assert!(d == 0.0 || d == 0.5 * step || d == step, "{d:e}");
+            }
+            let (mut a, mut b) = (inline(), seeded(seed));
+            for _ in 0..10_000 {
+                let (want, got) = (a.normal(), b.normal());
+                assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "{got} {want}");
+            }
+        }
+    }
 }

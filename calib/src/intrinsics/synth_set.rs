@@ -20,7 +20,8 @@ use irfront_core::transform::Pose;
 use nalgebra::{Rotation3, Unit, Vector3};
 
 use super::IntrinsicsError;
-use super::synth::{BoardRender, Rng, render_board};
+use super::synth::{BoardRender, render_board, seeded};
+use irfront_testkit::rng::{Generator, XorShift64};
 
 /// Every knob of the simulated set. [`Default`] is the set of issue 12.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -177,7 +178,7 @@ fn all_inside(c: &IrSetConfig, pose: &Pose, m: f64) -> bool {
 /// with its own roll, tilt and tilt axis, as large as fits `edge_margin_px` inside
 /// the image and pushed toward its region until it touches the border. Partial
 /// views are pushed a further 15 % of the way out.
-fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
+fn poses(c: &IrSetConfig, rng: &mut XorShift64) -> Vec<Pose> {
     let cam = &c.camera;
     let (w, h) = (cam.width as f64, cam.height as f64);
     let centre = [cam.cx, cam.cy];
@@ -205,17 +206,17 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
         let frac = k as f64 / (c.n_views + c.n_partial).max(2) as f64;
         let tilt = c.max_tilt_deg.to_radians() * (0.35 + 0.65 * ((frac * 7.3).fract()));
         let tilt = if k % 2 == 0 { tilt } else { -tilt };
-        let axis = std::f64::consts::PI * rng.next_f64();
+        let axis = std::f64::consts::PI * rng.uniform();
         // Off-centre views keep the board's edges roughly along the image's (within
         // ±12°), so that its outer corners reach into the image corners.
         let roll = if reg == [0.0, 0.0] {
-            std::f64::consts::TAU * rng.next_f64()
+            std::f64::consts::TAU * rng.uniform()
         } else {
             std::f64::consts::FRAC_PI_2 * (k % 4) as f64
-                + (24.0 * rng.next_f64() - 12.0).to_radians()
+                + (24.0 * rng.uniform() - 12.0).to_radians()
         };
         // A view filling 50..85 % of the image diagonal when fronto-parallel.
-        let fill = 0.5 + 0.35 * rng.next_f64();
+        let fill = 0.5 + 0.35 * rng.uniform();
         let mut z = cam.fx * diag / (fill * w.hypot(h));
         let mut pose = board_pose(c, centre, z, roll, tilt, axis);
         for _ in 0..60 {
@@ -272,7 +273,7 @@ fn poses(c: &IrSetConfig, rng: &mut Rng) -> Vec<Pose> {
 
 /// Renders the set described by `c` (deterministic for a given seed).
 pub fn ir_set(c: &IrSetConfig) -> IrSet {
-    let mut rng = Rng(c.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut rng = seeded(c.seed);
     let poses = poses(c, &mut rng);
     let cam = &c.camera;
     let (w, h) = (cam.width, cam.height);
@@ -312,7 +313,8 @@ pub fn ir_set(c: &IrSetConfig) -> IrSet {
             light_slope: [slope as f32, (slope / 3.0) as f32],
         };
         let radiance = render_board(cam, &pose, &r);
-        let mut noise = Rng((c.seed ^ (k as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)) | 1);
+        let mut noise =
+            XorShift64::new((c.seed ^ (k as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)) | 1);
         let px = radiance
             .as_slice()
             .iter()
@@ -398,7 +400,7 @@ mod tests {
             supersample: 1,
             ..IrSetConfig::default()
         };
-        let mut rng = Rng(3);
+        let mut rng = XorShift64::new(3);
         let ps = poses(&c, &mut rng);
         assert_eq!(ps.len(), 11);
         let cam = &c.camera;
