@@ -26,7 +26,7 @@ pub enum HighPass {
     Blur,
     /// Image minus its mean (tracking windows: a window is only a few fiducial sides
     /// wide, smaller than the high-pass σ, so the low-pass over it is nearly its mean
-    /// anyway; this saves the blur, ~140 µs per 108² window).
+    /// anyway; this saves the blur, whose cost per window is in docs/bench.md).
     Mean,
 }
 

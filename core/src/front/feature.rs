@@ -26,7 +26,8 @@ use crate::image::{Image, check_same_size};
 /// At most this many characteristic directions.
 pub const MAX_DIRECTIONS: usize = 16;
 
-/// Rows per rayon task for the per-pixel passes (a 1649-wide row is ~2 µs here).
+/// Rows per rayon task for the per-pixel passes (sized from the per-row time in
+/// docs/bench.md).
 const ROWS_PER_TASK: usize = 16;
 
 /// Unit normals `(n_x, n_z)` of the characteristic directions.

@@ -11,11 +11,11 @@
 //! [`row_holes`]) is a plain blur of the values (`Plain`: one accumulator, symmetric
 //! taps paired); only rows near holes do the normalised convolution (`Masked`: value
 //! and weight accumulators, a division). Both are one generic row function
-//! (`direct_row`) over a per-row tap policy (`RowTaps`), monomorphised per policy.
-//! Measured on the rig's grid image (1649×813, σ 1.2, `irfront-bench` row `front:
-//! low-pass`, idle machine): 2.7 ms on 1 thread (26 ms as four passes: mask split, H,
-//! V, divide). Rows near holes: 1.5–1.9× fewer instructions than the former separate
-//! row function (callgrind, same results bit for bit).
+//! (`direct_row`) over a per-row tap policy (`RowTaps`), monomorphised per policy; for
+//! rows near holes it gives the former separate row function's results bit for bit in
+//! fewer instructions. One pass replaces four (mask split, H, V, divide). The measured
+//! times and instruction counts are in docs/bench.md ("Figures moved from source
+//! comments").
 
 use rayon::prelude::*;
 
@@ -73,8 +73,8 @@ pub fn fir_vertical(tmp: &[f32], w: usize, h: usize, kernel: &[f32], dst: &mut [
 
 /// One row: the interior as mirrored-tap sweeps over whole slices (vectorised across
 /// x), the `r` pixels at each end with replicated edges. (The previous per-pixel dot
-/// product was a sequential float reduction per output and did not vectorise: 2.7 ms
-/// at σ 2 on 1024² vs 1.9 ms for cv2.GaussianBlur.)
+/// product was a sequential float reduction per output and did not vectorise; its time
+/// beside `cv2.GaussianBlur` is in docs/bench.md.)
 fn horizontal_row(src: &[f32], kernel: &[f32], r: usize, out: &mut [f32]) {
     let w = src.len();
     let at = |x: isize| src[x.clamp(0, w as isize - 1) as usize];

@@ -16,15 +16,15 @@
 //!   in u32 lanes then the scalar scatter; bins and fractions in lanes, the two
 //!   neighbouring cumulative counts gathered, the interpolation in lanes): bin index
 //!   by magic-number rounding, clamps and finite tests as selects, tables of constant
-//!   length with masked indices (no bounds checks), 23 instructions per pixel
-//!   (callgrind; 72 when the same code was inlined into the rayon closures, scalar).
-//!   1649×813 grid image: 2.9 ms on 1 thread, 1.5 ms on 2 (docs/bench.md).
+//!   length with masked indices (no bounds checks). The kernels are kept out of the
+//!   rayon closures (inlined there the same code stayed scalar). Instruction counts
+//!   and times are in docs/bench.md ("Figures moved from source comments").
 //!   [`HistEq::process_fill`] writes a given value at the holes (the front detector's
 //!   median input, saving a pass).
 //!   (A two-level adaptive variant — coarse 1024-bin histogram, then ~16 k fine bins
 //!   in proportion to occupancy — bounded the error for any histogram shape, < 1e-4 on
-//!   the peaked test, but was 1.7–2.5× slower: one more pass and a dependent load per
-//!   pixel; not kept.)
+//!   the peaked test, but was slower (docs/bench.md): one more pass and a dependent
+//!   load per pixel; not kept.)
 //!
 //! [`HistEq::equalize_u16`] is the classic integer equalisation (OpenCV's
 //! `equalizeHist` formula, 16 bits) for the human-readable image.
@@ -34,8 +34,9 @@ use rayon::prelude::*;
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
 
-/// Bins of the fine float histogram (2^16 = 256 KiB of counts, L2-resident: 2^18 measured
-/// 3× slower on 1024² from cache misses, for 4× smaller rank error on peaked histograms).
+/// Bins of the fine float histogram (2^16 = 256 KiB of counts, L2-resident: 2^18 bins
+/// measured slower on 1024² from cache misses, for a smaller rank error on peaked
+/// histograms; figures in docs/bench.md).
 pub const BINS: usize = 1 << 16;
 /// 1.5 · 2^23: adding it to an f32 in [−2^22, 2^22] rounds to an integer held in the
 /// low mantissa bits.
@@ -256,17 +257,17 @@ impl HistEq {
                 });
             return Ok(());
         }
-        // f32 throughout (measured 2.5× faster than f64 here); the same `bin` is used to
+        // f32 throughout (measured faster than f64 here); the same `bin` is used to
         // build the histogram and to read it, so rounding cannot put a pixel in a bin it
         // was not counted in. Ranks ≤ 2^24 are exact in f32.
         let scale = (BINS as f64 / (hi as f64 - lo as f64)) as f32;
         let top = BINS as f32 - 0.5;
         // Clamp as two selects (one minss/maxss each; `f32::clamp`, `max`, `min` carry
         // NaN handling), and the bin index by the 1.5·2^23 magic-number rounding
-        // (`round(x − ½)`, branch-free) instead of a saturating float → int cast: about
-        // 20 instructions per pixel fewer (callgrind). Monotone; the same `place` counts
-        // a pixel and reads it back, so it is always read from the bin it was counted
-        // in. A NaN input gives bin 0; callers mask non-finite pixels. The bin and the
+        // (`round(x − ½)`, branch-free) instead of a saturating float → int cast
+        // (fewer instructions per pixel: callgrind, docs/bench.md). Monotone; the same
+        // `place` counts a pixel and reads it back, so it is always read from the bin it
+        // was counted in. A NaN input gives bin 0; callers mask non-finite pixels. The bin and the
         // fraction inside it come out of the same magic-number sum (the bin's left
         // edge as a float, no int → float conversion), in u32/f32 lanes so the lane
         // loops vectorise (usize lanes did not: no 64-bit SIMD arithmetic in SSE2).

@@ -34,20 +34,9 @@
 //! [`Isa::detect`] (or forced: [`median3_with`], [`median5_with`]); tests run every copy
 //! the CPU can run against the scalar references, bit for bit.
 //!
-//! Measured (1024² f32, the bench's own °C frame and a synthetic one alike; this
-//! 2-core AMD EPYC (Zen 3) VM, shared, load average 10–14: minimum thread CPU time per
-//! call over ~1.5 s of calls, 1 thread; OpenCV 5.1 `cv2.medianBlur` minimum wall time
-//! per call on the same frame, 1 thread, with its own AVX2 dispatch):
-//!
-//! | kernel | before | portable (SSE2) | AVX2 copy (default here) | OpenCV |
-//! |--------|-------:|----------------:|-------------------------:|-------:|
-//! | 3×3    | 1.16 ms | 0.88 ms | 0.56 ms | 0.63 ms |
-//! | 5×5    | 27.2 ms | 3.6 ms | 1.6–2.9 ms | 4.5 ms |
-//!
-//! The SSE2 3×3 is bound by min/max throughput (16.75 per four pixels) and does not
-//! beat OpenCV's 8-lane code; the AVX2 copy does. Under that load the bench's median
-//! wall times of any call longer than a few ms include preemption (both ours and
-//! OpenCV's 5×5 showed ~30 ms there); re-measure on an idle machine.
+//! The SSE2 3×3 is bound by min/max throughput (four pixels per vector); the wider
+//! copies do the same work on 8 or 16 lanes. The measured times of each copy beside
+//! OpenCV's `cv2.medianBlur` are in docs/bench.md ("Figures moved from source comments").
 //!
 //! The fast paths expect finite input (NaN orders differently from the reference's
 //! `total_cmp`); references are kept as `median3_reference` / `median5_reference`.
@@ -292,8 +281,9 @@ fn median3_band(src: &Image<f32>, y0: usize, out: &mut [f32], s: &mut Scratch3) 
 }
 
 /// Columns per 5×5 block: the ring of sorted rows and the two pair merges of a block
-/// are 60 arrays of `CW5` floats, 15 KiB, half of L1 (measured 1T SSE2: 32 → 8 ms, 64
-/// and 128 → ~2.9 ms, 192 → 3.1 ms; 64 leaves room for an SMT sibling).
+/// are 60 arrays of `CW5` floats, 15 KiB, half of L1 (narrower blocks measured slower,
+/// wider ones no faster; 64 leaves room for an SMT sibling; the block widths measured
+/// are in docs/bench.md).
 const CW5: usize = 64;
 /// Output rows per rayon task of the 5×5 path (each band re-sorts 4 halo rows; 32 and
 /// 64 measured the same within noise).

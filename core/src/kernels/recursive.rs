@@ -4,15 +4,17 @@
 //! Cost per pixel is fixed (a causal and an anticausal 3-tap recursion per axis) whatever
 //! σ. `q(σ)` is the paper's fitted formula (matching the impulse response's variance to
 //! σ² exactly was tried and measured worse against the exact kernel: the step response
-//! came out 2–4× further off). The anticausal initial state for a replicated right/bottom edge is a 3×3 matrix of
-//!   the last three causal outputs, computed numerically at construction (so it does not
-//!   depend on a sign convention for the published matrix).
+//! came out further off, docs/bench.md). The anticausal initial state for a replicated
+//! right/bottom edge is a 3×3 matrix of the last three causal outputs, computed
+//! numerically at construction (so it does not depend on a sign convention for the
+//! published matrix).
 //!
 //! The vertical pass runs over column blocks of [`BLOCK_W`] (contiguous lanes,
 //! vectorised, one rayon task per block) into a block-major scratch, so each task owns
 //! its block and streams through it; the horizontal pass filters [`ROWS`] rows at a time
 //! as lanes, row groups in parallel. (A first version wrote both passes transposed: the
-//! 4 KiB-strided stores of 1024² images alias in L1 and it ran 20× slower.) Every block
+//! 4 KiB-strided stores of 1024² images alias in L1 and it ran many times slower,
+//! docs/bench.md.) Every block
 //! and row group is computed the same way serially or in parallel, so the output does
 //! not depend on the thread count.
 
