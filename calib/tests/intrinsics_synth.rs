@@ -6,8 +6,8 @@
 use irfront_calib::intrinsics::synth::{BoardRender, render_board, true_corners};
 use irfront_calib::intrinsics::{DistortionModel, calibrate, find_chessboard_corners};
 use irfront_core::camera::CameraModel;
-use irfront_testkit::rng::{Generator, XorShift64};
 use irfront_core::transform::Pose;
+use irfront_testkit::rng::{Generator, XorShift64};
 
 mod common;
 use common::{assert_lattice_order, match_rms, pose};

@@ -5,8 +5,8 @@
 use irfront_core::Image;
 use irfront_core::camera::CameraModel;
 use irfront_core::transform::Pose;
-use nalgebra::{Matrix3, Vector3};
 use irfront_testkit::rng::{GOLDEN_GAMMA, Generator, XorShift64};
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::filter::gaussian_blur;
@@ -224,7 +224,10 @@ mod tests {
             let (mut a, mut b) = (inline(), seeded(seed));
             for _ in 0..10_000 {
                 let (want, got) = (a.normal(), b.normal());
-                assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "{got} {want}");
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                    "{got} {want}"
+                );
             }
         }
     }
