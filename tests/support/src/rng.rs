@@ -18,7 +18,7 @@
 //!   - [`Lcg`]: Knuth's MMIX linear congruential generator (resample, burst and
 //!     detection test data).
 //!   - [`XorShift64`]: Marsaglia's 13/7/17 xorshift (kernel, front-selection, motion and
-//!     statistics test data).
+//!     statistics test data; calib's synthetic chessboards and calibration tests).
 //!   - [`XorShift64Star`]: Vigna's xorshift64* (the pose tests).
 //!
 //!   The older generators are kept, not replaced by [`SplitMix64`], because tests are
