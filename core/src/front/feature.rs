@@ -26,7 +26,8 @@ use crate::image::{Image, check_same_size};
 /// At most this many characteristic directions.
 pub const MAX_DIRECTIONS: usize = 16;
 
-/// Rows per rayon task for the per-pixel passes (a 1649-wide row is ~2 µs here).
+/// Rows per rayon task for the per-pixel passes (sized from the per-row time in
+/// docs/bench.md).
 const ROWS_PER_TASK: usize = 16;
 
 /// Unit normals `(n_x, n_z)` of the characteristic directions.
@@ -129,9 +130,8 @@ const BLOCK: usize = 64;
 
 /// [`crate::kernels::sobel()`] of `src` then [`project`], fused in one row-parallel pass
 /// without the two gradient images; identical results (same arithmetic in the same
-/// order). Measured (`benches/front.rs`, 1649×813, 2 threads, shared machine at load
-/// 5–8, A/B against the previous commit in the same minute): erosion + Sobel + project
-/// 9–13 ms → erosion + fused 4–7 ms.
+/// order). Fused so the two gradient images are neither written nor read back; the
+/// measured gain is in docs/bench.md ("Figures moved from source comments").
 pub fn sobel_project(
     src: &Image<f32>,
     valid: &[u8],
