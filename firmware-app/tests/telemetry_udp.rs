@@ -182,14 +182,27 @@ fn a_burst_the_ground_missed_is_sent_again_on_request() {
     let names: Vec<&str> = again.iter().map(|(n, _, _)| n.as_str()).collect();
     assert_eq!(
         names,
-        ["XTR_BURST", "XTR_CNR", "XTR_WDG", "XTR_LOST", "XTR_UNC", "XTR_XC"],
+        [
+            "XTR_BURST",
+            "XTR_CNR",
+            "XTR_WDG",
+            "XTR_LOST",
+            "XTR_UNC",
+            "XTR_XC"
+        ],
         "the whole group, once"
     );
-    assert!(again.iter().all(|(_, _, t)| *t == stamp_of_3), "its first time_boot_ms");
+    assert!(
+        again.iter().all(|(_, _, t)| *t == stamp_of_3),
+        "its first time_boot_ms"
+    );
     assert_eq!(again[0].1, 3.0);
     assert_eq!(again[5].1, 0.33f32);
     // The heartbeat tells the newest burst closed (+1).
-    assert!(msgs.iter().any(|m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == 5)));
+    assert!(
+        msgs.iter()
+            .any(|m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == 5))
+    );
     let d = stats.snapshot();
     assert_eq!((d.bursts_requested, d.bursts_request_unknown), (1, 1));
 }

@@ -11,7 +11,8 @@ With --drop-bursts 2,5 it drops whole MAVLink frames instead: the NAMED_VALUE_FL
 group (XTR_BURST .. XTR_XC) of those burst ids the first time each goes by (a radio
 losing packets while both serial ports stay up); a group sent again passes. With
 --drop-every K the same for every burst id with id % K == K - 1. Bytes the
-ground writes into OUT go back to IN unchanged (its requests for missed bursts).
+ground writes into OUT go back to IN unchanged (its requests for missed bursts), in
+either mode.
 
 Prints one JSON object at the end (bytes in/out, dropped, flipped, garbage inserted,
 groups dropped, bytes sent back) and exits after --timeout seconds, on SIGTERM or when
@@ -49,45 +50,30 @@ def main():
     ap.add_argument("--stats", default=None, help="also rewrite this JSON file every 5 s")
     a = ap.parse_args()
     if a.drop_bursts or a.drop_every:
-        return drop_groups(a)
+        stats = {"in": 0, "out": 0, "groups_dropped": [], "frames_dropped": 0, "back": 0}
+        relay(a, stats, group_dropper(a, stats))
+    else:
+        stats = {"in": 0, "out": 0, "dropped": 0, "flipped": 0, "garbage": 0, "back": 0}
+        relay(a, stats, mangler(a, stats))
+
+
+def mangler(a, stats):
+    """Every --every-th byte dropped, flipped or followed by garbage, in turn."""
     rng = random.Random(a.seed)
-    fi = os.open(a.inp, os.O_RDONLY | os.O_NOCTTY)
-    fo = os.open(a.out, os.O_WRONLY | os.O_NOCTTY)
-    raw(fi)
-    raw(fo)
-    if a.ready:
-        open(a.ready, "w").close()
-    stats = {"in": 0, "out": 0, "dropped": 0, "flipped": 0, "garbage": 0}
-    countdown = rng.randint(1, a.every) if a.every else -1
-    kind = 0
-    t0 = time.time()
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    while time.time() - t0 < a.timeout and not stop:
-        try:
-            r, _, _ = select.select([fi], [], [], 0.2)
-        except InterruptedError:
-            continue
-        if not r:
-            continue
-        try:
-            data = os.read(fi, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        stats["in"] += len(data)
+    st = {"countdown": rng.randint(1, a.every) if a.every else -1, "kind": 0}
+
+    def f(data):
         out = bytearray()
         for b in data:
-            if countdown > 0:
-                countdown -= 1
-            if countdown == 0:
-                countdown = a.every
-                kind = (kind + 1) % 3
-                if kind == 0:
+            if st["countdown"] > 0:
+                st["countdown"] -= 1
+            if st["countdown"] == 0:
+                st["countdown"] = a.every
+                st["kind"] = (st["kind"] + 1) % 3
+                if st["kind"] == 0:
                     stats["dropped"] += 1
                     continue
-                if kind == 1:
+                if st["kind"] == 1:
                     stats["flipped"] += 1
                     out.append(b ^ rng.randint(1, 255))
                     continue
@@ -95,10 +81,43 @@ def main():
                 stats["garbage"] += len(junk)
                 out += junk
             out.append(b)
-        os.write(fo, bytes(out))
-        stats["out"] += len(out)
-    print(json.dumps(stats))
-    sys.stdout.flush()
+        return bytes(out)
+
+    return f
+
+
+def group_dropper(a, stats):
+    """Whole burst groups dropped the first time each chosen id goes by."""
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink.dialects.v20 import common as mav
+
+    drop = {int(x) for x in a.drop_bursts.split(",") if x}
+    parser = mav.MAVLink(None)
+    parser.robust_parsing = True
+    st = {"dropping": False, "done": set()}
+
+    def f(data):
+        out = bytearray()
+        for m in parser.parse_buffer(data) or []:
+            if m.get_type() == "NAMED_VALUE_FLOAT":
+                name = m.name if isinstance(m.name, str) else m.name.decode()
+                name = name.rstrip("\x00")
+                if name == "XTR_BURST":
+                    b = int(m.value)
+                    hit = b in drop or (a.drop_every > 0 and b % a.drop_every == a.drop_every - 1)
+                    st["dropping"] = hit and b not in st["done"]
+                    if st["dropping"]:
+                        st["done"].add(b)
+                        stats["groups_dropped"].append(b)
+                if st["dropping"]:
+                    stats["frames_dropped"] += 1
+                    if name == "XTR_XC":
+                        st["dropping"] = False
+                    continue
+            out += bytes(m.get_msgbuf())
+        return bytes(out)
+
+    return f
 
 
 def dump(path, stats):
@@ -108,23 +127,16 @@ def dump(path, stats):
     os.replace(tmp, path)
 
 
-def drop_groups(a):
-    os.environ["MAVLINK20"] = "1"
-    from pymavlink.dialects.v20 import common as mav
-
-    drop = {int(x) for x in a.drop_bursts.split(",") if x}
+def relay(a, stats, transform):
+    """Copies IN to OUT through `transform`, OUT back to IN unchanged, until the timeout,
+    SIGTERM or IN hanging up; prints the statistics."""
     fi = os.open(a.inp, os.O_RDWR | os.O_NOCTTY)
     fo = os.open(a.out, os.O_RDWR | os.O_NOCTTY)
     raw(fi)
     raw(fo)
     if a.ready:
         open(a.ready, "w").close()
-    parser = mav.MAVLink(None)
-    parser.robust_parsing = True
-    stats = {"in": 0, "out": 0, "groups_dropped": [], "frames_dropped": 0, "back": 0}
-    last_dump = 0.0
-    dropping, done = False, set()
-    t0 = time.time()
+    t0, last_dump = time.time(), 0.0
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     while time.time() - t0 < a.timeout and not stop:
@@ -140,37 +152,18 @@ def drop_groups(a):
             if back:
                 os.write(fi, back)
                 stats["back"] += len(back)
-        if fi not in r:
-            continue
-        try:
-            data = os.read(fi, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        stats["in"] += len(data)
-        out = bytearray()
-        for m in parser.parse_buffer(data) or []:
-            buf = bytes(m.get_msgbuf())
-            if m.get_type() == "NAMED_VALUE_FLOAT":
-                name = m.name if isinstance(m.name, str) else m.name.decode()
-                name = name.rstrip("\x00")
-                if name == "XTR_BURST":
-                    b = int(m.value)
-                    hit = b in drop or (a.drop_every > 0 and b % a.drop_every == a.drop_every - 1)
-                    dropping = hit and b not in done
-                    if dropping:
-                        done.add(b)
-                        stats["groups_dropped"].append(b)
-                if dropping:
-                    stats["frames_dropped"] += 1
-                    if name == "XTR_XC":
-                        dropping = False
-                    continue
-            out += buf
-        if out:
-            os.write(fo, bytes(out))
-            stats["out"] += len(out)
+        if fi in r:
+            try:
+                data = os.read(fi, 4096)
+            except OSError:
+                break
+            if not data:
+                break
+            stats["in"] += len(data)
+            out = transform(data)
+            if out:
+                os.write(fo, out)
+                stats["out"] += len(out)
         if a.stats and time.time() - last_dump > 5:
             dump(a.stats, stats)
             last_dump = time.time()

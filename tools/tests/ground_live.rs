@@ -193,57 +193,89 @@ fn crew_sees_each_burst_on_screen_and_the_csv_holds_what_was_sent() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A radio between two pty pairs (aircraft ↔ `relay_in`, `relay_out` ↔ ground) run by
+/// `mangle_relay.py` with `args`.
+struct Radio {
+    air: std::path::PathBuf,
+    gnd: std::path::PathBuf,
+    relay: Killed,
+    _pairs: (Killed, Killed),
+}
+
+impl Radio {
+    fn start(dir: &Path, args: &[&str]) -> Self {
+        let (air, relay_in) = (dir.join("air"), dir.join("relay_in"));
+        let (relay_out, gnd) = (dir.join("relay_out"), dir.join("ground"));
+        let pairs = (pty_pair(&air, &relay_in), pty_pair(&relay_out, &gnd));
+        let ready = dir.join("relay.ready");
+        let relay = Killed(
+            Command::new("python3")
+                .arg(common::python_dir().join("mangle_relay.py"))
+                .arg(&relay_in)
+                .arg(&relay_out)
+                .args(args)
+                .arg("--ready")
+                .arg(&ready)
+                .stdout(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        );
+        wait_for(Duration::from_secs(10), || ready.exists(), "the relay");
+        Self {
+            air,
+            gnd,
+            relay,
+            _pairs: pairs,
+        }
+    }
+
+    /// Stops the relay; its statistics.
+    fn stop(&mut self) -> serde_json::Value {
+        run_ok(
+            Command::new("kill")
+                .arg("-TERM")
+                .arg(self.relay.0.id().to_string()),
+        );
+        let mut out = String::new();
+        std::io::Read::read_to_string(self.relay.0.stdout.as_mut().unwrap(), &mut out).unwrap();
+        serde_json::from_str(out.trim()).unwrap()
+    }
+}
+
+/// `irfront-ground --serial gnd --csv csv` with `args`, its output piped.
+fn ground_to_csv(gnd: &Path, csv: &Path, args: &[&str]) -> Killed {
+    Killed(
+        Command::new(ground_bin())
+            .arg("--serial")
+            .arg(gnd)
+            .arg("--csv")
+            .arg(csv)
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    )
+}
+
 #[test]
 fn csv_holds_exactly_what_was_sent_through_a_link_that_drops_and_corrupts_bytes() {
     if !common::peers_or_skip(&["socat", "python3"]) {
         return;
     }
     let dir = scratch("ground-mangled");
-    let (air, relay_in) = (dir.join("air"), dir.join("relay_in"));
-    let (relay_out, gnd) = (dir.join("relay_out"), dir.join("ground"));
     let csv = dir.join("bursts.csv");
     // The receiver starts before its radio exists: it must wait for it, not give up.
-    let ground = Killed(
-        Command::new(ground_bin())
-            .arg("--serial")
-            .arg(&gnd)
-            .arg("--csv")
-            .arg(&csv)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let ground = ground_to_csv(&dir.join("ground"), &csv, &[]);
     std::thread::sleep(Duration::from_millis(300));
-    let _a = pty_pair(&air, &relay_in);
-    let _b = pty_pair(&relay_out, &gnd);
-    let ready = dir.join("relay.ready");
-    let relay = Command::new("python3")
-        .arg(common::python_dir().join("mangle_relay.py"))
-        .arg(&relay_in)
-        .arg(&relay_out)
-        .args(["--every", "200", "--seed", "7", "--timeout", "60"])
-        .arg("--ready")
-        .arg(&ready)
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let relay = Killed(relay);
-    wait_for(Duration::from_secs(10), || ready.exists(), "the relay");
+    let mut radio = Radio::start(&dir, &["--every", "200", "--seed", "7", "--timeout", "60"]);
+    assert_eq!(radio.gnd, dir.join("ground"));
     let mcap = dir.join("demo.mcap");
-    common::demo(&mcap, 6, Some(&air));
+    common::demo(&mcap, 6, Some(&radio.air));
     let sent = sent(&mcap);
     assert_eq!(sent.len(), 6);
     std::thread::sleep(Duration::from_secs(1));
-    let mut relay = relay;
-    run_ok(
-        Command::new("kill")
-            .arg("-TERM")
-            .arg(relay.0.id().to_string()),
-    );
-    let mut out = String::new();
-    std::io::Read::read_to_string(relay.0.stdout.as_mut().unwrap(), &mut out).unwrap();
-    let stats: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let stats = radio.stop();
     for k in ["dropped", "flipped", "garbage"] {
         assert!(
             stats[k].as_u64().unwrap() > 0,
@@ -425,40 +457,13 @@ fn bursts_lost_on_a_link_that_stays_up_are_asked_for_and_recorded_once() {
         return;
     }
     let dir = scratch("ground-resend");
-    let (air, relay_in) = (dir.join("air"), dir.join("relay_in"));
-    let (relay_out, gnd) = (dir.join("relay_out"), dir.join("ground"));
     let (csv, mcap) = (dir.join("bursts.csv"), dir.join("mcap"));
-    let _a = pty_pair(&air, &relay_in);
-    let _b = pty_pair(&relay_out, &gnd);
-    let ready = dir.join("relay.ready");
     // The radio loses bursts 2 and 5 whole (both ports stay up: irfront's backlog never
     // sees an outage); what the ground writes goes back to the aircraft.
-    let relay = Killed(
-        Command::new("python3")
-            .arg(common::python_dir().join("mangle_relay.py"))
-            .arg(&relay_in)
-            .arg(&relay_out)
-            .args(["--drop-bursts", "2,5", "--timeout", "90"])
-            .arg("--ready")
-            .arg(&ready)
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
-    wait_for(Duration::from_secs(10), || ready.exists(), "the relay");
+    let mut radio = Radio::start(&dir, &["--drop-bursts", "2,5", "--timeout", "90"]);
+    let (air, gnd) = (radio.air.clone(), radio.gnd.clone());
     let bursts = 8;
-    let ground = Killed(
-        Command::new(ground_bin())
-            .arg("--serial")
-            .arg(&gnd)
-            .arg("--csv")
-            .arg(&csv)
-            .args(["--bursts", &bursts.to_string()])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let ground = ground_to_csv(&gnd, &csv, &["--bursts", &bursts.to_string()]);
     let cfg = dir.join("flight.toml");
     std::fs::write(
         &cfg,
@@ -486,15 +491,7 @@ fn bursts_lost_on_a_link_that_stays_up_are_asked_for_and_recorded_once() {
     while ground.0.try_wait().unwrap().is_none() && t.elapsed() < Duration::from_secs(15) {
         std::thread::sleep(Duration::from_millis(50));
     }
-    let mut relay = relay;
-    run_ok(
-        Command::new("kill")
-            .arg("-TERM")
-            .arg(relay.0.id().to_string()),
-    );
-    let mut out = String::new();
-    std::io::Read::read_to_string(relay.0.stdout.as_mut().unwrap(), &mut out).unwrap();
-    let stats: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let stats = radio.stop();
     assert_eq!(
         stats["groups_dropped"],
         serde_json::json!([2, 5]),

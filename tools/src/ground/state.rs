@@ -279,7 +279,10 @@ mod tests {
         assert!(group(&mut st, 2.0, 30).is_some());
         assert_eq!(st.resend.missing(), 1);
         assert!(group(&mut st, 1.0, 20).is_some_and(|r| r.late));
-        assert!(group(&mut st, 1.0, 20).is_none(), "a duplicate: not recorded again");
+        assert!(
+            group(&mut st, 1.0, 20).is_none(),
+            "a duplicate: not recorded again"
+        );
         assert_eq!((st.bursts_total, st.resend.duplicates), (3, 1));
         st.on_event(hb(1));
         assert_eq!(st.processor, Some((1, 100)));
