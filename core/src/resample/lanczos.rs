@@ -31,6 +31,14 @@
 //! and the block arrays are initialised once per row (instruction counts in the commit
 //! log), the output again bit for bit the same.
 //!
+//! Session 7: the AVX2 / AVX-512 copies became the default for a ≤ 4. Two changes made
+//! them faster than SSE2 (figures in `docs/bench.md`): the block preparation (passes 1
+//! and 2a, [`prep_block`]) is one never-inlined baseline function for every copy (in
+//! the AVX copies LLVM had vectorised it across cells with weight-table gathers), and
+//! the tap sum is [`interior_avx`] (one 256-bit load per window row, `std::arch`
+//! intrinsics), reduced right after the kernel (the third pass had made the AVX copies
+//! load two cells' 16-byte sums as one 32-byte vector). Bit for bit the same.
+//!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums
 //! (`burst::BurstAverager`) while it is in L1, so the pipeline does not read the grid
@@ -156,7 +164,7 @@ impl Lanczos {
         Ok(Self {
             a,
             table,
-            isa: default_isa(),
+            isa: default_isa(a),
         })
     }
 
@@ -230,17 +238,16 @@ impl Lanczos {
     }
 }
 
-/// The copy [`Lanczos::new`] picks: [`Isa::detect`], except that on x86_64 the AVX2 and
-/// AVX-512 copies are not the default. In the first measurements (irfront-bench, one
-/// run per ISA on a loaded machine; `docs/bench.md`) they were slower than the SSE2
-/// copy, most likely because
-/// LLVM vectorises the per-cell window loop over cells with gathers, which are slow on
-/// this core. They stay selectable (`set_isa`) and bit-identical (tested); re-measure on
-/// an idle machine before making them the default.
-fn default_isa() -> Detected {
+/// The copy [`Lanczos::new`] picks for half-width `a`: [`Isa::detect`], except that on
+/// x86_64 the AVX2 and AVX-512 copies are the default only for `a ≤ 4` (L = 8 lanes),
+/// where they run the intrinsic kernel [`interior_avx`] and the baseline block
+/// preparation ([`prep_block`]). For wider kernels they run the portable body, which
+/// LLVM vectorised across cells with gathers and which measured slower than SSE2
+/// (`docs/bench.md`). Every copy is selectable (`set_isa`) and bit-identical (tested).
+fn default_isa(a: usize) -> Detected {
     let d = Isa::detect();
     match d.isa() {
-        Isa::Avx2 | Isa::Avx512 => Isa::Sse2.check().unwrap_or(d),
+        Isa::Avx2 | Isa::Avx512 if a > 4 => Isa::Sse2.check().unwrap_or(d),
         _ => d,
     }
 }
@@ -321,43 +328,71 @@ fn remap_row<const T: usize, const L: usize>(
     pos: &[[f32; 2]],
     out: &mut [f32],
 ) {
-    remap_row_body::<T, L>(table, src, pos, out);
+    remap_row_body::<T, L, false, _>(table, src, pos, out, interior::<T, L>);
 }
 
 /// [`remap_row_body`] compiled with AVX2 + FMA (8 f32 lanes).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
+#[allow(unsafe_code)]
 fn remap_row_avx2<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
     out: &mut [f32],
 ) {
-    remap_row_body::<T, L>(table, src, pos, out);
+    if L == 8 {
+        // SAFETY: this copy runs only with AVX2 detected (see `remap_row_with`), the
+        // only feature `interior_avx`'s intrinsics use.
+        let k = |d: &[f32], sw, off, wx: &[f32; L], wy: &[f32; L]| unsafe {
+            interior_avx::<T, L>(d, sw, off, wx, wy)
+        };
+        remap_row_body::<T, L, true, _>(table, src, pos, out, k);
+    } else {
+        remap_row_body::<T, L, false, _>(table, src, pos, out, interior::<T, L>);
+    }
 }
 
 /// [`remap_row_body`] compiled with AVX-512 F/BW (16 f32 lanes).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+#[allow(unsafe_code)]
 fn remap_row_avx512<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
     out: &mut [f32],
 ) {
-    remap_row_body::<T, L>(table, src, pos, out);
+    if L == 8 {
+        // SAFETY: this copy runs only with AVX2 detected (see `remap_row_with`), the
+        // only feature `interior_avx`'s intrinsics use.
+        let k = |d: &[f32], sw, off, wx: &[f32; L], wy: &[f32; L]| unsafe {
+            interior_avx::<T, L>(d, sw, off, wx, wy)
+        };
+        remap_row_body::<T, L, true, _>(table, src, pos, out, k);
+    } else {
+        remap_row_body::<T, L, false, _>(table, src, pos, out, interior::<T, L>);
+    }
 }
 
 /// One output row. The interior test is done on the float position itself (a NaN
 /// fails it), so the common case needs neither `floor` nor integer range checks; the
 /// border, flagged taps and invalid cells go to the exact [`sample`].
+/// `kernel` is the window's tap sum ([`interior`], or [`interior_avx`] in the AVX
+/// copies): the same four lane sums, bit for bit. `FUSED` reduces them right after the
+/// kernel instead of in a third pass: for the intrinsic kernel, whose per-cell code
+/// LLVM cannot widen across cells; with the third pass, the AVX copies loaded two
+/// cells' 16-byte sums as one 32-byte vector (a failed store-to-load forward per cell).
 #[inline(always)]
-fn remap_row_body<const T: usize, const L: usize>(
+fn remap_row_body<const T: usize, const L: usize, const FUSED: bool, K>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
     out: &mut [f32],
-) {
+    kernel: K,
+) where
+    K: Fn(&[f32], usize, usize, &[f32; L], &[f32; L]) -> F4,
+{
     let half = T / 2;
     let (sw, sh) = (src.width(), src.height());
     // The table's size (never otherwise: `Lanczos::new` builds it so) and sensors far
@@ -378,42 +413,33 @@ fn remap_row_body<const T: usize, const L: usize>(
     let u_hi = (sw + half) as f32 - L as f32;
     let v_hi = (sh + half) as f32 - T as f32;
     let data = src.as_slice();
-    let phases = PHASES as f32;
+    let bounds = [u_lo, u_hi, v_lo, v_hi];
     // Block arrays, on the stack, filled afresh for each block (initialised once per
     // row: a tail block reads stale but valid entries past its end in pass 2a only).
-    let mut ok = [false; BLOCK];
-    let mut iu = [0i32; BLOCK];
-    let mut iv = [0i32; BLOCK];
-    let mut ju = [0u32; BLOCK];
-    let mut jv = [0u32; BLOCK];
-    let mut tu = [0.0f32; BLOCK];
-    let mut tv = [0.0f32; BLOCK];
-    let mut wx = [[0.0f32; L]; BLOCK];
-    let mut wy = [[0.0f32; L]; BLOCK];
+    let mut b = Block::<L>::new();
     let mut part = [[0.0f32; 4]; BLOCK];
     for (pos, out) in pos.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-        // Pass 1 (vectorises over cells): interior flag, window corner, and the table
-        // phase + interpolation fraction of both axes (what `weights` computes, here
-        // on vectors: no per-cell saturating float → int conversions in pass 2).
-        for (k, p) in pos.iter().enumerate() {
-            let (u, v) = (p[0], p[1]);
-            ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
-            let (uc, vc) = if ok[k] { (u, v) } else { (u_lo, v_lo) };
-            // uc, vc ∈ [0, 2²²): `split_floor` is `(x as i32, x − (x as i32) as f32)`.
-            let ((iuk, fu), (ivk, fv)) = (split_floor(uc), split_floor(vc));
-            (iu[k], iv[k]) = (iuk, ivk);
-            // As in `weights`: p = f · PHASES ∈ [0, PHASES) since f ∈ [0, 1), so its
-            // floor is the table phase (the `min` there never binds) and the rest t.
-            let ((jut, tut), (jvt, tvt)) = (split_floor(fu * phases), split_floor(fv * phases));
-            (ju[k], jv[k]) = (jut as u32, jvt as u32);
-            (tu[k], tv[k]) = (tut, tvt);
-        }
-        // Pass 2a: the weights of both axes of every cell into block arrays (in the
-        // kernel, LLVM built the row weights from scalar loads and ops, since it uses
-        // them as broadcast scalars; here they are vector lerps and stores).
-        for k in 0..BLOCK {
-            wx[k] = weights_at::<L>(table, ju[k], tu[k]);
-            wy[k] = weights_at::<L>(table, jv[k], tv[k]);
+        prep_block::<L>(table, pos, bounds, &mut b);
+        let Block {
+            ok, iu, iv, wx, wy, ..
+        } = &b;
+        if FUSED {
+            // Passes 2b + 3 in one: the taps, reduced as in pass 3 below.
+            for (k, (o, p)) in out.iter_mut().zip(pos).enumerate() {
+                let v = if ok[k] {
+                    let off = (iv[k] as usize + 1 - half) * sw + (iu[k] as usize + 1 - half);
+                    let s = kernel(data, sw, off, &wx[k], &wy[k]);
+                    (s[0] + s[2]) + (s[1] + s[3])
+                } else {
+                    f32::NAN
+                };
+                *o = if v.is_finite() {
+                    v
+                } else {
+                    sample::<T, L>(table, src, p[0], p[1])
+                };
+            }
+            continue;
         }
         // Pass 2b: the taps, as four partial sums per cell (NaN: not interior). The
         // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
@@ -421,7 +447,7 @@ fn remap_row_body<const T: usize, const L: usize>(
         for (k, s) in part.iter_mut().enumerate().take(pos.len()) {
             *s = if ok[k] {
                 let off = (iv[k] as usize + 1 - half) * sw + (iu[k] as usize + 1 - half);
-                interior::<T, L>(data, sw, off, &wx[k], &wy[k])
+                kernel(data, sw, off, &wx[k], &wy[k])
             } else {
                 [f32::NAN; 4]
             };
@@ -435,6 +461,70 @@ fn remap_row_body<const T: usize, const L: usize>(
                 sample::<T, L>(table, src, p[0], p[1])
             };
         }
+    }
+}
+
+/// Per-block arrays of [`remap_row_body`]: interior flag and window corner of each
+/// cell, the table phases and fractions, and the weights of both axes.
+struct Block<const L: usize> {
+    ok: [bool; BLOCK],
+    iu: [i32; BLOCK],
+    iv: [i32; BLOCK],
+    ju: [u32; BLOCK],
+    jv: [u32; BLOCK],
+    tu: [f32; BLOCK],
+    tv: [f32; BLOCK],
+    wx: [[f32; L]; BLOCK],
+    wy: [[f32; L]; BLOCK],
+}
+
+impl<const L: usize> Block<L> {
+    fn new() -> Self {
+        Self {
+            ok: [false; BLOCK],
+            iu: [0; BLOCK],
+            iv: [0; BLOCK],
+            ju: [0; BLOCK],
+            jv: [0; BLOCK],
+            tu: [0.0; BLOCK],
+            tv: [0.0; BLOCK],
+            wx: [[0.0; L]; BLOCK],
+            wy: [[0.0; L]; BLOCK],
+        }
+    }
+}
+
+/// Passes 1 and 2a of [`remap_row_body`] on one block of cells, `bounds` =
+/// `[u_lo, u_hi, v_lo, v_hi]` of the interior. Never inlined, so every copy of the row
+/// loop runs this baseline (SSE2 / NEON) code: in the AVX copies LLVM vectorised these
+/// loops across cells with gathers of the weight table, which took twice the time of
+/// the kernel itself (`perf annotate`). One call per 64 cells.
+#[inline(never)]
+fn prep_block<const L: usize>(table: &[f32], pos: &[[f32; 2]], bounds: [f32; 4], b: &mut Block<L>) {
+    let [u_lo, u_hi, v_lo, v_hi] = bounds;
+    let phases = PHASES as f32;
+    // Pass 1 (vectorises over cells): interior flag, window corner, and the table
+    // phase + interpolation fraction of both axes (what `weights` computes, here
+    // on vectors: no per-cell saturating float → int conversions in pass 2).
+    for (k, p) in pos.iter().enumerate().take(BLOCK) {
+        let (u, v) = (p[0], p[1]);
+        b.ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
+        let (uc, vc) = if b.ok[k] { (u, v) } else { (u_lo, v_lo) };
+        // uc, vc ∈ [0, 2²²): `split_floor` is `(x as i32, x − (x as i32) as f32)`.
+        let ((iuk, fu), (ivk, fv)) = (split_floor(uc), split_floor(vc));
+        (b.iu[k], b.iv[k]) = (iuk, ivk);
+        // As in `weights`: p = f · PHASES ∈ [0, PHASES) since f ∈ [0, 1), so its
+        // floor is the table phase (the `min` there never binds) and the rest t.
+        let ((jut, tut), (jvt, tvt)) = (split_floor(fu * phases), split_floor(fv * phases));
+        (b.ju[k], b.jv[k]) = (jut as u32, jvt as u32);
+        (b.tu[k], b.tv[k]) = (tut, tvt);
+    }
+    // Pass 2a: the weights of both axes of every cell into block arrays (in the
+    // kernel, LLVM built the row weights from scalar loads and ops, since it uses
+    // them as broadcast scalars; here they are vector lerps and stores).
+    for k in 0..BLOCK {
+        b.wx[k] = weights_at::<L>(table, b.ju[k], b.tu[k]);
+        b.wy[k] = weights_at::<L>(table, b.jv[k], b.tv[k]);
     }
 }
 
@@ -533,6 +623,62 @@ fn interior<const T: usize, const L: usize>(
         }
     }
     acc
+}
+
+/// [`interior`] on 8-lane AVX vectors for `L = 8` (a ≤ 4: one 256-bit load per
+/// window row). The same operations in the same order, so the same bits: lane j of
+/// the even / odd row sums is `interior`'s `even[j / 4][j % 4]`, and the four lane sums
+/// `(0 + p[i]) + p[4 + i]` of `p = (even + odd) · wx` are its `acc` after its two
+/// groups. Written with `std::arch` intrinsics because on the portable body LLVM
+/// vectorised the cell loop across cells (table gathers) in the AVX copies, slower
+/// than SSE2 (`docs/bench.md`).
+///
+/// # Safety
+/// The CPU must run AVX2 (the caller holds a [`Detected`] of AVX2 or AVX-512). Inlined
+/// into the `target_feature` copies, which enable it.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[inline(always)]
+unsafe fn interior_avx<const T: usize, const L: usize>(
+    data: &[f32],
+    sw: usize,
+    off: usize,
+    wx: &[f32; L],
+    wy: &[f32; L],
+) -> F4 {
+    use std::arch::x86_64::{
+        __m256, _mm_add_ps, _mm_setzero_ps, _mm_storeu_ps, _mm256_add_ps, _mm256_castps256_ps128,
+        _mm256_extractf128_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps,
+    };
+    debug_assert!(L == 8 && T % 2 == 0);
+    let win = &data[off..][..(T - 1) * sw + L];
+    let row = |m: usize| -> __m256 {
+        let r = &win[m * sw..][..8];
+        // SAFETY: `r` is a slice of exactly 8 f32, the 32 bytes `loadu` reads
+        // (unaligned load); AVX: this function's contract.
+        unsafe { _mm256_loadu_ps(r.as_ptr()) }
+    };
+    let wxs = &wx[..8];
+    // SAFETY (this block): AVX by this function's contract; `wxs` holds 8 f32, the 32
+    // bytes read; `out` holds 4 f32, the 16 bytes `storeu` writes (unaligned).
+    unsafe {
+        let mut even = _mm256_mul_ps(_mm256_set1_ps(wy[0]), row(0));
+        let mut odd = _mm256_mul_ps(_mm256_set1_ps(wy[1]), row(1));
+        let mut m = 2;
+        while m + 1 < T {
+            even = _mm256_add_ps(even, _mm256_mul_ps(_mm256_set1_ps(wy[m]), row(m)));
+            odd = _mm256_add_ps(odd, _mm256_mul_ps(_mm256_set1_ps(wy[m + 1]), row(m + 1)));
+            m += 2;
+        }
+        let w = _mm256_loadu_ps(wxs.as_ptr());
+        let p = _mm256_mul_ps(_mm256_add_ps(even, odd), w);
+        let lo = _mm256_castps256_ps128(p);
+        let hi = _mm256_extractf128_ps::<1>(p);
+        let acc = _mm_add_ps(_mm_add_ps(_mm_setzero_ps(), lo), hi);
+        let mut out = [0.0f32; 4];
+        _mm_storeu_ps(out.as_mut_ptr(), acc);
+        out
+    }
 }
 
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
