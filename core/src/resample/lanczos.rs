@@ -31,13 +31,14 @@
 //! and the block arrays are initialised once per row (instruction counts in the commit
 //! log), the output again bit for bit the same.
 //!
-//! Session 7: the AVX2 / AVX-512 copies became the default for a ≤ 4. Two changes made
-//! them faster than SSE2 (figures in `docs/bench.md`): the block preparation (passes 1
-//! and 2a, [`prep_block`]) is one never-inlined baseline function for every copy (in
-//! the AVX copies LLVM had vectorised it across cells with weight-table gathers), and
-//! the tap sum is [`interior_avx`] (one 256-bit load per window row, `std::arch`
-//! intrinsics), reduced right after the kernel (the third pass had made the AVX copies
-//! load two cells' 16-byte sums as one 32-byte vector). Bit for bit the same.
+//! Session 7: on x86_64 with AVX2 the row loop for a ≤ 4 (L = 8 lanes) is the
+//! `std::arch` one of `super::avx`, the default there: the same operations in the same
+//! order, pass 1 on eight cells per step, the weights as 256-bit lerps, one 256-bit
+//! load per window row, the reduction right after the kernel. The portable body below
+//! compiled for AVX2 had been slower than SSE2 (LLVM vectorised passes 2a/2b across
+//! cells with weight-table gathers, and pass 3 loaded two cells' 16-byte sums as one
+//! 32-byte vector); the baseline (SSE2, NEON) still runs the portable body. Figures in
+//! `docs/bench.md`.
 //!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums
@@ -61,7 +62,7 @@ use crate::kernels::dispatch::{Detected, Isa};
 const ROWS_PER_TASK: usize = 4;
 
 /// Output cells per block of the two-pass row loop (stack arrays, in L1).
-const BLOCK: usize = 64;
+pub(super) const BLOCK: usize = 64;
 
 /// Column lanes of the weight table and fast path: 2a taps padded with zero weights to
 /// a SIMD-friendly width (the padded lanes read real, in-bounds pixels; a NaN there
@@ -240,10 +241,10 @@ impl Lanczos {
 
 /// The copy [`Lanczos::new`] picks for half-width `a`: [`Isa::detect`], except that on
 /// x86_64 the AVX2 and AVX-512 copies are the default only for `a ≤ 4` (L = 8 lanes),
-/// where they run the intrinsic kernel [`interior_avx`] and the baseline block
-/// preparation ([`prep_block`]). For wider kernels they run the portable body, which
-/// LLVM vectorised across cells with gathers and which measured slower than SSE2
-/// (`docs/bench.md`). Every copy is selectable (`set_isa`) and bit-identical (tested).
+/// where they run the intrinsic row loop of `super::avx`. For wider kernels they
+/// run the portable body, which LLVM vectorises across cells with gathers and which
+/// measured slower than SSE2 (`docs/bench.md`). Every copy is selectable (`set_isa`)
+/// and bit-identical (tested).
 fn default_isa(a: usize) -> Detected {
     let d = Isa::detect();
     match d.isa() {
@@ -328,7 +329,7 @@ fn remap_row<const T: usize, const L: usize>(
     pos: &[[f32; 2]],
     out: &mut [f32],
 ) {
-    remap_row_body::<T, L, false, _>(table, src, pos, out, interior::<T, L>);
+    remap_row_body::<T, L>(table, src, pos, out);
 }
 
 /// [`remap_row_body`] compiled with AVX2 + FMA (8 f32 lanes).
@@ -342,14 +343,11 @@ fn remap_row_avx2<const T: usize, const L: usize>(
     out: &mut [f32],
 ) {
     if L == 8 {
-        // SAFETY: this copy runs only with AVX2 detected (see `remap_row_with`), the
-        // only feature `interior_avx`'s intrinsics use.
-        let k = |d: &[f32], sw, off, wx: &[f32; L], wy: &[f32; L]| unsafe {
-            interior_avx::<T, L>(d, sw, off, wx, wy)
-        };
-        remap_row_body::<T, L, true, _>(table, src, pos, out, k);
+        // SAFETY: this copy runs only with AVX2 detected (`remap_row_with`), the only
+        // feature `remap_row_avx` uses.
+        unsafe { super::avx::remap_row_avx::<T>(table, src, pos, out) }
     } else {
-        remap_row_body::<T, L, false, _>(table, src, pos, out, interior::<T, L>);
+        remap_row_body::<T, L>(table, src, pos, out);
     }
 }
 
@@ -364,35 +362,24 @@ fn remap_row_avx512<const T: usize, const L: usize>(
     out: &mut [f32],
 ) {
     if L == 8 {
-        // SAFETY: this copy runs only with AVX2 detected (see `remap_row_with`), the
-        // only feature `interior_avx`'s intrinsics use.
-        let k = |d: &[f32], sw, off, wx: &[f32; L], wy: &[f32; L]| unsafe {
-            interior_avx::<T, L>(d, sw, off, wx, wy)
-        };
-        remap_row_body::<T, L, true, _>(table, src, pos, out, k);
+        // SAFETY: this copy runs only with AVX2 detected (`remap_row_with`), the only
+        // feature `remap_row_avx` uses.
+        unsafe { super::avx::remap_row_avx::<T>(table, src, pos, out) }
     } else {
-        remap_row_body::<T, L, false, _>(table, src, pos, out, interior::<T, L>);
+        remap_row_body::<T, L>(table, src, pos, out);
     }
 }
 
 /// One output row. The interior test is done on the float position itself (a NaN
 /// fails it), so the common case needs neither `floor` nor integer range checks; the
 /// border, flagged taps and invalid cells go to the exact [`sample`].
-/// `kernel` is the window's tap sum ([`interior`], or [`interior_avx`] in the AVX
-/// copies): the same four lane sums, bit for bit. `FUSED` reduces them right after the
-/// kernel instead of in a third pass: for the intrinsic kernel, whose per-cell code
-/// LLVM cannot widen across cells; with the third pass, the AVX copies loaded two
-/// cells' 16-byte sums as one 32-byte vector (a failed store-to-load forward per cell).
 #[inline(always)]
-fn remap_row_body<const T: usize, const L: usize, const FUSED: bool, K>(
+fn remap_row_body<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
     out: &mut [f32],
-    kernel: K,
-) where
-    K: Fn(&[f32], usize, usize, &[f32; L], &[f32; L]) -> F4,
-{
+) {
     let half = T / 2;
     let (sw, sh) = (src.width(), src.height());
     // The table's size (never otherwise: `Lanczos::new` builds it so) and sensors far
@@ -413,33 +400,42 @@ fn remap_row_body<const T: usize, const L: usize, const FUSED: bool, K>(
     let u_hi = (sw + half) as f32 - L as f32;
     let v_hi = (sh + half) as f32 - T as f32;
     let data = src.as_slice();
-    let bounds = [u_lo, u_hi, v_lo, v_hi];
+    let phases = PHASES as f32;
     // Block arrays, on the stack, filled afresh for each block (initialised once per
     // row: a tail block reads stale but valid entries past its end in pass 2a only).
-    let mut b = Block::<L>::new();
+    let mut ok = [false; BLOCK];
+    let mut iu = [0i32; BLOCK];
+    let mut iv = [0i32; BLOCK];
+    let mut ju = [0u32; BLOCK];
+    let mut jv = [0u32; BLOCK];
+    let mut tu = [0.0f32; BLOCK];
+    let mut tv = [0.0f32; BLOCK];
+    let mut wx = [[0.0f32; L]; BLOCK];
+    let mut wy = [[0.0f32; L]; BLOCK];
     let mut part = [[0.0f32; 4]; BLOCK];
     for (pos, out) in pos.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-        prep_block::<L>(table, pos, bounds, &mut b);
-        let Block {
-            ok, iu, iv, wx, wy, ..
-        } = &b;
-        if FUSED {
-            // Passes 2b + 3 in one: the taps, reduced as in pass 3 below.
-            for (k, (o, p)) in out.iter_mut().zip(pos).enumerate() {
-                let v = if ok[k] {
-                    let off = (iv[k] as usize + 1 - half) * sw + (iu[k] as usize + 1 - half);
-                    let s = kernel(data, sw, off, &wx[k], &wy[k]);
-                    (s[0] + s[2]) + (s[1] + s[3])
-                } else {
-                    f32::NAN
-                };
-                *o = if v.is_finite() {
-                    v
-                } else {
-                    sample::<T, L>(table, src, p[0], p[1])
-                };
-            }
-            continue;
+        // Pass 1 (vectorises over cells): interior flag, window corner, and the table
+        // phase + interpolation fraction of both axes (what `weights` computes, here
+        // on vectors: no per-cell saturating float → int conversions in pass 2).
+        for (k, p) in pos.iter().enumerate() {
+            let (u, v) = (p[0], p[1]);
+            ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
+            let (uc, vc) = if ok[k] { (u, v) } else { (u_lo, v_lo) };
+            // uc, vc ∈ [0, 2²²): `split_floor` is `(x as i32, x − (x as i32) as f32)`.
+            let ((iuk, fu), (ivk, fv)) = (split_floor(uc), split_floor(vc));
+            (iu[k], iv[k]) = (iuk, ivk);
+            // As in `weights`: p = f · PHASES ∈ [0, PHASES) since f ∈ [0, 1), so its
+            // floor is the table phase (the `min` there never binds) and the rest t.
+            let ((jut, tut), (jvt, tvt)) = (split_floor(fu * phases), split_floor(fv * phases));
+            (ju[k], jv[k]) = (jut as u32, jvt as u32);
+            (tu[k], tv[k]) = (tut, tvt);
+        }
+        // Pass 2a: the weights of both axes of every cell into block arrays (in the
+        // kernel, LLVM built the row weights from scalar loads and ops, since it uses
+        // them as broadcast scalars; here they are vector lerps and stores).
+        for k in 0..BLOCK {
+            wx[k] = weights_at::<L>(table, ju[k], tu[k]);
+            wy[k] = weights_at::<L>(table, jv[k], tv[k]);
         }
         // Pass 2b: the taps, as four partial sums per cell (NaN: not interior). The
         // 4-lane store is what makes LLVM's SLP vectoriser keep the kernel on full
@@ -447,7 +443,7 @@ fn remap_row_body<const T: usize, const L: usize, const FUSED: bool, K>(
         for (k, s) in part.iter_mut().enumerate().take(pos.len()) {
             *s = if ok[k] {
                 let off = (iv[k] as usize + 1 - half) * sw + (iu[k] as usize + 1 - half);
-                kernel(data, sw, off, &wx[k], &wy[k])
+                interior::<T, L>(data, sw, off, &wx[k], &wy[k])
             } else {
                 [f32::NAN; 4]
             };
@@ -464,72 +460,8 @@ fn remap_row_body<const T: usize, const L: usize, const FUSED: bool, K>(
     }
 }
 
-/// Per-block arrays of [`remap_row_body`]: interior flag and window corner of each
-/// cell, the table phases and fractions, and the weights of both axes.
-struct Block<const L: usize> {
-    ok: [bool; BLOCK],
-    iu: [i32; BLOCK],
-    iv: [i32; BLOCK],
-    ju: [u32; BLOCK],
-    jv: [u32; BLOCK],
-    tu: [f32; BLOCK],
-    tv: [f32; BLOCK],
-    wx: [[f32; L]; BLOCK],
-    wy: [[f32; L]; BLOCK],
-}
-
-impl<const L: usize> Block<L> {
-    fn new() -> Self {
-        Self {
-            ok: [false; BLOCK],
-            iu: [0; BLOCK],
-            iv: [0; BLOCK],
-            ju: [0; BLOCK],
-            jv: [0; BLOCK],
-            tu: [0.0; BLOCK],
-            tv: [0.0; BLOCK],
-            wx: [[0.0; L]; BLOCK],
-            wy: [[0.0; L]; BLOCK],
-        }
-    }
-}
-
-/// Passes 1 and 2a of [`remap_row_body`] on one block of cells, `bounds` =
-/// `[u_lo, u_hi, v_lo, v_hi]` of the interior. Never inlined, so every copy of the row
-/// loop runs this baseline (SSE2 / NEON) code: in the AVX copies LLVM vectorised these
-/// loops across cells with gathers of the weight table, which took twice the time of
-/// the kernel itself (`perf annotate`). One call per 64 cells.
-#[inline(never)]
-fn prep_block<const L: usize>(table: &[f32], pos: &[[f32; 2]], bounds: [f32; 4], b: &mut Block<L>) {
-    let [u_lo, u_hi, v_lo, v_hi] = bounds;
-    let phases = PHASES as f32;
-    // Pass 1 (vectorises over cells): interior flag, window corner, and the table
-    // phase + interpolation fraction of both axes (what `weights` computes, here
-    // on vectors: no per-cell saturating float → int conversions in pass 2).
-    for (k, p) in pos.iter().enumerate().take(BLOCK) {
-        let (u, v) = (p[0], p[1]);
-        b.ok[k] = u >= u_lo && u < u_hi && v >= v_lo && v < v_hi;
-        let (uc, vc) = if b.ok[k] { (u, v) } else { (u_lo, v_lo) };
-        // uc, vc ∈ [0, 2²²): `split_floor` is `(x as i32, x − (x as i32) as f32)`.
-        let ((iuk, fu), (ivk, fv)) = (split_floor(uc), split_floor(vc));
-        (b.iu[k], b.iv[k]) = (iuk, ivk);
-        // As in `weights`: p = f · PHASES ∈ [0, PHASES) since f ∈ [0, 1), so its
-        // floor is the table phase (the `min` there never binds) and the rest t.
-        let ((jut, tut), (jvt, tvt)) = (split_floor(fu * phases), split_floor(fv * phases));
-        (b.ju[k], b.jv[k]) = (jut as u32, jvt as u32);
-        (b.tu[k], b.tv[k]) = (tut, tvt);
-    }
-    // Pass 2a: the weights of both axes of every cell into block arrays (in the
-    // kernel, LLVM built the row weights from scalar loads and ops, since it uses
-    // them as broadcast scalars; here they are vector lerps and stores).
-    for k in 0..BLOCK {
-        b.wx[k] = weights_at::<L>(table, b.ju[k], b.tu[k]);
-        b.wy[k] = weights_at::<L>(table, b.jv[k], b.tv[k]);
-    }
-}
-
 /// Positions below this are in [`split_floor`]'s exact range.
-const SPLIT_FLOOR_MAX: usize = 1 << 22;
+pub(super) const SPLIT_FLOOR_MAX: usize = 1 << 22;
 
 /// `(⌊x⌋ as i32, x − ⌊x⌋)` for `0 ≤ x < 2²²`, bit for bit what `x as i32` and
 /// `x − (x as i32) as f32` give there, but in plain float and integer lane operations
@@ -538,7 +470,7 @@ const SPLIT_FLOOR_MAX: usize = 1 << 22;
 /// nearest integer in the low mantissa bits, exactly; one compare steps that down to
 /// the floor; `x − ⌊x⌋` is exact.
 #[inline(always)]
-fn split_floor(x: f32) -> (i32, f32) {
+pub(super) fn split_floor(x: f32) -> (i32, f32) {
     const MAGIC: f32 = 8_388_608.0; // 2^23
     let m = x + MAGIC;
     let r = m - MAGIC;
@@ -551,7 +483,7 @@ fn split_floor(x: f32) -> (i32, f32) {
 /// Every cell of a row by the exact [`sample`] (the fallback of [`remap_row`] outside
 /// its fast path's preconditions).
 #[cold]
-fn exact_row<const T: usize, const L: usize>(
+pub(super) fn exact_row<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
@@ -625,62 +557,6 @@ fn interior<const T: usize, const L: usize>(
     acc
 }
 
-/// [`interior`] on 8-lane AVX vectors for `L = 8` (a ≤ 4: one 256-bit load per
-/// window row). The same operations in the same order, so the same bits: lane j of
-/// the even / odd row sums is `interior`'s `even[j / 4][j % 4]`, and the four lane sums
-/// `(0 + p[i]) + p[4 + i]` of `p = (even + odd) · wx` are its `acc` after its two
-/// groups. Written with `std::arch` intrinsics because on the portable body LLVM
-/// vectorised the cell loop across cells (table gathers) in the AVX copies, slower
-/// than SSE2 (`docs/bench.md`).
-///
-/// # Safety
-/// The CPU must run AVX2 (the caller holds a [`Detected`] of AVX2 or AVX-512). Inlined
-/// into the `target_feature` copies, which enable it.
-#[cfg(target_arch = "x86_64")]
-#[allow(unsafe_code)]
-#[inline(always)]
-unsafe fn interior_avx<const T: usize, const L: usize>(
-    data: &[f32],
-    sw: usize,
-    off: usize,
-    wx: &[f32; L],
-    wy: &[f32; L],
-) -> F4 {
-    use std::arch::x86_64::{
-        __m256, _mm_add_ps, _mm_setzero_ps, _mm_storeu_ps, _mm256_add_ps, _mm256_castps256_ps128,
-        _mm256_extractf128_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps,
-    };
-    debug_assert!(L == 8 && T % 2 == 0);
-    let win = &data[off..][..(T - 1) * sw + L];
-    let row = |m: usize| -> __m256 {
-        let r = &win[m * sw..][..8];
-        // SAFETY: `r` is a slice of exactly 8 f32, the 32 bytes `loadu` reads
-        // (unaligned load); AVX: this function's contract.
-        unsafe { _mm256_loadu_ps(r.as_ptr()) }
-    };
-    let wxs = &wx[..8];
-    // SAFETY (this block): AVX by this function's contract; `wxs` holds 8 f32, the 32
-    // bytes read; `out` holds 4 f32, the 16 bytes `storeu` writes (unaligned).
-    unsafe {
-        let mut even = _mm256_mul_ps(_mm256_set1_ps(wy[0]), row(0));
-        let mut odd = _mm256_mul_ps(_mm256_set1_ps(wy[1]), row(1));
-        let mut m = 2;
-        while m + 1 < T {
-            even = _mm256_add_ps(even, _mm256_mul_ps(_mm256_set1_ps(wy[m]), row(m)));
-            odd = _mm256_add_ps(odd, _mm256_mul_ps(_mm256_set1_ps(wy[m + 1]), row(m + 1)));
-            m += 2;
-        }
-        let w = _mm256_loadu_ps(wxs.as_ptr());
-        let p = _mm256_mul_ps(_mm256_add_ps(even, odd), w);
-        let lo = _mm256_castps256_ps128(p);
-        let hi = _mm256_extractf128_ps::<1>(p);
-        let acc = _mm_add_ps(_mm_add_ps(_mm_setzero_ps(), lo), hi);
-        let mut out = [0.0f32; 4];
-        _mm_storeu_ps(out.as_mut_ptr(), acc);
-        out
-    }
-}
-
 /// `floor` without the libm call the SSE2 baseline makes of `f32::floor`
 /// (positions are bounded by the sensor size, far inside the i32 range).
 #[inline(always)]
@@ -692,7 +568,12 @@ fn floor_fast(x: f32) -> f32 {
 /// One Lanczos sample at (u, v), exact at the border and around flagged taps (the
 /// slow path: [`remap_row`] sends only cells [`interior`] cannot do here).
 #[inline(always)]
-fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
+pub(super) fn sample<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    u: f32,
+    v: f32,
+) -> f32 {
     if !(u.is_finite() && v.is_finite()) {
         return f32::NAN;
     }
@@ -927,6 +808,21 @@ mod tests {
             lane[j % 4] += (even + odd) * wxj;
         }
         (lane[0] + lane[2]) + (lane[1] + lane[3])
+    }
+
+    /// The AVX copies are the default for a ≤ 4 only (their intrinsic row loop); a
+    /// wider kernel keeps the baseline there. Follows `Isa::detect` elsewhere.
+    #[test]
+    fn default_isa_follows_the_kernel_width() {
+        let best = Isa::detect().isa();
+        for a in 1..=8 {
+            let got = Lanczos::new(a).expect("test").isa();
+            let want = match best {
+                Isa::Avx2 | Isa::Avx512 if a > 4 => Isa::Sse2,
+                other => other,
+            };
+            assert_eq!(got, want, "a = {a}");
+        }
     }
 
     /// The vectorised interior path against [`interior_reference`], bit for bit, at

@@ -7,6 +7,8 @@
 //! lattice and bilinearly in between, within [`MAP_TOL_PX`] of the exact map
 //! ([`lattice`]).
 
+#[cfg(target_arch = "x86_64")]
+mod avx;
 pub mod lanczos;
 pub mod lattice;
 pub mod map;
