@@ -60,6 +60,56 @@ impl PlanckLut {
         }
     }
 
+    /// [`Self::kelvin`] of every lane of `s`, in place, bit for bit: the table lookup
+    /// as lane operations (the range test as a select, the knot index by an exact
+    /// magic-number floor instead of a saturating `as i32`, a masked index, so LLVM
+    /// vectorises all but the two table loads), then the exact curve for the lanes
+    /// outside the table, if any. `kelvin`'s branch per pixel kept its caller's loop
+    /// scalar.
+    #[inline(always)]
+    pub fn kelvin_lanes<const N: usize>(&self, s: &mut [f32; N]) {
+        let Ok(table) = <&[f32; LUT_SIZE + 1]>::try_from(self.table.as_slice()) else {
+            for v in s.iter_mut() {
+                *v = self.kelvin(*v);
+            }
+            return;
+        };
+        const MAGIC: f32 = 8_388_608.0; // 2^23
+        let top = (LUT_SIZE - 1) as f32;
+        let mut inside = [false; N];
+        let mut out = [0.0f32; N];
+        for l in 0..N {
+            let u = (s[l] - self.s0) * self.inv_step;
+            inside[l] = u >= 0.0 && u < top;
+            let uc = if inside[l] { u } else { 0.0 };
+            // ⌊uc⌋ for uc ∈ [0, 4095): `uc + 2^23` holds the nearest integer in its low
+            // mantissa bits, one compare steps it down; what `uc as i32` gives there.
+            let m = uc + MAGIC;
+            let r = m - MAGIC;
+            let down = r > uc;
+            let k = m
+                .to_bits()
+                .wrapping_sub(MAGIC.to_bits())
+                .wrapping_sub(down as u32);
+            let fl = if down { r - 1.0 } else { r };
+            let f = uc - fl;
+            let k = (k as usize) & (LUT_SIZE - 1);
+            let (a, b) = (table[k], table[k + 1]);
+            out[l] = a + f * (b - a);
+        }
+        let mut all = true;
+        for l in 0..N {
+            all &= inside[l];
+        }
+        if all {
+            *s = out;
+        } else {
+            for l in 0..N {
+                s[l] = if inside[l] { out[l] } else { self.exact(s[l]) };
+            }
+        }
+    }
+
     #[cold]
     fn exact(&self, s: f32) -> f32 {
         self.curve.temperature_k(s as f64) as f32
@@ -95,5 +145,46 @@ mod tests {
         // Outside the table: exact.
         assert!((lut.kelvin(c.counts(400.0) as f32) - 400.0).abs() < 1e-2);
         assert!(lut.kelvin(-3000.0).is_nan());
+    }
+
+    /// The lane version equals the per-pixel lookup bit for bit, in the table, at its
+    /// ends, outside it on both sides, and for NaN and infinities.
+    #[test]
+    fn kelvin_lanes_equals_kelvin() {
+        let c = PlanckCurve {
+            r: 4.2e6,
+            b: 1500.0,
+            f: 1.0,
+            o: -2000.0,
+        };
+        let (lo, hi) = (c.counts(230.0) as f32, c.counts(340.0) as f32);
+        let lut = PlanckLut::new(c, lo, hi);
+        let mut vals: Vec<f32> = (0..20_000)
+            .map(|i| lo - 500.0 + (hi - lo + 1000.0) * i as f32 / 20_000.0)
+            .collect();
+        let step = (hi - lo) / (LUT_SIZE - 1) as f32;
+        for k in [0usize, 1, 2047, 4094, 4095, 4096] {
+            let s = lo + k as f32 * step;
+            vals.extend([s, s.next_up(), s.next_down()]);
+        }
+        vals.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -3000.0,
+            0.0,
+            hi,
+            lo,
+        ]);
+        while vals.len() % 8 != 0 {
+            vals.push(lo);
+        }
+        for group in vals.chunks_exact(8) {
+            let mut lanes: [f32; 8] = group.try_into().unwrap();
+            lut.kelvin_lanes(&mut lanes);
+            for (g, &s) in lanes.iter().zip(group) {
+                assert_eq!(g.to_bits(), lut.kelvin(s).to_bits(), "s = {s}");
+            }
+        }
     }
 }

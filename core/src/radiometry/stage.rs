@@ -57,8 +57,12 @@ fn to_celsius(lut: &PlanckLut, t: &mut [f32]) -> usize {
     let mut nf = [0u32; LANES];
     let mut chunks = t.chunks_exact_mut(LANES);
     for tc in &mut chunks {
+        let Ok(tc) = <&mut [f32; LANES]>::try_from(tc) else {
+            continue; // never: `chunks_exact_mut(LANES)`
+        };
+        lut.kelvin_lanes(tc);
         for l in 0..LANES {
-            tc[l] = lut.kelvin(tc[l]) - ZERO_C_K;
+            tc[l] -= ZERO_C_K;
             nf[l] += u32::from(!finite(tc[l]));
         }
     }
