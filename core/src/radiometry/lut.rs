@@ -98,8 +98,8 @@ impl PlanckLut {
             out[l] = a + f * (b - a);
         }
         let mut all = true;
-        for l in 0..N {
-            all &= inside[l];
+        for &i in &inside {
+            all &= i;
         }
         if all {
             *s = out;
