@@ -21,6 +21,7 @@ use rayon::prelude::*;
 
 use crate::image::Image;
 
+use super::dispatch::{Detected, Isa};
 use super::gaussian::MASK_MIN_WEIGHT;
 
 /// Largest σ (px) served by the direct path.
@@ -151,6 +152,20 @@ pub fn fir_masked(
     keep_holes: bool,
     dst: &mut Image<f32>,
 ) {
+    fir_masked_with(Isa::detect(), src, mask, holes, kernel, keep_holes, dst);
+}
+
+/// [`fir_masked`] with the row code compiled for `isa` (every copy gives the same
+/// bits; session 7: the AVX copies, 8 / 16 lanes, replaced the SSE2 one by default).
+fn fir_masked_with(
+    isa: Detected,
+    src: &Image<f32>,
+    mask: &Image<f32>,
+    holes: &[bool],
+    kernel: &[f32],
+    keep_holes: bool,
+    dst: &mut Image<f32>,
+) {
     let (w, h) = dst.size();
     if w == 0 || h == 0 {
         return;
@@ -172,14 +187,14 @@ pub fn fir_masked(
                         k,
                         keep_holes,
                     };
-                    direct_row(&taps, r, o);
+                    direct_row_with(isa, &taps, r, o);
                 } else {
                     // The window's 2r + 1 rows, clamped (the rest unused).
                     let mut rows: [&[f32]; 2 * MAX_R + 1] = [&[]; 2 * MAX_R + 1];
                     for (t, row) in rows[..=2 * r].iter_mut().enumerate() {
                         *row = src.row((y + t).saturating_sub(r).min(h - 1));
                     }
-                    direct_row(&Plain { rows, k }, r, o);
+                    direct_row_with(isa, &Plain { rows, k }, r, o);
                 }
             }
         });
@@ -205,6 +220,48 @@ trait RowTaps {
 /// taps over the block and `r` columns each side (fewer at the image edges, which are
 /// then replicated), then the horizontal taps.
 fn direct_row<T: RowTaps>(taps: &T, r: usize, o: &mut [f32]) {
+    direct_row_body(taps, r, o);
+}
+
+/// [`direct_row`] compiled with AVX2 + FMA (8 f32 lanes; no FMA contraction, so the
+/// same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn direct_row_avx2<T: RowTaps>(taps: &T, r: usize, o: &mut [f32]) {
+    direct_row_body(taps, r, o);
+}
+
+/// [`direct_row`] compiled with AVX-512 F/BW (16 f32 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+fn direct_row_avx512<T: RowTaps>(taps: &T, r: usize, o: &mut [f32]) {
+    direct_row_body(taps, r, o);
+}
+
+/// [`direct_row`] with the chosen instruction set's copy of the code.
+#[allow(unsafe_code)]
+#[inline]
+fn direct_row_with<T: RowTaps>(isa: Detected, taps: &T, r: usize, o: &mut [f32]) {
+    match isa.isa() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            // SAFETY: a `Detected` of `Avx2` is only made by `Isa::check` after
+            // `is_x86_feature_detected!` found avx2 and fma, all this copy enables.
+            unsafe { direct_row_avx2(taps, r, o) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: a `Detected` of `Avx512` is only made by `Isa::check` after
+            // avx512f, avx512bw, avx2 and fma were detected, all this copy enables.
+            unsafe { direct_row_avx512(taps, r, o) }
+        }
+        _ => direct_row(taps, r, o),
+    }
+}
+
+/// The body of [`direct_row`] and its ISA copies.
+#[inline(always)]
+fn direct_row_body<T: RowTaps>(taps: &T, r: usize, o: &mut [f32]) {
     let w = o.len();
     let mut acc = T::acc();
     let mut x0 = 0;
@@ -375,6 +432,56 @@ impl RowTaps for Masked<'_> {
             } else {
                 v / m
             };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use irfront_testkit::rng::{Generator, Lcg};
+
+    /// Every compiled copy of the row code gives the scalar copy's bits, on rows far
+    /// from holes (plain blur) and near them (normalised), holes kept or filled, with
+    /// a width that is not a multiple of the block or of any lane count.
+    #[test]
+    fn every_isa_gives_the_same_bits() {
+        let (w, h) = (301, 57);
+        let mut rng = Lcg::new(5);
+        let mut src = Image::new(w, h, 0.0f32);
+        for v in src.as_mut_slice() {
+            *v = rng.uniform_f32() * 4.0 - 1.0;
+        }
+        let mut mask = src.clone();
+        for _ in 0..40 {
+            let (x, y) = (
+                rng.uniform_f32() * w as f32,
+                rng.uniform_f32() * (h / 2) as f32,
+            );
+            mask.set((x as usize).min(w - 1), (y as usize).min(h - 1), f32::NAN);
+        }
+        let mut holes = vec![false; h];
+        row_holes(&mask, &mut holes);
+        assert!(holes.iter().any(|&b| b) && holes.iter().any(|&b| !b));
+        let sigma = 1.2f32;
+        let r = (3.0 * sigma).ceil() as usize;
+        let mut k: Vec<f32> = (0..=2 * r)
+            .map(|i| (-((i as f32 - r as f32).powi(2)) / (2.0 * sigma * sigma)).exp())
+            .collect();
+        let sum: f32 = k.iter().sum();
+        k.iter_mut().for_each(|v| *v /= sum);
+        let scalar = Isa::Scalar.check().expect("scalar always runs");
+        for keep in [false, true] {
+            let mut want = Image::new(w, h, 0.0f32);
+            fir_masked_with(scalar, &src, &mask, &holes, &k, keep, &mut want);
+            for isa in Isa::available() {
+                let mut got = Image::new(w, h, 0.0f32);
+                fir_masked_with(isa, &src, &mask, &holes, &k, keep, &mut got);
+                let bits = |im: &Image<f32>| -> Vec<u32> {
+                    im.as_slice().iter().map(|v| v.to_bits()).collect()
+                };
+                assert_eq!(bits(&got), bits(&want), "{:?} keep_holes {keep}", isa.isa());
+            }
         }
     }
 }
