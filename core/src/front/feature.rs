@@ -22,6 +22,7 @@ use rayon::prelude::*;
 
 use crate::CoreError;
 use crate::image::{Image, check_same_size};
+use crate::kernels::dispatch::{Detected, Isa};
 
 /// At most this many characteristic directions.
 pub const MAX_DIRECTIONS: usize = 16;
@@ -139,6 +140,19 @@ pub fn sobel_project(
     pitch_mm: f64,
     out: &mut Image<f32>,
 ) -> Result<(), CoreError> {
+    sobel_project_with(Isa::detect(), src, valid, dirs, pitch_mm, out)
+}
+
+/// [`sobel_project`] with the row code compiled for `isa` (every copy gives the same
+/// bits; session 7: the AVX copies run by default).
+fn sobel_project_with(
+    isa: Detected,
+    src: &Image<f32>,
+    valid: &[u8],
+    dirs: &Directions,
+    pitch_mm: f64,
+    out: &mut Image<f32>,
+) -> Result<(), CoreError> {
     check_same_size("front::sobel_project src/out", src, out)?;
     let (w, h) = out.size();
     if w == 0 || h == 0 || valid.len() < w * h {
@@ -158,13 +172,88 @@ pub fn sobel_project(
                     src.row((y + 1).min(h - 1)),
                 );
                 let vs = &valid[y * w..(y + 1) * w];
-                sobel_project_row(ra, rb, rc, vs, normals, inv_p, o);
+                sobel_project_row_with(isa, [ra, rb, rc], vs, normals, inv_p, o);
             }
         });
     Ok(())
 }
 
+/// [`sobel_project_row`] with the chosen instruction set's copy of the code.
+#[allow(unsafe_code)]
+#[inline]
+fn sobel_project_row_with(
+    isa: Detected,
+    [a, b, c]: [&[f32]; 3],
+    vs: &[u8],
+    normals: &[[f32; 2]],
+    inv_p: f32,
+    o: &mut [f32],
+) {
+    match isa.isa() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            // SAFETY: a `Detected` of `Avx2` is only made by `Isa::check` after
+            // `is_x86_feature_detected!` found avx2 and fma, all this copy enables.
+            unsafe { sobel_project_row_avx2(a, b, c, vs, normals, inv_p, o) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: a `Detected` of `Avx512` is only made by `Isa::check` after
+            // avx512f, avx512bw, avx2 and fma were detected, all this copy enables.
+            unsafe { sobel_project_row_avx512(a, b, c, vs, normals, inv_p, o) }
+        }
+        _ => sobel_project_row(a, b, c, vs, normals, inv_p, o),
+    }
+}
+
+/// [`sobel_project_row_body`] at the target's baseline (SSE2 / NEON).
 fn sobel_project_row(
+    a: &[f32],
+    b: &[f32],
+    c: &[f32],
+    vs: &[u8],
+    normals: &[[f32; 2]],
+    inv_p: f32,
+    o: &mut [f32],
+) {
+    sobel_project_row_body(a, b, c, vs, normals, inv_p, o);
+}
+
+/// [`sobel_project_row_body`] compiled with AVX2 + FMA (no FMA contraction: the same
+/// bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn sobel_project_row_avx2(
+    a: &[f32],
+    b: &[f32],
+    c: &[f32],
+    vs: &[u8],
+    normals: &[[f32; 2]],
+    inv_p: f32,
+    o: &mut [f32],
+) {
+    sobel_project_row_body(a, b, c, vs, normals, inv_p, o);
+}
+
+/// [`sobel_project_row_body`] compiled with AVX-512 F/BW.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+fn sobel_project_row_avx512(
+    a: &[f32],
+    b: &[f32],
+    c: &[f32],
+    vs: &[u8],
+    normals: &[[f32; 2]],
+    inv_p: f32,
+    o: &mut [f32],
+) {
+    sobel_project_row_body(a, b, c, vs, normals, inv_p, o);
+}
+
+/// One output row of [`sobel_project`] from source rows `a`, `b`, `c` (above, at,
+/// below; edges replicated by the caller).
+#[inline(always)]
+fn sobel_project_row_body(
     a: &[f32],
     b: &[f32],
     c: &[f32],
@@ -351,6 +440,18 @@ mod tests {
         project(&gx, &gy, &valid, &d, 0.5, &mut a).expect("test");
         sobel_project(&src, &valid, &d, 0.5, &mut b).expect("test");
         assert_eq!(a, b);
+        // Every compiled copy of the fused row code, bit for bit.
+        let bits = |im: &Image<f32>| {
+            im.as_slice()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        for isa in Isa::available() {
+            let mut c = Image::new(w, h, 0.0);
+            sobel_project_with(isa, &src, &valid, &d, 0.5, &mut c).expect("test");
+            assert_eq!(bits(&c), bits(&a), "{:?}", isa.isa());
+        }
     }
 
     /// The row-parallel erosion (with its hole-free row shortcuts) against a direct
