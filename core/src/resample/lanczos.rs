@@ -31,6 +31,15 @@
 //! and the block arrays are initialised once per row (instruction counts in the commit
 //! log), the output again bit for bit the same.
 //!
+//! Session 7: on x86_64 with AVX2 the row loop for a ≤ 4 (L = 8 lanes) is the
+//! `std::arch` one of `super::avx`, the default there: the same operations in the same
+//! order, pass 1 on eight cells per step, the weights as 256-bit lerps, one 256-bit
+//! load per window row, the reduction right after the kernel. The portable body below
+//! compiled for AVX2 had been slower than SSE2 (LLVM vectorised passes 2a/2b across
+//! cells with weight-table gathers, and pass 3 loaded two cells' 16-byte sums as one
+//! 32-byte vector); the baseline (SSE2, NEON) still runs the portable body. Figures in
+//! `docs/bench.md`.
+//!
 //! [`Lanczos::remap_accumulate`] is the same remap with the burst accumulation fused
 //! into the row loop: each finished grid row is added to the burst sums
 //! (`burst::BurstAverager`) while it is in L1, so the pipeline does not read the grid
@@ -53,7 +62,7 @@ use crate::kernels::dispatch::{Detected, Isa};
 const ROWS_PER_TASK: usize = 4;
 
 /// Output cells per block of the two-pass row loop (stack arrays, in L1).
-const BLOCK: usize = 64;
+pub(super) const BLOCK: usize = 64;
 
 /// Column lanes of the weight table and fast path: 2a taps padded with zero weights to
 /// a SIMD-friendly width (the padded lanes read real, in-bounds pixels; a NaN there
@@ -156,7 +165,7 @@ impl Lanczos {
         Ok(Self {
             a,
             table,
-            isa: default_isa(),
+            isa: default_isa(a),
         })
     }
 
@@ -230,17 +239,16 @@ impl Lanczos {
     }
 }
 
-/// The copy [`Lanczos::new`] picks: [`Isa::detect`], except that on x86_64 the AVX2 and
-/// AVX-512 copies are not the default. In the first measurements (irfront-bench, one
-/// run per ISA on a loaded machine; `docs/bench.md`) they were slower than the SSE2
-/// copy, most likely because
-/// LLVM vectorises the per-cell window loop over cells with gathers, which are slow on
-/// this core. They stay selectable (`set_isa`) and bit-identical (tested); re-measure on
-/// an idle machine before making them the default.
-fn default_isa() -> Detected {
+/// The copy [`Lanczos::new`] picks for half-width `a`: [`Isa::detect`], except that on
+/// x86_64 the AVX2 and AVX-512 copies are the default only for `a ≤ 4` (L = 8 lanes),
+/// where they run the intrinsic row loop of `super::avx`. For wider kernels they
+/// run the portable body, which LLVM vectorises across cells with gathers and which
+/// measured slower than SSE2 (`docs/bench.md`). Every copy is selectable (`set_isa`)
+/// and bit-identical (tested).
+fn default_isa(a: usize) -> Detected {
     let d = Isa::detect();
     match d.isa() {
-        Isa::Avx2 | Isa::Avx512 => Isa::Sse2.check().unwrap_or(d),
+        Isa::Avx2 | Isa::Avx512 if a > 4 => Isa::Sse2.check().unwrap_or(d),
         _ => d,
     }
 }
@@ -327,25 +335,39 @@ fn remap_row<const T: usize, const L: usize>(
 /// [`remap_row_body`] compiled with AVX2 + FMA (8 f32 lanes).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
+#[allow(unsafe_code)]
 fn remap_row_avx2<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
     out: &mut [f32],
 ) {
-    remap_row_body::<T, L>(table, src, pos, out);
+    if L == 8 {
+        // SAFETY: this copy runs only with AVX2 detected (`remap_row_with`), the only
+        // feature `remap_row_avx` uses.
+        unsafe { super::avx::remap_row_avx::<T>(table, src, pos, out) }
+    } else {
+        remap_row_body::<T, L>(table, src, pos, out);
+    }
 }
 
 /// [`remap_row_body`] compiled with AVX-512 F/BW (16 f32 lanes).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx2,fma")]
+#[allow(unsafe_code)]
 fn remap_row_avx512<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
     out: &mut [f32],
 ) {
-    remap_row_body::<T, L>(table, src, pos, out);
+    if L == 8 {
+        // SAFETY: this copy runs only with AVX2 detected (`remap_row_with`), the only
+        // feature `remap_row_avx` uses.
+        unsafe { super::avx::remap_row_avx::<T>(table, src, pos, out) }
+    } else {
+        remap_row_body::<T, L>(table, src, pos, out);
+    }
 }
 
 /// One output row. The interior test is done on the float position itself (a NaN
@@ -439,7 +461,7 @@ fn remap_row_body<const T: usize, const L: usize>(
 }
 
 /// Positions below this are in [`split_floor`]'s exact range.
-const SPLIT_FLOOR_MAX: usize = 1 << 22;
+pub(super) const SPLIT_FLOOR_MAX: usize = 1 << 22;
 
 /// `(⌊x⌋ as i32, x − ⌊x⌋)` for `0 ≤ x < 2²²`, bit for bit what `x as i32` and
 /// `x − (x as i32) as f32` give there, but in plain float and integer lane operations
@@ -448,7 +470,7 @@ const SPLIT_FLOOR_MAX: usize = 1 << 22;
 /// nearest integer in the low mantissa bits, exactly; one compare steps that down to
 /// the floor; `x − ⌊x⌋` is exact.
 #[inline(always)]
-fn split_floor(x: f32) -> (i32, f32) {
+pub(super) fn split_floor(x: f32) -> (i32, f32) {
     const MAGIC: f32 = 8_388_608.0; // 2^23
     let m = x + MAGIC;
     let r = m - MAGIC;
@@ -461,7 +483,7 @@ fn split_floor(x: f32) -> (i32, f32) {
 /// Every cell of a row by the exact [`sample`] (the fallback of [`remap_row`] outside
 /// its fast path's preconditions).
 #[cold]
-fn exact_row<const T: usize, const L: usize>(
+pub(super) fn exact_row<const T: usize, const L: usize>(
     table: &[f32],
     src: &Image<f32>,
     pos: &[[f32; 2]],
@@ -546,7 +568,12 @@ fn floor_fast(x: f32) -> f32 {
 /// One Lanczos sample at (u, v), exact at the border and around flagged taps (the
 /// slow path: [`remap_row`] sends only cells [`interior`] cannot do here).
 #[inline(always)]
-fn sample<const T: usize, const L: usize>(table: &[f32], src: &Image<f32>, u: f32, v: f32) -> f32 {
+pub(super) fn sample<const T: usize, const L: usize>(
+    table: &[f32],
+    src: &Image<f32>,
+    u: f32,
+    v: f32,
+) -> f32 {
     if !(u.is_finite() && v.is_finite()) {
         return f32::NAN;
     }
@@ -781,6 +808,21 @@ mod tests {
             lane[j % 4] += (even + odd) * wxj;
         }
         (lane[0] + lane[2]) + (lane[1] + lane[3])
+    }
+
+    /// The AVX copies are the default for a ≤ 4 only (their intrinsic row loop); a
+    /// wider kernel keeps the baseline there. Follows `Isa::detect` elsewhere.
+    #[test]
+    fn default_isa_follows_the_kernel_width() {
+        let best = Isa::detect().isa();
+        for a in 1..=8 {
+            let got = Lanczos::new(a).expect("test").isa();
+            let want = match best {
+                Isa::Avx2 | Isa::Avx512 if a > 4 => Isa::Sse2,
+                other => other,
+            };
+            assert_eq!(got, want, "a = {a}");
+        }
     }
 
     /// The vectorised interior path against [`interior_reference`], bit for bit, at
