@@ -9,9 +9,15 @@
 //! CPUs with `taskset` (the runtime sizes its pool from the CPUs it may run on, and the
 //! acquisition and writer threads share those CPUs too): the whole process, not only
 //! the pipeline's pool, gets T cores. For OpenCV it is `cv2.setNumThreads(T)`.
+//!
+//! Beside the 1- and 2-CPU replays, each repeat also runs two 1-CPU replays at once
+//! (`taskset -c 0` and `taskset -c 1`): the machine's own two-CPU [`Ceiling`] on this
+//! workload, `2 × (1-CPU cost per frame) / (cost per frame of each copy while the other
+//! runs)`. A VM's second vCPU may be worth less than a CPU; the replay's scaling over
+//! the ceiling is the threading's own efficiency.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Output, Stdio};
 use std::time::Instant;
 
 use serde::Serialize;
@@ -172,6 +178,11 @@ pub struct E2eReport {
     pub confined: bool,
     /// Runs per length and side (fastest kept).
     pub repeats: usize,
+    /// The machine's two-CPU ceiling on the replay (two 1-CPU copies at once), when
+    /// measured.
+    pub ceiling: Option<Ceiling>,
+    /// Why the ceiling was not measured ([`ceiling_skip_reason`]).
+    pub ceiling_skipped: Option<String>,
 }
 
 fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> BenchError {
@@ -265,33 +276,38 @@ pub struct ReplayRun {
     pub cpu: Option<CpuSplit>,
 }
 
-/// Runs `irfront replay bundle` once (into `out`), confined to the first `threads`
-/// CPUs when `confine`.
-pub fn replay_once(
-    irfront: &Path,
-    bundle: &Path,
-    out: &Path,
-    threads: usize,
-    confine: bool,
-) -> Result<ReplayRun, BenchError> {
-    let mut cmd = if confine {
-        let mut c = Command::new("taskset");
-        c.arg("-c").arg(format!("0-{}", threads - 1)).arg(irfront);
-        c
-    } else {
-        Command::new(irfront)
+/// The `irfront replay bundle --output out` command, under `taskset -c cpus` when
+/// `cpus` is given, asking for the peak RSS and the CPU-by-thread lines; stdin closed,
+/// stdout and stderr piped (so [`Command::output`] and [`Command::spawn`] behave alike).
+pub fn replay_command(irfront: &Path, bundle: &Path, out: &Path, cpus: Option<&str>) -> Command {
+    let mut cmd = match cpus {
+        Some(list) => {
+            let mut c = Command::new("taskset");
+            c.arg("-c").arg(list).arg(irfront);
+            c
+        }
+        None => Command::new(irfront),
     };
     cmd.arg("replay")
         .arg(bundle)
         .arg("--output")
         .arg(out)
         .env(RSS_ENV, "1")
-        .env(THREADS_ENV, "1");
-    let t = Instant::now();
-    let o = cmd
-        .output()
-        .map_err(io(format!("running {} replay", irfront.display())))?;
-    let ms = t.elapsed().as_secs_f64() * 1e3;
+        .env(THREADS_ENV, "1")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    cmd
+}
+
+/// A finished replay's output and wall time (ms) as a [`ReplayRun`], or
+/// [`BenchError::Replay`] if it failed.
+fn finish_replay(
+    irfront: &Path,
+    bundle: &Path,
+    o: &Output,
+    wall_ms: f64,
+) -> Result<ReplayRun, BenchError> {
     let stderr = String::from_utf8_lossy(&o.stderr);
     if !o.status.success() {
         return Err(BenchError::Replay(format!(
@@ -303,10 +319,210 @@ pub fn replay_once(
         )));
     }
     Ok(ReplayRun {
-        wall_ms: ms,
+        wall_ms,
         peak_rss_kib: parse_peak_rss_kib(&stderr),
         cpu: parse_cpu_split(&stderr),
     })
+}
+
+/// Runs `irfront replay bundle` once (into `out`), confined to the first `threads`
+/// CPUs when `confine`.
+pub fn replay_once(
+    irfront: &Path,
+    bundle: &Path,
+    out: &Path,
+    threads: usize,
+    confine: bool,
+) -> Result<ReplayRun, BenchError> {
+    let cpus = confine.then(|| format!("0-{}", threads - 1));
+    let mut cmd = replay_command(irfront, bundle, out, cpus.as_deref());
+    let t = Instant::now();
+    let o = cmd
+        .output()
+        .map_err(io(format!("running {} replay", irfront.display())))?;
+    finish_replay(irfront, bundle, &o, t.elapsed().as_secs_f64() * 1e3)
+}
+
+/// The CPUs (`taskset -c`) of the two concurrent 1-CPU copies of the ceiling run.
+pub const PAIR_CPUS: [&str; 2] = ["0", "1"];
+
+/// Two 1-CPU replays of one run length run at once, one per CPU of [`PAIR_CPUS`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PairRun {
+    /// Frames each copy replayed.
+    pub frames: usize,
+    /// Wall time of the pair, ms: from spawning both to the later one's exit.
+    pub wall_ms: f64,
+    /// Each copy's own wall time (from the same start to its exit), ms, in the order
+    /// of [`PAIR_CPUS`].
+    pub each_ms: [f64; 2],
+}
+
+impl PairRun {
+    /// The pair as one run of `frames` frames taking the later copy's time.
+    pub fn run_length(&self) -> RunLength {
+        RunLength {
+            frames: self.frames,
+            wall_ms: self.wall_ms,
+        }
+    }
+
+    /// Copy `i` (index into [`PAIR_CPUS`]) as a run of its own.
+    pub fn copy(&self, i: usize) -> RunLength {
+        RunLength {
+            frames: self.frames,
+            wall_ms: self.each_ms.get(i).copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// Runs two 1-CPU replays of `bundle` at once (`taskset -c 0` into `outs[0]`,
+/// `taskset -c 1` into `outs[1]`): both are spawned before either is waited on, and
+/// each is waited on by its own thread so that its exit time is its own.
+pub fn replay_pair(
+    irfront: &Path,
+    bundle: &Path,
+    frames: usize,
+    outs: [&Path; 2],
+) -> Result<PairRun, BenchError> {
+    let spawn = |i: usize| {
+        replay_command(irfront, bundle, outs[i], Some(PAIR_CPUS[i]))
+            .spawn()
+            .map_err(io(format!(
+                "running {} replay on CPU {}",
+                irfront.display(),
+                PAIR_CPUS[i]
+            )))
+    };
+    let t = Instant::now();
+    let first = spawn(0)?;
+    let second = match spawn(1) {
+        Ok(c) => c,
+        Err(e) => {
+            reap(first);
+            return Err(e);
+        }
+    };
+    let waited = std::thread::scope(|s| {
+        let handles = [first, second].map(|c| {
+            s.spawn(move || {
+                let o = c.wait_with_output();
+                (o, t.elapsed().as_secs_f64() * 1e3)
+            })
+        });
+        handles.map(|h| h.join())
+    });
+    let mut each_ms = [f64::NAN; 2];
+    for (i, w) in waited.into_iter().enumerate() {
+        let (o, ms) = w.map_err(|_| {
+            BenchError::Replay(format!(
+                "the thread waiting on CPU {} panicked",
+                PAIR_CPUS[i]
+            ))
+        })?;
+        let o = o.map_err(io(format!(
+            "waiting on {} replay on CPU {}",
+            irfront.display(),
+            PAIR_CPUS[i]
+        )))?;
+        each_ms[i] = finish_replay(irfront, bundle, &o, ms)?.wall_ms;
+    }
+    Ok(PairRun {
+        frames,
+        wall_ms: each_ms[0].max(each_ms[1]),
+        each_ms,
+    })
+}
+
+/// Stops and waits on a child whose partner could not be started.
+fn reap(mut child: Child) {
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// `2 × single / concurrent`: the throughput of two independent 1-CPU copies on two
+/// CPUs relative to one copy alone, from the 1-CPU replay's cost per frame and each
+/// copy's cost per frame while the other runs (ms). `None` unless both are finite and
+/// positive.
+pub fn ceiling_ratio(single_ms: f64, concurrent_ms: f64) -> Option<f64> {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    (ok(single_ms) && ok(concurrent_ms)).then(|| 2.0 * single_ms / concurrent_ms)
+}
+
+/// The machine's own two-CPU ceiling on this workload: two 1-CPU replays at once (one
+/// per CPU) against one alone. No threading of one replay can scale past it here, so
+/// the replay's scaling over it is the threading's own efficiency, whatever the
+/// second (v)CPU is worth.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ceiling {
+    /// The short run length's fastest pair.
+    pub short: PairRun,
+    /// The long run length's fastest pair.
+    pub long: PairRun,
+    /// Cost per frame of each copy while the other runs, ms, by difference of the
+    /// pairs' wall times (the later copy's).
+    pub per_frame_ms: Option<f64>,
+    /// Each copy's own cost per frame by difference, ms, in the order of [`PAIR_CPUS`].
+    pub each_per_frame_ms: [Option<f64>; 2],
+    /// The 1-CPU replay's cost per frame (its row), ms.
+    pub single_per_frame_ms: Option<f64>,
+    /// [`ceiling_ratio`] of `single_per_frame_ms` and `per_frame_ms`: the most any
+    /// threading of one replay could scale from 1 to 2 CPUs on this machine.
+    pub ratio: Option<f64>,
+    /// The replay's own scaling 1T→2T (1-CPU / 2-CPU cost per frame).
+    pub replay_scaling: Option<f64>,
+    /// `replay_scaling / ratio`: the threading's own efficiency.
+    pub efficiency: Option<f64>,
+}
+
+impl Ceiling {
+    /// The ceiling from the fastest pairs of the two run lengths and the replay's 1-
+    /// and 2-CPU costs per frame (ms).
+    pub fn new(short: PairRun, long: PairRun, single_ms: Option<f64>, two_ms: Option<f64>) -> Self {
+        let per_frame = per_frame_ms(short.run_length(), long.run_length());
+        let ratio = single_ms
+            .zip(per_frame)
+            .and_then(|(a, c)| ceiling_ratio(a, c));
+        let replay_scaling = single_ms
+            .zip(two_ms)
+            .and_then(|(a, b)| (b.is_finite() && b > 0.0).then(|| a / b));
+        let efficiency = replay_scaling
+            .zip(ratio)
+            .and_then(|(s, c)| (c > 0.0).then(|| s / c));
+        Self {
+            short,
+            long,
+            per_frame_ms: per_frame,
+            each_per_frame_ms: [0, 1].map(|i| per_frame_ms(short.copy(i), long.copy(i))),
+            single_per_frame_ms: single_ms,
+            ratio,
+            replay_scaling,
+            efficiency,
+        }
+    }
+}
+
+/// Why the ceiling cannot be measured on a machine with `cores` CPUs, `taskset`
+/// present or not, at thread counts `threads`; `None` when it can.
+pub fn ceiling_skip_reason(cores: usize, taskset: bool, threads: &[usize]) -> Option<String> {
+    if cores < 2 {
+        Some(format!(
+            "{cores} CPU: no second CPU to run a second copy on"
+        ))
+    } else if !taskset {
+        Some("taskset missing: the two copies cannot be put on CPU 0 and CPU 1".into())
+    } else if !(threads.contains(&1) && threads.contains(&2)) {
+        Some(format!("thread counts {threads:?} do not include 1 and 2"))
+    } else {
+        None
+    }
+}
+
+fn faster_pair(a: Option<PairRun>, b: PairRun) -> Option<PairRun> {
+    match a {
+        Some(a) if a.wall_ms <= b.wall_ms => Some(a),
+        _ => Some(b),
+    }
 }
 
 /// A temporary directory removed on drop.
@@ -346,6 +562,10 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let confined = taskset_available();
     let out = tmp.0.join("run.mcap");
+    let ceiling_skipped = ceiling_skip_reason(cores, confined, &cfg.threads);
+    let pair_outs = [tmp.0.join("pair-0.mcap"), tmp.0.join("pair-1.mcap")];
+    let pair_outs = [pair_outs[0].as_path(), pair_outs[1].as_path()];
+    let mut best_pair: [Option<PairRun>; 2] = [None, None];
     // The thread counts take turns within each repeat, so a change of the machine's
     // load over the bench falls on every count alike; the fastest run of each length
     // is kept.
@@ -366,6 +586,12 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
             b.0 = faster(b.0, s);
             b.1 = faster(b.1, l);
             b.2 = b.2.max(l.peak_rss_kib);
+        }
+        // The ceiling's pairs take their turn in the same repeat.
+        if ceiling_skipped.is_none() {
+            for (slot, (bundle, n)) in best_pair.iter_mut().zip([(&short_b, rs), (&long_b, rl)]) {
+                *slot = faster_pair(*slot, replay_pair(&cfg.irfront, bundle, n, pair_outs)?);
+            }
         }
     }
     let mut replay = Vec::new();
@@ -392,6 +618,16 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
             cpu_per_frame_ms: cpu,
         });
     }
+    let row = |t: usize| {
+        replay
+            .iter()
+            .find(|r| r.threads == t)
+            .and_then(|r| r.per_frame_ms)
+    };
+    let ceiling = match best_pair {
+        [Some(short), Some(long)] => Some(Ceiling::new(short, long, row(1), row(2))),
+        _ => None,
+    };
     let (mut opencv, mut opencv_version, mut opencv_quality, mut opencv_error) =
         (Vec::new(), None, None, None);
     if cfg.opencv {
@@ -417,6 +653,8 @@ pub fn run_e2e(cfg: &E2eConfig) -> Result<E2eReport, BenchError> {
         opencv_error,
         confined,
         repeats: cfg.repeats.max(1),
+        ceiling,
+        ceiling_skipped,
     })
 }
 
@@ -591,10 +829,46 @@ pub fn format_e2e(r: &E2eReport) -> String {
         }
         let _ = writeln!(s);
     }
+    if let Some(line) = format_ceiling(r) {
+        let _ = writeln!(s, "{line}");
+    }
     if let Some(q) = &r.opencv_quality {
         let _ = writeln!(s, "OpenCV chain quality: {q}");
     }
     s
+}
+
+/// The ceiling line of [`format_e2e`]: what two 1-CPU copies at once cost per frame,
+/// the ratio it gives, and the replay's scaling as a share of it; or why it was not
+/// measured. `None` when neither is known (a report from before the ceiling).
+pub fn format_ceiling(r: &E2eReport) -> Option<String> {
+    let Some(c) = &r.ceiling else {
+        return r
+            .ceiling_skipped
+            .as_ref()
+            .map(|why| format!("ceiling: not measured ({why})"));
+    };
+    let f = |x: Option<f64>| x.map_or("—".into(), |v| format!("{v:.1}"));
+    let mut line = format!(
+        "ceiling: two 1-CPU replays at once (taskset -c {} | -c {}): {} ms/frame each ({}f {:.0} / {}f {:.0} ms; copies {} | {})",
+        PAIR_CPUS[0],
+        PAIR_CPUS[1],
+        f(c.per_frame_ms),
+        c.short.frames,
+        c.short.wall_ms,
+        c.long.frames,
+        c.long.wall_ms,
+        f(c.each_per_frame_ms[0]),
+        f(c.each_per_frame_ms[1]),
+    );
+    match c.ratio {
+        Some(x) => line += &format!(" → this machine gives {x:.2}× for two CPUs on this workload"),
+        None => line += " → no ratio (no 1-CPU cost per frame or no difference)",
+    }
+    if let (Some(sc), Some(e)) = (c.replay_scaling, c.efficiency) {
+        line += &format!("; the replay's {sc:.2}× is {:.0} % of it", e * 100.0);
+    }
+    Some(line)
 }
 
 #[cfg(test)]
@@ -630,5 +904,127 @@ mod tests {
         assert_eq!(runs[1].per_frame_ms, Some(200.0));
         assert_eq!(q["posed"], 1.0);
         assert!(parse_chain("Traceback", (4, 16)).is_err());
+    }
+
+    fn row(threads: usize, short_ms: f64, long_ms: f64) -> SideRuns {
+        let short = RunLength {
+            frames: 24,
+            wall_ms: short_ms,
+        };
+        let long = RunLength {
+            frames: 96,
+            wall_ms: long_ms,
+        };
+        SideRuns {
+            threads,
+            short,
+            long,
+            per_frame_ms: per_frame_ms(short, long),
+            peak_rss_kib: None,
+            cpu_per_frame_ms: None,
+        }
+    }
+
+    fn pair(frames: usize, a: f64, b: f64) -> PairRun {
+        PairRun {
+            frames,
+            wall_ms: a.max(b),
+            each_ms: [a, b],
+        }
+    }
+
+    /// 1 CPU: 40 ms/frame; 2 CPUs: 28 (1.43×); two copies at once: 41 each (the later
+    /// copy; the other 40.5), so two CPUs give 2 × 40 / 41 = 1.95× and the replay's
+    /// scaling is 73 % of it.
+    fn measured() -> (Vec<SideRuns>, Ceiling) {
+        let rows = vec![
+            row(1, 1000.0, 1000.0 + 72.0 * 40.0),
+            row(2, 800.0, 800.0 + 72.0 * 28.0),
+        ];
+        let c = Ceiling::new(
+            pair(24, 1040.0, 1050.0),
+            pair(96, 1040.0 + 72.0 * 40.5, 1050.0 + 72.0 * 41.0),
+            rows[0].per_frame_ms,
+            rows[1].per_frame_ms,
+        );
+        (rows, c)
+    }
+
+    fn report(replay: Vec<SideRuns>, ceiling: Option<Ceiling>, skipped: Option<&str>) -> E2eReport {
+        E2eReport {
+            machine: Machine {
+                cpu_model: "Test CPU".into(),
+                simd: "AVX2",
+                cores: 2,
+            },
+            loadavg: ["0.00".into(), "0.00".into()],
+            sensor_px: 1024,
+            jitter: JITTER,
+            render_ms: 0.0,
+            replay,
+            opencv: Vec::new(),
+            opencv_version: None,
+            opencv_quality: None,
+            opencv_error: None,
+            confined: true,
+            repeats: 2,
+            ceiling,
+            ceiling_skipped: skipped.map(Into::into),
+        }
+    }
+
+    #[test]
+    fn ceiling_arithmetic() {
+        let close = |a: Option<f64>, b: f64| a.is_some_and(|a| (a - b).abs() < 1e-9);
+        let (_, c) = measured();
+        assert!(close(c.per_frame_ms, 41.0), "{c:?}");
+        assert!(close(c.each_per_frame_ms[0], 40.5), "{c:?}");
+        assert!(close(c.each_per_frame_ms[1], 41.0), "{c:?}");
+        assert!(close(c.single_per_frame_ms, 40.0), "{c:?}");
+        assert!(close(c.ratio, 80.0 / 41.0), "{c:?}");
+        assert!(close(c.replay_scaling, 40.0 / 28.0), "{c:?}");
+        assert!(close(c.efficiency, (40.0 / 28.0) / (80.0 / 41.0)), "{c:?}");
+        // A perfectly shared machine: the copies cost what one alone does → 2×.
+        assert_eq!(ceiling_ratio(40.0, 40.0), Some(2.0));
+        assert_eq!(ceiling_ratio(40.0, 0.0), None);
+        assert_eq!(ceiling_ratio(f64::NAN, 40.0), None);
+        // Without the 1-CPU row there is neither ratio nor efficiency.
+        let c = Ceiling::new(c.short, c.long, None, Some(28.0));
+        assert!(close(c.per_frame_ms, 41.0));
+        assert_eq!(
+            (c.ratio, c.replay_scaling, c.efficiency),
+            (None, None, None)
+        );
+        assert_eq!(ceiling_skip_reason(2, true, &[1, 2]), None);
+        assert!(ceiling_skip_reason(1, true, &[1, 2]).is_some_and(|w| w.starts_with("1 CPU")));
+        assert!(ceiling_skip_reason(2, false, &[1, 2]).is_some_and(|w| w.contains("taskset")));
+        assert!(ceiling_skip_reason(4, true, &[1, 4]).is_some_and(|w| w.contains("[1, 4]")));
+    }
+
+    #[test]
+    fn formats_the_ceiling_under_the_scaling_line() {
+        let (rows, c) = measured();
+        let text = format_e2e(&report(rows.clone(), Some(c), None));
+        let lines: Vec<&str> = text.lines().collect();
+        let at = lines
+            .iter()
+            .position(|l| l.starts_with("scaling 1T→2T: replay 1.43×"))
+            .unwrap();
+        assert_eq!(
+            lines[at + 1],
+            "ceiling: two 1-CPU replays at once (taskset -c 0 | -c 1): 41.0 ms/frame each \
+             (24f 1050 / 96f 4002 ms; copies 40.5 | 41.0) → this machine gives 1.95× for two \
+             CPUs on this workload; the replay's 1.43× is 73 % of it"
+        );
+        let json = serde_json::to_value(report(rows.clone(), Some(c), None)).unwrap();
+        assert_eq!(json["ceiling"]["short"]["each_ms"][1], 1050.0);
+        assert!(json["ceiling_skipped"].is_null());
+
+        let why = ceiling_skip_reason(2, false, &[1, 2]).unwrap();
+        let text = format_e2e(&report(rows, None, Some(&why)));
+        let lines: Vec<&str> = text.lines().collect();
+        let at = lines.iter().position(|l| l.starts_with("scaling")).unwrap();
+        assert_eq!(lines[at + 1], format!("ceiling: not measured ({why})"));
+        assert_eq!(lines.iter().filter(|l| l.starts_with("ceiling")).count(), 1);
     }
 }
