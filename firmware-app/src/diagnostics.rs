@@ -67,6 +67,9 @@ pub struct Stats {
     pub bursts_requested: AtomicU64,
     /// Ground requests for bursts no longer (or never) kept in the telemetry history.
     pub bursts_request_unknown: AtomicU64,
+    /// Frames registered alongside the front detection of the frame before (the
+    /// processor was behind and had a second CPU: `RunOptions::overlap`).
+    pub frames_overlapped: AtomicU64,
     /// Sum of per-stage time over processed frames, µs: radiometry, fiducials, pose,
     /// resample, front.
     pub stage_us: [AtomicU64; 5],
@@ -155,6 +158,7 @@ impl Stats {
             bursts_unsent: g(&self.bursts_unsent),
             bursts_requested: g(&self.bursts_requested),
             bursts_request_unknown: g(&self.bursts_request_unknown),
+            frames_overlapped: g(&self.frames_overlapped),
             mean_stage_ms: StageMs {
                 radiometry: mean(0),
                 fiducials: mean(1),
@@ -244,6 +248,8 @@ pub struct Diagnostics {
     pub bursts_requested: u64,
     /// See [`Stats::bursts_request_unknown`].
     pub bursts_request_unknown: u64,
+    /// See [`Stats::frames_overlapped`].
+    pub frames_overlapped: u64,
     /// Mean time per stage over processed frames.
     pub mean_stage_ms: StageMs,
     /// Hottest thermal zone, °C, if `/sys/class/thermal` is readable.

@@ -6,10 +6,22 @@ use std::sync::atomic::Ordering;
 
 use irfront_core::CoreError;
 use irfront_core::Image;
-use irfront_core::pipeline::{FrameMeta, Pipeline};
+use irfront_core::pipeline::{FrameMeta, FrameOutput, Pipeline, StageTimings};
 
 use crate::diagnostics::Stats;
 use crate::records::{BurstRecord, FrameRecord};
+
+/// How a frame handed to [`Processor::push`] ended, one call later (or at
+/// [`Processor::flush`]).
+#[derive(Debug)]
+pub enum Finished {
+    /// No frame was held.
+    Nothing,
+    /// The held frame's record is filled.
+    Filled,
+    /// The held frame's detection half failed (counted in `pipeline_errors`).
+    Failed(FrameMeta, CoreError),
+}
 
 /// The pipeline plus the burst bookkeeping of the runtime.
 #[derive(Debug)]
@@ -58,16 +70,8 @@ impl Processor {
         self.current_burst = Some(meta.burst);
         match self.pipeline.process_frame(raw, meta) {
             Ok(out) => {
-                rec.fill(&out);
-                Stats::inc(&self.stats.processed);
-                if out.pose.is_ok() {
-                    Stats::inc(&self.stats.with_pose);
-                }
-                self.stats.add_timings(&out.timings);
-                self.stats
-                    .set_fiducial_counts(&self.pipeline.fiducial_counts());
-                self.stats
-                    .set_front_coarse_failures(self.pipeline.front_coarse_failures());
+                let done = fill(&out, rec);
+                self.account(done);
                 Ok(())
             }
             Err(e) => {
@@ -75,6 +79,68 @@ impl Processor {
                 Err(e)
             }
         }
+    }
+
+    /// Registers one frame alongside the detection half of the frame pushed before
+    /// ([`Pipeline::push_frame`]); that frame's record goes into `rec`. Returns how
+    /// the frame before ended, and whether this one was registered (an error: it is
+    /// skipped, counted).
+    pub fn push(
+        &mut self,
+        raw: &Image<u16>,
+        meta: FrameMeta,
+        rec: &mut FrameRecord,
+    ) -> (Finished, Result<(), CoreError>) {
+        self.current_burst = Some(meta.burst);
+        let pushed = self.pipeline.push_frame(raw, meta);
+        let (previous, registered) = (finish(pushed.previous, rec), pushed.registered);
+        if previous.is_some() {
+            Stats::inc(&self.stats.frames_overlapped);
+        }
+        let previous = self.settle(previous);
+        if registered.is_err() {
+            Stats::inc(&self.stats.pipeline_errors);
+        }
+        (previous, registered)
+    }
+
+    /// Finishes the frame [`Self::push`] holds, if any, into `rec`.
+    pub fn flush(&mut self, rec: &mut FrameRecord) -> Finished {
+        let done = finish(self.pipeline.flush(), rec);
+        self.settle(done)
+    }
+
+    /// Whether a pushed frame waits for [`Self::flush`] or the next [`Self::push`].
+    pub fn holds_frame(&self) -> bool {
+        self.pipeline.holds_frame()
+    }
+
+    /// Counts a finished frame.
+    fn settle(&self, f: Option<Result<Done, (FrameMeta, CoreError)>>) -> Finished {
+        match f {
+            None => Finished::Nothing,
+            Some(Ok(done)) => {
+                self.account(done);
+                Finished::Filled
+            }
+            Some(Err((meta, e))) => {
+                Stats::inc(&self.stats.pipeline_errors);
+                Finished::Failed(meta, e)
+            }
+        }
+    }
+
+    /// The counters of one processed frame.
+    fn account(&self, done: Done) {
+        Stats::inc(&self.stats.processed);
+        if done.posed {
+            Stats::inc(&self.stats.with_pose);
+        }
+        self.stats.add_timings(&done.timings);
+        self.stats
+            .set_fiducial_counts(&self.pipeline.fiducial_counts());
+        self.stats
+            .set_front_coarse_failures(self.pipeline.front_coarse_failures());
     }
 
     /// Closes the open burst into `rec`; false if it had no frames. Products that fell
@@ -111,4 +177,28 @@ impl Processor {
     pub fn take_fault_log(&mut self) -> Option<String> {
         self.fault_log.take()
     }
+}
+
+/// What the counters need of a frame once its output has been copied.
+#[derive(Debug, Clone, Copy)]
+struct Done {
+    posed: bool,
+    timings: StageTimings,
+}
+
+/// Copies `out` into `rec`.
+fn fill(out: &FrameOutput<'_>, rec: &mut FrameRecord) -> Done {
+    rec.fill(out);
+    Done {
+        posed: out.pose.is_ok(),
+        timings: out.timings,
+    }
+}
+
+/// [`fill`] on a finished frame, if any.
+fn finish(
+    f: Option<Result<FrameOutput<'_>, (FrameMeta, CoreError)>>,
+    rec: &mut FrameRecord,
+) -> Option<Result<Done, (FrameMeta, CoreError)>> {
+    f.map(|r| r.map(|out| fill(&out, rec)))
 }

@@ -30,7 +30,7 @@ use irfront_core::pipeline::{FrameMeta, Pipeline};
 use crate::RuntimeError;
 use crate::burst::{BurstMode, CaptureControl, Delimiter};
 use crate::diagnostics::{Diagnostics, Stats, cpu_temperature_c};
-use crate::processor::Processor;
+use crate::processor::{Finished, Processor};
 use crate::records::{BurstRecord, FrameRecord};
 use crate::sink::{FaultReporter, LogLevel, RecordSink};
 use crate::source::{FrameSource, SourceError};
@@ -88,6 +88,10 @@ pub struct RunOptions {
     /// The run's counters. Share them with the telemetry thread (its link and MAVLink
     /// counters then appear in the diagnostics); a fresh set by default.
     pub stats: Arc<Stats>,
+    /// Overlap a frame's registration with the frame before's front detection when
+    /// the processor is behind and the process has more than one CPU
+    /// ([`Pipeline::push_frame`]); the records are the same either way. On by default.
+    pub overlap: bool,
 }
 
 impl Default for RunOptions {
@@ -102,6 +106,7 @@ impl Default for RunOptions {
             report_to_stderr: true,
             tick: Duration::from_secs(1),
             stats: Arc::new(Stats::default()),
+            overlap: true,
         }
     }
 }
@@ -197,6 +202,8 @@ pub fn run(
         // the loops run inline, without a context switch per split).
         let cpus = std::thread::available_parallelism().map_or(2, |n| n.get());
         let workers = threads::pool_workers_override(cpus).unwrap_or(pool_workers(cpus));
+        // Overlapping two frames' halves pays only with a second CPU.
+        let overlap = opts.overlap && cpus > 1;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(workers)
             .thread_name(|i| format!("irfront-w{i}"))
@@ -233,6 +240,7 @@ pub fn run(
                             burst_free_rx,
                             proc_out,
                             report,
+                            overlap,
                         );
                         *pc = threads::current_thread_cpu();
                     });
@@ -581,6 +589,12 @@ fn acquisition(
     result
 }
 
+/// The processing thread. With `overlap`, a frame's registration half runs alongside
+/// the detection half of the frame before whenever the next frame is already waiting
+/// (the processor is behind: two cores then share one frame's serial parts with the
+/// other's); when nothing waits, the frame is finished at once (no added latency).
+/// Every frame's record is the same either way.
+#[allow(clippy::too_many_arguments)]
 fn processing(
     processor: &mut Processor,
     full_rx: Receiver<AcqMsg>,
@@ -589,15 +603,24 @@ fn processing(
     burst_free_rx: Receiver<BurstRecord>,
     out_tx: SyncSender<WriterMsg>,
     report: bool,
+    overlap: bool,
 ) {
     let stats = processor.stats().clone();
     let stats = &*stats;
-    let log_tx = out_tx.clone();
-    let mut spare_rec: Option<FrameRecord> = None;
+    let mut frames = FrameOut {
+        out_tx: &out_tx,
+        rec_free_rx: &rec_free_rx,
+        spare: None,
+        stats,
+        report,
+    };
     let mut spare_burst: Option<BurstRecord> = None;
-    // Closes the open burst; an unused record stays in `spare_burst` so the pool never
-    // shrinks. False when the writer has gone.
-    let mut close = |p: &mut Processor| -> bool {
+    // Finishes a held frame, then closes the open burst; an unused record stays in
+    // `spare_burst` so the pool never shrinks. False when the writer has gone.
+    let mut close = |p: &mut Processor, frames: &mut FrameOut<'_>| -> bool {
+        if !frames.flush(p) {
+            return false;
+        }
         let mut b = match spare_burst.take() {
             Some(b) => b,
             None => match recv_poll(&burst_free_rx) {
@@ -620,50 +643,141 @@ fn processing(
             true
         }
     };
-    while let Ok(msg) = recv_poll(&full_rx) {
+    // A message taken to see whether the next frame waits, handled next.
+    let mut next: Option<AcqMsg> = None;
+    loop {
+        let msg = match next.take() {
+            Some(m) => m,
+            None => match recv_poll(&full_rx) {
+                Ok(m) => m,
+                Err(_) => break,
+            },
+        };
         match msg {
             AcqMsg::Frame(slot) => {
-                if processor.starts_new_burst(&slot.meta) && !close(processor) {
+                if processor.starts_new_burst(&slot.meta) && !close(processor, &mut frames) {
                     break;
                 }
-                let mut rec = match spare_rec.take() {
-                    Some(r) => r,
-                    None => match recv_poll(&rec_free_rx) {
-                        Ok(r) => r,
-                        Err(_) => break,
-                    },
+                let Some(mut rec) = frames.record() else {
+                    break;
                 };
-                match processor.frame(&slot.image, slot.meta, &mut rec) {
-                    Ok(()) => {
-                        if send_poll(&out_tx, WriterMsg::Frame(rec)).is_err() {
-                            break;
+                let ok = if overlap {
+                    let (previous, registered) = processor.push(&slot.image, slot.meta, &mut rec);
+                    if let Err(e) = registered {
+                        frames.skipped(slot.meta, &e);
+                    }
+                    frames.finished(previous, rec)
+                } else {
+                    match processor.frame(&slot.image, slot.meta, &mut rec) {
+                        Ok(()) => frames.send(rec),
+                        Err(e) => {
+                            frames.skipped(slot.meta, &e);
+                            frames.spare = Some(rec);
+                            true
                         }
                     }
-                    Err(e) => {
-                        let text = format!("frame {}: pipeline: {e}; skipped", slot.meta.index);
-                        if report {
-                            eprintln!("irfront: {text}");
-                        }
-                        try_log(&log_tx, stats, text);
-                        spare_rec = Some(rec);
-                    }
-                }
-                // The acquisition thread may have finished already: the slot is then
+                };
+                // The raw frame has been read into the pipeline's planes. The
+                // acquisition thread may have finished already: the slot is then
                 // simply dropped, and the queued messages are still processed.
                 let _ = send_poll(&free_tx, slot);
+                if !ok {
+                    break;
+                }
+                if processor.holds_frame() {
+                    match full_rx.try_recv() {
+                        Ok(AcqMsg::Frame(s)) => next = Some(AcqMsg::Frame(s)),
+                        // Nothing waits, or the burst or run ends: finish it now.
+                        Ok(m) => {
+                            next = Some(m);
+                            if !frames.flush(processor) {
+                                break;
+                            }
+                        }
+                        Err(_) => {
+                            if !frames.flush(processor) {
+                                break;
+                            }
+                        }
+                    }
+                }
             }
             AcqMsg::EndBurst => {
-                if !close(processor) {
+                if !close(processor, &mut frames) {
                     break;
                 }
             }
             AcqMsg::End => {
-                close(processor);
+                close(processor, &mut frames);
                 break;
             }
         }
     }
-    let _ = send_poll(&log_tx, WriterMsg::End);
+    let _ = send_poll(&out_tx, WriterMsg::End);
+}
+
+/// The processing thread's frame records: taken from the pool, sent to the writer,
+/// one kept back when a frame produced none.
+struct FrameOut<'a> {
+    out_tx: &'a SyncSender<WriterMsg>,
+    rec_free_rx: &'a Receiver<FrameRecord>,
+    spare: Option<FrameRecord>,
+    stats: &'a Stats,
+    report: bool,
+}
+
+impl FrameOut<'_> {
+    /// A free record (the spare, or the next back from the writer); `None` when the
+    /// writer has gone.
+    fn record(&mut self) -> Option<FrameRecord> {
+        match self.spare.take() {
+            Some(r) => Some(r),
+            None => recv_poll(self.rec_free_rx).ok(),
+        }
+    }
+
+    /// Sends a filled record; false when the writer has gone.
+    fn send(&mut self, rec: FrameRecord) -> bool {
+        send_poll(self.out_tx, WriterMsg::Frame(rec)).is_ok()
+    }
+
+    /// Says that a frame was skipped.
+    fn skipped(&mut self, meta: FrameMeta, e: &irfront_core::CoreError) {
+        let text = format!("frame {}: pipeline: {e}; skipped", meta.index);
+        if self.report {
+            eprintln!("irfront: {text}");
+        }
+        try_log(self.out_tx, self.stats, text);
+    }
+
+    /// Sends `rec` if the frame it was handed for finished into it, else keeps it;
+    /// false when the writer has gone.
+    fn finished(&mut self, f: Finished, rec: FrameRecord) -> bool {
+        match f {
+            Finished::Filled => self.send(rec),
+            Finished::Nothing => {
+                self.spare = Some(rec);
+                true
+            }
+            Finished::Failed(meta, e) => {
+                self.skipped(meta, &e);
+                self.spare = Some(rec);
+                true
+            }
+        }
+    }
+
+    /// Finishes the processor's held frame, if any; false when the writer has gone.
+    fn flush(&mut self, p: &mut Processor) -> bool {
+        if !p.holds_frame() {
+            return true;
+        }
+        let Some(mut rec) = self.record() else {
+            return false;
+        };
+        let f = p.flush(&mut rec);
+        self.finished(f, rec)
+    }
 }
 
 #[cfg(test)]

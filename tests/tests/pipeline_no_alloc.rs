@@ -1,7 +1,9 @@
 //! Fixed memory: after a warm-up burst, the whole pipeline — radiometry, fiducials,
 //! pose, grid map, Lanczos, front, statistics, burst average and human image — runs
 //! frames and closes bursts without a single heap allocation (counting allocator); also
-//! with the optional super-resolved average on (`[processing] superres_factor = 2`).
+//! with the optional super-resolved average on (`[processing] superres_factor = 2`), and
+//! overlapped (`Pipeline::push_frame`: a frame's registration alongside the detection of
+//! the frame before, a `rayon::join` per frame).
 //!
 //! The frames are rendered by the simulator before counting starts; the pipeline runs
 //! inside a dedicated rayon pool, as the runtime's processing thread does (a thread
@@ -20,11 +22,12 @@ static A: CountingAllocator = CountingAllocator::new();
 /// every thread of the process, and libtest would run two tests side by side.
 #[test]
 fn steady_state_pipeline_does_not_allocate() {
-    steady_state(0);
-    steady_state(2);
+    steady_state(0, false);
+    steady_state(2, false);
+    steady_state(0, true);
 }
 
-fn steady_state(superres_factor: usize) {
+fn steady_state(superres_factor: usize, overlap: bool) {
     let opts = SimOptions {
         seed: 5,
         bursts: 2,
@@ -51,11 +54,22 @@ fn steady_state(superres_factor: usize) {
         let mut run_burst = |b: i64| {
             let mut posed = 0;
             for (raw, meta) in frames.iter().filter(|(_, m)| m.burst == b) {
+                if overlap {
+                    let p = pipe.push_frame(raw, *meta);
+                    p.registered.unwrap();
+                    if let Some(out) = p.previous {
+                        posed += usize::from(out.unwrap().pose.is_ok());
+                    }
+                    continue;
+                }
                 let out = pipe.process_frame(raw, *meta).unwrap();
                 if out.pose.is_err() {
                     eprintln!("no pose: {:?} candidates {}", out.pose, out.n_candidates);
                 }
                 posed += usize::from(out.pose.is_ok());
+            }
+            if let Some(out) = pipe.flush() {
+                posed += usize::from(out.unwrap().pose.is_ok());
             }
             let p = pipe.finish_burst().unwrap();
             assert!(p.summary.dominant_xc.is_finite());

@@ -117,22 +117,9 @@ impl GridMap {
     /// distortion. Cells behind the camera or outside the sensor (pixel centres at
     /// integers, the sensor spanning [−½, w − ½]) are marked invalid. Does not allocate.
     pub fn build(&mut self, camera: &CameraModel, pose: &Pose, surface: &Surface) {
-        let grid = self.grid;
-        let r = pose.rotation();
-        let job = RowsJob {
-            grid,
-            proj: RowProjector::new(camera),
-            surface,
-            plane: surface.is_plane(),
-            // Camera-frame step per column: pitch·R[:,0] (x is affine in j).
-            step: r.column(0) * grid.pitch,
-            rx: r.column(0).into_owned(),
-            ry: r.column(1).into_owned(),
-            rz: r.column(2).into_owned(),
-            t: pose.t,
-        };
+        let job = RowsJob::new(self.grid, camera, pose, surface);
         let isa = self.isa;
-        let w = grid.width;
+        let w = self.grid.width;
         self.valid = self
             .pos
             .par_chunks_mut(w * ROWS_PER_TASK)
@@ -157,18 +144,8 @@ impl GridMap {
             return self.build(camera, pose, surface);
         }
         let grid = self.grid;
-        let r = pose.rotation();
-        let job = RowsJob {
-            grid,
-            proj: RowProjector::new(camera),
-            surface,
-            plane: true,
-            step: r.column(0) * grid.pitch,
-            rx: r.column(0).into_owned(),
-            ry: r.column(1).into_owned(),
-            rz: r.column(2).into_owned(),
-            t: pose.t,
-        };
+        let job = RowsJob::new(grid, camera, pose, surface);
+        debug_assert!(job.plane);
         let (w, h) = (grid.width, grid.height);
         let tile = super::lattice::TILE;
         self.valid = self
@@ -237,6 +214,37 @@ impl GridMap {
     }
 }
 
+/// Exact sensor positions of single grid cells under one pose: what
+/// [`GridMap::build`] stores for those cells (same formulas, same bits), without a map.
+/// For the few cells a stage needs after the frame's map has been rebuilt for the next
+/// frame (the burst quality's contrast samples, [`crate::stats::QualityStats`]).
+pub struct CellProjector<'a> {
+    job: RowsJob<'a>,
+}
+
+impl<'a> CellProjector<'a> {
+    /// The projector of `pose` on `grid` and `surface` through `camera`.
+    pub fn new(grid: Grid, camera: &CameraModel, pose: &Pose, surface: &'a Surface) -> Self {
+        Self {
+            job: RowsJob::new(grid, camera, pose, surface),
+        }
+    }
+
+    /// Sensor position of cell (column j, row i), `None` if invalid (behind the camera
+    /// or off the sensor): [`GridMap::at`] after [`GridMap::build`].
+    pub fn at(&self, j: usize, i: usize) -> Option<[f32; 2]> {
+        self.job.cell(j, i).map(|[u, v]| [u as f32, v as f32])
+    }
+}
+
+impl std::fmt::Debug for CellProjector<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CellProjector")
+            .field("grid", &self.job.grid)
+            .finish_non_exhaustive()
+    }
+}
+
 /// What [`GridMap::build`] needs to fill a run of grid rows.
 pub(super) struct RowsJob<'a> {
     grid: Grid,
@@ -250,7 +258,36 @@ pub(super) struct RowsJob<'a> {
     t: Vector3<f64>,
 }
 
-impl RowsJob<'_> {
+impl<'a> RowsJob<'a> {
+    /// The job of `pose` on `grid` and `surface`.
+    fn new(grid: Grid, camera: &CameraModel, pose: &Pose, surface: &'a Surface) -> Self {
+        let r = pose.rotation();
+        Self {
+            grid,
+            proj: RowProjector::new(camera),
+            surface,
+            plane: surface.is_plane(),
+            // Camera-frame step per column: pitch·R[:,0] (x is affine in j).
+            step: r.column(0) * grid.pitch,
+            rx: r.column(0).into_owned(),
+            ry: r.column(1).into_owned(),
+            rz: r.column(2).into_owned(),
+            t: pose.t,
+        }
+    }
+
+    /// The exact position of cell (j, i) on any surface, `None` if invalid: the bits
+    /// [`GridMap::build`] stores, before the f32 rounding.
+    fn cell(&self, j: usize, i: usize) -> Option<[f64; 2]> {
+        if self.plane {
+            return self.plane_cell(j, i);
+        }
+        let z = self.grid.z(i);
+        let origin = self.rz * z + self.t + self.rx * self.grid.x_min;
+        let p = origin + self.step * j as f64 + self.ry * self.surface.y(self.grid.x(j), z);
+        self.proj.point(p)
+    }
+
     /// Fills `rows` (whole grid rows from `first_row`) with the chosen instruction
     /// set's copy of the code; returns the valid count.
     #[allow(unsafe_code)]

@@ -14,7 +14,7 @@ pub mod lattice;
 pub mod map;
 
 pub use lanczos::Lanczos;
-pub use map::GridMap;
+pub use map::{CellProjector, GridMap};
 
 /// The pipeline's bound on |interpolated − exact| map position, sensor pixels
 /// ([`GridMap::build_interpolated`]): 0.01 px moves a Lanczos sample by at most

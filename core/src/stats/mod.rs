@@ -17,7 +17,7 @@ pub mod quality;
 pub use burst::BurstStats;
 pub use frame::{FrameStats, FrameSummary};
 pub use kde::Kde;
-pub use quality::QualityStats;
+pub use quality::{NetdProbe, QualityStats};
 
 /// How far either side of the front the contrast is read, mm: ΔT at `x_tr − d` minus
 /// ΔT at `x_tr + d` (past the transitional ramp and the conduction blur, inside the

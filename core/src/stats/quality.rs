@@ -51,11 +51,72 @@ pub struct QualityStats {
     max_frames: usize,
     contrast: Vec<f32>,
     netd: Vec<f64>,
-    residuals: Vec<f32>,
     decided_sum: f64,
     used: usize,
     reference: Vec<f32>,
     window: Vec<f32>,
+}
+
+/// The frame's NETD from its temperature image and grid map (module docs), with its
+/// sample buffer sized once for the grid. Runs on the frame's own map, in the
+/// registration half of the pipeline; the figure then travels with the frame to
+/// [`QualityStats::add_frame`].
+#[derive(Debug, Clone)]
+pub struct NetdProbe {
+    residuals: Vec<f32>,
+}
+
+impl NetdProbe {
+    /// For maps of `grid`.
+    pub fn new(grid: Grid) -> Self {
+        let samples = grid.width.div_ceil(NETD_STRIDE) * grid.height.div_ceil(NETD_STRIDE);
+        Self {
+            residuals: Vec::with_capacity(samples),
+        }
+    }
+
+    /// Bytes held.
+    pub fn scratch_bytes(&self) -> usize {
+        4 * self.residuals.capacity()
+    }
+
+    /// σ of the pixel noise of `temp` on the model pixels `map` samples, or `None`
+    /// with fewer than 32 samples. Allocation-free.
+    pub fn measure(&mut self, temp: &Image<f32>, map: &GridMap) -> Option<f64> {
+        let g = map.grid();
+        self.residuals.clear();
+        let (w, h) = temp.size();
+        for i in (0..g.height).step_by(NETD_STRIDE) {
+            for p in map.row(i).iter().step_by(NETD_STRIDE) {
+                if !p[0].is_finite() {
+                    continue;
+                }
+                let (u, v) = (p[0].round() as isize, p[1].round() as isize);
+                if u < 1 || v < 1 || u as usize + 1 >= w || v as usize + 1 >= h {
+                    continue;
+                }
+                let (u, v) = (u as usize, v as usize);
+                let c = temp.row(v)[u];
+                let nb = temp.row(v)[u - 1]
+                    + temp.row(v)[u + 1]
+                    + temp.row(v - 1)[u]
+                    + temp.row(v + 1)[u];
+                let r = c - 0.25 * nb;
+                if r.is_finite() && self.residuals.len() < self.residuals.capacity() {
+                    self.residuals.push(r);
+                }
+            }
+        }
+        if self.residuals.len() < 32 {
+            return None;
+        }
+        let m = median_f32(&mut self.residuals) as f32;
+        for r in self.residuals.iter_mut() {
+            *r = (*r - m).abs();
+        }
+        let mad = median_f32(&mut self.residuals);
+        Some(1.4826 * mad / 1.25f64.sqrt())
+    }
 }
 
 /// Bilinear read of `img` at `(u, v)` (pixel centres at integers), NaN outside.
@@ -87,7 +148,6 @@ fn median_f32(v: &mut [f32]) -> f64 {
 impl QualityStats {
     /// For `grid`, a chord of `chord_mm`, and bursts of up to `max_frames` used frames.
     pub fn new(grid: Grid, chord_mm: f64, max_frames: usize) -> Self {
-        let samples = grid.width.div_ceil(NETD_STRIDE) * grid.height.div_ceil(NETD_STRIDE);
         let half = (WEDGE_REFERENCE_MM / grid.pitch).round() as usize;
         Self {
             grid,
@@ -95,7 +155,6 @@ impl QualityStats {
             max_frames,
             contrast: Vec::with_capacity(grid.height * max_frames),
             netd: Vec::with_capacity(max_frames),
-            residuals: Vec::with_capacity(samples),
             decided_sum: 0.0,
             used: 0,
             reference: vec![f32::NAN; grid.height],
@@ -103,12 +162,14 @@ impl QualityStats {
         }
     }
 
+    /// The grid the fronts are on.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
     /// Bytes held.
     pub fn scratch_bytes(&self) -> usize {
-        4 * (self.contrast.capacity()
-            + self.residuals.capacity()
-            + self.reference.capacity()
-            + self.window.capacity())
+        4 * (self.contrast.capacity() + self.reference.capacity() + self.window.capacity())
             + 8 * self.netd.capacity()
     }
 
@@ -120,9 +181,18 @@ impl QualityStats {
         self.used = 0;
     }
 
-    /// Adds one used frame: its temperature image (sensor, °C or K), the grid map of its
-    /// pose and its front. Allocation-free; frames past `max_frames` are ignored.
-    pub fn add_frame(&mut self, temp: &Image<f32>, map: &GridMap, front: &FrontLine) {
+    /// Adds one used frame: its temperature image (sensor, °C or K), the sensor
+    /// position of a grid cell under the frame's pose (`at(column, row)`, `None` off
+    /// the sensor: [`crate::resample::CellProjector::at`]), its front, and its NETD as
+    /// [`NetdProbe::measure`] gave it. Allocation-free; frames past `max_frames` are
+    /// ignored.
+    pub fn add_frame(
+        &mut self,
+        temp: &Image<f32>,
+        at: impl Fn(usize, usize) -> Option<[f32; 2]>,
+        front: &FrontLine,
+        netd: Option<f64>,
+    ) {
         if self.used >= self.max_frames {
             return;
         }
@@ -136,50 +206,20 @@ impl QualityStats {
             if !x.is_finite() {
                 continue;
             }
-            let at = |xm: f64| -> f32 {
+            let sample = |xm: f64| -> f32 {
                 let c = g.col_of(xm).round();
                 if c < 0.0 || c >= g.width as f64 {
                     return f32::NAN;
                 }
-                map.at(c as usize, i)
-                    .map_or(f32::NAN, |p| bilinear(temp, p[0], p[1]))
+                at(c as usize, i).map_or(f32::NAN, |p| bilinear(temp, p[0], p[1]))
             };
-            let d = at(x as f64 - off) - at(x as f64 + off);
+            let d = sample(x as f64 - off) - sample(x as f64 + off);
             if d.is_finite() {
                 self.contrast.push(d);
             }
         }
-        // NETD from the four-neighbour residual on model pixels.
-        self.residuals.clear();
-        let (w, h) = temp.size();
-        for i in (0..g.height).step_by(NETD_STRIDE) {
-            for p in map.row(i).iter().step_by(NETD_STRIDE) {
-                if !p[0].is_finite() {
-                    continue;
-                }
-                let (u, v) = (p[0].round() as isize, p[1].round() as isize);
-                if u < 1 || v < 1 || u as usize + 1 >= w || v as usize + 1 >= h {
-                    continue;
-                }
-                let (u, v) = (u as usize, v as usize);
-                let c = temp.row(v)[u];
-                let nb = temp.row(v)[u - 1]
-                    + temp.row(v)[u + 1]
-                    + temp.row(v - 1)[u]
-                    + temp.row(v + 1)[u];
-                let r = c - 0.25 * nb;
-                if r.is_finite() && self.residuals.len() < self.residuals.capacity() {
-                    self.residuals.push(r);
-                }
-            }
-        }
-        if self.residuals.len() >= 32 {
-            let m = median_f32(&mut self.residuals) as f32;
-            for r in self.residuals.iter_mut() {
-                *r = (*r - m).abs();
-            }
-            let mad = median_f32(&mut self.residuals);
-            self.netd.push(1.4826 * mad / 1.25f64.sqrt());
+        if let Some(n) = netd {
+            self.netd.push(n);
         }
     }
 
@@ -328,9 +368,7 @@ mod tests {
         };
         let mut map = GridMap::for_grid(g);
         map.set_positions_for_test(|j, i| [j as f32 + 20.0, i as f32 + 20.0]);
-        let mut q = QualityStats::new(g, 1000.0, 4);
-        q.add_frame(&t, &map, &FrontLine::new(200));
-        let netd = q.netd[0];
+        let netd = NetdProbe::new(g).measure(&t, &map).expect("enough samples");
         assert!((netd / 0.06 - 1.0).abs() < 0.1, "{netd}");
     }
 }

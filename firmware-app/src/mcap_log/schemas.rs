@@ -90,6 +90,7 @@ pub fn diagnostics_schema() -> String {
         "bursts_unsent",
         "bursts_requested",
         "bursts_request_unknown",
+        "frames_overlapped",
         "burst_faults",
         "front_coarse_failures",
         "log_lines_dropped",

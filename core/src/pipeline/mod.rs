@@ -15,32 +15,40 @@
 //! super-resolved average (each posed frame remapped a second time, onto the refined
 //! grid, by [`SuperResolver`]; sized in `new` like everything else).
 //!
+//! Each frame runs in two halves ([`register`]: radiometry → fiducials → pose → map and
+//! remap; [`detect`]: front → statistics), each frame's temperature and grid image in
+//! one of two pairs of planes. [`Pipeline::process_frame`] runs both halves of a frame
+//! in turn; [`Pipeline::push_frame`] runs the detection half of the frame before
+//! alongside the registration half of this one (`rayon::join`), so with two cores the
+//! serial parts of either half (fiducial tracking, pose, the front's selection) no
+//! longer leave a core idle. Both give the same results bit for bit (tested): the
+//! halves share no mutable state, and each half still sees its frames in order.
+//!
 //! Memory: every buffer is allocated in `new`, except two stages whose filter widths
 //! depend on the sensor-pixel footprint on the grid, known only once a frame has a
 //! pose: the front detector's low-pass (rebuilt once, at the first posed frame, if the
 //! footprint needs a wider one) and the human-image stage (built once, at the first
 //! burst with a pose). After that first burst nothing allocates.
 
-use std::time::{Duration, Instant};
-
-use heapless::Vec as HVec;
+use std::time::Duration;
 
 use crate::CoreError;
-use crate::burst::{BurstAverager, HumanImage, SuperResolver};
+use crate::burst::HumanImage;
 use crate::camera::CameraModel;
 use crate::faults::{BurstFault, BurstFaults};
-use crate::fiducial::{FiducialDetector, MAX_CANDIDATES};
-use crate::front::FrontDetector;
 use crate::grid::Grid;
 use crate::image::Image;
-use crate::pose::PoseSolver;
-use crate::quad::Quad;
-use crate::radiometry::{RadiometricCalibration, Radiometry, RadiometryStats};
+use crate::radiometry::{RadiometricCalibration, RadiometryStats};
 use crate::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
-use crate::resample::{GridMap, Lanczos};
 use crate::rig::{Rig, ValidRig};
-use crate::stats::{BurstStats, FrameStats, FrameSummary, QualityStats};
+use crate::stats::FrameSummary;
 use crate::surface::Surface;
+
+mod detect;
+mod register;
+
+use detect::Detection;
+use register::{Context, Registered, Registration};
 
 /// What the source knows about a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,6 +126,27 @@ pub struct BurstProducts<'a> {
 /// do not enter the statistics.
 pub const MAX_FRAMES_PER_BURST: usize = 256;
 
+/// A frame's two sensor/grid planes.
+#[derive(Debug)]
+struct FramePlanes {
+    /// Temperature, sensor-sized, °C.
+    temp: Image<f32>,
+    /// % variation on the model grid.
+    grid: Image<f32>,
+}
+
+/// What [`Pipeline::push_frame`] did.
+#[derive(Debug)]
+pub struct Pushed<'a> {
+    /// The frame pushed before, now finished (`None` if none was held): its output,
+    /// or the error of its detection half with its metadata.
+    pub previous: Option<Result<FrameOutput<'a>, (FrameMeta, CoreError)>>,
+    /// Whether this frame was registered and is now held for the next call (or
+    /// [`Pipeline::flush`]), or why it was not (it is then skipped, as
+    /// [`Pipeline::process_frame`] would skip it).
+    pub registered: Result<(), CoreError>,
+}
+
 /// The pipeline with all its stages and buffers.
 #[derive(Debug)]
 pub struct Pipeline {
@@ -125,36 +154,20 @@ pub struct Pipeline {
     grid: Grid,
     camera: CameraModel,
     surface: Surface,
-    radiometry: Radiometry,
-    fiducials: FiducialDetector,
-    pose: PoseSolver,
-    map: GridMap,
-    lanczos: Lanczos,
-    front_detector: FrontDetector,
-    /// Whether the front low-pass has been matched to the sensor footprint (done once,
-    /// at the first posed frame).
-    front_matched: bool,
-    frame_stats: FrameStats,
-    burst_stats: BurstStats,
-    quality: QualityStats,
-    averager: BurstAverager,
+    reg: Registration,
+    det: Detection,
+    /// Two pairs of planes: the newest registered frame's, and the other (the next
+    /// frame's; between bursts the burst average is written there).
+    planes: [FramePlanes; 2],
+    /// Index of the newest registered frame's planes.
+    newest: usize,
+    /// A registered frame whose detection half has not run ([`Self::push_frame`]).
+    held: Option<Registered>,
     human_stage: Option<HumanImage>,
-    /// The super-resolver and its average image (`superres_factor` > 0).
-    superres: Option<(SuperResolver, Image<f32>)>,
-    // Buffers.
-    temp: Image<f32>,
-    var: Image<f32>,
-    counts: Image<f32>,
-    quads: HVec<Quad, MAX_CANDIDATES>,
-    front: FrontLine,
-    grid_image: Image<f32>,
-    average: Image<f32>,
     human: Image<u16>,
     burst_front: FrontLine,
     summary: BurstSummary,
     frames_in_burst: usize,
-    /// Grid pixels per sensor pixel of the last posed frame (for the human image).
-    last_scale: Option<f64>,
     /// The open (last finished) burst's fallbacks.
     faults: BurstFaults,
 }
@@ -173,44 +186,25 @@ impl Pipeline {
             });
         }
         let grid = Grid::from(&rig.grid);
-        let lanczos = Lanczos::new(rig.processing.lanczos_a)?;
+        let planes = || FramePlanes {
+            temp: Image::new(w, h, 0.0),
+            grid: Image::new(grid.width, grid.height, f32::NAN),
+        };
         Ok(Self {
             rig: rig.clone(),
             grid,
             camera: CameraModel::from(&rig.camera),
             surface: Surface::from_spec(rig.model.surface.as_ref()),
-            radiometry: Radiometry::new(calib, &rig.processing)?,
-            fiducials: FiducialDetector::new(rig, w, h)?,
-            pose: PoseSolver::new(rig)?,
-            map: GridMap::new(rig),
-            lanczos,
-            front_detector: FrontDetector::new(rig)?,
-            front_matched: false,
-            frame_stats: FrameStats::for_rig(rig)?,
-            burst_stats: BurstStats::for_rig(rig)?,
-            quality: QualityStats::new(grid, rig.model.chord_mm, MAX_FRAMES_PER_BURST),
-            averager: BurstAverager::new(grid.width, grid.height),
+            reg: Registration::new(rig, calib)?,
+            det: Detection::new(rig, grid)?,
+            planes: [planes(), planes()],
+            newest: 0,
+            held: None,
             human_stage: None,
-            superres: match rig.processing.superres_factor {
-                0 => None,
-                f => {
-                    let sr = SuperResolver::new(rig, f)?;
-                    let g = sr.grid();
-                    Some((sr, Image::new(g.width, g.height, f32::NAN)))
-                }
-            },
-            temp: Image::new(w, h, 0.0),
-            var: Image::new(w, h, 0.0),
-            counts: Image::new(w, h, 0.0),
-            quads: HVec::new(),
-            front: FrontLine::new(grid.height),
-            grid_image: Image::new(grid.width, grid.height, f32::NAN),
-            average: Image::new(grid.width, grid.height, f32::NAN),
             human: Image::new(grid.width, grid.height, 0),
             burst_front: FrontLine::new(grid.height),
             summary: BurstSummary::empty(MAX_FRAMES_PER_BURST),
             frames_in_burst: 0,
-            last_scale: None,
             faults: BurstFaults::default(),
         })
     }
@@ -223,7 +217,7 @@ impl Pipeline {
     /// The super-resolved average's refined grid, when `[processing] superres_factor`
     /// is on.
     pub fn superres_grid(&self) -> Option<Grid> {
-        self.superres.as_ref().map(|(sr, _)| sr.grid())
+        self.reg.superres.as_ref().map(|(sr, _)| sr.grid())
     }
 
     /// The rig this pipeline was built for.
@@ -235,166 +229,170 @@ impl Pipeline {
     /// fallen back from tracking to the full search, with the pixels each cost
     /// (cumulative since the pipeline was built).
     pub fn fiducial_counts(&self) -> crate::fiducial::TrackCounts {
-        self.fiducials.counts()
+        self.reg.fiducials.counts()
     }
 
     /// Frames whose front detection's coarse pass failed (the fine pass then decided
     /// them alone), cumulative since the pipeline was built
     /// ([`FrontDetector::coarse_failures`]).
     pub fn front_coarse_failures(&self) -> u64 {
-        self.front_detector.coarse_failures()
+        self.det.front_detector.coarse_failures()
     }
 
-    /// The sensor-sized temperature image of the last frame, °C.
+    /// The sensor-sized temperature image of the newest registered frame, °C.
     pub fn temperature(&self) -> &Image<f32> {
-        &self.temp
+        &self.planes[self.newest].temp
+    }
+
+    /// Whether a frame pushed with [`Self::push_frame`] waits for its detection half.
+    pub fn holds_frame(&self) -> bool {
+        self.held.is_some()
     }
 
     /// Runs one raw frame through every stage; the frame joins the open burst (a new
     /// burst opens with the first frame after [`Self::finish_burst`]). Callers close
-    /// the open burst before feeding a frame of another burst.
+    /// the open burst before feeding a frame of another burst. A frame still held by
+    /// [`Self::push_frame`] is finished first (its output is dropped: call
+    /// [`Self::flush`] before switching).
     pub fn process_frame(
         &mut self,
         raw: &Image<u16>,
         meta: FrameMeta,
     ) -> Result<FrameOutput<'_>, CoreError> {
-        if raw.size() != self.temp.size() {
+        self.drain();
+        self.check_raw(raw)?;
+        let slot = self.open_frame();
+        let ctx = Context {
+            rig: &self.rig,
+            camera: &self.camera,
+            surface: &self.surface,
+        };
+        let p = &mut self.planes[slot];
+        let reg = self.reg.run(
+            raw,
+            meta,
+            self.frames_in_burst == 1,
+            ctx,
+            &mut p.temp,
+            &mut p.grid,
+        )?;
+        self.newest = slot;
+        let p = &self.planes[slot];
+        let (stats, front_t) = self.det.run(&reg, ctx, &p.temp, &p.grid)?;
+        Ok(output(&reg, stats, front_t, &self.det.front, &p.grid))
+    }
+
+    /// [`Self::process_frame`] overlapped with the frame before: runs this frame's
+    /// registration half alongside the detection half of the frame pushed before
+    /// (`rayon::join`), and returns that frame's output; this frame is held until the
+    /// next call or [`Self::flush`]. Every frame gives the output
+    /// [`Self::process_frame`] would give, one call later. Callers flush before
+    /// [`Self::finish_burst`] (which otherwise finishes a held frame and drops its
+    /// output). Allocation-free.
+    pub fn push_frame(&mut self, raw: &Image<u16>, meta: FrameMeta) -> Pushed<'_> {
+        if let Err(e) = self.check_raw(raw) {
+            return Pushed {
+                previous: self.flush(),
+                registered: Err(e),
+            };
+        }
+        let held = self.held.take();
+        let prev = self.newest;
+        let slot = self.open_frame();
+        let opens = self.frames_in_burst == 1;
+        let ctx = Context {
+            rig: &self.rig,
+            camera: &self.camera,
+            surface: &self.surface,
+        };
+        let [p0, p1] = &mut self.planes;
+        let (new, old) = if slot == 0 { (p0, &*p1) } else { (p1, &*p0) };
+        let (reg, det) = (&mut self.reg, &mut self.det);
+        let (registered, detected) = rayon::join(
+            || reg.run(raw, meta, opens, ctx, &mut new.temp, &mut new.grid),
+            || held.map(|h| (h, det.run(&h, ctx, &old.temp, &old.grid))),
+        );
+        let registered = match registered {
+            Ok(r) => {
+                self.held = Some(r);
+                self.newest = slot;
+                Ok(())
+            }
+            Err(e) => Err(e),
+        };
+        let old = &self.planes[prev];
+        Pushed {
+            previous: detected.map(|(h, r)| match r {
+                Ok((stats, t)) => Ok(output(&h, stats, t, &self.det.front, &old.grid)),
+                Err(e) => Err((h.meta, e)),
+            }),
+            registered,
+        }
+    }
+
+    /// Runs the detection half of the frame [`Self::push_frame`] holds, if any, and
+    /// returns its output (or its error with its metadata).
+    pub fn flush(&mut self) -> Option<Result<FrameOutput<'_>, (FrameMeta, CoreError)>> {
+        let h = self.held.take()?;
+        let ctx = Context {
+            rig: &self.rig,
+            camera: &self.camera,
+            surface: &self.surface,
+        };
+        let p = &self.planes[self.newest];
+        Some(match self.det.run(&h, ctx, &p.temp, &p.grid) {
+            Ok((stats, t)) => Ok(output(&h, stats, t, &self.det.front, &p.grid)),
+            Err(e) => Err((h.meta, e)),
+        })
+    }
+
+    /// Finishes a held frame, dropping its output (its statistics still count).
+    fn drain(&mut self) {
+        let _ = self.flush();
+    }
+
+    fn check_raw(&self, raw: &Image<u16>) -> Result<(), CoreError> {
+        let t = &self.planes[0].temp;
+        if raw.size() != t.size() {
             return Err(CoreError::SizeMismatch {
                 what: "raw frame vs rig camera",
-                expected_w: self.temp.width(),
-                expected_h: self.temp.height(),
+                expected_w: t.width(),
+                expected_h: t.height(),
                 got_w: raw.width(),
                 got_h: raw.height(),
             });
         }
+        Ok(())
+    }
+
+    /// Counts a new frame into the open burst (opening one if none is) and returns the
+    /// planes it goes into.
+    fn open_frame(&mut self) -> usize {
         if self.frames_in_burst == 0 {
-            self.burst_stats.reset(meta.burst);
-            self.quality.reset();
-            self.averager.reset();
-            if let Some((sr, _)) = self.superres.as_mut() {
-                sr.reset();
-            }
+            self.reg.reset_burst();
         }
         self.frames_in_burst += 1;
-        let mut timings = StageTimings::default();
-
-        let t = Instant::now();
-        let radiometry = self.radiometry.process_with_counts(
-            raw,
-            meta.freestream_c,
-            &mut self.temp,
-            &mut self.var,
-            &mut self.counts,
-        )?;
-        timings.radiometry = t.elapsed();
-
-        let t = Instant::now();
-        self.quads.clear();
-        self.fiducials.detect(&self.counts, &mut self.quads)?;
-        timings.fiducials = t.elapsed();
-
-        let t = Instant::now();
-        let pose = self.pose.solve(&self.quads);
-        timings.pose = t.elapsed();
-
-        let mut stats = FrameSummary {
-            n: 0,
-            dominant_xc: f64::NAN,
-            mean_xc: f64::NAN,
-            median_xc: f64::NAN,
-        };
-        match &pose {
-            Ok(est) => {
-                // Track the three fiducials the pose actually used.
-                let mut used = [Quad::from_corners([[0.0; 2]; 4], 0.0, 0.0); 3];
-                for (f, q) in used.iter_mut().enumerate() {
-                    let mut c = [[0.0; 2]; 4];
-                    c.copy_from_slice(&est.corners_px[4 * f..4 * f + 4]);
-                    *q = Quad::from_corners(c, 1.0, 0.0);
-                }
-                self.fiducials.set_tracks(&used);
-
-                let t = Instant::now();
-                self.map.build_interpolated(
-                    &self.camera,
-                    &est.pose,
-                    &self.surface,
-                    crate::resample::MAP_TOL_PX,
-                );
-                // The grid rows enter the burst sums as the remap finishes them.
-                self.lanczos.remap_accumulate(
-                    &self.var,
-                    &self.map,
-                    &mut self.grid_image,
-                    &mut self.averager,
-                )?;
-                if let Some(s) = self.map.grid_px_per_sensor_px() {
-                    self.last_scale = Some(s);
-                    if !self.front_matched {
-                        // One-time rebuild (see the module docs): the front low-pass must
-                        // also cover the sensor-pixel footprint on the grid.
-                        self.front_matched = true;
-                        let sigma = FrontDetector::sigma_for_footprint(&self.rig, s);
-                        if sigma > self.front_detector.lowpass_sigma_px() as f64 * 1.05 {
-                            // In place: a second detector would hold ≈ 60 MiB more
-                            // at the peak (docs/memory.md).
-                            self.front_detector.set_lowpass_sigma(sigma)?;
-                        }
-                    }
-                }
-                timings.resample = t.elapsed();
-                if let Some((sr, _)) = self.superres.as_mut() {
-                    let t = Instant::now();
-                    sr.add_frame(&self.var, &self.camera, &est.pose, &self.surface)?;
-                    timings.superres = t.elapsed();
-                }
-
-                let t = Instant::now();
-                self.front_detector
-                    .detect(&self.grid_image, &mut self.front)?;
-                stats = self.frame_stats.compute(&self.front);
-                if stats.n > 0 {
-                    self.quality.add_frame(&self.temp, &self.map, &self.front);
-                }
-                timings.front = t.elapsed();
-                self.burst_stats.add_frame(
-                    meta.t_s,
-                    Some((&self.front, &stats)),
-                    est.mapping_sigma_mm,
-                );
-            }
-            Err(_) => {
-                self.fiducials.reset_tracking();
-                self.grid_image.fill(f32::NAN);
-                self.front.clear();
-                self.burst_stats.add_frame(meta.t_s, None, f64::NAN);
-            }
-        }
-        Ok(FrameOutput {
-            meta,
-            pose,
-            front: &self.front,
-            stats,
-            radiometry,
-            n_candidates: self.quads.len(),
-            grid_image: &self.grid_image,
-            timings,
-        })
+        1 - self.newest
     }
 
     /// Closes the open burst and returns its products (`None` if it had no frames).
     pub fn finish_burst(&mut self) -> Option<BurstProducts<'_>> {
+        self.drain();
         if self.frames_in_burst == 0 {
             return None;
         }
         self.frames_in_burst = 0;
         self.faults = BurstFaults::default();
-        self.burst_stats.finish(&mut self.summary);
+        let det = &mut self.det;
+        det.burst_stats.finish(&mut self.summary);
         self.burst_front.clear();
-        self.burst_stats.median_front(&mut self.burst_front);
-        self.summary.quality = self.quality.finish(&self.burst_front);
+        det.burst_stats.median_front(&mut self.burst_front);
+        self.summary.quality = det.quality.finish(&self.burst_front);
+        // Both frames' planes are dead between bursts: the average goes into the
+        // grid plane the next frame will overwrite.
+        let average = &mut self.planes[1 - self.newest].grid;
         if self.human_stage.is_none()
-            && let Some(scale) = self.last_scale
+            && let Some(scale) = self.reg.last_scale
         {
             // One-time construction (see the module docs): σ of the normalisation
             // low-pass, in grid pixels.
@@ -411,15 +409,15 @@ impl Pipeline {
             Some(h) if self.summary.n_used > 0 => {
                 // The front's low-pass plane is dead between frames: lent for the
                 // render's `average + DC` plane, and taken back.
-                std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
+                std::mem::swap(h.plane_mut(), det.front_detector.dead_plane_mut());
                 let r = h.render_burst(
-                    &self.averager,
+                    &self.reg.averager,
                     &self.burst_front,
                     None,
-                    &mut self.average,
+                    average,
                     &mut self.human,
                 );
-                std::mem::swap(h.plane_mut(), self.front_detector.dead_plane_mut());
+                std::mem::swap(h.plane_mut(), det.front_detector.dead_plane_mut());
                 match r {
                     Ok(_) => true,
                     Err(e) => {
@@ -432,12 +430,12 @@ impl Pipeline {
         };
         if !rendered {
             self.human.fill(0);
-            if let Err(e) = self.averager.average(&mut self.average) {
+            if let Err(e) = self.reg.averager.average(average) {
                 self.faults.record(BurstFault::Average, e);
-                self.average.fill(f32::NAN);
+                average.fill(f32::NAN);
             }
         }
-        let superres = match self.superres.as_mut() {
+        let superres = match self.reg.superres.as_mut() {
             Some((sr, img)) => {
                 if let Err(e) = sr.average(img) {
                     self.faults.record(BurstFault::SuperresAverage, e);
@@ -449,12 +447,34 @@ impl Pipeline {
         };
         Some(BurstProducts {
             summary: &self.summary,
-            average: &self.average,
+            average: &*average,
             human: &self.human,
             front: &self.burst_front,
-            pdf: self.burst_stats.kde().pdf(),
+            pdf: det.burst_stats.kde().pdf(),
             superres,
             faults: &self.faults,
         })
+    }
+}
+
+/// A frame's output from its registration record and its detection half's results.
+fn output<'a>(
+    reg: &Registered,
+    stats: FrameSummary,
+    front_time: Duration,
+    front: &'a FrontLine,
+    grid_image: &'a Image<f32>,
+) -> FrameOutput<'a> {
+    let mut timings = reg.timings;
+    timings.front = front_time;
+    FrameOutput {
+        meta: reg.meta,
+        pose: reg.pose,
+        front,
+        stats,
+        radiometry: reg.radiometry,
+        n_candidates: reg.n_candidates,
+        grid_image,
+        timings,
     }
 }
