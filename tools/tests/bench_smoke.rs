@@ -22,6 +22,8 @@ fn tiny_run_produces_every_number() {
     for p in &r.pipeline {
         assert_eq!(p.frame_total.n, 2);
         assert!(p.frame_total.median_ms > 0.0);
+        // 2 frames overlapped: one call finishes the first while registering the second.
+        assert_eq!(p.frame_overlapped.n, 1);
         assert!(p.radiometry.median_ms > 0.0);
         assert_eq!(p.finish_burst.n, 1);
     }

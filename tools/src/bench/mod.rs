@@ -14,7 +14,8 @@
 //!
 //! (d) [`e2e`] times the whole `irfront replay` (reading, pipeline, MCAP writing) and
 //! an OpenCV chain of the same method on a vibrating flight bundle, each per frame by
-//! [`difference`] of two run lengths, on the [`machine`] it names.
+//! [`difference`] of two run lengths, on the [`machine`] it names; [`targets`] reads
+//! issue 15's targets off both parts.
 
 pub mod data;
 pub mod difference;
@@ -27,6 +28,7 @@ pub mod opencv;
 pub mod pipeline;
 pub mod stats;
 pub mod table;
+pub mod targets;
 
 use std::path::PathBuf;
 

@@ -29,6 +29,11 @@ pub struct PipelineTimings {
     pub front: Timing,
     /// `process_frame` end to end, measured around the call.
     pub frame_total: Timing,
+    /// The interval per frame of the overlapped pipeline (`push_frame`: a frame's
+    /// registration alongside the detection of the frame before, as the runtime runs
+    /// frames when they wait), measured around each call that finishes a frame: what
+    /// a frame costs at a sustained rate. Its latency is one call more.
+    pub frame_overlapped: Timing,
     /// `finish_burst` (one sample per run: one burst is timed).
     pub finish_burst: Timing,
 }
@@ -151,6 +156,23 @@ pub fn run_pipeline(
         .map_or(f64::NAN, |p| p.summary.dominant_xc);
     let finish = t.elapsed();
 
+    // The same frames again, overlapped, as a second burst.
+    let mut overlapped = Vec::with_capacity(n);
+    for i in 0..n {
+        let t = Instant::now();
+        let p = pipe.push_frame(&data.frames[i], meta(i));
+        let d = t.elapsed();
+        p.registered?;
+        if let Some(prev) = p.previous {
+            prev.map_err(|(_, e)| e)?;
+            overlapped.push(d);
+        }
+    }
+    if let Some(r) = pipe.flush() {
+        r.map_err(|(_, e)| e)?;
+    }
+    pipe.finish_burst();
+
     let truth = data.true_dominant_xc.unwrap_or(f64::NAN);
     let acc = Accuracy {
         frames: n,
@@ -173,6 +195,7 @@ pub fn run_pipeline(
         resample: Timing::from_durations(&st[3]),
         front: Timing::from_durations(&st[4]),
         frame_total: Timing::from_durations(&st[5]),
+        frame_overlapped: Timing::from_durations(&overlapped),
         finish_burst: Timing::from_durations(&[finish]),
     };
     Ok((timings, acc))

@@ -75,13 +75,14 @@ pub fn format_table(r: &BenchReport) -> String {
     };
     let none = vec![None; th.len()];
     type Pick = fn(&super::PipelineTimings) -> Timing;
-    let stages: [(&str, Pick); 7] = [
+    let stages: [(&str, Pick); 8] = [
         ("pipeline: radiometry", |p| p.radiometry),
         ("pipeline: fiducials", |p| p.fiducials),
         ("pipeline: pose", |p| p.pose),
         ("pipeline: resample", |p| p.resample),
         ("pipeline: front+stats", |p| p.front),
         ("pipeline: frame end-to-end", |p| p.frame_total),
+        ("pipeline: frame overlapped", |p| p.frame_overlapped),
         ("pipeline: finish_burst (1×)", |p| p.finish_burst),
     ];
     for (name, pick) in stages {

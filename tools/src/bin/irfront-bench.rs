@@ -178,6 +178,11 @@ fn main() -> anyhow::Result<()> {
             let e = run_e2e(c).context("end-to-end run")?;
             println!();
             print!("{}", format_e2e(&e));
+            println!();
+            print!(
+                "{}",
+                irfront_tools::bench::targets::Targets::from_reports(&r.pipeline, &e).format()
+            );
             Some(e)
         }
         None => None,
