@@ -278,8 +278,12 @@ fn remap_n<const T: usize, const L: usize>(
         .enumerate();
     let rows = |chunk: usize, rows: &mut [f32], mut acc: Option<RowAcc<'_>>| {
         for (ri, out) in rows.chunks_mut(w).enumerate() {
-            let pos = map.row(chunk * ROWS_PER_TASK + ri);
-            remap_row_with::<T, L>(isa, table, src, pos, out);
+            let i = chunk * ROWS_PER_TASK + ri;
+            // Only the row's span of valid cells is sampled; outside it, NaN.
+            let span = map.span(i);
+            out[..span.start].fill(f32::NAN);
+            out[span.end..].fill(f32::NAN);
+            remap_row_with::<T, L>(isa, table, src, &map.row(i)[span.clone()], &mut out[span]);
             if let Some(a) = acc.as_mut() {
                 a.add_row(ri, out);
             }
@@ -913,6 +917,50 @@ mod tests {
     /// The bit patterns of an image's cells (NaN-safe exact comparison).
     fn bits(im: &Image<f32>) -> Vec<u32> {
         im.as_slice().iter().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn only_the_span_of_valid_cells_is_sampled() {
+        // Rows invalid at both ends by varying runs, one row invalid throughout, holes
+        // inside the span: the spans are found; every valid cell has the bits it has
+        // when the whole row is valid (a cell depends only on its own position), every
+        // invalid one is NaN, in every compiled copy.
+        let src = src_image(64, 64);
+        let (w, h) = (70, 12);
+        let pos = |j: usize, i: usize| -> [f32; 2] {
+            let (lo, hi) = (i * 3, w - 2 * i);
+            if i == 5 || j < lo || j >= hi || (j == lo + 7 && i % 2 == 0) {
+                [f32::NAN; 2]
+            } else {
+                [2.0 + j as f32 * 0.83, 3.0 + i as f32 * 4.1]
+            }
+        };
+        let map = custom_map(w, h, pos);
+        assert_eq!(map.span(0), 0..w);
+        assert_eq!(map.span(4), 12..w - 8);
+        assert_eq!(map.span(5), 0..0);
+        let all = |j: usize, i: usize| [2.0 + j as f32 * 0.83, 3.0 + i as f32 * 4.1];
+        let full = custom_map(w, h, all);
+        let mut l = Lanczos::new(3).expect("test");
+        for isa in Isa::available() {
+            l.set_isa(isa.isa()).expect("test");
+            let mut dst = Image::new(w, h, 7.0);
+            l.remap(&src, &map, &mut dst).expect("test");
+            let mut whole = Image::new(w, h, 7.0);
+            l.remap(&src, &full, &mut whole).expect("test");
+            for i in 0..h {
+                for j in 0..w {
+                    let got = dst.get(j, i);
+                    if pos(j, i)[0].is_nan() {
+                        assert!(got.is_nan(), "{isa:?} cell ({j}, {i}): {got}");
+                    } else {
+                        let want = whole.get(j, i);
+                        assert_eq!(got.to_bits(), want.to_bits(), "{isa:?} cell ({j}, {i})");
+                        assert!(got.is_finite());
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -39,6 +39,9 @@ pub struct GridMap {
     /// `pos[i * width + j] = [u, v]`, pixels; `[NaN, NaN]` = invalid.
     pos: Vec<[f32; 2]>,
     valid: usize,
+    /// Per row, the columns from its first valid cell to one past its last
+    /// (`[0, 0]`: no valid cell): what the remap visits.
+    spans: Vec<[u32; 2]>,
     /// The compiled copy of the projection loop that runs ([`Isa::detect`] unless set).
     isa: Detected,
 }
@@ -55,6 +58,7 @@ impl GridMap {
             grid,
             pos: vec![[f32::NAN; 2]; grid.width * grid.height],
             valid: 0,
+            spans: vec![[0, 0]; grid.height],
             isa: Isa::detect(),
         }
     }
@@ -77,7 +81,7 @@ impl GridMap {
 
     /// Bytes held.
     pub fn scratch_bytes(&self) -> usize {
-        self.pos.capacity() * std::mem::size_of::<[f32; 2]>()
+        self.pos.capacity() * std::mem::size_of::<[f32; 2]>() + self.spans.capacity() * 8
     }
 
     /// Sensor positions, row-major over the grid.
@@ -111,6 +115,31 @@ impl GridMap {
             *p = f(n % w, n / w);
         }
         self.valid = self.pos.iter().filter(|p| p[0].is_finite()).count();
+        self.find_spans();
+    }
+
+    /// The columns of row `i` from its first valid cell to one past its last (empty
+    /// when the row has none). Cells outside are invalid; inside, some may be too (a
+    /// hole): the remap visits only the span.
+    pub fn span(&self, i: usize) -> std::ops::Range<usize> {
+        let [a, b] = self.spans[i];
+        a as usize..b as usize
+    }
+
+    /// Finds every row's span: from each end inward to the first valid cell, so a map
+    /// valid to its edges costs two reads per row.
+    fn find_spans(&mut self) {
+        let w = self.grid.width;
+        for (row, span) in self.pos.chunks(w.max(1)).zip(self.spans.iter_mut()) {
+            let first = row.iter().position(|p| p[0].is_finite());
+            *span = match first {
+                Some(a) => {
+                    let b = row.iter().rposition(|p| p[0].is_finite()).map_or(a, |b| b) + 1;
+                    [a as u32, b as u32]
+                }
+                None => [0, 0],
+            };
+        }
     }
 
     /// Projects every grid point `(x, Y(x, z), z)` through `pose` and the camera's
@@ -126,6 +155,7 @@ impl GridMap {
             .enumerate()
             .map(|(chunk, rows)| job.fill_with(isa, chunk * ROWS_PER_TASK, rows))
             .sum();
+        self.find_spans();
     }
 
     /// [`Self::build`], but exact only on an adaptive lattice and bilinear in between,
@@ -172,6 +202,7 @@ impl GridMap {
                 n
             })
             .sum();
+        self.find_spans();
     }
 
     /// Median sensor-pixel size on the model, in grid pixels per sensor pixel, from the
