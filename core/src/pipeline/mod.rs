@@ -13,10 +13,10 @@
 //! Per burst ([`Pipeline::finish_burst`]): the aggregate statistics, the burst average
 //! and the human-readable image; with `[processing] superres_factor` > 0 also the
 //! super-resolved average (each posed frame remapped a second time, onto the refined
-//! grid, by [`SuperResolver`]; sized in `new` like everything else).
+//! grid, by [`SuperResolver`](crate::burst::SuperResolver); sized in `new` like everything else).
 //!
-//! Each frame runs in two halves ([`register`]: radiometry → fiducials → pose → map and
-//! remap; [`detect`]: front → statistics), each frame's temperature and grid image in
+//! Each frame runs in two halves (`register`: radiometry → fiducials → pose → map and
+//! remap; `detect`: front → statistics), each frame's temperature and grid image in
 //! one of two pairs of planes. [`Pipeline::process_frame`] runs both halves of a frame
 //! in turn; [`Pipeline::push_frame`] runs the detection half of the frame before
 //! alongside the registration half of this one (`rayon::join`), so with two cores the
@@ -234,7 +234,7 @@ impl Pipeline {
 
     /// Frames whose front detection's coarse pass failed (the fine pass then decided
     /// them alone), cumulative since the pipeline was built
-    /// ([`FrontDetector::coarse_failures`]).
+    /// ([`FrontDetector::coarse_failures`](crate::front::FrontDetector::coarse_failures)).
     pub fn front_coarse_failures(&self) -> u64 {
         self.det.front_detector.coarse_failures()
     }
