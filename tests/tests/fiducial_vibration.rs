@@ -80,15 +80,7 @@ impl FrontEnd {
         let stats = self.det.detect(&self.counts, &mut self.quads).unwrap();
         let est = self.pose.solve(&self.quads).ok();
         match &est {
-            Some(e) => {
-                let mut used = [Quad::from_corners([[0.0; 2]; 4], 0.0, 0.0); 3];
-                for (f, q) in used.iter_mut().enumerate() {
-                    let mut c = [[0.0; 2]; 4];
-                    c.copy_from_slice(&e.corners_px[4 * f..4 * f + 4]);
-                    *q = Quad::from_corners(c, 1.0, 0.0);
-                }
-                self.det.set_tracks(&used);
-            }
+            Some(e) => self.det.track_pose_corners(&e.corners_px),
             None => self.det.reset_tracking(),
         }
         (stats, est)

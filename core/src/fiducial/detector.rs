@@ -150,6 +150,19 @@ impl FiducialDetector {
         self.counts
     }
 
+    /// Tracks the three fiducials a pose used: its 12 corners in rig order
+    /// (fiducial-major, [`crate::records::PoseEstimate::corners_px`]), through
+    /// [`Self::set_tracks`].
+    pub fn track_pose_corners(&mut self, corners: &[[f64; 2]; 12]) {
+        let mut used = [Quad::from_corners([[0.0; 2]; 4], 0.0, 0.0); 3];
+        for (f, q) in used.iter_mut().enumerate() {
+            let mut c = [[0.0; 2]; 4];
+            c.copy_from_slice(&corners[4 * f..4 * f + 4]);
+            *q = Quad::from_corners(c, 1.0, 0.0);
+        }
+        self.set_tracks(&used);
+    }
+
     /// Replaces the tracked quads (e.g. with the three that pose identification used);
     /// at most [`MAX_TRACKS`] are kept. A quad at the place of a current track keeps
     /// that track's motion history; any other starts a new one.

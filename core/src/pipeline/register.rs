@@ -160,13 +160,7 @@ impl Registration {
         match &pose {
             Ok(est) => {
                 // Track the three fiducials the pose actually used.
-                let mut used = [Quad::from_corners([[0.0; 2]; 4], 0.0, 0.0); 3];
-                for (f, q) in used.iter_mut().enumerate() {
-                    let mut c = [[0.0; 2]; 4];
-                    c.copy_from_slice(&est.corners_px[4 * f..4 * f + 4]);
-                    *q = Quad::from_corners(c, 1.0, 0.0);
-                }
-                self.fiducials.set_tracks(&used);
+                self.fiducials.track_pose_corners(&est.corners_px);
 
                 let t = Instant::now();
                 self.map.build_interpolated(
