@@ -663,10 +663,12 @@ fn processing(
                 };
                 let ok = if overlap {
                     let (previous, registered) = processor.push(&slot.image, slot.meta, &mut rec);
+                    // The frame before first, then this one's skip: the plain loop's order.
+                    let sent = frames.finished(previous, rec);
                     if let Err(e) = registered {
                         frames.skipped(slot.meta, &e);
                     }
-                    frames.finished(previous, rec)
+                    sent
                 } else {
                     match processor.frame(&slot.image, slot.meta, &mut rec) {
                         Ok(()) => frames.send(rec),
