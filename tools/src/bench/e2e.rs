@@ -151,6 +151,29 @@ pub struct SideRuns {
     pub cpu_per_frame_ms: Option<CpuSplit>,
 }
 
+impl SideRuns {
+    /// Runs of `(frames, wall ms)` short and long at `threads`, the cost per frame by
+    /// their difference; no RSS or CPU split (the OpenCV chain's rows).
+    pub fn timed(threads: usize, short: (usize, f64), long: (usize, f64)) -> Self {
+        let short = RunLength {
+            frames: short.0,
+            wall_ms: short.1,
+        };
+        let long = RunLength {
+            frames: long.0,
+            wall_ms: long.1,
+        };
+        Self {
+            threads,
+            short,
+            long,
+            per_frame_ms: per_frame_ms(short, long),
+            peak_rss_kib: None,
+            cpu_per_frame_ms: None,
+        }
+    }
+}
+
 /// Everything the end-to-end part measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct E2eReport {
@@ -700,22 +723,7 @@ pub fn parse_chain(stdout: &str, (cs, cl): (usize, usize)) -> Result<ChainResult
             .parse()
             .map_err(|_| BenchError::Script(format!("thread count {t:?}")))?;
         let ms = |n: usize| per[n.to_string()].as_f64().unwrap_or(f64::NAN);
-        let short = RunLength {
-            frames: cs,
-            wall_ms: ms(cs),
-        };
-        let long = RunLength {
-            frames: cl,
-            wall_ms: ms(cl),
-        };
-        runs.push(SideRuns {
-            threads,
-            short,
-            long,
-            per_frame_ms: per_frame_ms(short, long),
-            peak_rss_kib: None,
-            cpu_per_frame_ms: None,
-        });
+        runs.push(SideRuns::timed(threads, (cs, ms(cs)), (cl, ms(cl))));
     }
     runs.sort_by_key(|r| r.threads);
     let mut quality = v.clone();
@@ -907,22 +915,7 @@ mod tests {
     }
 
     fn row(threads: usize, short_ms: f64, long_ms: f64) -> SideRuns {
-        let short = RunLength {
-            frames: 24,
-            wall_ms: short_ms,
-        };
-        let long = RunLength {
-            frames: 96,
-            wall_ms: long_ms,
-        };
-        SideRuns {
-            threads,
-            short,
-            long,
-            per_frame_ms: per_frame_ms(short, long),
-            peak_rss_kib: None,
-            cpu_per_frame_ms: None,
-        }
+        SideRuns::timed(threads, (24, short_ms), (96, long_ms))
     }
 
     fn pair(frames: usize, a: f64, b: f64) -> PairRun {
