@@ -8,11 +8,9 @@ use std::time::Instant;
 
 use crate::CoreError;
 use crate::front::FrontDetector;
-use crate::grid::Grid;
 use crate::image::Image;
 use crate::records::FrontLine;
 use crate::resample::CellProjector;
-use crate::rig::ValidRig;
 use crate::stats::{BurstStats, FrameStats, FrameSummary, QualityStats};
 
 use super::MAX_FRAMES_PER_BURST;
@@ -30,8 +28,9 @@ pub(super) struct Detection {
 }
 
 impl Detection {
-    /// Builds the stages for `rig`.
-    pub(super) fn new(rig: &ValidRig, grid: Grid) -> Result<Self, CoreError> {
+    /// Builds the stages for the rig of `ctx`.
+    pub(super) fn new(ctx: &Context) -> Result<Self, CoreError> {
+        let (rig, grid) = (&ctx.rig, ctx.grid);
         Ok(Self {
             front_detector: FrontDetector::new(rig)?,
             frame_stats: FrameStats::for_rig(rig)?,
@@ -48,7 +47,7 @@ impl Detection {
     pub(super) fn run(
         &mut self,
         reg: &Registered,
-        ctx: Context<'_>,
+        ctx: &Context,
         temp: &Image<f32>,
         grid_img: &Image<f32>,
     ) -> Result<(FrameSummary, std::time::Duration), CoreError> {
@@ -75,8 +74,7 @@ impl Detection {
                 self.front_detector.detect(grid_img, &mut self.front)?;
                 stats = self.frame_stats.compute(&self.front);
                 if stats.n > 0 {
-                    let cells =
-                        CellProjector::new(self.quality.grid(), ctx.camera, &est.pose, ctx.surface);
+                    let cells = CellProjector::new(ctx.grid, &ctx.camera, &est.pose, &ctx.surface);
                     self.quality
                         .add_frame(temp, |j, i| cells.at(j, i), &self.front, reg.netd);
                 }

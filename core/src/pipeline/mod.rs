@@ -34,7 +34,6 @@ use std::time::Duration;
 
 use crate::CoreError;
 use crate::burst::HumanImage;
-use crate::camera::CameraModel;
 use crate::faults::{BurstFault, BurstFaults};
 use crate::grid::Grid;
 use crate::image::Image;
@@ -42,7 +41,6 @@ use crate::radiometry::{RadiometricCalibration, RadiometryStats};
 use crate::records::{BurstSummary, FrontLine, NoPoseReason, PoseEstimate};
 use crate::rig::{Rig, ValidRig};
 use crate::stats::FrameSummary;
-use crate::surface::Surface;
 
 mod detect;
 mod register;
@@ -150,10 +148,7 @@ pub struct Pushed<'a> {
 /// The pipeline with all its stages and buffers.
 #[derive(Debug)]
 pub struct Pipeline {
-    rig: ValidRig,
-    grid: Grid,
-    camera: CameraModel,
-    surface: Surface,
+    ctx: Context,
     reg: Registration,
     det: Detection,
     /// Two pairs of planes: the newest registered frame's, and the other (the next
@@ -185,18 +180,16 @@ impl Pipeline {
                 got_h: calib.height,
             });
         }
-        let grid = Grid::from(&rig.grid);
+        let ctx = Context::new(rig);
+        let grid = ctx.grid;
         let planes = || FramePlanes {
             temp: Image::new(w, h, 0.0),
             grid: Image::new(grid.width, grid.height, f32::NAN),
         };
         Ok(Self {
-            rig: rig.clone(),
-            grid,
-            camera: CameraModel::from(&rig.camera),
-            surface: Surface::from_spec(rig.model.surface.as_ref()),
-            reg: Registration::new(rig, calib)?,
-            det: Detection::new(rig, grid)?,
+            reg: Registration::new(&ctx, calib)?,
+            det: Detection::new(&ctx)?,
+            ctx,
             planes: [planes(), planes()],
             newest: 0,
             held: None,
@@ -211,7 +204,7 @@ impl Pipeline {
 
     /// The output grid.
     pub fn grid(&self) -> Grid {
-        self.grid
+        self.ctx.grid
     }
 
     /// The super-resolved average's refined grid, when `[processing] superres_factor`
@@ -222,7 +215,7 @@ impl Pipeline {
 
     /// The rig this pipeline was built for.
     pub fn rig(&self) -> &Rig {
-        &self.rig
+        &self.ctx.rig
     }
 
     /// How the fiducial stage has searched so far: frames tracked, searched in full, and
@@ -262,11 +255,7 @@ impl Pipeline {
         self.drain();
         self.check_raw(raw)?;
         let slot = self.open_frame();
-        let ctx = Context {
-            rig: &self.rig,
-            camera: &self.camera,
-            surface: &self.surface,
-        };
+        let ctx = &self.ctx;
         let p = &mut self.planes[slot];
         let reg = self.reg.run(
             raw,
@@ -300,11 +289,7 @@ impl Pipeline {
         let prev = self.newest;
         let slot = self.open_frame();
         let opens = self.frames_in_burst == 1;
-        let ctx = Context {
-            rig: &self.rig,
-            camera: &self.camera,
-            surface: &self.surface,
-        };
+        let ctx = &self.ctx;
         let [p0, p1] = &mut self.planes;
         let (new, old) = if slot == 0 { (p0, &*p1) } else { (p1, &*p0) };
         let (reg, det) = (&mut self.reg, &mut self.det);
@@ -334,11 +319,7 @@ impl Pipeline {
     /// returns its output (or its error with its metadata).
     pub fn flush(&mut self) -> Option<Result<FrameOutput<'_>, (FrameMeta, CoreError)>> {
         let h = self.held.take()?;
-        let ctx = Context {
-            rig: &self.rig,
-            camera: &self.camera,
-            surface: &self.surface,
-        };
+        let ctx = &self.ctx;
         let p = &self.planes[self.newest];
         Some(match self.det.run(&h, ctx, &p.temp, &p.grid) {
             Ok((stats, t)) => Ok(output(&h, stats, t, &self.det.front, &p.grid)),
@@ -396,9 +377,9 @@ impl Pipeline {
         {
             // One-time construction (see the module docs): σ of the normalisation
             // low-pass, in grid pixels.
-            let sigma = self.rig.processing.lowpass_sigma_px * scale;
+            let sigma = self.ctx.rig.processing.lowpass_sigma_px * scale;
             // Without a plane of its own: it borrows the front detector's dead one.
-            match HumanImage::sharing(self.grid, sigma) {
+            match HumanImage::sharing(self.ctx.grid, sigma) {
                 Ok(h) => self.human_stage = Some(h),
                 Err(e) => self.faults.record(BurstFault::HumanStage, e),
             }

@@ -18,6 +18,7 @@ use crate::burst::{BurstAverager, SuperResolver};
 use crate::camera::CameraModel;
 use crate::fiducial::{FiducialDetector, MAX_CANDIDATES};
 use crate::front::FrontDetector;
+use crate::grid::Grid;
 use crate::image::Image;
 use crate::pose::PoseSolver;
 use crate::quad::Quad;
@@ -54,15 +55,29 @@ pub(super) struct Registered {
     pub footprint_sigma: Option<f64>,
 }
 
-/// The read-only context both halves share.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Context<'a> {
+/// What both halves read and neither writes: the rig, its grid, camera and surface.
+#[derive(Debug)]
+pub(super) struct Context {
     /// The rig.
-    pub rig: &'a ValidRig,
+    pub rig: ValidRig,
+    /// The output grid.
+    pub grid: Grid,
     /// The camera model.
-    pub camera: &'a CameraModel,
+    pub camera: CameraModel,
     /// The model surface.
-    pub surface: &'a Surface,
+    pub surface: Surface,
+}
+
+impl Context {
+    /// The context of `rig`.
+    pub(super) fn new(rig: &ValidRig) -> Self {
+        Self {
+            rig: rig.clone(),
+            grid: Grid::from(&rig.grid),
+            camera: CameraModel::from(&rig.camera),
+            surface: Surface::from_spec(rig.model.surface.as_ref()),
+        }
+    }
 }
 
 /// The stages and buffers of the registration half.
@@ -89,9 +104,9 @@ pub(super) struct Registration {
 
 impl Registration {
     /// Builds the stages for `rig` and `calib` (sizes checked by the caller).
-    pub(super) fn new(rig: &ValidRig, calib: &RadiometricCalibration) -> Result<Self, CoreError> {
+    pub(super) fn new(ctx: &Context, calib: &RadiometricCalibration) -> Result<Self, CoreError> {
+        let (rig, grid) = (&ctx.rig, ctx.grid);
         let (w, h) = (rig.camera.width, rig.camera.height);
-        let grid = crate::grid::Grid::from(&rig.grid);
         Ok(Self {
             radiometry: Radiometry::new(calib, &rig.processing)?,
             fiducials: FiducialDetector::new(rig, w, h)?,
@@ -132,7 +147,7 @@ impl Registration {
         raw: &Image<u16>,
         meta: FrameMeta,
         opens_burst: bool,
-        ctx: Context<'_>,
+        ctx: &Context,
         temp: &mut Image<f32>,
         grid_img: &mut Image<f32>,
     ) -> Result<Registered, CoreError> {
@@ -164,9 +179,9 @@ impl Registration {
 
                 let t = Instant::now();
                 self.map.build_interpolated(
-                    ctx.camera,
+                    &ctx.camera,
                     &est.pose,
-                    ctx.surface,
+                    &ctx.surface,
                     crate::resample::MAP_TOL_PX,
                 );
                 // The grid rows enter the burst sums as the remap finishes them.
@@ -182,14 +197,14 @@ impl Registration {
                         // Once (see the pipeline's module docs): the front low-pass must
                         // also cover the sensor-pixel footprint on the grid.
                         self.footprint_asked = true;
-                        footprint_sigma = Some(FrontDetector::sigma_for_footprint(ctx.rig, s));
+                        footprint_sigma = Some(FrontDetector::sigma_for_footprint(&ctx.rig, s));
                     }
                 }
                 netd = self.netd.measure(temp, &self.map);
                 timings.resample = t.elapsed();
                 if let Some((sr, _)) = self.superres.as_mut() {
                     let t = Instant::now();
-                    sr.add_frame(&self.var, ctx.camera, &est.pose, ctx.surface)?;
+                    sr.add_frame(&self.var, &ctx.camera, &est.pose, &ctx.surface)?;
                     timings.superres = t.elapsed();
                 }
             }

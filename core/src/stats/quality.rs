@@ -162,11 +162,6 @@ impl QualityStats {
         }
     }
 
-    /// The grid the fronts are on.
-    pub fn grid(&self) -> Grid {
-        self.grid
-    }
-
     /// Bytes held.
     pub fn scratch_bytes(&self) -> usize {
         4 * (self.contrast.capacity() + self.reference.capacity() + self.window.capacity())
